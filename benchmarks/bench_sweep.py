@@ -68,7 +68,8 @@ import rollmatch as rm  # noqa: E402
 from rollmatch.analysis import MODELS
 from rollmatch.maneuvers import SineSweep
 from rollmatch.metrics import METRIC_KEYS
-from rollmatch.nonlinear import NonlinearVehicle, simulate
+from rollmatch.nonlinear import NonlinearVehicle
+from rollmatch.nonlinear import time_response as simulate
 from rollmatch.spectral import estimate_frf, metrics_from_frf
 from rollmatch.sweep import DEFAULT_STEP_S, sine_sweep
 
@@ -232,7 +233,7 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
                   mid.roll_rate[:, -1]])  # fmt: skip
     ay = mid.lateral_acceleration[:, -1]
     d = float(sw(10.0))
-    fz = np.array([nv.fz_front, nv.fz_front, nv.fz_rear, nv.fz_rear])[:, None] * np.ones((4, n))
+    fz = np.array([nv.front.static_load, nv.front.static_load, nv.rear.static_load, nv.rear.static_load])[:, None] * np.ones((4, n))
     tan_a = np.full((4, n), 0.02)
     gam = np.full((4, n), 0.001)
     th = np.linspace(0.1, 0.9, 2).reshape(-1, 1, 1)

@@ -44,6 +44,8 @@ def designs(veh, n, seed=12345):
 def bench_metrics(veh, quick):
     import _statespace as ss
 
+    from rollmatch.linear import linear_model
+
     n = 50_000 if quick else 200_000
     X = designs(veh, n)
     t_b, _ = best_of(lambda: rm.handling_metrics(veh, X, model="linear"))
@@ -53,7 +55,7 @@ def bench_metrics(veh, quick):
     def loop():
         out = []
         for x in Xl:
-            m = rm.linear_model(veh.with_designs(x), 100 / 3.6)
+            m = linear_model(veh.with_designs(x), 100 / 3.6)
             out.append(ss.metrics_from_grid(grid, ss.frf(m, grid)))
         return out
 
@@ -66,7 +68,8 @@ def bench_metrics(veh, quick):
 
 def bench_sweep(veh, quick):
     from rollmatch.maneuvers import SineSweep
-    from rollmatch.nonlinear import NonlinearVehicle, simulate
+    from rollmatch.nonlinear import NonlinearVehicle
+    from rollmatch.nonlinear import time_response as simulate
 
     n = 200 if quick else 1000
     X = designs(veh, n)
@@ -97,7 +100,7 @@ def bench_sweep(veh, quick):
 
 
 def bench_optimize(veh, quick):
-    from rollmatch.optimize import optimize
+    from rollmatch.optimization import optimize
 
     pop, gen = (100, 50) if quick else (100, 200)
     t, res = best_of(lambda: optimize(veh, pop=pop, gen=gen, seed=1), 1)
@@ -110,7 +113,7 @@ def bench_explore(quick):
     with tempfile.TemporaryDirectory() as d:
         code = (
             "import resource, time, rollmatch as rm\n"
-            "from rollmatch.explore import explore\n"
+            "from rollmatch.exploration import explore\n"
             "v = rm.load_vehicle()\n"
             "r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
             f"res = explore(v, n={n}, model='quasi-linear', out=r'{d}/x.parquet')\n"

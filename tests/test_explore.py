@@ -11,8 +11,8 @@ import pytest
 
 import rollmatch as rm
 from rollmatch.backends import DaskBackend, LocalBackend, get_backend
-from rollmatch.explore import elasticities, explore, sample_designs, sobol_indices
-from rollmatch.optimize import optimize
+from rollmatch.exploration import elasticities, explore, sample_designs, sobol_indices
+from rollmatch.optimization import optimize
 from rollmatch.sweep import sine_sweep
 
 KEYS = list(rm.METRIC_KEYS)

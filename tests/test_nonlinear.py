@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
+from rollmatch.linear import linear_model, transfer_functions
 from rollmatch.maneuvers import ConstantSteer, SineSweep
-from rollmatch.nonlinear import simulate, steady_state
+from rollmatch.nonlinear import steady_state
+from rollmatch.nonlinear import time_response as simulate
 from rollmatch.sweep import sine_sweep
 
 U = 100 / 3.6
@@ -94,7 +96,7 @@ def test_constant_steer_reaches_own_steady_state(veh, steer_deg):
 def test_small_steady_state_equals_linear_static_gain(veh):
     d = np.deg2rad(0.5)
     ss = steady_state(veh, d, U)
-    dc = rm.transfer_functions(rm.linear_model(veh, U)).steady_state()
+    dc = transfer_functions(linear_model(veh, U)).steady_state()
     assert ss["yaw_rate"] / d == pytest.approx(dc["yaw_rate"], rel=1e-3)
     assert ss["roll"] / d == pytest.approx(dc["roll"], rel=1e-3)
 
@@ -170,7 +172,7 @@ def test_relaxation_length(veh):
     assert abs(b.yaw_rate[30] - a.yaw_rate[30]) > 1e-4 * abs(a.yaw_rate[-1])  # lags at first
     sw = SineSweep(amplitude_deg=1.0, duration_s=10.0, samples=1024)
     m0 = sine_sweep(veh, sweep=sw, step_s=0.01).metrics
-    m1 = sine_sweep(veh, sweep=sw, step_s=0.01, relaxation_length=0.5).metrics
+    m1 = sine_sweep(veh, sweep=sw, step_s=0.01, relaxation_length_mm=500.0).metrics
     assert m1.ay_delay_s > m0.ay_delay_s + 0.005
     with pytest.raises(rm.InputError, match="step_s"):
         simulate(veh, st, U, step_s=0.02, relaxation_length=0.1)

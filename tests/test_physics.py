@@ -9,7 +9,7 @@ import pytest
 
 import rollmatch as rm
 from rollmatch import suspension as susp
-from rollmatch.linear import linear_model, transfer_functions
+from rollmatch.linear import linear_model, transfer_functions, understeer_gradient
 from rollmatch.metrics import unwrapped_phase, yaw_resonance
 
 G = 9.80665
@@ -113,7 +113,7 @@ def test_steady_state_yaw_gain_closed_form(veh, eps, camber):
     assert ss["yaw_rate"] == pytest.approx(yaw_gain, rel=1e-10)
     assert ss["lateral_acceleration"] == pytest.approx(U * yaw_gain, rel=1e-10)
     assert ss["roll"] == pytest.approx(grad * U * yaw_gain, rel=1e-10)
-    assert rm.understeer_gradient(lm) == pytest.approx(K, rel=1e-12)
+    assert understeer_gradient(lm) == pytest.approx(K, rel=1e-12)
 
 
 def test_steady_sideslip_closed_form(veh):
@@ -346,7 +346,7 @@ def test_roll_divergent_design_in_a_batch_is_flagged(veh):
 
 def test_calibrate_to_a_measured_frf(veh, tmp_path):
     """An FRF 'measured' on the same car with other inertia/steering ratio is fitted back."""
-    from rollmatch.calibrate import calibrate, load_targets
+    from rollmatch.calibration import calibrate, load_targets
 
     v = linear_vehicle(veh)
     truth = v.with_params({"vehicle.yaw_inertia_kgm2": 2400.0, "vehicle.steering_ratio": 15.0})

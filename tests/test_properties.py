@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rollmatch as rm
-from rollmatch.nonlinear import simulate
+from rollmatch.nonlinear import time_response as simulate
 
 BASE = rm.load_vehicle("paper-sedan")
 N_EXAMPLES = 200
@@ -89,7 +89,7 @@ def test_no_exception_no_nan_and_batched_equals_single(v, scale):
 @PROFILE
 @given(v=vehicles(), scale=designs)
 def test_optimizer_objectives_never_nan(v, scale):
-    from rollmatch.optimize import evaluate_objectives
+    from rollmatch.optimization import evaluate_objectives
 
     F, G, _ = evaluate_objectives(v, v.design() * scale, model="quasi-linear")
     assert np.all(np.isfinite(F)) and np.all(np.isfinite(G))

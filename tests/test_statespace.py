@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.linear import linear_model, transfer_functions
+from rollmatch.linear import linear_model, transfer_functions, understeer_gradient
 from rollmatch.metrics import METRIC_KEYS
 
 _SS_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "_statespace.py"
@@ -140,7 +140,7 @@ def test_understeer_gradient_nonzero_roll_terms(batch_model):
     assert np.all(_field(batch_model, "roll_camber_f") != 0)
     assert np.all(_field(batch_model, "gf") > 0)
     np.testing.assert_allclose(
-        rm.understeer_gradient(batch_model), _understeer_gradient(batch_model), rtol=1e-12
+        understeer_gradient(batch_model), _understeer_gradient(batch_model), rtol=1e-12
     )
 
 

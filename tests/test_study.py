@@ -14,8 +14,9 @@ import pytest
 
 import rollmatch as rm
 from rollmatch.decision import knee, minmax, normalize_front, select, topsis
-from rollmatch.optimize import Constraints, evaluate_objectives, optimize
-from rollmatch.report import PAIRS, run_study
+from rollmatch.optimization import UNSTABLE_PENALTY, Constraints, evaluate_objectives, optimize
+from rollmatch.report import PAIRS, write_study
+from rollmatch.study import run_study
 
 KEYS = list(rm.METRIC_KEYS)
 
@@ -83,7 +84,7 @@ def test_no_nan_reaches_the_optimizer(veh):
     # very soft rear tyres: oversteer beyond the critical speed -> unstable
     bad = lin.with_params({"rear.tire_cornering_stiffness_n_per_rad": 8000.0})
     F, G, m = evaluate_objectives(bad, bad.design()[None], model="linear", speed_kmh=200.0)
-    assert np.all(np.isfinite(F)) and np.all(F == rm.optimize.UNSTABLE_PENALTY)
+    assert np.all(np.isfinite(F)) and np.all(F == UNSTABLE_PENALTY)
     assert G[0, 0] > 0  # infeasible
     assert m.status[0] == "unstable"
     # this car at 60 km/h has a monotone yaw-rate gain: no peak -> f4 objective 0 (worst)
@@ -207,8 +208,9 @@ class _Collect(HTMLParser):
 @pytest.fixture(scope="module")
 def study(veh, tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    info = run_study(veh, out, pop=16, gen=4, seed=5)
-    return out, info
+    result = run_study(veh, pop=16, gen=4, seed=5)
+    write_study(result, out)
+    return out, result
 
 
 def test_study_writes_everything(study):

@@ -3,45 +3,86 @@
 >>> import rollmatch as rm
 >>> veh = rm.load_vehicle("paper-sedan")
 >>> m = rm.handling_metrics(veh)
+>>> round(float(m.yaw_rate_gain), 3) > 0
+True
+
+The public API uses file units: designs as (front spring [N/mm], rear spring [N/mm], front bar
+[N·m/rad], rear bar [N·m/rad]) rows, ``speed_kmh``, ``amplitude_deg``. The model layer below
+(:mod:`rollmatch.linear`, :mod:`rollmatch.quasilinear`, :mod:`rollmatch.nonlinear`) works in SI.
 """
 
-from .analysis import FrequencyResponse, frequency_response, handling_metrics
+from .analysis import frequency_response, handling_metrics, simulate
 from .errors import InputError
-from .linear import LinearModel, linear_model, transfer_functions, understeer_gradient
 from .maneuvers import ConstantSteer, SineSweep, StepSteer
-from .metrics import METRIC_KEYS, METRIC_UNITS, Metrics
-from .nonlinear import simulate
-from .quasilinear import quasi_linear_model
+from .results import (
+    DESIGN_KEYS,
+    METRIC_KEYS,
+    METRIC_UNITS,
+    CalibrationResult,
+    ExploreResult,
+    FrequencyResponse,
+    FRFEstimate,
+    Metrics,
+    OptimizationResult,
+    SimulationResult,
+    StudyResult,
+    SweepResult,
+)
 from .suspension import roll_stiffness
 from .tires import LinearTire, MagicFormulaTire, read_tir
-from .vehicle import DESIGN_KEYS, Axle, Vehicle, dump_vehicle, load_vehicle, preset_names
+from .vehicle import Axle, Vehicle, design_bounds, dump_vehicle, load_vehicle, preset_names
 
 __version__ = "0.1.0"
 
-# heavier parts (pymoo, SALib, pyarrow, scipy.optimize) load on first use
+# heavier parts (pymoo, SALib, pyarrow, scipy.optimize, scipy.signal) load on first use;
+# no submodule has the name of a public function, so every access gives the same object
 _LAZY = {
-    "CalibrationResult": ("calibrate", "CalibrationResult"),
-    "calibrate": ("calibrate", "calibrate"),
+    "calibrate": ("calibration", "calibrate"),
     "select_compromise": ("decision", "select"),
-    "elasticities": ("explore", "elasticities"),
-    "explore": ("explore", "explore"),
-    "sobol_indices": ("explore", "sobol_indices"),
-    "Constraints": ("optimize", "Constraints"),
-    "OptimizationResult": ("optimize", "OptimizationResult"),
-    "optimize": ("optimize", "optimize"),
-    "run_study": ("report", "run_study"),
-    "SweepResult": ("sweep", "SweepResult"),
+    "elasticities": ("exploration", "elasticities"),
+    "explore": ("exploration", "explore"),
+    "sobol_indices": ("exploration", "sobol_indices"),
+    "Constraints": ("optimization", "Constraints"),
+    "optimize": ("optimization", "optimize"),
+    "run_study": ("study", "run_study"),
+    "load_study": ("study", "load_study"),
+    "write_study": ("report", "write_study"),
     "sine_sweep": ("sweep", "sine_sweep"),
+}
+# model-layer names that were exported here before (SI signatures); still reachable, with a
+# FutureWarning, from their modules
+_MOVED = {
+    "LinearModel": "linear",
+    "linear_model": "linear",
+    "transfer_functions": "linear",
+    "understeer_gradient": "linear",
+    "quasi_linear_model": "quasilinear",
 }
 
 
 def __getattr__(name):
-    if name in _LAZY:
-        import importlib
+    import importlib
 
+    if name in _LAZY:
         module, attr = _LAZY[name]
-        return getattr(importlib.import_module(f".{module}", __name__), attr)
+        value = getattr(importlib.import_module(f".{module}", __name__), attr)
+        globals()[name] = value
+        return value
+    if name in _MOVED:
+        import warnings
+
+        warnings.warn(
+            f"rollmatch.{name} moved to rollmatch.{_MOVED[name]}.{name} (SI units); the public "
+            "API uses handling_metrics / frequency_response / simulate in file units",
+            FutureWarning,
+            stacklevel=2,
+        )
+        return getattr(importlib.import_module(f".{_MOVED[name]}", __name__), name)
     raise AttributeError(f"module 'rollmatch' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 __all__ = [
@@ -49,39 +90,41 @@ __all__ = [
     "CalibrationResult",
     "ConstantSteer",
     "Constraints",
-    "OptimizationResult",
-    "SineSweep",
-    "StepSteer",
-    "SweepResult",
-    "calibrate",
-    "elasticities",
-    "explore",
-    "optimize",
-    "run_study",
-    "select_compromise",
-    "simulate",
-    "sine_sweep",
-    "sobol_indices",
     "DESIGN_KEYS",
+    "ExploreResult",
+    "FRFEstimate",
     "FrequencyResponse",
     "InputError",
-    "LinearModel",
     "LinearTire",
     "METRIC_KEYS",
     "METRIC_UNITS",
     "MagicFormulaTire",
     "Metrics",
+    "OptimizationResult",
+    "SimulationResult",
+    "SineSweep",
+    "StepSteer",
+    "StudyResult",
+    "SweepResult",
     "Vehicle",
+    "calibrate",
+    "design_bounds",
     "dump_vehicle",
+    "elasticities",
+    "explore",
     "frequency_response",
     "handling_metrics",
-    "linear_model",
+    "load_study",
     "load_vehicle",
+    "optimize",
     "preset_names",
-    "quasi_linear_model",
     "read_tir",
     "roll_stiffness",
-    "transfer_functions",
-    "understeer_gradient",
+    "run_study",
+    "select_compromise",
+    "simulate",
+    "sine_sweep",
+    "sobol_indices",
+    "write_study",
     "__version__",
 ]

@@ -6,22 +6,21 @@ These are thin: they turn file-unit options into SI, apply designs, and call the
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .errors import InputError
 from .linear import is_stable, linear_model, transfer_functions
-from .metrics import Metrics, metrics_from_tf
+from .metrics import metrics_from_tf
 from .quasilinear import quasi_linear_model
+from .results import FrequencyResponse, Metrics, concat
 from .suspension import GRAVITY, roll_stiffness
 
 __all__ = [
     "MODELS",
     "handling_metrics",
     "frequency_response",
-    "FrequencyResponse",
     "model_transfer_functions",
+    "simulate",
 ]
 
 MODELS = ("linear", "quasi-linear", "nonlinear")
@@ -30,18 +29,22 @@ DEFAULT_AMPLITUDE_DEG = 24.5
 CHUNK = 8192  # designs per vectorised chunk (fits the cache; bounded memory)
 
 
+def _check_number(name, v, lo, hi):
+    if not isinstance(v, int | float) or isinstance(v, bool) or not np.isfinite(v):
+        raise InputError(name, v, "must be a finite number")
+    if not lo <= v <= hi:
+        raise InputError(name, v, f"must be in [{lo:g}, {hi:g}]")
+
+
 def _check_options(model, speed_kmh, frequency_hz, amplitude_deg):
     if model not in MODELS:
         raise InputError("model", model, f"must be one of {', '.join(MODELS)}")
+    _check_number("speed_kmh", speed_kmh, 1.0, 400.0)
     for name, v, lo, hi in (
-        ("speed_kmh", speed_kmh, 1.0, 400.0),
         ("frequency_hz", frequency_hz, 1e-3, 20.0),
         ("amplitude_deg", amplitude_deg, 1e-6, 720.0),
     ):
-        if not isinstance(v, int | float) or isinstance(v, bool) or not np.isfinite(v):
-            raise InputError(name, v, "must be a finite number")
-        if not lo <= v <= hi:
-            raise InputError(name, v, f"must be in [{lo:g}, {hi:g}]")
+        _check_number(name, v, lo, hi)
 
 
 def _apply(vehicle, designs):
@@ -82,7 +85,13 @@ def handling_metrics(
     speed_kmh=DEFAULT_SPEED_KMH,
     frequency_hz=0.5,
     amplitude_deg=DEFAULT_AMPLITUDE_DEG,
-    **nonlinear_options,
+    *,
+    sweep=None,
+    step_s=None,
+    relaxation_length_mm=0.0,
+    backend=None,
+    chunk=None,
+    progress=None,
 ) -> Metrics:
     """The six handling metrics (paper eq. 61) of a vehicle or of a batch of designs.
 
@@ -101,21 +110,41 @@ def handling_metrics(
         Metric frequency [Hz].
     amplitude_deg : float
         Steering-wheel amplitude of the manoeuvre [deg] (quasi-linear and nonlinear).
+    sweep : SineSweep, optional
+        Nonlinear only: the swept-sine input (default the paper's Table 2 at
+        ``amplitude_deg``).
+    step_s : float, optional
+        Nonlinear only: internal RK4 step [s] (default 0.025 s).
+    relaxation_length_mm : float
+        Nonlinear only: tyre relaxation length [mm] (0: none).
+    backend : Backend, optional
+        Nonlinear only: where chunks of designs are simulated (local or Dask).
+    chunk : int, optional
+        Nonlinear only: designs per backend task [-].
+    progress : callable, optional
+        Nonlinear only: called with the fraction done (0–1).
 
     Returns
     -------
     Metrics
         Arrays of shape (N,) (or scalars without ``designs``).
     """
+    nonlinear_options = {
+        k: v for k, v in dict(sweep=sweep, step_s=step_s, backend=backend, chunk=chunk,
+                              progress=progress).items() if v is not None
+    }  # fmt: skip
+    if relaxation_length_mm:
+        nonlinear_options["relaxation_length_mm"] = relaxation_length_mm
+    if model != "nonlinear" and nonlinear_options:
+        raise InputError(", ".join(sorted(nonlinear_options)), model,
+                         "apply only with model='nonlinear'")  # fmt: skip
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
     if model == "nonlinear":
         from .sweep import sine_sweep
 
-        nonlinear_options.setdefault("coherence", False)
-        nonlinear_options.setdefault("metrics_only", True)
         return sine_sweep(
             vehicle, designs, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
-            frequency_hz=frequency_hz, **nonlinear_options,
+            frequency_hz=frequency_hz, coherence=False, metrics_only=True, **nonlinear_options,
         ).metrics  # fmt: skip
     if designs is not None:
         x = np.asarray(designs, dtype=float)
@@ -125,7 +154,7 @@ def handling_metrics(
                                  amplitude_deg)
                 for i in range(0, x.shape[0], CHUNK)
             ]  # fmt: skip
-            return _concat(parts)
+            return concat(parts)
     veh = _apply(vehicle, designs)
     tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     # a pole in the right half-plane, or a body that would roll over under its own weight at
@@ -149,72 +178,11 @@ def _instability_reason(vehicle, speed_kmh):
     if k < 0:
         v_crit = np.sqrt(wb / -k) * 3.6
         if speed_kmh >= v_crit:
-            return (f"oversteers (understeer gradient {np.rad2deg(k) * 9.80665:.2f} deg/g) and is "
+            return (f"oversteers (understeer gradient {np.rad2deg(k) * GRAVITY:.2f} deg/g) and is "
                     f"unstable above its critical speed {v_crit:.0f} km/h (requested {speed_kmh:g} "
                     "km/h); move the balance rearwards or stiffen the rear tyres")  # fmt: skip
     return (f"is dynamically unstable at {speed_kmh:g} km/h (a pole of the lateral/yaw/roll model "
             "in the right half-plane); check roll stiffness and damping")  # fmt: skip
-
-
-def _concat(parts):
-    from .metrics import METRIC_KEYS
-
-    first = parts[0]
-    return Metrics(
-        **{k: np.concatenate([getattr(p, k) for p in parts]) for k in METRIC_KEYS},
-        status=np.concatenate([p.status for p in parts]),
-        model=first.model,
-        frequency_hz=first.frequency_hz,
-        extra={k: np.concatenate([p.extra[k] for p in parts]) for k in first.extra},
-    )
-
-
-@dataclass(frozen=True)
-class FrequencyResponse:
-    """Complex frequency responses per rad of steering-wheel angle.
-
-    Attributes
-    ----------
-    frequency_hz : ndarray, shape (F,)
-        Frequencies [Hz].
-    yaw_rate, roll, sideslip, lateral_acceleration : ndarray, shape (..., F)
-        r/δ_sw [1/s], φ/δ_sw [-], β/δ_sw [-], a_y/δ_sw [m/s² per rad].
-    model : str
-        Fidelity.
-    """
-
-    frequency_hz: np.ndarray
-    yaw_rate: np.ndarray
-    roll: np.ndarray
-    sideslip: np.ndarray
-    lateral_acceleration: np.ndarray
-    model: str = "linear"
-
-    OUTPUTS = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
-
-    def to_frame(self, design: int = 0):
-        """Gain and unwrapped phase per steering-wheel degree for one design, as a DataFrame.
-
-        Columns: ``frequency_hz``, then for r, φ, β, a_y the gain (``yaw_rate_gain_1_per_s``,
-        ``roll_gain_deg_per_deg``, ``sideslip_gain_deg_per_deg``,
-        ``ay_gain_m_s2_per_deg``) and phase in degrees (``*_phase_deg``).
-        """
-        import pandas as pd
-
-        names = {
-            "yaw_rate": ("yaw_rate_gain_1_per_s", 1.0),
-            "roll": ("roll_gain_deg_per_deg", 1.0),
-            "sideslip": ("sideslip_gain_deg_per_deg", 1.0),
-            "lateral_acceleration": ("ay_gain_m_s2_per_deg", np.pi / 180),
-        }
-        cols = {"frequency_hz": self.frequency_hz}
-        for key, (col, scale) in names.items():
-            h = np.asarray(getattr(self, key))
-            h = h if h.ndim == 1 else h[design]
-            cols[col] = np.abs(h) * scale
-            stem = col.split("_gain")[0]
-            cols[f"{stem}_phase_deg"] = np.rad2deg(np.unwrap(np.angle(h)))
-        return pd.DataFrame(cols)
 
 
 def frequency_response(
@@ -235,7 +203,8 @@ def frequency_response(
     frequencies_hz : array_like, shape (F,)
         Frequencies [Hz], > 0.
     designs : array_like, shape (N, 4), optional
-        Design rows (file units); the result then has shape (N, F).
+        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]); the result then has
+        shape (N, F).
     model : {"quasi-linear", "linear"}
         Fidelity; the quasi-linear stiffnesses are those at ``frequency_hz`` and
         ``amplitude_deg``.
@@ -256,3 +225,54 @@ def frequency_response(
     tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     h = tf.evaluate(2j * np.pi * f)
     return FrequencyResponse(frequency_hz=f, model=model, **h)
+
+
+def simulate(
+    vehicle,
+    steer,
+    designs=None,
+    speed_kmh=DEFAULT_SPEED_KMH,
+    step_s=0.025,
+    relaxation_length_mm=0.0,
+    progress=None,
+):
+    """Time response of the nonlinear vehicle to a steering input, batched over designs.
+
+    Fixed-step RK4 with Magic Formula (or linear) tyres and per-wheel loads
+    (:mod:`rollmatch.nonlinear`), states at the steer's output times from Hermite
+    interpolation between steps.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        From :func:`rollmatch.load_vehicle`.
+    steer : object
+        The steering input: ``steer.time()`` gives the uniform output times [s] and
+        ``steer(t)`` the steering-wheel angle [rad], e.g. :class:`rollmatch.SineSweep`,
+        :class:`rollmatch.StepSteer`.
+    designs : array_like, shape (N, 4), optional
+        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
+    speed_kmh : float
+        Forward speed [km/h].
+    step_s : float
+        Internal RK4 step [s].
+    relaxation_length_mm : float
+        Tyre relaxation length [mm] (0: none).
+    progress : callable, optional
+        Called with the fraction done (0–1) now and then.
+
+    Returns
+    -------
+    SimulationResult
+        Time series, arrays (N, T) (or (T,) without ``designs``).
+    """
+    from .nonlinear import time_response
+
+    _check_number("speed_kmh", speed_kmh, 1.0, 400.0)
+    _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
+    if not (callable(steer) and callable(getattr(steer, "time", None))):
+        raise InputError("steer", type(steer).__name__,
+                         "must have time() [s] and be callable with t -> angle [rad]")  # fmt: skip
+    return time_response(_apply(vehicle, designs), steer, speed_kmh / 3.6, step_s=step_s,
+                         relaxation_length=relaxation_length_mm * 1e-3,
+                         progress=progress)  # fmt: skip

@@ -145,23 +145,23 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
 @click.option("--samples", type=int, default=2048, show_default=True, help="Output samples.")
 @click.option("--step-s", type=float, default=0.025, show_default=True,
               help="Internal RK4 step [s].")  # fmt: skip
-@click.option("--relaxation-length-m", type=float, default=0.0, show_default=True,
-              help="Tyre relaxation length [m] (0: none).")  # fmt: skip
+@click.option("--relaxation-length-mm", type=float, default=0.0, show_default=True,
+              help="Tyre relaxation length [mm] (0: none).")  # fmt: skip
 @click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON on stdout.")
 def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s, duration_s,
-          start_s, samples, step_s, relaxation_length_m, out, as_json):  # fmt: skip
+          start_s, samples, step_s, relaxation_length_mm, out, as_json):  # fmt: skip
     """Nonlinear swept-sine run (paper Table 2 defaults): time series, FRF with coherence,
     figures and metrics, into --out (sweep_timeseries.csv, sweep_frf.csv, sweep_time.png,
     sweep_frf.png, sweep.json)."""
     from .analysis import frequency_response, handling_metrics
-    from .io import save_figure, write_csv, write_json
+    from .io import provenance, save_figure, write_csv, write_json
     from .maneuvers import SineSweep
     from .plots import close, frf_figure, time_figure
     from .sweep import sine_sweep
 
-    if not 0 <= relaxation_length_m <= 2:
-        raise InputError("--relaxation-length-m", relaxation_length_m, "must be in [0, 2] m")
+    if not 0 <= relaxation_length_mm <= 2000:
+        raise InputError("--relaxation-length-mm", relaxation_length_mm, "must be in [0, 2000] mm")
     if not 0 < frequency_hz:
         raise InputError("--frequency-hz", frequency_hz, "must be > 0")
     sw = SineSweep(amplitude_deg=amplitude_deg, f0_hz=f0_hz, rate_hz_per_s=rate_hz_per_s,
@@ -173,7 +173,7 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     outdir = _out_dir(out)
     t0 = time.perf_counter()
     res = sine_sweep(veh, sweep=sw, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
-                     step_s=step_s, relaxation_length=relaxation_length_m)  # fmt: skip
+                     step_s=step_s, relaxation_length_mm=relaxation_length_mm)  # fmt: skip
     elapsed = time.perf_counter() - t0
     m = res.metrics.to_dict()
     others = {
@@ -199,7 +199,7 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     close(fig)
     summary = {"vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
                "metrics": m, "linear": others["linear"], "quasi-linear": others["quasi-linear"],
-               "seconds": elapsed}  # fmt: skip
+               "seconds": elapsed, **provenance()}  # fmt: skip
     write_json(outdir / "sweep.json", summary)
     if as_json:
         click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
@@ -216,8 +216,8 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
 def calibrate(vehicle, targets, out_file, as_json):
     """Fit the parameters named in --targets (with bounds) to target metrics or a measured FRF;
     write the calibrated vehicle to --out (its .tir file is copied beside it)."""
-    from .calibrate import calibrate as run_calibration
-    from .calibrate import load_targets
+    from .calibration import calibrate as run_calibration
+    from .calibration import load_targets
     from .io import write_atomic
 
     veh = _vehicle(vehicle)
@@ -312,14 +312,14 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
     """Sample the four stiffnesses (Sobol/LHS/grid), evaluate every design, stream the table to
     explore.parquet (or .csv); elasticities.csv, sobol.csv and figures in --out."""
     from .backends import get_backend
-    from .explore import (
+    from .exploration import (
         elasticities,
         exploration_figures,
         roll_stiffness_figures,
         sobol_indices,
     )
-    from .explore import explore as run_explore
-    from .io import write_csv, write_json
+    from .exploration import explore as run_explore
+    from .io import provenance, write_csv, write_json
     from .study import load_study
 
     veh = _vehicle(vehicle)
@@ -332,7 +332,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         raise InputError("--chunk", chunk, "must be >= 1")
     if sensitivity_n < 0:
         raise InputError("--sensitivity-n", sensitivity_n, "must be >= 0")
-    from .explore import sample_designs
+    from .exploration import sample_designs
 
     sample_designs(veh, 1, method, bounds, seed, 0, 1)  # validates method and bounds
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -371,7 +371,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         "vehicle": veh.name, "n_designs": res.n_designs, "method": method, "model": model,
         "seed": seed, "chunk": chunk, "backend": res.backend, "seconds": res.seconds,
         "designs_per_second": res.designs_per_second, "resumed_chunks": res.resumed_chunks,
-        "outputs": files + [p.name for p in figs], "versions": _versions(),
+        "outputs": files + [p.name for p in figs], **provenance(),
     })  # fmt: skip
     click.echo(f"{res.n_designs:,} designs in {res.seconds:.1f} s "
                f"({res.designs_per_second:,.0f}/s, {res.backend}); wrote "
@@ -405,8 +405,9 @@ def _study_options(f):
 
 def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume,
                quiet, full, command, workers=None, scheduler=None):  # fmt: skip
-    from .report import run_study
-    from .study import load_study
+    from .backends import get_backend
+    from .report import write_study
+    from .study import load_study, run_study
 
     veh = _vehicle(vehicle)
     study = load_study(study_file) if study_file else {}
@@ -418,25 +419,30 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
         raise InputError("--seed", seed, "must be >= 0")
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    prog = Progress(TextColumn("[bold]optimising"), BarColumn(),
+    prog = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
                     TextColumn("gen {task.completed}/{task.total}  HV {task.fields[hv]:.4g}"),
                     TimeRemainingColumn(), disable=quiet, transient=True,
                     auto_refresh=not quiet, refresh_per_second=4)  # fmt: skip
-    from .backends import get_backend
-
+    checkpoint = outdir / "checkpoint.pkl"
+    t0 = time.perf_counter()
     with get_backend("local", workers, scheduler) as backend, prog:
-        task = prog.add_task("opt", total=gen, hv=0.0)
+        task = prog.add_task("optimising", total=gen, hv=0.0)
 
         def progress(g, n, hv):
             if not quiet:
                 prog.update(task, completed=g, hv=hv)
 
-        info = run_study(veh, outdir, pop=pop, gen=gen, seed=seed, model=model,
-                         algorithm=algorithm, method=method, resume=resume, full=full,
-                         progress=progress, command=command, backend=backend,
-                         **study)  # fmt: skip
-    click.echo(f"wrote {', '.join(info['outputs'])} to {outdir} "
-               f"({info['timings_s']['total_s']:.1f} s)")  # fmt: skip
+        def stage(message):
+            if not quiet:
+                prog.update(task, description=message)
+
+        result = run_study(veh, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
+                           method=method, full=full, checkpoint=checkpoint, resume=resume,
+                           progress=progress, stage=stage, backend=backend, **study)  # fmt: skip
+        stage("writing figures and report")
+        outputs = write_study(result, outdir)
+    checkpoint.unlink(missing_ok=True)
+    click.echo(f"wrote {', '.join(outputs)} to {outdir} ({time.perf_counter() - t0:.1f} s)")
 
 
 @cli.command()
@@ -460,12 +466,6 @@ def run(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resu
     figures and report.html, into --out."""
     _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume, quiet,
                full=True, command="run", workers=workers, scheduler=scheduler)  # fmt: skip
-
-
-def _versions():
-    from importlib.metadata import version
-
-    return {p: version(p) for p in ("rollmatch", "numpy", "scipy", "pandas", "matplotlib")}
 
 
 _API_TO_OPTION = {

@@ -106,11 +106,11 @@ def select(F, method="minmax", weights=None) -> int:
     Parameters
     ----------
     F : array_like, shape (N, M)
-        Objective values, all minimised.
+        Objective values, all minimised [units of each objective].
     method : {"minmax", "topsis", "knee"}
         Selection rule.
     weights : array_like, shape (M,), optional
-        Relative importance of the objectives (default equal).
+        Relative importance of the objectives [-] (default equal).
     """
     if method not in METHODS:
         raise InputError("method", method, f"must be one of {', '.join(METHODS)}")

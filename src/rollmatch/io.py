@@ -10,7 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_toml", "write_atomic", "write_json", "write_csv", "save_figure", "json_ready"]
+__all__ = [
+    "read_toml", "write_atomic", "write_json", "write_csv", "save_figure", "json_ready",
+    "provenance",
+]  # fmt: skip
 
 
 def read_toml(path, option: str) -> dict:
@@ -86,3 +89,29 @@ def save_figure(fig, path) -> Path:
     buf = _io.BytesIO()
     fig.savefig(buf, format=Path(path).suffix.lstrip("."), dpi=120, bbox_inches="tight")
     return write_atomic(path, buf.getvalue())
+
+
+#: packages whose versions go into every run record
+PROVENANCE_PACKAGES = ("rollmatch", "numpy", "scipy", "pandas", "matplotlib", "pymoo", "moocore")
+
+
+def provenance() -> dict:
+    """Where a result comes from, for every ``*.json`` run record: package versions, Python,
+    platform.
+
+    Returns
+    -------
+    dict
+        ``{"versions": {package: version}, "python": ..., "platform": ...}``.
+    """
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    versions = {}
+    for p in PROVENANCE_PACKAGES:
+        try:
+            versions[p] = version(p)
+        except PackageNotFoundError:
+            versions[p] = None
+    return {"versions": versions, "python": platform.python_version(),
+            "platform": platform.platform()}  # fmt: skip

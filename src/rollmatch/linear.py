@@ -28,58 +28,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .suspension import GRAVITY, roll_damping, roll_stiffness, static_wheel_loads
+from .polynomials import polyadd, polymul, polyval
+from .suspension import GRAVITY, axle_parameters
 
 __all__ = [
     "LinearModel",
     "linear_model",
     "TransferFunctions",
     "transfer_functions",
-    "polyval",
-    "polymul",
     "is_stable",
     "understeer_gradient",
 ]
-
-
-# -- batched polynomials: coefficient arrays (..., degree+1), increasing powers -------------------
-def polymul(p, q):
-    """Product of batched polynomials (coefficients along the last axis, increasing powers)."""
-    p, q = np.asarray(p), np.asarray(q)
-    shape = np.broadcast_shapes(p.shape[:-1], q.shape[:-1])
-    out = np.zeros(shape + (p.shape[-1] + q.shape[-1] - 1,), dtype=np.result_type(p, q))
-    for i in range(p.shape[-1]):
-        out[..., i : i + q.shape[-1]] += p[..., i : i + 1] * q
-    return out
-
-
-def polyadd(p, q):
-    """Sum of batched polynomials of possibly different degree."""
-    p, q = np.asarray(p), np.asarray(q)
-    n = max(p.shape[-1], q.shape[-1])
-    p = np.concatenate([p, np.zeros(p.shape[:-1] + (n - p.shape[-1],))], axis=-1)
-    q = np.concatenate([q, np.zeros(q.shape[:-1] + (n - q.shape[-1],))], axis=-1)
-    return p + q
-
-
-def polyval(p, x):
-    """Evaluate batched polynomials ``p`` (..., d+1) at ``x`` (..., F) → (..., F) (Horner)."""
-    p = np.asarray(p)
-    x = np.asarray(x)
-    if x.ndim == 0:  # scalar argument: result has the batch shape
-        return polyval(p, x[None])[..., 0]
-    out = np.broadcast_to(p[..., -1:], np.broadcast_shapes(p.shape[:-1] + (1,), x.shape))
-    out = out.astype(np.result_type(p, x))  # a copy
-    for k in range(p.shape[-1] - 2, -1, -1):
-        out *= x
-        out += p[..., k : k + 1]
-    return out
-
-
-def polyder(p):
-    """Derivative of batched polynomials."""
-    p = np.asarray(p)
-    return p[..., 1:] * np.arange(1, p.shape[-1])
 
 
 # -- the model ----------------------------------------------------------------------------------
@@ -197,24 +156,7 @@ class LinearModel:
         return A, B
 
 
-def _axle_tire_stiffness(vehicle):
-    """(C_f, C_r, Cγ_f, Cγ_r) per tyre at the static loads [N/rad]."""
-    if vehicle.tire is None:
-        f, r = vehicle.front, vehicle.rear
-        cgf = 0.0 if f.camber_stiffness is None else f.camber_stiffness
-        cgr = 0.0 if r.camber_stiffness is None else r.camber_stiffness
-        return f.tire_cornering_stiffness, r.tire_cornering_stiffness, cgf, cgr
-    fzf, fzr = static_wheel_loads(vehicle)
-    t = vehicle.tire
-    return (
-        t.cornering_stiffness(fzf),
-        t.cornering_stiffness(fzr),
-        t.camber_stiffness(fzf, offsets=False),
-        t.camber_stiffness(fzr, offsets=False),
-    )
-
-
-def linear_model(vehicle, speed) -> LinearModel:
+def linear_model(vehicle, speed, axles=None) -> LinearModel:
     """Lump a :class:`~rollmatch.vehicle.Vehicle` into the 3-DOF model at ``speed`` [m/s].
 
     The tyres act with their cornering and camber stiffness at the static wheel loads (for a
@@ -226,13 +168,10 @@ def linear_model(vehicle, speed) -> LinearModel:
         The vehicle (parameters may be arrays over designs).
     speed : float
         Forward speed u [m/s].
+    axles : tuple of AxleParameters, optional
+        ``suspension.axle_parameters(vehicle)`` if the caller has it already.
     """
-    k = roll_stiffness(vehicle)
-    f, r = vehicle.front, vehicle.rear
-    c_phi = roll_damping(f.damper_rate, f.damper_motion_ratio, f.track) + roll_damping(
-        r.damper_rate, r.damper_motion_ratio, r.track
-    )
-    cf, cr, cgf, cgr = _axle_tire_stiffness(vehicle)
+    front, rear = axle_parameters(vehicle) if axles is None else axles
     hs = vehicle.sprung_cg_above_roll_axis
     arr = np.asarray
     return LinearModel(
@@ -244,16 +183,16 @@ def linear_model(vehicle, speed) -> LinearModel:
         yaw_inertia=arr(vehicle.yaw_inertia, float),
         roll_inertia_axis=arr(vehicle.roll_inertia + vehicle.sprung_mass * hs**2, float),
         roll_yaw_product=arr(vehicle.roll_yaw_product, float),
-        roll_stiffness=arr(k.total, float),
-        roll_damping=arr(c_phi, float),
-        cf=2 * arr(cf, float),
-        cr=2 * arr(cr, float),
-        gf=2 * arr(cgf, float),
-        gr=2 * arr(cgr, float),
-        roll_steer_f=arr(f.roll_steer, float),
-        roll_steer_r=arr(r.roll_steer, float),
-        roll_camber_f=arr(f.roll_camber, float),
-        roll_camber_r=arr(r.roll_camber, float),
+        roll_stiffness=arr(front.roll_stiffness + rear.roll_stiffness, float),
+        roll_damping=arr(front.roll_damping + rear.roll_damping, float),
+        cf=2 * arr(front.cornering_stiffness, float),
+        cr=2 * arr(rear.cornering_stiffness, float),
+        gf=2 * arr(front.camber_stiffness, float),
+        gr=2 * arr(rear.camber_stiffness, float),
+        roll_steer_f=arr(front.roll_steer, float),
+        roll_steer_r=arr(rear.roll_steer, float),
+        roll_camber_f=arr(front.roll_camber, float),
+        roll_camber_r=arr(rear.roll_camber, float),
         steering_ratio=arr(vehicle.steering_ratio, float),
         speed=arr(speed, float),
     )

@@ -116,7 +116,7 @@ class StepSteer:
     duration_s : float
         Record length [s].
     samples : int
-        Output samples.
+        Output samples [-].
     """
 
     amplitude_deg: float = 10.0
@@ -137,7 +137,21 @@ class StepSteer:
 
 @dataclass(frozen=True)
 class ConstantSteer(StepSteer):
-    """A constant steering-wheel angle from t = 0 (steady-state checks)."""
+    """A constant steering-wheel angle from t = 0 (steady-state checks).
+
+    Parameters
+    ----------
+    amplitude_deg : float
+        Steering-wheel angle [deg].
+    start_s : float
+        Start of the steer [s] (default 0).
+    ramp_s : float
+        Ramp duration [s] (default 1 ns: a step).
+    duration_s : float
+        Record length [s].
+    samples : int
+        Output samples [-].
+    """
 
     start_s: float = 0.0
     ramp_s: float = 1e-9

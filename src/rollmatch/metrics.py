@@ -26,110 +26,17 @@ on a grid and refined by bisection to machine precision (batched, no loop over d
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from .linear import polyder, polymul, polyval
+from .polynomials import pad_to, polyadd, polyder, polymul, polyval
+from .results import METRIC_KEYS, METRIC_SENSE, METRIC_UNITS, Metrics
 
-__all__ = ["METRIC_KEYS", "METRIC_UNITS", "Metrics", "metrics_from_tf", "yaw_resonance"]
-
-METRIC_KEYS = (
-    "yaw_rate_gain",
-    "roll_gain",
-    "sideslip_gain",
-    "yaw_resonance_hz",
-    "ay_delay_s",
-    "yaw_ay_delay_s",
-)
-METRIC_UNITS = {
-    "yaw_rate_gain": "1/s",
-    "roll_gain": "deg/deg",
-    "sideslip_gain": "deg/deg",
-    "yaw_resonance_hz": "Hz",
-    "ay_delay_s": "s",
-    "yaw_ay_delay_s": "s",
-}
-#: +1 minimise, −1 maximise (paper eq. 61)
-METRIC_SENSE = {k: (-1.0 if k == "yaw_resonance_hz" else 1.0) for k in METRIC_KEYS}
+__all__ = [
+    "METRIC_KEYS", "METRIC_SENSE", "METRIC_UNITS", "Metrics", "metrics_from_tf", "yaw_resonance",
+    "unwrapped_phase",
+]  # fmt: skip
 
 _TWO_PI = 2.0 * np.pi
-
-
-@dataclass(frozen=True)
-class Metrics:
-    """The six handling metrics of a batch of designs (arrays of shape (N,) or scalars).
-
-    Attributes
-    ----------
-    yaw_rate_gain, roll_gain, sideslip_gain, yaw_resonance_hz, ay_delay_s, yaw_ay_delay_s
-        See :mod:`rollmatch.metrics`.
-    status : ndarray of str
-        ``"ok"``, ``"no-peak"`` (no interior yaw-rate peak: f4 NaN) or ``"unstable"``
-        (a pole in the right half-plane: all metrics NaN).
-    model : str
-        Fidelity that produced them.
-    frequency_hz : float
-        Metric frequency [Hz].
-    extra : dict
-        Further per-design quantities (e.g. effective cornering stiffness of the quasi-linear
-        model), arrays of the same shape.
-    """
-
-    yaw_rate_gain: np.ndarray
-    roll_gain: np.ndarray
-    sideslip_gain: np.ndarray
-    yaw_resonance_hz: np.ndarray
-    ay_delay_s: np.ndarray
-    yaw_ay_delay_s: np.ndarray
-    status: np.ndarray
-    model: str = "linear"
-    frequency_hz: float = 0.5
-    extra: dict = field(default_factory=dict)
-
-    def as_array(self) -> np.ndarray:
-        """(N, 6) array of the metrics in :data:`METRIC_KEYS` order."""
-        return np.stack([np.asarray(getattr(self, k), dtype=float) for k in METRIC_KEYS], -1)
-
-    def to_frame(self):
-        """pandas DataFrame, one row per design, the six keys then ``status`` and extras."""
-        import pandas as pd
-
-        cols = {k: np.atleast_1d(getattr(self, k)) for k in METRIC_KEYS}
-        cols["status"] = np.atleast_1d(self.status)
-        for k, v in self.extra.items():
-            cols[k] = np.atleast_1d(v)
-        return pd.DataFrame(cols)
-
-    def to_dict(self, index: int | None = None) -> dict:
-        """JSON-ready dict of one design (``index``) or of a scalar result; NaN → None."""
-
-        def pick(v):
-            a = np.asarray(v)
-            if a.ndim:
-                a = a[0 if index is None else index]
-            x = a.item()
-            return None if isinstance(x, float) and not np.isfinite(x) else x
-
-        out = {k: pick(getattr(self, k)) for k in METRIC_KEYS}
-        out["status"] = pick(self.status)
-        out["model"] = self.model
-        out["frequency_hz"] = self.frequency_hz
-        for k, v in self.extra.items():
-            out[k] = pick(v)
-        return out
-
-    def __getitem__(self, i):
-        """Select designs (index, slice or mask) — returns a Metrics of the selection."""
-        pick = {k: np.asarray(getattr(self, k))[i] for k in METRIC_KEYS}
-        extra = {k: np.asarray(v)[i] for k, v in self.extra.items()}
-        return Metrics(
-            **pick,
-            status=np.asarray(self.status)[i],
-            model=self.model,
-            frequency_hz=self.frequency_hz,
-            extra=extra,
-        )
 
 
 def _even_odd(num):
@@ -152,8 +59,7 @@ def _gain_squared_polys(num, den):
         oo = polymul(o, o)
         xoo = np.concatenate([np.zeros(oo.shape[:-1] + (1,)), oo], -1)
         n = max(ee.shape[-1], xoo.shape[-1])
-        pad = lambda a: np.concatenate([a, np.zeros(a.shape[:-1] + (n - a.shape[-1],))], -1)  # noqa: E731
-        return pad(ee) + pad(xoo)
+        return pad_to(ee, n) + pad_to(xoo, n)
 
     return sq(num), sq(den)
 
@@ -186,7 +92,7 @@ def yaw_resonance(num, den, f_max=4.0, n_grid=24, f_min=0.02, iterations=40):
     # normalise each polynomial to its largest coefficient (scale-free sign tests)
     p = p / np.max(np.abs(p), axis=-1, keepdims=True)
     q = q / np.max(np.abs(q), axis=-1, keepdims=True)
-    g = polymul(polyder(p), q) - _pad_like(polymul(p, polyder(q)), polymul(polyder(p), q))
+    g = polyadd(polymul(polyder(p), q), -polymul(p, polyder(q)))
     dg = polyder(g)
     f = np.geomspace(f_min, f_max, n_grid)
     x = f**2
@@ -220,11 +126,6 @@ def yaw_resonance(num, den, f_max=4.0, n_grid=24, f_min=0.02, iterations=40):
         if np.all(done):
             break
     return np.where(found, np.sqrt(xr), np.nan)
-
-
-def _pad_like(a, b):
-    n = max(a.shape[-1], b.shape[-1])
-    return np.concatenate([a, np.zeros(a.shape[:-1] + (n - a.shape[-1],))], -1)
 
 
 def unwrapped_phase(num, den, f, n_steps=16):

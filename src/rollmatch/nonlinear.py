@@ -38,20 +38,15 @@ import numpy as np
 
 from .errors import InputError
 from .linear import linear_model
+from .results import SimulationResult
 from .suspension import (
     GRAVITY,
-    axle_load_transfer,
+    axle_parameters,
     roll_camber_angles,
-    roll_damping,
     roll_steer_angles,
-    roll_stiffness,
-    sprung_masses,
-    static_wheel_loads,
-    unsprung_heights,
-    unsprung_masses,
 )
 
-__all__ = ["NonlinearVehicle", "simulate", "SimulationResult", "steady_state"]
+__all__ = ["NonlinearVehicle", "time_response", "steady_state"]
 
 
 @dataclass(frozen=True)
@@ -59,24 +54,8 @@ class NonlinearVehicle:
     """Everything the time-domain model needs, as arrays over the design batch (SI units)."""
 
     lm: object  # LinearModel: masses, inertias, K_φ, C_φ, geometry, roll steer/camber
-    k_front: np.ndarray
-    k_rear: np.ndarray
-    c_front: np.ndarray
-    c_rear: np.ndarray
-    fz_front: np.ndarray
-    fz_rear: np.ndarray
-    track_front: np.ndarray
-    track_rear: np.ndarray
-    ms_front: np.ndarray
-    ms_rear: np.ndarray
-    hrc_front: np.ndarray
-    hrc_rear: np.ndarray
-    mu_front: np.ndarray
-    mu_rear: np.ndarray
-    hu_front: np.ndarray
-    hu_rear: np.ndarray
-    tire_front: object
-    tire_rear: object
+    front: object  # AxleParameters (suspension.axle_parameters)
+    rear: object
     relaxation_length: float
 
     @classmethod
@@ -92,36 +71,19 @@ class NonlinearVehicle:
         relaxation_length : float
             Tyre relaxation length σ [m] (0: none).
         """
-        lm = linear_model(vehicle, speed)
-        k = roll_stiffness(vehicle)
-        f, r = vehicle.front, vehicle.rear
-        fzf, fzr = static_wheel_loads(vehicle)
-        muf, mur = unsprung_masses(vehicle)
-        huf, hur = unsprung_heights(vehicle)
-        tf, tr = vehicle.axle_tires()
-        msf, msr = sprung_masses(vehicle)
-        return cls(
-            lm=lm,
-            k_front=k.front,
-            k_rear=k.rear,
-            c_front=roll_damping(f.damper_rate, f.damper_motion_ratio, f.track),
-            c_rear=roll_damping(r.damper_rate, r.damper_motion_ratio, r.track),
-            fz_front=fzf,
-            fz_rear=fzr,
-            track_front=f.track,
-            track_rear=r.track,
-            ms_front=msf,
-            ms_rear=msr,
-            hrc_front=f.roll_center_height,
-            hrc_rear=r.roll_center_height,
-            mu_front=muf,
-            mu_rear=mur,
-            hu_front=huf,
-            hu_rear=hur,
-            tire_front=tf,
-            tire_rear=tr,
-            relaxation_length=float(relaxation_length),
-        )
+        axles = axle_parameters(vehicle)
+        return cls(lm=linear_model(vehicle, speed, axles=axles), front=axles[0], rear=axles[1],
+                   relaxation_length=float(relaxation_length))  # fmt: skip
+
+    @property
+    def tire_front(self):
+        """Tyre of the front wheels."""
+        return self.front.tire
+
+    @property
+    def tire_rear(self):
+        """Tyre of the rear wheels."""
+        return self.rear.tire
 
     @cached_property
     def wheel(self):
@@ -136,27 +98,19 @@ class NonlinearVehicle:
             return np.stack([f, f, r, r])
 
         def transfer(**unit):
-            kw = dict(roll_angle=0.0, lateral_acceleration=0.0, roll_rate=0.0) | unit
-            f = axle_load_transfer(self.k_front, sprung_mass_on_axle=self.ms_front,
-                                   roll_center_height=self.hrc_front, unsprung_mass=self.mu_front,
-                                   unsprung_cg_height=self.hu_front, track=self.track_front,
-                                   axle_roll_damping=self.c_front, **kw)  # fmt: skip
-            r = axle_load_transfer(self.k_rear, sprung_mass_on_axle=self.ms_rear,
-                                   roll_center_height=self.hrc_rear, unsprung_mass=self.mu_rear,
-                                   unsprung_cg_height=self.hu_rear, track=self.track_rear,
-                                   axle_roll_damping=self.c_rear, **kw)  # fmt: skip
-            return side * per_axle(f, r)
+            return side * per_axle(self.front.load_transfer(**unit),
+                                   self.rear.load_transfer(**unit))  # fmt: skip
 
         sf, sr = roll_steer_angles(1.0, lm.roll_steer_f, lm.roll_steer_r)
         return {
             "x": per_axle(lm.a, -lm.b),
-            "y": -side * per_axle(0.5 * self.track_front, 0.5 * self.track_rear),
+            "y": -side * per_axle(0.5 * self.front.track, 0.5 * self.rear.track),
             "steer_rows": np.array([0, 0, 1, 1]),
             "roll_steer": np.stack(np.broadcast_arrays(sf * one, sr * one)),
             "camber": per_axle(
                 roll_camber_angles(1.0, lm.roll_camber_f), roll_camber_angles(1.0, lm.roll_camber_r)
             ),  # fmt: skip
-            "fz0": per_axle(self.fz_front, self.fz_rear),
+            "fz0": per_axle(self.front.static_load, self.rear.static_load),
             "dfz_phi": transfer(roll_angle=1.0),
             "dfz_p": transfer(roll_rate=1.0),
             "dfz_ay": transfer(lateral_acceleration=1.0),
@@ -236,51 +190,7 @@ class NonlinearVehicle:
         return np.stack(out), vd + u * r
 
 
-@dataclass(frozen=True)
-class SimulationResult:
-    """Time series of a batch of simulations (arrays (N, T) or (T,) for a single design).
-
-    Attributes
-    ----------
-    time : ndarray (T,)
-        [s]
-    steer : ndarray (T,)
-        Steering-wheel angle δ_sw [rad].
-    lateral_velocity, yaw_rate, roll, roll_rate, lateral_acceleration, sideslip : ndarray
-        v [m/s], r [rad/s], φ [rad], p [rad/s], a_y = v' + u r [m/s²], β = v/u [rad].
-    """
-
-    time: np.ndarray
-    steer: np.ndarray
-    lateral_velocity: np.ndarray
-    yaw_rate: np.ndarray
-    roll: np.ndarray
-    roll_rate: np.ndarray
-    lateral_acceleration: np.ndarray
-    sideslip: np.ndarray
-
-    def to_frame(self, design: int = 0):
-        """pandas DataFrame of one design's time series in engineering units."""
-        import pandas as pd
-
-        def pick(a):
-            a = np.asarray(a)
-            return a if a.ndim == 1 else a[design]
-
-        return pd.DataFrame(
-            {
-                "time_s": self.time,
-                "steer_deg": np.rad2deg(self.steer),
-                "yaw_rate_deg_s": np.rad2deg(pick(self.yaw_rate)),
-                "roll_deg": np.rad2deg(pick(self.roll)),
-                "sideslip_deg": np.rad2deg(pick(self.sideslip)),
-                "ay_m_s2": pick(self.lateral_acceleration),
-                "lateral_velocity_m_s": pick(self.lateral_velocity),
-            }
-        )
-
-
-def simulate(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
+def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
              progress=None):  # fmt: skip
     """Integrate the nonlinear model for a steering input, batched over designs.
 
@@ -342,7 +252,7 @@ def simulate(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers
         ]
         with ThreadPoolExecutor(workers) as ex:
             futs = [
-                ex.submit(simulate, pv, steer, speed, step_s, relaxation_length, 1,
+                ex.submit(time_response, pv, steer, speed, step_s, relaxation_length, 1,
                           progress if k == 0 else None)
                 for k, pv in enumerate(parts)
             ]  # fmt: skip

@@ -26,15 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linear import LinearModel, linear_model, polyval
-from .suspension import (
-    axle_load_transfer,
-    roll_stiffness,
-    sprung_masses,
-    static_wheel_loads,
-    unsprung_heights,
-    unsprung_masses,
-)
+from .linear import LinearModel, linear_model
+from .polynomials import polyval
+from .suspension import axle_parameters
 from .tires import effective_axle_cornering_stiffness
 
 __all__ = ["OperatingPoint", "quasi_linear_model", "single_frequency_response"]
@@ -135,17 +129,11 @@ def quasi_linear_model(
     op : OperatingPoint
         The converged operating point.
     """
-    lm = linear_model(vehicle, speed)
+    front, rear = axle_parameters(vehicle)
+    lm = linear_model(vehicle, speed, axles=(front, rear))
     shape = lm.shape
-    fzf, fzr = static_wheel_loads(vehicle)
-    k = roll_stiffness(vehicle)
-    muf, mur = unsprung_masses(vehicle)
-    huf, hur = unsprung_heights(vehicle)
-    wb, a = vehicle.wheelbase, vehicle.cg_to_front_axle
-    b = wb - a
-    msf, msr = sprung_masses(vehicle)
-    f, r = vehicle.front, vehicle.rear
-    tires = vehicle.axle_tires()
+    a = vehicle.cg_to_front_axle
+    b = vehicle.wheelbase - a
     s = 2j * np.pi * frequency_hz
     u = lm.speed
     amp = np.asarray(amplitude_sw, dtype=float)
@@ -157,13 +145,14 @@ def quasi_linear_model(
         model = lm.with_cornering_stiffness(cf, cr)
         V, R, P = single_frequency_response(model, frequency_hz)
         ay = s * V + u * R
-        alpha_f = np.abs(1.0 / lm.steering_ratio - (V + a * R) / u - f.roll_steer * P) * amp
-        alpha_r = np.abs(r.roll_steer * P - (V - b * R) / u) * amp
-        lt_f = axle_load_transfer(k.front, P, msf, f.roll_center_height, muf, huf, ay, f.track)
-        lt_r = axle_load_transfer(k.rear, P, msr, r.roll_center_height, mur, hur, ay, r.track)
-        dfz_f, dfz_r = np.abs(lt_f) * amp, np.abs(lt_r) * amp
-        cf_new = effective_axle_cornering_stiffness(tires[0], fzf, dfz_f, alpha_f)
-        cr_new = effective_axle_cornering_stiffness(tires[1], fzr, dfz_r, alpha_r)
+        alpha_f = np.abs(1.0 / lm.steering_ratio - (V + a * R) / u - front.roll_steer * P) * amp
+        alpha_r = np.abs(rear.roll_steer * P - (V - b * R) / u) * amp
+        # load transfer of the roll angle and a_y phasors (the roll-damper share, roll rate
+        # jω·Φ, is not taken into the operating point yet)
+        dfz_f = np.abs(front.load_transfer(P, ay)) * amp
+        dfz_r = np.abs(rear.load_transfer(P, ay)) * amp
+        cf_new = effective_axle_cornering_stiffness(front.tire, front.static_load, dfz_f, alpha_f)
+        cr_new = effective_axle_cornering_stiffness(rear.tire, rear.static_load, dfz_r, alpha_r)
         change = np.maximum(np.abs(cf_new / cf - 1), np.abs(cr_new / cr - 1))
         # a converged design is frozen: its result does not depend on the rest of the batch
         cf = np.where(converged, cf, cf + relax * (cf_new - cf))

@@ -1,40 +1,25 @@
-"""The study of the paper (§9) and its outputs: Pareto set, compromise, the reference designs,
-Table 3/4-style comparison (objective model and nonlinear re-simulation), figures and one
-self-contained HTML report.
+"""The outputs of a study: renders a :class:`~rollmatch.results.StudyResult` (computed by
+:func:`rollmatch.study.run_study`) to ``pareto.csv``, ``selected.json``, ``tables.csv``,
+``baseline.json``, ``frf.csv``, the figures and one self-contained HTML report. No computation
+here: every number comes from the result object.
 
-Every file is written atomically (:mod:`rollmatch.io`); the optimisation checkpoints every
-generation and resumes from it.
+Every file is written atomically (:mod:`rollmatch.io`).
 """
 
 from __future__ import annotations
 
 import base64
 import html
-import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .decision import METHODS, select
-from .io import save_figure, write_atomic, write_csv, write_json
-from .metrics import METRIC_KEYS
-from .vehicle import DESIGN_KEYS
+from .io import provenance, save_figure, write_atomic, write_csv, write_json
+from .results import DESIGN_KEYS, METRIC_KEYS
+from .study import percent_change
 
-__all__ = ["run_study", "PAPER", "PAIRS", "write_optimization_outputs"]
+__all__ = ["write_study", "PAIRS", "selected_summary"]
 
-#: The paper's Table 3 rows (rear spring of the original car 32 N/mm, NOTES item 2) and
-#: Table 4 (Solution 1 springs from Table 4's percentages, NOTES item 3; f2 −25 %, item 4).
-PAPER = {
-    "baseline": ([43.0, 32.0, 29400.0, 12800.0], [0.48, 0.09, 0.06, 0.61, 0.20, 0.14]),
-    "solution 1 (compromise)": (
-        [64.5, 44.0, 26487.0, 9195.0],
-        [0.43, 0.12, 0.05, 0.59, 0.18, 0.11],
-    ),
-    "solution 2 (x1.2)": ([51.6, 38.4, 35280.0, 15360.0], [0.45, 0.08, 0.08, 0.64, 0.22, 0.16]),
-    "solution 3 (x0.8)": ([34.4, 25.6, 23520.0, 10240.0], [0.49, 0.10, 0.09, 0.69, 0.21, 0.13]),
-}
-PAPER_TABLE4 = [50.0, 37.5, -10.0, -28.0, -10.4, -25.0, -17.0, -3.3, -10.0, -21.4]
 #: Pareto pairs of the paper's Fig. 20–26 (x, y)
 PAIRS = [
     ("yaw_resonance_hz", "yaw_rate_gain", 20),
@@ -64,49 +49,6 @@ def _plt():
     return plt
 
 
-@dataclass
-class StudyDesigns:
-    names: list
-    X: np.ndarray
-
-
-def _designs(vehicle, compromise):
-    base = vehicle.design()
-    return StudyDesigns(
-        names=["baseline", "compromise", "solution 2 (x1.2)", "solution 3 (x0.8)"],
-        X=np.stack([base, compromise, 1.2 * base, 0.8 * base]),
-    )
-
-
-def _pct(a, b):
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return 100.0 * (np.asarray(a) / np.asarray(b) - 1.0)
-
-
-def _tables(designs: StudyDesigns, metrics_by_model: dict):
-    """Table 3 (values) and Table 4 (percent vs baseline) rows, long format."""
-    import pandas as pd
-
-    rows = []
-    for model, M in metrics_by_model.items():
-        A = M.as_array()
-        for i, name in enumerate(designs.names):
-            rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
-                         **dict(zip(DESIGN_KEYS, designs.X[i], strict=True)),
-                         **dict(zip(METRIC_KEYS, A[i], strict=True))})  # fmt: skip
-        for i, name in enumerate(designs.names[1:], start=1):
-            rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
-                         **dict(zip(DESIGN_KEYS, _pct(designs.X[i], designs.X[0]), strict=True)),
-                         **dict(zip(METRIC_KEYS, _pct(A[i], A[0]), strict=True))})  # fmt: skip
-    for name, (x, f) in PAPER.items():
-        rows.append({"table": 3, "source": "paper", "design": name,
-                     **dict(zip(DESIGN_KEYS, x, strict=True)),
-                     **dict(zip(METRIC_KEYS, f, strict=True))})  # fmt: skip
-    rows.append({"table": 4, "source": "paper", "design": "solution 1 (compromise)",
-                 **dict(zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True))})  # fmt: skip
-    return pd.DataFrame(rows)
-
-
 def _pareto_figures(front_df, base_m, comp_m, outdir):
     plt = _plt()
     paths = []
@@ -129,14 +71,12 @@ def _pareto_figures(front_df, base_m, comp_m, outdir):
     return paths
 
 
-def _frf_overlay_figure(vehicle, designs: StudyDesigns, model, opts, outdir):
-    """Paper Fig. 27–33 analogues for the four designs (analytic FRF of the objective model)."""
-    from .analysis import frequency_response
-
+def _frf_overlay_figure(result, outdir):
+    """Paper Fig. 27–33 analogues for the compared designs (analytic FRF of the objective
+    model, from the result)."""
     plt = _plt()
-    f = np.linspace(0.02, 4.0, 400)
-    fr_model = "quasi-linear" if model == "nonlinear" else model
-    H = frequency_response(vehicle, f, designs=designs.X, model=fr_model, **opts)
+    H = result.design_frf
+    f = H.frequency_hz
     w = 2 * np.pi * f
     r, ay, phi, beta = H.yaw_rate, H.lateral_acceleration, H.roll, H.sideslip
     ph_r = np.unwrap(np.angle(r), axis=-1)
@@ -153,7 +93,7 @@ def _frf_overlay_figure(vehicle, designs: StudyDesigns, model, opts, outdir):
     ]
     fig, axes = plt.subplots(2, 4, figsize=(17, 7.5))
     for ax, (title, data) in zip(axes.flat, panels, strict=False):
-        for i, name in enumerate(designs.names):
+        for i, name in enumerate(result.design_names):
             ax.plot(f, data[i], label=name, lw=1.3 if i else 2.0)
         ax.axvline(0.5, color="0.5", ls="--", lw=0.8)
         ax.set_title(title, fontsize=9)
@@ -161,7 +101,8 @@ def _frf_overlay_figure(vehicle, designs: StudyDesigns, model, opts, outdir):
         ax.grid(True, alpha=0.3)
     axes.flat[0].legend(fontsize=8)
     axes.flat[-1].axis("off")
-    fig.suptitle(f"{vehicle.name}: FRFs of the four designs ({fr_model} model), 0.5 Hz marked")
+    fig.suptitle(f"{result.vehicle.name}: FRFs of the four designs ({H.model} model), 0.5 Hz "
+                 "marked")  # fmt: skip
     fig.tight_layout()
     p = outdir / "frf_designs.png"
     save_figure(fig, p)
@@ -220,72 +161,55 @@ figure{display:inline-block;margin:.5em;width:47%;vertical-align:top}figure.wide
 figcaption{font-size:.75em;color:#666}img{max-width:100%}code{background:#f4f4f4;padding:0 .2em}"""
 
 
-def write_optimization_outputs(vehicle, res, method, weights, outdir, extra_sections="",
-                               run_info=None):  # fmt: skip
-    """pareto.csv, selected.json and the Pareto part of the report; returns the selection."""
-    from .analysis import handling_metrics
+def selected_summary(result) -> dict:
+    """The contents of ``selected.json``: the compromise, its method, its metrics beside the
+    baseline's (evaluated as the objectives are), percent changes, the other methods' picks.
 
-    outdir = Path(outdir)
-    front = res.to_frame()
-    write_csv(outdir / "pareto.csv", front)
-    idx = select(res.objectives, method, weights)
-    alternatives = {m: int(select(res.objectives, m, weights)) for m in METHODS}
-    opts = {k: res.settings[k] for k in ("speed_kmh", "frequency_hz", "amplitude_deg")}
-    model = res.settings["model"]
-    base_m = handling_metrics(vehicle, model=model, **opts).to_dict()
-    comp = front.iloc[idx]
+    Parameters
+    ----------
+    result : StudyResult
+        From :func:`rollmatch.run_study`.
+    """
+    front = result.optimization.to_frame()
+    sel = result.selection
+    comp = front.iloc[sel["index"]]
     comp_m = {k: float(comp[k]) for k in METRIC_KEYS}
-    base_x = vehicle.design()
-    selected = {
-        "method": method,
-        "weights": weights,
-        "model": model,
+    base_m = result.baseline_metrics.to_dict()
+    base_x = result.vehicle.design()
+    return {
+        "method": sel["method"],
+        "weights": sel["weights"],
+        "model": result.optimization.settings["model"],
         "design": {k: float(comp[k]) for k in DESIGN_KEYS},
         "metrics": comp_m,
         "baseline_design": dict(zip(DESIGN_KEYS, base_x.tolist(), strict=True)),
         "baseline_metrics": {k: base_m[k] for k in METRIC_KEYS},
         "percent_change": {
-            **{k: float(_pct(comp[k], base_x[i])) for i, k in enumerate(DESIGN_KEYS)},
-            **{k: float(_pct(comp_m[k], base_m[k])) if base_m[k] else None for k in METRIC_KEYS},
+            **{k: float(percent_change(comp[k], base_x[i])) for i, k in enumerate(DESIGN_KEYS)},
+            **{
+                k: float(percent_change(comp_m[k], base_m[k])) if base_m[k] else None
+                for k in METRIC_KEYS
+            },
         },
-        "pareto_index": int(idx),
+        "pareto_index": int(sel["index"]),
         "alternatives": {
-            m: {k: float(front.iloc[i][k]) for k in DESIGN_KEYS} for m, i in alternatives.items()
-        },  # fmt: skip
+            m: {k: float(front.iloc[i][k]) for k in DESIGN_KEYS}
+            for m, i in sel["alternatives"].items()
+        },
     }
-    write_json(outdir / "selected.json", selected)
-    figs = _pareto_figures(front, base_m, comp_m, outdir)
-    figs.append(_hv_figure(res.hypervolume, outdir))
-    return selected, figs, base_m
 
 
-def _baseline_outputs(vehicle, outdir, opts, by_model, model):
+def _baseline_outputs(result, outdir):
     """frf.csv / frf.png of the baseline (linear and quasi-linear) and baseline.json."""
-    from .analysis import frequency_response, handling_metrics
     from .plots import close, frf_figure
-    from .suspension import GRAVITY, roll_gradient, roll_stiffness
 
-    f = np.linspace(0.05, 4.0, 400)
-    curves = {m: frequency_response(vehicle, f, model=m, **opts).to_frame()
-              for m in ("linear", "quasi-linear")}  # fmt: skip
+    curves = {m: h.to_frame() for m, h in result.baseline_frf.items()}
     write_csv(outdir / "frf.csv", curves["quasi-linear"])
-    fig = frf_figure(curves, opts["frequency_hz"], f"{vehicle.name}: baseline FRF per SW degree")
+    fig = frf_figure(curves, result.optimization.settings["frequency_hz"],
+                     f"{result.vehicle.name}: baseline FRF per SW degree")  # fmt: skip
     save_figure(fig, outdir / "frf.png")
     close(fig)
-    k = roll_stiffness(vehicle)
-    chain = {name: float(getattr(k, name)) for name in k._fields}
-    chain["front_share"] = float(k.front_share)
-    grad = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total)
-    metrics = {m: handling_metrics(vehicle, model=m, **opts).to_dict()
-               for m in ("linear", "quasi-linear")}  # fmt: skip
-    metrics["nonlinear"] = by_model["nonlinear"][0].to_dict() if "nonlinear" in by_model else None
-    write_json(outdir / "baseline.json", {
-        "vehicle": vehicle.name,
-        "roll_stiffness_nm_per_rad": chain,
-        "roll_gradient_deg_per_g": float(np.rad2deg(grad) * GRAVITY),
-        "metrics": metrics,
-        "paper_table3_baseline": dict(zip(METRIC_KEYS, PAPER["baseline"][1], strict=True)),
-    })  # fmt: skip
+    write_json(outdir / "baseline.json", result.baseline)
 
 
 def _html_report(vehicle, res, selected, sections, figs, title):
@@ -329,55 +253,44 @@ def _html_report(vehicle, res, selected, sections, figs, title):
     return "\n".join(parts)
 
 
-def run_study(vehicle, out, pop=100, gen=200, seed=1, model="quasi-linear", algorithm="nsga2",
-              method="minmax", weights=None, bounds=None, constraints=None, band_hz=None,
-              speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5, resume=False,
-              full=True, progress=None, command="run", backend=None):  # fmt: skip
-    """The whole study of the paper on ``vehicle`` into folder ``out``.
+def write_study(result, out) -> list[str]:
+    """Write every output of a study into folder ``out`` (atomically, file by file).
 
-    Writes ``pareto.csv``, ``selected.json``, ``report.html``, ``run.json`` and, with
-    ``full=True`` (``rollmatch run``), also ``tables.csv`` (Table 3/4 style for the objective
-    model and the nonlinear swept-sine re-simulation, with the paper's rows), the Pareto pair
-    figures (paper Fig. 20–26), ``frf_designs.png`` (Fig. 27–33) and ``hypervolume.png``.
+    ``optimize``: ``pareto.csv``, ``selected.json``, the Pareto figures (paper Fig. 20–26),
+    ``hypervolume.png``, ``report.html``, ``run.json``. ``run`` adds ``tables.csv`` (Table 3/4
+    for the objective model and the nonlinear swept-sine re-simulation, with the paper's rows),
+    ``frf_designs.png`` (Fig. 27–33), ``frf.csv``, ``frf.png`` and ``baseline.json``.
+
+    Parameters
+    ----------
+    result : StudyResult
+        From :func:`rollmatch.run_study`.
+    out : str or Path
+        Output folder (created if missing).
 
     Returns
     -------
-    dict
-        The contents of ``run.json``.
+    list of str
+        Names of the files in ``out`` after writing (``run.json`` lists them too).
     """
-    from .analysis import handling_metrics
-    from .optimize import optimize
+    import time
 
     t0 = time.perf_counter()
     outdir = Path(out)
-    timings = {}
-    res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
-                   bounds=bounds, constraints=constraints, band_hz=band_hz, speed_kmh=speed_kmh,
-                   frequency_hz=frequency_hz, amplitude_deg=amplitude_deg,
-                   checkpoint=outdir / "checkpoint.pkl", resume=resume,
-                   progress=progress, backend=backend)  # fmt: skip
-    timings["optimize_s"] = res.seconds
-    if len(res.designs) == 0:
-        from .errors import InputError
-
-        raise InputError("constraints", res.settings["constraints"], "no feasible design found")
-    selected, figs, base_m = write_optimization_outputs(vehicle, res, method, weights, outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    res, vehicle = result.optimization, result.vehicle
+    write_csv(outdir / "pareto.csv", res.to_frame())
+    selected = selected_summary(result)
+    write_json(outdir / "selected.json", selected)
+    front = res.to_frame()
+    figs = _pareto_figures(front, selected["baseline_metrics"], selected["metrics"], outdir)
+    figs.append(_hv_figure(res.hypervolume, outdir))
     sections = ""
-    opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
-    if full:
-        designs = _designs(vehicle, np.array(list(selected["design"].values())))
-        t1 = time.perf_counter()
-        by_model = {model: handling_metrics(vehicle, designs.X, model=model, **opts)}
-        if model != "nonlinear":
-            from .sweep import sine_sweep
-
-            by_model["nonlinear"] = sine_sweep(vehicle, designs.X, backend=backend, coherence=False,
-                                               metrics_only=True, **opts).metrics  # fmt: skip
-        timings["reevaluate_s"] = time.perf_counter() - t1
-        _baseline_outputs(vehicle, outdir, opts, by_model, model)
-        tables = _tables(designs, by_model)
+    if result.command == "run":
+        _baseline_outputs(result, outdir)
+        tables = result.tables
         write_csv(outdir / "tables.csv", tables)
-        figs.insert(0, _frf_overlay_figure(vehicle, designs, model, opts, outdir))
+        figs.insert(0, _frf_overlay_figure(result, outdir))
         t3 = tables[tables["table"] == 3].drop(columns="table")
         t4 = tables[tables["table"] == 4].drop(columns="table")
         sections = (
@@ -393,22 +306,20 @@ def run_study(vehicle, out, pop=100, gen=200, seed=1, model="quasi-linear", algo
     write_atomic(
         outdir / "report.html", _html_report(vehicle, res, selected, sections, figs, title)
     )
-    from .cli import _versions
-
     info = {
-        "command": command,
+        "command": result.command,
         "vehicle": {"name": vehicle.name, "source": vehicle.source},
         "settings": res.settings,
-        "method": method,
-        "weights": weights,
-        "seed": seed,
+        "method": result.selection["method"],
+        "weights": result.selection["weights"],
+        "seed": res.settings["seed"],
         "n_evaluations": res.n_evaluations,
         "hypervolume": res.hypervolume,
-        "versions": _versions(),
-        "timings_s": {**timings, "total_s": time.perf_counter() - t0},
+        **provenance(),
+        "timings_s": {**result.timings, "write_s": time.perf_counter() - t0},
     }
-    (outdir / "checkpoint.pkl").unlink(missing_ok=True)
     names = {p.name for p in outdir.iterdir() if not p.name.startswith(".")} | {"run.json"}
+    names.discard("checkpoint.pkl")
     info["outputs"] = sorted(names)
     write_json(outdir / "run.json", info)
-    return info
+    return info["outputs"]

@@ -23,62 +23,13 @@ stationary (e.g. random) inputs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy import signal
 
 from .errors import InputError
+from .results import OUTPUTS, FRFEstimate, Metrics
 
-__all__ = ["FRFEstimate", "estimate_frf", "metrics_from_frf"]
-
-OUTPUTS = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
-
-
-@dataclass(frozen=True)
-class FRFEstimate:
-    """Estimated FRFs per rad of steering-wheel angle, arrays (..., F).
-
-    Attributes
-    ----------
-    frequency_hz : ndarray (F,)
-    yaw_rate, roll, sideslip, lateral_acceleration : ndarray, complex
-    coherence : dict
-        γ² per output, arrays (..., F), in [0, 1].
-    method : str
-    """
-
-    frequency_hz: np.ndarray
-    yaw_rate: np.ndarray
-    roll: np.ndarray
-    sideslip: np.ndarray
-    lateral_acceleration: np.ndarray
-    coherence: dict
-    method: str = "etfe"
-
-    def to_frame(self, design: int = 0):
-        """Gain, unwrapped phase [deg] and coherence per output for one design."""
-        import pandas as pd
-
-        from .analysis import FrequencyResponse
-
-        def pick(a):
-            a = np.asarray(a)
-            return a if a.ndim == 1 else a[design]
-
-        fr = FrequencyResponse(
-            self.frequency_hz, *(pick(getattr(self, k)) for k in OUTPUTS), model="nonlinear"
-        )
-        df = fr.to_frame()
-        names = {
-            "yaw_rate": "yaw_rate",
-            "roll": "roll",
-            "sideslip": "sideslip",
-            "lateral_acceleration": "ay",
-        }
-        for k, stem in names.items():
-            df[f"{stem}_coherence"] = pick(self.coherence[k])
-        return pd.DataFrame(df)
+__all__ = ["estimate_frf", "metrics_from_frf"]
 
 
 def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4, f_max=None,
@@ -178,8 +129,6 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     model : str
         Recorded in the result.
     """
-    from .metrics import Metrics
-
     f = est.frequency_hz
     band = (f >= f_low - 1e-12) & (f <= min(f_high, 4.0) + 1e-12)
     fb = f[band]

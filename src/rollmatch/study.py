@@ -1,4 +1,11 @@
-"""Study file (TOML) for ``rollmatch optimize`` / ``run``: bounds, constraints, band, weights.
+"""The study of the paper (§9) as one library function, and its study file.
+
+:func:`run_study` runs it — baseline, optimisation, compromise, the paper's ±20 % reference
+designs, the nonlinear re-simulation, Table 3/4 — and returns a frozen
+:class:`~rollmatch.results.StudyResult`. ``rollmatch optimize`` and ``rollmatch run``, the
+report (:func:`rollmatch.report.write_study`), the app and the tests all call it.
+
+Study file (TOML) for ``rollmatch optimize`` / ``run``: bounds, constraints, band, weights.
 
 ```toml
 band_hz = [0.2, 1.0]                      # optional band objectives
@@ -22,19 +29,47 @@ front_roll_share = [0.5, 0.75]
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
-from .errors import InputError
-from .optimize import Constraints
+import numpy as np
 
-__all__ = ["load_study"]
+from .errors import InputError
+from .optimization import Constraints, evaluate_objectives, optimize
+from .results import DESIGN_KEYS, METRIC_KEYS, StudyResult
+
+__all__ = ["load_study", "run_study", "percent_change", "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
+
+#: The paper's Table 3 rows (rear spring of the original car 32 N/mm, NOTES item 2) and
+#: Table 4 (Solution 1 springs from Table 4's percentages, NOTES item 3; f2 −25 %, item 4).
+PAPER = {
+    "baseline": ([43.0, 32.0, 29400.0, 12800.0], [0.48, 0.09, 0.06, 0.61, 0.20, 0.14]),
+    "solution 1 (compromise)": (
+        [64.5, 44.0, 26487.0, 9195.0],
+        [0.43, 0.12, 0.05, 0.59, 0.18, 0.11],
+    ),
+    "solution 2 (x1.2)": ([51.6, 38.4, 35280.0, 15360.0], [0.45, 0.08, 0.08, 0.64, 0.22, 0.16]),
+    "solution 3 (x0.8)": ([34.4, 25.6, 23520.0, 10240.0], [0.49, 0.10, 0.09, 0.69, 0.21, 0.13]),
+}
+PAPER_TABLE4 = [50.0, 37.5, -10.0, -28.0, -10.4, -25.0, -17.0, -3.3, -10.0, -21.4]
+#: the designs that Table 3/4 compare, in order
+DESIGN_NAMES = ("baseline", "compromise", "solution 2 (x1.2)", "solution 3 (x0.8)")
+#: frequencies of the baseline FRF table and of the design FRF figure [Hz]
+BASELINE_FRF_HZ = np.linspace(0.05, 4.0, 400)
+DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
          "amplitude_deg"}  # fmt: skip
 
 
 def load_study(path) -> dict:
-    """Read a study file into keyword arguments of :func:`rollmatch.report.run_study`."""
+    """Read a study file into keyword arguments of :func:`run_study`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The study TOML file (keys in the module docstring).
+    """
     from .io import read_toml
 
     p = Path(path)
@@ -82,3 +117,187 @@ def load_study(path) -> dict:
                 raise InputError(f"{p.name}: {k}", v, "must be a number > 0")
             out[k] = float(v)
     return out
+
+
+def percent_change(a, b):
+    """100·(a/b − 1) [%], NaN/inf where b is 0 (no warning).
+
+    Parameters
+    ----------
+    a, b : array_like
+        Value and reference (same unit).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 100.0 * (np.asarray(a) / np.asarray(b) - 1.0)
+
+
+def _tables(names, X, metrics_by_model: dict):
+    """Table 3 (values) and Table 4 (percent vs baseline) rows, long format."""
+    import pandas as pd
+
+    rows = []
+    for model, M in metrics_by_model.items():
+        A = M.as_array()
+        for i, name in enumerate(names):
+            rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
+                         **dict(zip(DESIGN_KEYS, X[i], strict=True)),
+                         **dict(zip(METRIC_KEYS, A[i], strict=True))})  # fmt: skip
+        for i, name in enumerate(names[1:], start=1):
+            rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
+                         **dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
+                         **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True))})  # fmt: skip
+    for name, (x, f) in PAPER.items():
+        rows.append({"table": 3, "source": "paper", "design": name,
+                     **dict(zip(DESIGN_KEYS, x, strict=True)),
+                     **dict(zip(METRIC_KEYS, f, strict=True))})  # fmt: skip
+    rows.append({"table": 4, "source": "paper", "design": "solution 1 (compromise)",
+                 **dict(zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True))})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _baseline_summary(vehicle, opts, nonlinear_metrics):
+    """Roll-stiffness chain, roll gradient and metrics per fidelity of the baseline."""
+    from .analysis import handling_metrics
+    from .suspension import GRAVITY, roll_gradient, roll_stiffness
+
+    k = roll_stiffness(vehicle)
+    chain = {name: float(getattr(k, name)) for name in k._fields}
+    chain["front_share"] = float(k.front_share)
+    grad = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total)
+    metrics = {m: handling_metrics(vehicle, model=m, **opts).to_dict()
+               for m in ("linear", "quasi-linear")}  # fmt: skip
+    metrics["nonlinear"] = None if nonlinear_metrics is None else nonlinear_metrics.to_dict()
+    return {
+        "vehicle": vehicle.name,
+        "roll_stiffness_nm_per_rad": chain,
+        "roll_gradient_deg_per_g": float(np.rad2deg(grad) * GRAVITY),
+        "metrics": metrics,
+        "paper_table3_baseline": dict(zip(METRIC_KEYS, PAPER["baseline"][1], strict=True)),
+    }
+
+
+def run_study(
+    vehicle,
+    pop=100,
+    gen=200,
+    seed=1,
+    model="quasi-linear",
+    algorithm="nsga2",
+    method="minmax",
+    weights=None,
+    bounds=None,
+    constraints=None,
+    band_hz=None,
+    speed_kmh=100.0,
+    frequency_hz=0.5,
+    amplitude_deg=24.5,
+    full=True,
+    checkpoint=None,
+    resume=False,
+    progress=None,
+    stage=None,
+    backend=None,
+) -> StudyResult:
+    """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
+    the optimiser's checkpoint).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The baseline vehicle; its four stiffnesses are the baseline design.
+    pop : int
+        Population size [-].
+    gen : int
+        Generations [-].
+    seed : int
+        Random seed [-] (same seed, same result).
+    model : {"quasi-linear", "linear", "nonlinear"}
+        Objective model.
+    algorithm : {"nsga2", "nsga3"}
+        pymoo algorithm.
+    method : {"minmax", "topsis", "knee"}
+        Compromise selection (:mod:`rollmatch.decision`).
+    weights : sequence of float, optional
+        Objective weights of the selection (f1..f6) [-].
+    bounds : dict, optional
+        ``{design key: [low, high]}`` in file units (N/mm, N·m/rad); default 0.5×–2×.
+    constraints : Constraints, optional
+        Design constraints (:class:`rollmatch.Constraints`).
+    band_hz : tuple of float, optional
+        Band objectives (low, high) [Hz]; the baseline is evaluated the same way.
+    speed_kmh : float
+        Forward speed [km/h].
+    frequency_hz : float
+        Metric frequency [Hz].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
+    full : bool
+        True: the whole study (``rollmatch run``); False: optimisation and compromise only
+        (``rollmatch optimize``).
+    checkpoint : str or Path, optional
+        Optimiser checkpoint file (written atomically during the run).
+    resume : bool
+        Continue from ``checkpoint`` if it exists.
+    progress : callable, optional
+        ``progress(generation, n_gen, hypervolume)`` after every generation.
+    stage : callable, optional
+        ``stage(message)`` at the start of each step after the optimiser.
+    backend : Backend, optional
+        Where generations and re-simulations are evaluated (local or Dask).
+
+    Returns
+    -------
+    StudyResult
+    """
+    from .decision import METHODS, select
+
+    t0 = time.perf_counter()
+    say = stage or (lambda msg: None)
+    opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
+    res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
+                   bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
+                   resume=resume, progress=progress, backend=backend, **opts)  # fmt: skip
+    timings = {"optimize_s": res.seconds}
+    if len(res.designs) == 0:
+        raise InputError("constraints", res.settings["constraints"], "no feasible design found")
+    say("choosing the compromise")
+    idx = int(select(res.objectives, method, weights))
+    selection = {
+        "method": method,
+        "weights": weights,
+        "index": idx,
+        "alternatives": {m: int(select(res.objectives, m, weights)) for m in METHODS},
+    }
+    # the baseline evaluated exactly as the objectives (model, frequency, band)
+    _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
+                                       band_hz=res.settings["band_hz"], **opts)  # fmt: skip
+    if not full:
+        timings["total_s"] = time.perf_counter() - t0
+        return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
+                           selection=selection, baseline_metrics=base_m[0], timings=timings)  # fmt: skip
+    from .analysis import frequency_response, handling_metrics
+
+    base = vehicle.design()
+    X = np.stack([base, res.designs[idx], 1.2 * base, 0.8 * base])
+    t1 = time.perf_counter()
+    say("re-simulating the designs (nonlinear swept sine)")
+    by_model = {model: handling_metrics(vehicle, X, model=model, **opts)}
+    if model != "nonlinear":
+        from .sweep import sine_sweep
+
+        by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
+                                           metrics_only=True, **opts).metrics  # fmt: skip
+    timings["reevaluate_s"] = time.perf_counter() - t1
+    say("frequency responses and tables")
+    fr_model = "quasi-linear" if model == "nonlinear" else model
+    design_frf = frequency_response(vehicle, DESIGN_FRF_HZ, designs=X, model=fr_model, **opts)
+    baseline_frf = {m: frequency_response(vehicle, BASELINE_FRF_HZ, model=m, **opts)
+                    for m in ("linear", "quasi-linear")}  # fmt: skip
+    summary = _baseline_summary(vehicle, opts, by_model["nonlinear"][0])
+    timings["total_s"] = time.perf_counter() - t0
+    return StudyResult(
+        vehicle=vehicle, command="run", optimization=res, selection=selection,
+        baseline_metrics=base_m[0], design_names=DESIGN_NAMES, designs=X, metrics=by_model,
+        tables=_tables(DESIGN_NAMES, X, by_model), design_frf=design_frf,
+        baseline_frf=baseline_frf, baseline=summary, timings=timings,
+    )  # fmt: skip

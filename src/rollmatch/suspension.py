@@ -11,6 +11,7 @@ and lateral acceleration; body roll φ > 0 is roll out of the turn (towards the 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -37,6 +38,9 @@ __all__ = [
     "unsprung_masses",
     "unsprung_heights",
     "steady_load_transfer",
+    "AxleParameters",
+    "axle_parameters",
+    "ride_frequencies",
 ]
 
 
@@ -330,7 +334,19 @@ class RollStiffness(NamedTuple):
 
 
 def roll_stiffness(vehicle) -> RollStiffness:
-    """The whole roll-stiffness chain of ``vehicle`` (paper eq. 2–4, 9–11; tyres in series)."""
+    """The whole roll-stiffness chain of ``vehicle`` (paper eq. 2–4, 9–11; tyres in series).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (parameters may be arrays over designs).
+
+    Returns
+    -------
+    RollStiffness
+        Spring, bar, suspension, tyre and axle roll stiffness per axle and the total
+        [N·m/rad].
+    """
     out = {}
     for ax in ("front", "rear"):
         a = getattr(vehicle, ax)
@@ -377,24 +393,136 @@ def unsprung_heights(vehicle):
     return (radius if f is None else f), (radius if r is None else r)
 
 
+def ride_frequencies(vehicle):
+    """Ride frequency of a front and a rear corner [Hz] (:func:`ride_frequency` with half the
+    axle's sprung mass)."""
+    msf, msr = sprung_masses(vehicle)
+    f, r = vehicle.front, vehicle.rear
+    return (
+        ride_frequency(f.spring_rate, f.spring_motion_ratio, f.tire_vertical_stiffness, msf / 2),
+        ride_frequency(r.spring_rate, r.spring_motion_ratio, r.tire_vertical_stiffness, msr / 2),
+    )
+
+
+@dataclass(frozen=True)
+class AxleParameters:
+    """What the vehicle models need of one axle, assembled once (SI, arrays over designs).
+
+    Attributes
+    ----------
+    track : ndarray
+        Track width t [m].
+    roll_stiffness : ndarray
+        Axle roll stiffness incl. tyres K_axle [N·m/rad].
+    roll_damping : ndarray
+        Axle roll damping C_axle [N·m·s/rad].
+    static_load : ndarray
+        Static vertical load of one wheel [N].
+    sprung_mass : ndarray
+        Sprung mass carried by the axle [kg].
+    unsprung_mass : ndarray
+        Unsprung mass of the axle [kg].
+    unsprung_cg_height : ndarray
+        Height of the unsprung mass centre [m].
+    roll_center_height : ndarray
+        Roll-centre height [m].
+    roll_steer : ndarray
+        Axle steer per body roll ε [rad/rad] (+ adds understeer).
+    roll_camber : ndarray
+        Camber change per body roll κ [rad/rad].
+    tire : object
+        The tyre of the axle's wheels (Magic Formula or linear).
+    cornering_stiffness : ndarray
+        Cornering stiffness of one tyre at its static load [N/rad].
+    camber_stiffness : ndarray
+        Camber stiffness of one tyre at its static load [N/rad] (symmetric part).
+    """
+
+    track: np.ndarray
+    roll_stiffness: np.ndarray
+    roll_damping: np.ndarray
+    static_load: np.ndarray
+    sprung_mass: np.ndarray
+    unsprung_mass: np.ndarray
+    unsprung_cg_height: np.ndarray
+    roll_center_height: np.ndarray
+    roll_steer: np.ndarray
+    roll_camber: np.ndarray
+    tire: object
+    cornering_stiffness: np.ndarray
+    camber_stiffness: np.ndarray
+
+    def load_transfer(self, roll_angle=0.0, lateral_acceleration=0.0, roll_rate=0.0):
+        """Per-wheel load transfer of this axle [N] (:func:`axle_load_transfer`).
+
+        Parameters
+        ----------
+        roll_angle : array_like
+            Body roll angle φ [rad].
+        lateral_acceleration : array_like
+            Lateral acceleration a_y [m/s²].
+        roll_rate : array_like
+            Body roll rate p [rad/s]; its damper moment transfers load too.
+        """
+        return axle_load_transfer(
+            self.roll_stiffness, roll_angle, self.sprung_mass, self.roll_center_height,
+            self.unsprung_mass, self.unsprung_cg_height, lateral_acceleration, self.track,
+            axle_roll_damping=self.roll_damping, roll_rate=roll_rate,
+        )  # fmt: skip
+
+
+def axle_parameters(vehicle) -> tuple[AxleParameters, AxleParameters]:
+    """The (front, rear) :class:`AxleParameters` of ``vehicle`` — the one place where the
+    linear, quasi-linear and nonlinear models and the constraints get their axle data.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (parameters may be arrays over designs).
+    """
+    k = roll_stiffness(vehicle)
+    loads = static_wheel_loads(vehicle)
+    ms = sprung_masses(vehicle)
+    mu = unsprung_masses(vehicle)
+    hu = unsprung_heights(vehicle)
+    tires = vehicle.axle_tires()
+    out = []
+    for i, (axle, k_axle) in enumerate(((vehicle.front, k.front), (vehicle.rear, k.rear))):
+        tire = tires[i]
+        out.append(AxleParameters(
+            track=axle.track,
+            roll_stiffness=k_axle,
+            roll_damping=roll_damping(axle.damper_rate, axle.damper_motion_ratio, axle.track),
+            static_load=loads[i],
+            sprung_mass=ms[i],
+            unsprung_mass=mu[i],
+            unsprung_cg_height=hu[i],
+            roll_center_height=axle.roll_center_height,
+            roll_steer=axle.roll_steer,
+            roll_camber=axle.roll_camber,
+            tire=tire,
+            cornering_stiffness=tire.cornering_stiffness(loads[i]),
+            camber_stiffness=tire.camber_stiffness(loads[i], offsets=False),
+        ))  # fmt: skip
+    return out[0], out[1]
+
+
 def steady_load_transfer(vehicle, lateral_acceleration):
     """Steady-state per-wheel load transfer (front, rear) [N] at a lateral acceleration [m/s²].
 
     Body roll from the roll gradient, then :func:`axle_load_transfer` per axle (paper eq. 16–17).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    lateral_acceleration : array_like
+        Steady lateral acceleration a_y [m/s²].
     """
-    k = roll_stiffness(vehicle)
-    phi = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total) * (
+    front, rear = axle_parameters(vehicle)
+    k_total = front.roll_stiffness + rear.roll_stiffness
+    phi = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k_total) * (
         np.asarray(lateral_acceleration)
     )
-    msf, msr = sprung_masses(vehicle)
-    muf, mur = unsprung_masses(vehicle)
-    huf, hur = unsprung_heights(vehicle)
-    dfz_f = axle_load_transfer(
-        k.front, phi, msf, vehicle.front.roll_center_height, muf, huf,
-        lateral_acceleration, vehicle.front.track,
-    )  # fmt: skip
-    dfz_r = axle_load_transfer(
-        k.rear, phi, msr, vehicle.rear.roll_center_height, mur, hur,
-        lateral_acceleration, vehicle.rear.track,
-    )  # fmt: skip
-    return dfz_f, dfz_r
+    return (front.load_transfer(phi, lateral_acceleration),
+            rear.load_transfer(phi, lateral_acceleration))  # fmt: skip

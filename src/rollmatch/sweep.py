@@ -3,43 +3,19 @@ estimate the FRFs from the simulated signals and compute the six metrics from th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .errors import InputError
 from .maneuvers import SineSweep
-from .metrics import Metrics
-from .nonlinear import SimulationResult, simulate
-from .spectral import FRFEstimate, estimate_frf, metrics_from_frf
+from .nonlinear import time_response
+from .results import SweepResult, concat
+from .spectral import estimate_frf, metrics_from_frf
 
-__all__ = ["SweepResult", "sine_sweep", "DEFAULT_TAIL_S", "DEFAULT_STEP_S"]
+__all__ = ["sine_sweep", "DEFAULT_TAIL_S", "DEFAULT_STEP_S"]
 
 DEFAULT_TAIL_S = 4.0  # ring-down after the 20 s record, for the FRF estimate [s]
 DEFAULT_STEP_S = 0.025  # internal RK4 step [s] (docs/nonlinear.md)
 CHUNK = 4096  # designs per simulation chunk (bounded memory)
-
-
-@dataclass(frozen=True)
-class SweepResult:
-    """Outcome of :func:`sine_sweep`.
-
-    Attributes
-    ----------
-    simulation : SimulationResult
-        Time series over the record (the ring-down tail cut off).
-    frf : FRFEstimate
-        Estimated FRFs with coherence (from the record plus tail).
-    metrics : Metrics
-        The six metrics from the estimated FRFs.
-    sweep : SineSweep
-        The input used.
-    """
-
-    simulation: SimulationResult
-    frf: FRFEstimate
-    metrics: Metrics
-    sweep: SineSweep
 
 
 def sine_sweep(
@@ -51,7 +27,7 @@ def sine_sweep(
     sweep: SineSweep | None = None,
     step_s=DEFAULT_STEP_S,
     tail_s=DEFAULT_TAIL_S,
-    relaxation_length=0.0,
+    relaxation_length_mm=0.0,
     progress=None,
     backend=None,
     chunk=None,
@@ -78,15 +54,15 @@ def sine_sweep(
         Internal RK4 step [s].
     tail_s : float
         Ring-down simulated after the record for the FRF estimate [s].
-    relaxation_length : float
-        Tyre relaxation length [m].
+    relaxation_length_mm : float
+        Tyre relaxation length [mm] (0: none).
     progress : callable, optional
         Called with the fraction done.
     backend : Backend, optional
         Where chunks of designs are simulated (e.g. :class:`rollmatch.backends.DaskBackend`);
         the results do not depend on it.
     chunk : int, optional
-        Designs per task with a backend (default: N split over twice the workers).
+        Designs per task with a backend [-] (default: N split over twice the workers).
     coherence : bool
         Estimate the coherence too (False saves time when only the metrics are wanted).
     metrics_only : bool
@@ -107,19 +83,19 @@ def sine_sweep(
         X = np.asarray(designs, dtype=float).reshape(-1, 4)
         size = chunk or max(1, int(np.ceil(n_designs / (2 * getattr(backend, "n_workers", 2)))))
         args = [(vehicle, X[i : i + size], amplitude_deg, speed_kmh, frequency_hz, sweep, step_s,
-                 tail_s, relaxation_length, None, None, None, coherence, metrics_only)
+                 tail_s, relaxation_length_mm, None, None, None, coherence, metrics_only)
                 for i in range(0, n_designs, size)]  # fmt: skip
-        return _concat(backend.map(_sweep_chunk, args))
+        return concat(backend.map(_sweep_chunk, args))
     if n_designs is not None and n_designs > CHUNK:
         parts = [
             sine_sweep(vehicle, np.asarray(designs)[i : i + CHUNK], amplitude_deg, speed_kmh,
-                       frequency_hz, sweep, step_s, tail_s, relaxation_length,
+                       frequency_hz, sweep, step_s, tail_s, relaxation_length_mm,
                        coherence=coherence, metrics_only=metrics_only)
             for i in range(0, n_designs, CHUNK)
         ]  # fmt: skip
-        return _concat(parts)
-    sim = simulate(veh, sw, speed_kmh / 3.6, step_s=step_s,
-                   relaxation_length=relaxation_length, progress=progress)  # fmt: skip
+        return concat(parts)
+    sim = time_response(veh, sw, speed_kmh / 3.6, step_s=step_s,
+                        relaxation_length=relaxation_length_mm * 1e-3, progress=progress)  # fmt: skip
     outputs = {
         "yaw_rate": sim.yaw_rate,
         "roll": sim.roll,
@@ -132,46 +108,9 @@ def sine_sweep(
     met = metrics_from_frf(est, frequency_hz, f_low=base.f0_hz, f_high=base.f_end_hz)
     if metrics_only:
         return SweepResult(simulation=None, frf=None, metrics=met, sweep=base)
-    n = base.samples
-    rec = SimulationResult(
-        time=sim.time[:n],
-        steer=sim.steer[:n],
-        **{k: getattr(sim, k)[..., :n] for k in ("lateral_velocity", "yaw_rate", "roll",
-                                                  "roll_rate", "lateral_acceleration", "sideslip")},
-    )  # fmt: skip
-    return SweepResult(simulation=rec, frf=est, metrics=met, sweep=base)
+    return SweepResult(simulation=sim.head(base.samples), frf=est, metrics=met, sweep=base)
 
 
 def _sweep_chunk(args):
     """Worker function (picklable): the sweep of one chunk of designs."""
     return sine_sweep(*args)
-
-
-def _concat(parts):
-    from .metrics import METRIC_KEYS
-
-    m0 = parts[0].metrics
-    met = Metrics(
-        **{k: np.concatenate([getattr(p.metrics, k) for p in parts]) for k in METRIC_KEYS},
-        status=np.concatenate([p.metrics.status for p in parts]),
-        model=m0.model,
-        frequency_hz=m0.frequency_hz,
-    )
-    if parts[0].simulation is None:
-        return SweepResult(simulation=None, frf=None, metrics=met, sweep=parts[0].sweep)
-    sims = [p.simulation for p in parts]
-    sim = SimulationResult(
-        time=sims[0].time, steer=sims[0].steer,
-        **{k: np.concatenate([getattr(s, k) for s in sims]) for k in (
-            "lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration",
-            "sideslip")},
-    )  # fmt: skip
-    f0 = parts[0].frf
-    frf = FRFEstimate(
-        frequency_hz=f0.frequency_hz,
-        coherence={k: np.concatenate([p.frf.coherence[k] for p in parts]) for k in f0.coherence},
-        method=f0.method,
-        **{k: np.concatenate([getattr(p.frf, k) for p in parts])
-           for k in ("yaw_rate", "roll", "sideslip", "lateral_acceleration")},
-    )  # fmt: skip
-    return SweepResult(simulation=sim, frf=frf, metrics=met, sweep=parts[0].sweep)

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .results import DESIGN_KEYS
 from .suspension import GRAVITY, total_roll_stiffness
 from .tires import MagicFormulaTire, read_tir
 
@@ -32,6 +33,7 @@ __all__ = [
     "dump_vehicle",
     "preset_names",
     "DESIGN_KEYS",
+    "design_bounds",
     "GRAVITY",
 ]
 
@@ -74,13 +76,6 @@ _AXLE_OPTIONAL = {
 }
 _TIRE_ONLY_LINEAR = ("tire_cornering_stiffness_n_per_rad", "camber_stiffness_n_per_rad")
 
-#: Column names of a design row, in order: (front spring, rear spring, front bar, rear bar).
-DESIGN_KEYS = (
-    "front_spring_n_per_mm",
-    "rear_spring_n_per_mm",
-    "front_bar_nm_per_rad",
-    "rear_bar_nm_per_rad",
-)
 _DESIGN_TARGETS = (
     ("front", "spring_rate_n_per_mm"),
     ("rear", "spring_rate_n_per_mm"),
@@ -197,6 +192,8 @@ class Vehicle:
     tire : MagicFormulaTire or None
         The Magic Formula tyre of all four wheels, or None for linear tyres whose stiffnesses
         are given per axle.
+    source : str
+        Where the vehicle was read from (file or preset name), for messages.
     """
 
     name: str
@@ -399,6 +396,44 @@ def validate_vehicle(veh: Vehicle) -> None:
             f"must exceed m_s*g*h_s = {lim:.1f} N*m/rad (the body would roll over under its "
             "own weight); stiffen springs or bars",
         )
+
+
+def design_bounds(vehicle: Vehicle, bounds: dict | None = None):
+    """Lower and upper bounds of the four design variables, file units.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Its own design is the baseline; the default bounds are 0.5×–2× of it.
+    bounds : dict, optional
+        ``{design key: [low, high]}`` in file units (N/mm, N·m/rad) overriding the default for
+        those variables.
+
+    Returns
+    -------
+    lo, hi : ndarray (4,)
+        Bounds in :data:`DESIGN_KEYS` order.
+    """
+    base = vehicle.design()
+    lo, hi = 0.5 * base, 2.0 * base
+    if bounds is not None:
+        for k, v in bounds.items():
+            if k not in DESIGN_KEYS:
+                raise InputError(
+                    f"bounds.{k}", v, f"unknown variable (allowed: {', '.join(DESIGN_KEYS)})"
+                )
+            ok = (
+                isinstance(v, list | tuple)
+                and len(v) == 2
+                and all(isinstance(x, int | float) and np.isfinite(x) for x in v)
+            )
+            if not ok or not 0 < v[0] < v[1]:
+                raise InputError(f"bounds.{k}", v, "must be [low, high] with 0 < low < high")
+            i = DESIGN_KEYS.index(k)
+            lo[i], hi[i] = v
+    if np.any(lo <= 0):
+        raise InputError("bounds", lo.tolist(), "lower bounds must be > 0")
+    return lo, hi
 
 
 # -- file I/O -----------------------------------------------------------------------------------

@@ -23,15 +23,15 @@ delays are averaged over 9 frequencies evenly spaced on the band instead of take
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from pymoo.core.problem import Problem
 
 from .errors import InputError
-from .metrics import METRIC_KEYS, Metrics
-from .vehicle import DESIGN_KEYS
+from .results import METRIC_KEYS, Metrics, OptimizationResult
+from .vehicle import design_bounds
 
 __all__ = [
     "Constraints",
@@ -110,20 +110,12 @@ class Constraints:
 def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
     """G (N, n_constr), feasible where all <= 0."""
     from .linear import linear_model, understeer_gradient
-    from .suspension import GRAVITY, ride_frequency, roll_gradient, roll_stiffness
+    from .suspension import GRAVITY, ride_frequencies, roll_gradient, roll_stiffness
 
     n = np.shape(stable)[0]
     cols = [np.where(stable, -1.0, 1.0)]
     c = constraints
-    if any(getattr(c, k) is not None for k in ("ride_frequency_front_hz", "ride_frequency_rear_hz",
-                                               "ride_frequency_ratio")):  # fmt: skip
-        wb, a = vehicle.wheelbase, vehicle.cg_to_front_axle
-        ms = vehicle.sprung_mass
-        f, r = vehicle.front, vehicle.rear
-        ff = ride_frequency(f.spring_rate, f.spring_motion_ratio, f.tire_vertical_stiffness,
-                            ms * (wb - a) / wb / 2)  # fmt: skip
-        fr = ride_frequency(r.spring_rate, r.spring_motion_ratio, r.tire_vertical_stiffness,
-                            ms * a / wb / 2)  # fmt: skip
+    ff, fr = ride_frequencies(vehicle)
     k = roll_stiffness(vehicle)
 
     def band(x, lohi):
@@ -195,69 +187,6 @@ def evaluate_objectives(
     A = np.where(np.isfinite(A), A, UNSTABLE_PENALTY)
     G = _constraint_values(vehicle.with_designs(X), constraints or Constraints(), stable, speed_kmh)
     return A, G, m
-
-
-@dataclass
-class OptimizationResult:
-    """Outcome of :func:`optimize`.
-
-    Attributes
-    ----------
-    designs : ndarray (P, 4)
-        Pareto-optimal feasible designs (file units), non-dominated among themselves.
-    objectives : ndarray (P, 6)
-        Their objective vectors (f4 negated).
-    metrics : Metrics
-        Their six metrics.
-    hypervolume : list of float
-        Normalised hypervolume of the feasible non-dominated set after each generation.
-    settings : dict
-        Algorithm, population, generations, seed, model, bounds, constraints, band.
-    seconds : float
-        Wall time of the optimisation.
-    n_evaluations : int
-    """
-
-    designs: np.ndarray
-    objectives: np.ndarray
-    metrics: Metrics
-    hypervolume: list
-    settings: dict
-    seconds: float
-    n_evaluations: int
-    history: list = field(default_factory=list)
-
-    def to_frame(self):
-        """The Pareto set as the contract's ``pareto.csv`` table."""
-        import pandas as pd
-
-        df = pd.DataFrame(self.designs, columns=list(DESIGN_KEYS))
-        for i, k in enumerate(METRIC_KEYS):
-            df[k] = np.asarray(self.metrics.as_array())[:, i]
-        return df
-
-
-def _default_bounds(vehicle, bounds):
-    base = vehicle.design()
-    lo, hi = 0.5 * base, 2.0 * base
-    if bounds is not None:
-        for k, v in bounds.items():
-            if k not in DESIGN_KEYS:
-                raise InputError(
-                    f"bounds.{k}", v, f"unknown variable (allowed: {', '.join(DESIGN_KEYS)})"
-                )
-            ok = (
-                isinstance(v, list | tuple)
-                and len(v) == 2
-                and all(isinstance(x, int | float) and np.isfinite(x) for x in v)
-            )
-            if not ok or not 0 < v[0] < v[1]:
-                raise InputError(f"bounds.{k}", v, "must be [low, high] with 0 < low < high")
-            i = DESIGN_KEYS.index(k)
-            lo[i], hi[i] = v
-    if np.any(lo <= 0):
-        raise InputError("bounds", lo.tolist(), "lower bounds must be > 0")
-    return lo, hi
 
 
 class StiffnessProblem(Problem):
@@ -390,9 +319,9 @@ def optimize(
     vehicle : Vehicle
         The vehicle; its own four values are the baseline.
     pop, gen : int
-        Population size and number of generations.
+        Population size and number of generations [-].
     seed : int
-        Random seed (same seed → same result).
+        Random seed [-] (same seed → same result).
     model : {"quasi-linear", "linear", "nonlinear"}
         Objective model.
     algorithm : {"nsga2", "nsga3"}
@@ -429,7 +358,7 @@ def optimize(
             raise InputError("band_hz", band_hz, "must be (low, high) with 0 < low < high <= 4")
         band_hz = (float(band_hz[0]), float(band_hz[1]))
     constraints = constraints or Constraints()
-    lo, hi = _default_bounds(vehicle, bounds)
+    lo, hi = design_bounds(vehicle, bounds)
     opts = dict(model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
                 amplitude_deg=amplitude_deg, band_hz=band_hz)  # fmt: skip
     settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed,

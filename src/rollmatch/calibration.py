@@ -11,7 +11,6 @@ cov ∝ (JᵀJ)⁻¹.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,81 +18,9 @@ from scipy.optimize import least_squares
 
 from .analysis import frequency_response, handling_metrics
 from .errors import InputError
-from .metrics import METRIC_KEYS
+from .results import METRIC_KEYS, CalibrationResult
 
 __all__ = ["CalibrationResult", "calibrate", "load_targets"]
-
-
-@dataclass(frozen=True)
-class CalibrationResult:
-    """Outcome of :func:`calibrate`.
-
-    Attributes
-    ----------
-    vehicle : Vehicle
-        The calibrated vehicle.
-    parameters : dict
-        Fitted values, file units, ``{name: value}``.
-    initial : dict
-        Starting values.
-    bounds : dict
-        ``{name: (lower, upper)}``.
-    targets : dict
-        Target metrics.
-    achieved : dict
-        Metrics of the calibrated vehicle.
-    residuals : dict
-        Relative error per target metric (achieved − target)/|target| [-].
-    correlation : ndarray
-        Parameter correlation matrix (NaN where the Jacobian is rank deficient).
-    at_bound : dict
-        ``{name: "lower" | "upper" | ""}`` — parameters that ended on a bound.
-    cost : float
-        ½·Σ residual².
-    success : bool
-    message : str
-    """
-
-    vehicle: object
-    parameters: dict
-    initial: dict
-    bounds: dict
-    targets: dict
-    achieved: dict
-    residuals: dict
-    correlation: np.ndarray
-    at_bound: dict
-    cost: float
-    success: bool
-    message: str
-
-    def to_frame(self):
-        """Parameters table: name, initial, fitted, lower, upper, at_bound."""
-        import pandas as pd
-
-        return pd.DataFrame(
-            {
-                "parameter": list(self.parameters),
-                "initial": [self.initial[k] for k in self.parameters],
-                "fitted": list(self.parameters.values()),
-                "lower": [self.bounds[k][0] for k in self.parameters],
-                "upper": [self.bounds[k][1] for k in self.parameters],
-                "at_bound": [self.at_bound[k] for k in self.parameters],
-            }
-        )
-
-    def residual_frame(self):
-        """Target table: metric, target, achieved, relative error."""
-        import pandas as pd
-
-        return pd.DataFrame(
-            {
-                "metric": list(self.targets),
-                "target": list(self.targets.values()),
-                "achieved": [self.achieved[k] for k in self.targets],
-                "relative_error": [self.residuals[k] for k in self.targets],
-            }
-        )
 
 
 def _metric_residuals(vehicle, targets, weights, opts):
@@ -154,7 +81,7 @@ def calibrate(
     speed_kmh, frequency_hz, amplitude_deg : float
         Manoeuvre [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
     max_nfev : int
-        Limit of function evaluations.
+        Limit of function evaluations [-].
     """
     targets = dict(targets or {})
     weights = dict(weights or {})

@@ -17,15 +17,14 @@ import json
 import shutil
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .backends import LocalBackend, chunk_slices
 from .errors import InputError
-from .metrics import METRIC_KEYS
-from .vehicle import DESIGN_KEYS
+from .results import DESIGN_KEYS, METRIC_KEYS, ExploreResult
+from .vehicle import design_bounds
 
 __all__ = [
     "sample_designs",
@@ -43,10 +42,6 @@ LHS_MAX = 2_000_000
 _BLOCK = 4096  # rows per independently seeded block of the "random" method
 
 
-def _bounds(vehicle, bounds):
-    from .optimize import _default_bounds
-
-    return _default_bounds(vehicle, bounds)
 
 
 def sample_designs(vehicle, n, method="sobol", bounds=None, seed=0, start=0, stop=None):
@@ -71,7 +66,7 @@ def sample_designs(vehicle, n, method="sobol", bounds=None, seed=0, start=0, sto
 
     if method not in METHODS:
         raise InputError("--method", method, f"must be one of {', '.join(METHODS)}")
-    lo, hi = _bounds(vehicle, bounds)
+    lo, hi = design_bounds(vehicle, bounds)
     stop = total_size(n, method) if stop is None else stop
     m = stop - start
     if method == "sobol":
@@ -122,27 +117,6 @@ def _evaluate_chunk(args):
     return sl.start, X, m.as_array(), status
 
 
-@dataclass(frozen=True)
-class ExploreResult:
-    """Outcome of :func:`explore`: where the table is and what it took."""
-
-    path: Path
-    n_designs: int
-    seconds: float
-    designs_per_second: float
-    chunks: int
-    resumed_chunks: int
-    backend: str
-
-    def to_frame(self):
-        """Load the whole table (pandas; for large files prefer reading columns)."""
-        import pandas as pd
-
-        if self.path.suffix == ".parquet":
-            return pd.read_parquet(self.path)
-        return pd.read_csv(self.path)
-
-
 def _table(X, A, status):
     import pyarrow as pa
 
@@ -179,7 +153,7 @@ def explore(
     vehicle : Vehicle
         The vehicle.
     n : int
-        Number of designs.
+        Number of designs [-].
     method : {"sobol", "lhs", "grid", "random"}
         Sampling method.
     model : {"quasi-linear", "linear", "nonlinear"}
@@ -189,15 +163,15 @@ def explore(
     bounds : dict, optional
         ``{design key: [low, high]}`` (file units).
     seed : int
-        Sampling seed.
+        Sampling seed [-].
     chunk : int
-        Designs per chunk (a task for the dask backend).
+        Designs per chunk [-] (a task for the dask backend).
     backend : Backend, optional
         Where chunks run (default local).
     resume : bool
         Keep the part files of an interrupted run with the same settings.
     speed_kmh, frequency_hz, amplitude_deg : float
-        Manoeuvre.
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
     progress : callable, optional
         ``progress(designs_done, n_total)``.
     """
@@ -215,7 +189,7 @@ def explore(
         raise InputError("--method", method, f"must be one of {', '.join(METHODS)}")
     if method == "lhs" and n > LHS_MAX:
         raise InputError("--n", n, f"lhs is generated at once: at most {LHS_MAX}; use sobol")
-    _bounds(vehicle, bounds)  # validate before any work
+    design_bounds(vehicle, bounds)  # validate before any work
     total = total_size(n, method)
     slices = chunk_slices(total, chunk)
     backend = backend or LocalBackend()
@@ -292,9 +266,25 @@ def _log_metrics(vehicle, X, model, opts):
         return np.log(np.abs(A))
 
 
-def elasticities(vehicle, model="quasi-linear", h=1e-3, **opts):
+def elasticities(vehicle, model="quasi-linear", h=1e-3, speed_kmh=100.0, frequency_hz=0.5,
+                 amplitude_deg=24.5):  # fmt: skip
     """Local elasticities d ln f / d ln k of every metric to every design variable at the
     vehicle's own design, by a 4th-order central difference in log space (one batched call).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle; its own design is where the derivatives are taken.
+    model : {"quasi-linear", "linear", "nonlinear"}
+        Fidelity.
+    h : float
+        Step in ln k [-].
+    speed_kmh : float
+        Forward speed [km/h].
+    frequency_hz : float
+        Metric frequency [Hz].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
 
     Returns
     -------
@@ -306,17 +296,39 @@ def elasticities(vehicle, model="quasi-linear", h=1e-3, **opts):
     x0 = vehicle.design()
     steps = np.array([-2, -1, 1, 2]) * h
     X = [x0 * np.exp(s * np.eye(4)[j]) for j in range(4) for s in steps]
+    opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     L = _log_metrics(vehicle, np.array(X), model, opts).reshape(4, 4, 6)
     e = (L[:, 0] - 8 * L[:, 1] + 8 * L[:, 2] - L[:, 3]) / (12 * h)  # (variable, metric)
     return pd.DataFrame(e.T, index=list(METRIC_KEYS), columns=list(DESIGN_KEYS))
 
 
 def sobol_indices(vehicle, n=512, model="quasi-linear", bounds=None, seed=0, backend=None,
-                  **opts):  # fmt: skip
+                  speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5):  # fmt: skip
     """First-order and total Sobol indices of every metric (SALib, Saltelli sampling).
 
     A design without a yaw-rate peak enters f4 as 0 Hz (the optimiser's rule); unstable designs
     are left out of nothing: they are evaluated, and their NaN metrics set to the sample mean.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    n : int
+        Saltelli base sample [-] (n·(2·4 + 2) evaluations).
+    model : {"quasi-linear", "linear", "nonlinear"}
+        Fidelity.
+    bounds : dict, optional
+        ``{design key: [low, high]}`` in file units (N/mm, N·m/rad); default 0.5×–2×.
+    seed : int
+        Sampling seed [-].
+    backend : Backend, optional
+        Where chunks are evaluated (default this process).
+    speed_kmh : float
+        Forward speed [km/h].
+    frequency_hz : float
+        Metric frequency [Hz].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
 
     Returns
     -------
@@ -327,13 +339,14 @@ def sobol_indices(vehicle, n=512, model="quasi-linear", bounds=None, seed=0, bac
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import sobol as sobol_sample
 
-    lo, hi = _bounds(vehicle, bounds)
+    lo, hi = design_bounds(vehicle, bounds)
     problem = {"num_vars": 4, "names": list(DESIGN_KEYS), "bounds": list(zip(lo, hi, strict=True))}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         X = sobol_sample.sample(problem, n, calc_second_order=False, seed=seed)
     backend = backend or LocalBackend()
     slices = chunk_slices(len(X), 65536 if model != "nonlinear" else 256)
+    opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     parts = backend.map(_metrics_of, [(vehicle, X[s], model, opts) for s in slices])
     A = np.concatenate(parts)
     A[:, 3] = np.nan_to_num(A[:, 3], nan=0.0)
