@@ -9,7 +9,7 @@ Prints, in one run:
 (a) designs/s of ``handling_metrics(veh, designs=X, model="linear")`` (exact yaw peak), best
     of 3, N random designs in 0.5×–2× of the paper-sedan baseline (seeded);
 (b) designs/s of the per-design alternative: a Python loop over ``--loop-n`` designs that builds
-    the state-space model (``_statespace.py``), calls ``scipy.signal.freqresp`` on a 400-point
+    the state-space model (``tests/_statespace.py``), calls ``scipy.signal.freqresp`` on a 400-point
     grid (0.005–4 Hz incl. 0.5 Hz) and takes the metrics from the grid, best of 3;
 (c) the speed ratio;
 (d) the largest relative disagreement of each metric between the two on the loop designs;
@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # the reference model
 
 import _statespace as ss  # noqa: E402
 from _common import best_of, random_designs  # noqa: E402

@@ -8,10 +8,8 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
-import pandas as pd
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -106,10 +104,7 @@ def test_equivalent_files_give_equal_metrics(v, s):
         p[f"{ax}.spring_motion_ratio"] = v.get_param(f"{ax}.spring_motion_ratio") / s
         p[f"{ax}.damper_rate_ns_per_m"] = v.get_param(f"{ax}.damper_rate_ns_per_m") * s * s
         p[f"{ax}.damper_motion_ratio"] = v.get_param(f"{ax}.damper_motion_ratio") / s
-    try:
-        w = v.with_params(p)
-    except rm.InputError:
-        return  # the original may be roll-divergent itself: nothing to compare
+    w = v.with_params(p)
     a = rm.handling_metrics(v, designs=v.design()[None]).as_array()
     b_designs = w.design()[None]
     b = rm.handling_metrics(w, designs=b_designs).as_array()
@@ -140,47 +135,81 @@ def test_mirrored_steer_mirrors_the_response(amp, f):
 
 
 # -- interruption -----------------------------------------------------------------------------
-def _optimize_cmd(out, *extra):
-    return [sys.executable, "-m", "rollmatch.cli", "optimize", "--pop", "40", "--gen", "120",
-            "--model", "linear", "--seed", "11", "--quiet", "--out", str(out), *extra]  # fmt: skip
+OPTIMIZE_ARGS = ["optimize", "--pop", "40", "--gen", "120", "--model", "linear", "--seed", "11",
+                 "--quiet"]  # fmt: skip
+
+#: The CLI in a child process that signals itself at a chosen point: during the optimisation
+#: (after generation 30; a checkpoint is then written after every generation) or while the
+#: report is written (after pareto.csv and selected.json). Deterministic: no timing involved.
+_CHILD = """
+import os, signal, sys
+import rollmatch.report, rollmatch.study
+from rollmatch.cli import main
+
+sig, where = int(sys.argv[1]), sys.argv[2]
+optimize = rollmatch.study.optimize
+
+def at_generation(*args, progress=None, **kw):
+    def prog(g, n, hv):
+        progress(g, n, hv)
+        if where == "optimisation" and g == 30:
+            os.kill(os.getpid(), sig)
+    return optimize(*args, progress=prog, **{**kw, "checkpoint_interval_s": 0.0})
+
+rollmatch.study.optimize = at_generation
+html = rollmatch.report._html_report
+
+def in_report(*args, **kw):
+    if where == "report":
+        os.kill(os.getpid(), sig)
+    return html(*args, **kw)
+
+rollmatch.report._html_report = in_report
+main(sys.argv[3:])
+"""
+
+
+def _optimize(out, sig=0, where="nowhere", *extra):
+    cmd = [sys.executable, "-c", _CHILD, str(int(sig)), where, *OPTIMIZE_ARGS, "--out", str(out),
+           *extra]  # fmt: skip
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
 
 @pytest.fixture(scope="module")
 def reference_run(tmp_path_factory):
     ref = tmp_path_factory.mktemp("ref")
-    subprocess.run(_optimize_cmd(ref), check=True, capture_output=True, timeout=600)
+    done = _optimize(ref)
+    assert done.returncode == 0, done.stderr
     return ref
 
 
+@pytest.mark.parametrize("where", ["optimisation", "report"])
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
-def test_killed_optimization_resumes_to_the_identical_front(tmp_path, sig, reference_run):
+def test_killed_optimization_resumes_to_the_identical_front(tmp_path, sig, where, reference_run):
     ref = reference_run
     out = tmp_path / "run"
-    proc = subprocess.Popen(_optimize_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    ck = out / "checkpoint.pkl"
-    t0 = time.time()
-    while not ck.exists() and time.time() - t0 < 60:
-        time.sleep(0.02)
-    assert ck.exists(), "no checkpoint written"
-    time.sleep(0.3)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)  # also closes the pipes
-    if proc.returncode == 0:
-        pytest.skip("the run finished before the signal arrived")
-    if sig != signal.SIGKILL:
-        assert proc.returncode == 130
-        assert err.decode().count("error:") == 1
-    # what is there is complete: no temporary files, no pareto.csv from a half run
+    proc = _optimize(out, sig, where)
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL
+    else:
+        assert proc.returncode == 130, proc.stderr
+        assert proc.stderr.count("error:") == 1
+    assert (out / "checkpoint.pkl").is_file()
+    # what is there is complete: no temporary files; pareto.csv only once the front is final
     assert not [p for p in out.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
-    if (out / "pareto.csv").exists():  # killed after the optimisation: the file is complete
-        assert len(pd.read_csv(out / "pareto.csv")) > 0
-    done = subprocess.run(_optimize_cmd(out, "--resume"), capture_output=True, text=True,
-                          timeout=600)  # fmt: skip
+    if where == "optimisation":
+        assert not (out / "pareto.csv").exists()
+    else:
+        assert (out / "pareto.csv").read_bytes() == (ref / "pareto.csv").read_bytes()
+        assert not (out / "report.html").exists()
+    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *OPTIMIZE_ARGS, "--out",
+                           str(out), "--resume"], capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert (out / "pareto.csv").read_bytes() == (ref / "pareto.csv").read_bytes()
     a = json.loads((out / "selected.json").read_text())
     b = json.loads((ref / "selected.json").read_text())
     assert a["design"] == b["design"]
+    assert not (out / "checkpoint.pkl").exists()
 
 
 def test_interrupted_outputs_are_never_partial(tmp_path, monkeypatch):

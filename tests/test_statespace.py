@@ -1,6 +1,6 @@
 """Cross-checks of the batched linear 3-DOF model against an independent state-space form.
 
-The state-space model (``benchmarks/_statespace.py``) is written from the equations of motion
+The state-space model (``tests/_statespace.py``) is written from the equations of motion
 in the docstring of :mod:`rollmatch.linear`, not from its code. The closed forms below
 (understeer gradient, steady roll gain, 2-DOF bicycle model) are written out here from the
 same equations and the classic textbook results, never taken from the code under test.
@@ -9,22 +9,14 @@ same equations and the classic textbook results, never taken from the code under
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 
+import _statespace as ss  # noqa: E402  (the tests' independent reference, tests/)
 import numpy as np
 import pytest
 
 import rollmatch as rm
 from rollmatch.linear import linear_model, transfer_functions, understeer_gradient
 from rollmatch.metrics import METRIC_KEYS
-
-_SS_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "_statespace.py"
-_spec = importlib.util.spec_from_file_location("_rollmatch_bench_statespace", _SS_PATH)
-ss = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = ss
-_spec.loader.exec_module(ss)
 
 SPEED_KMH = 100.0
 U = SPEED_KMH / 3.6
@@ -152,9 +144,10 @@ def test_steady_yaw_gain_closed_form(batch_model, single_models):
     np.testing.assert_allclose(dc, expected, rtol=1e-10)
 
 
-def test_steady_lateral_acceleration_is_u_times_yaw(batch_model):
+def test_steady_lateral_acceleration_against_state_space(batch_model, single_models):
     steady = transfer_functions(batch_model).steady_state()
-    np.testing.assert_allclose(steady["lateral_acceleration"], U * steady["yaw_rate"], rtol=1e-12)
+    ref = np.array([ss.dc_gain(m)["lateral_acceleration"] for m in single_models])
+    np.testing.assert_allclose(steady["lateral_acceleration"], ref, rtol=1e-9)
 
 
 def test_steady_roll_gain_closed_form(batch_model, single_models):

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 import rollmatch as rm
-from rollmatch.decision import knee, minmax, normalize_front, select, topsis
+from rollmatch.decision import knee, minmax, select, topsis
 from rollmatch.optimization import UNSTABLE_PENALTY, Constraints, evaluate_objectives, optimize
 from rollmatch.report import PAIRS, write_study
 from rollmatch.study import run_study
@@ -42,10 +42,10 @@ def test_topsis_known_answer():
     # on the normalised square, (0.2, 0.2) is closest to the ideal and farthest from the worst
     F = np.array([[0.0, 1.0], [1.0, 0.0], [0.2, 0.2], [0.5, 0.5]])
     assert topsis(F) == 2
-    # closeness by hand: d+ = |(0.5, 0.5)|, d- = |(0.5, 0.5)| -> 0.5 for the centre point
-    Fn = normalize_front(F)
-    dp, dm = np.linalg.norm(Fn[3]), np.linalg.norm(1 - Fn[3])
-    assert dm / (dp + dm) == pytest.approx(0.5)
+    # weights move the choice: with f1 ten times as important, the point with f1 = 0 wins
+    # (closeness by hand: (0, 1) -> d+ = 1, d- = 10·1 -> 10/11 > (0.2, 0.2) -> 0.2·√101 each,
+    # ratio 8/10 = 0.8)
+    assert topsis(F, weights=[10, 1]) == 0
 
 
 def test_knee_of_a_convex_front():
@@ -53,10 +53,9 @@ def test_knee_of_a_convex_front():
     t = np.linspace(0, 1, 21)
     F = np.stack([t**2, (1 - t) ** 2], axis=1)  # sqrt(x) + sqrt(y) = 1
     assert knee(F) == 10
-    # a straight front has no knee better than any other: distance 0 for all points
-    G = np.stack([t, 1 - t], axis=1)
-    i = knee(G)
-    assert 0 <= i <= 20
+    # a front that bulges on one side has its knee there, not in the middle
+    H = np.stack([t, (1 - t) ** 4], axis=1)
+    assert knee(H) < 10
 
 
 def test_selection_scale_invariant():

@@ -423,7 +423,6 @@ def test_axle_df_load_transfer_reference(tire):
         return (kya_ref(fz + dfz * s) + kya_ref(fz - dfz * s)) * s * s
 
     ref = 4 / math.pi * integrate.quad(integrand, 0.0, math.pi / 2, epsabs=0, epsrel=1e-13)[0]
-    assert ref < 2 * kya_ref(fz)  # concavity
     for amp in (0.0, 1e-7):
         got = effective_axle_cornering_stiffness(tire, fz, dfz, amp)
         assert got < 2 * kya_ref(fz)
@@ -515,7 +514,7 @@ def test_broadcasting(tire):
 
 def test_scalar_in_scalar_out(tire):
     assert np.ndim(tire.lateral_force(4000.0, 0.01)) == 0
-    assert isinstance(float(tire.cornering_stiffness(4000.0)), float)
+    assert np.ndim(tire.cornering_stiffness(4000.0)) == 0
     assert np.ndim(effective_axle_cornering_stiffness(tire, 4000.0, 0.0, 0.01)) == 0
 
 

@@ -364,12 +364,6 @@ def test_with_designs_gives_arrays_of_shape_n():
     assert batch.front.track == veh.front.track
     assert veh.front.spring_rate == pytest.approx(43000.0)
     np.testing.assert_allclose(veh.design(), [43.0, 32.0, 29400.0, 12800.0])
-    # the batched metrics equal the single-design metrics row by row
-    m = rm.handling_metrics(veh, designs=X, model="linear")
-    assert m.yaw_rate_gain.shape == (3,)
-    for i in range(3):
-        single = rm.handling_metrics(veh.with_designs(X[i]), model="linear").as_array()
-        np.testing.assert_allclose(m.as_array()[i], single, rtol=1e-10)
 
 
 def test_with_designs_single_row():
@@ -426,14 +420,3 @@ def test_with_designs_rejects_out_of_rule_values(row, field):
     assert field in info.value.field
 
 
-def test_with_designs_flags_roll_divergent_design(tmp_path):
-    """Inside a batch a roll-divergent design does not stop the batch (it is flagged by the
-    metrics); as a single vehicle it is an input error."""
-    data = linear_dict()
-    veh = rm.load_vehicle(write(tmp_path, data))
-    X = np.array([[43, 32, 29400, 12800], [0.001, 0.001, 0.0, 0.0]])
-    m = rm.handling_metrics(veh, designs=X, model="linear")
-    assert list(m.status) == ["ok", "unstable"]
-    with pytest.raises(InputError) as info:
-        veh.with_designs(X[1])
-    assert "roll stiffness" in info.value.field

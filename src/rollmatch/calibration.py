@@ -20,7 +20,10 @@ from .analysis import frequency_response, handling_metrics
 from .errors import InputError
 from .results import METRIC_KEYS, CalibrationResult
 
-__all__ = ["CalibrationResult", "calibrate", "load_targets"]
+__all__ = ["calibrate", "load_targets", "AT_BOUND"]
+
+#: a fitted parameter within this fraction of its range from a bound is reported as on it
+AT_BOUND = 1e-3
 
 
 def _metric_residuals(vehicle, targets, weights, opts):
@@ -150,7 +153,7 @@ def calibrate(
     except np.linalg.LinAlgError:
         corr = np.full((len(names), len(names)), np.nan)
     at_bound = {
-        n: ("lower" if z < 1e-6 else "upper" if z > 1 - 1e-6 else "")
+        n: ("lower" if z < AT_BOUND else "upper" if z > 1 - AT_BOUND else "")
         for n, z in zip(names, sol.x, strict=True)
     }
     return CalibrationResult(

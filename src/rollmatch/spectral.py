@@ -5,9 +5,9 @@ record — the swept sine followed by a zero-input ring-down tail
 (:attr:`rollmatch.maneuvers.SineSweep.tail_s`) — with a rectangular window, zero-padded
 ``pad`` times: H = S_xy/S_xx = Y(f)/X(f). For a linear system that starts at rest and has rung
 down at the end of the record this is exact at every frequency (the DTFT of y is H·X); the zero
-padding only interpolates the spectrum finely (0.00625 Hz for the paper's sweep plus its 4 s
-tail with ``pad=4``). Measured on the paper sedan at 1° (docs/nonlinear.md): ≤ 0.062 % in gain
-and ≤ 0.039° in phase
+padding only interpolates the spectrum finely (0.0102 Hz for the paper's sweep plus its 4 s
+tail with ``pad=4`` and a fast FFT length). Measured on the paper sedan at 1° (docs/nonlinear.md):
+≤ 0.063 % in gain and ≤ 0.039° in phase
 against the analytic FRF over 0.3–2 Hz, whereas Welch-averaged H1 with Hann segments is off by
 3.3–10.9 % there (the chirp is not stationary: each segment sees another frequency band, and the
 window weights the band edges differently in S_xy and S_xx), and without the tail the single

@@ -1,0 +1,290 @@
+"""Docs are code: the README's worked example and the code blocks of ``docs/`` run, and the
+numbers the docs quote are those their commands give (compared at the precision quoted).
+
+A quoted number ``q`` with d decimals matches a computed ``x`` when |x − q| ≤ ½·10⁻ᵈ (plus a
+hair for binary rounding): the doc may round, not be wrong.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rollmatch as rm
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+DOCS = sorted((ROOT / "docs").glob("*.md"))
+MINUS = {"\u2212": "-", "\u2009": "", "\u202f": ""}
+
+
+def _num(text: str) -> tuple[float, int]:
+    """A quoted number and its decimals: '−3.8 %' → (-3.8, 1); '18 338' → (18338.0, 0)."""
+    t = text.strip()
+    for a, b in MINUS.items():
+        t = t.replace(a, b)
+    t = t.replace("**", "").replace("%", "").replace(" ", "").replace("+", "")
+    t = re.sub(r"(Hz|s|kN/rad)$", "", t)
+    m = re.fullmatch(r"-?\d+(\.(\d+))?", t)
+    if not m:
+        raise ValueError(f"not a number: {text!r}")
+    return float(t), len(m.group(2) or "")
+
+
+def assert_quoted(quoted: str, value: float, what: str = ""):
+    """``quoted`` (as written in a doc) is ``value`` rounded to the quoted decimals."""
+    q, d = _num(quoted)
+    tol = 0.5 * 10.0**-d * (1 + 1e-9) + 1e-12
+    assert abs(value - q) <= tol, f"{what}: doc says {quoted}, the command gives {value:.6g}"
+
+
+def test_quoted_number_check_can_fail():
+    assert_quoted("0.462", 0.46249)
+    assert_quoted("−3.8 %", -3.84)
+    with pytest.raises(AssertionError):
+        assert_quoted("0.462", 0.4626)
+    with pytest.raises(AssertionError):
+        assert_quoted("18 338", 18339.0)
+
+
+def code_blocks(path: Path, lang: str | None = None) -> list[str]:
+    """Fenced code blocks of a Markdown file (``lang`` '' for blocks without a language)."""
+    blocks = re.findall(r"^```(\w*)\n(.*?)^```", path.read_text(encoding="utf-8"), re.M | re.S)
+    return [body for tag, body in blocks if lang is None or tag == lang]
+
+
+def table(path: Path, header_start: str) -> list[list[str]]:
+    """Rows (cells as text) of the Markdown table whose header row starts with ``header_start``."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    for i, ln in enumerate(lines):
+        if ln.startswith("| " + header_start):
+            rows = []
+            for row in lines[i + 2 :]:
+                if not row.startswith("|"):
+                    break
+                rows.append([c.strip() for c in row.strip().strip("|").split("|")])
+            return rows
+    raise AssertionError(f"{path.name}: no table starting with {header_start!r}")
+
+
+def _text(path: Path) -> str:
+    """The file's text with every run of whitespace made one space (prose wraps anywhere)."""
+    return " ".join(path.read_text(encoding="utf-8").split())
+
+
+def _cli(*args, cwd=None):
+    env = dict(os.environ, COLUMNS="200")
+    proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+# -- the README -------------------------------------------------------------------------------
+def test_readme_python_example_runs(tmp_path, monkeypatch):
+    blocks = code_blocks(README, "python")
+    assert blocks, "the README has a Python example"
+    monkeypatch.chdir(tmp_path)
+    for body in blocks:
+        ns: dict = {}
+        exec(compile(body, "README.md", "exec"), ns)  # noqa: S102 - the doc's own example
+        assert len(ns["M"].to_frame()) == 2
+
+
+def test_readme_metrics_json_is_what_the_command_prints():
+    text = README.read_text(encoding="utf-8")
+    m = re.search(r"\$ rollmatch metrics --json\n(\{.*?\})\n```", text, re.S)
+    assert m, "README shows `rollmatch metrics --json`"
+    quoted = dict(re.findall(r'"(\w+)": ([-\d.]+)', m.group(1)))
+    got = json.loads(_cli("metrics", "--json"))
+    assert set(quoted) == set(rm.METRIC_KEYS)
+    for k, q in quoted.items():
+        assert_quoted(q, got[k], f"README {k}")
+
+
+def test_readme_commands_exist():
+    text = README.read_text(encoding="utf-8")
+    helped = _cli("--help")
+    for cmd in sorted(set(re.findall(r"`rollmatch (\w+)", text))):
+        assert cmd in helped, f"README names `rollmatch {cmd}`, which the CLI does not have"
+
+
+# -- docs/calibration.md ----------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def calibration(tmp_path_factory):
+    """Run the doc's own command (its shell block), with --json."""
+    block = code_blocks(ROOT / "docs" / "calibration.md", "")[0]
+    args = block.replace("\\\n", " ").split()
+    assert args[:2] == ["rollmatch", "calibrate"]
+    out = tmp_path_factory.mktemp("cal")
+    args = [str(ROOT / a) if a.startswith("docs/") else a for a in args[1:]]
+    return json.loads(_cli(*args, "--json", cwd=out)), out
+
+
+def test_calibration_doc_parameters_are_what_the_command_gives(calibration):
+    res, out = calibration
+    assert (out / "paper-sedan.toml").is_file()
+    rows = table(ROOT / "docs" / "calibration.md", "parameter | initial | fitted")
+    assert len(rows) == len(res["parameters"])
+    n_bound = 0
+    for name, initial, fitted, _ in rows:
+        key = name.strip("`")
+        assert_quoted(initial, res["initial"][key], f"{key} initial")
+        value = fitted.split("(")[0]
+        assert_quoted(value, res["parameters"][key], f"{key} fitted")
+        said = "lower" if "(lower bound)" in fitted else "upper" if "(upper bound)" in fitted else ""
+        assert said == res["at_bound"][key], key
+        n_bound += bool(said)
+    text = _text(ROOT / "docs" / "calibration.md")
+    words = ["Zero", "One", "Two", "Three", "Four", "Five", "Six", "Seven", "Eight", "Nine"]
+    assert f"{words[n_bound]} of ten parameters end on a bound" in text
+
+
+def test_calibration_doc_result_is_what_the_command_gives(calibration):
+    res, _ = calibration
+    rows = table(ROOT / "docs" / "calibration.md", "metric | paper Table 3 | rollmatch")
+    for metric, paper, ours, err in rows:
+        key = metric.split()[1]
+        assert_quoted(paper, res["targets"][key], key)
+        assert_quoted(ours, res["achieved"][key], key)
+        assert_quoted(err, 100 * res["relative_errors"][key], key)
+
+
+def test_calibration_doc_correlation_claim(calibration):
+    res, _ = calibration
+    names = list(res["parameters"])
+    c = np.array(res["correlation"], dtype=float)
+    i = names.index("vehicle.yaw_inertia_kgm2")
+    for other in ("vehicle.steering_ratio", "tire.scaling.LKY", "rear.roll_steer"):
+        assert abs(c[i, names.index(other)]) >= 0.95 - 5e-3, other
+
+
+def test_calibration_doc_preset_numbers():
+    """The paragraph on the shipped preset: its values, its metrics, linear model, stiffness."""
+    from rollmatch.linear import linear_model
+
+    text = _text(ROOT / "docs" / "calibration.md")
+    v = rm.load_vehicle("paper-sedan")
+    m = re.search(r"LMUY (\S+) \(on its lower bound\) instead of \S+, LKY (\S+) instead of \S+, "
+                  r"rear roll steer (\S+)\s+instead of \S+, steering ratio (\S+) instead", text)  # fmt: skip
+    assert m
+    assert_quoted(m.group(1), v.get_param("tire.scaling.LMUY"))
+    assert_quoted(m.group(2), v.get_param("tire.scaling.LKY"))
+    assert_quoted(m.group(3), v.get_param("rear.roll_steer"))
+    assert_quoted(m.group(4), v.get_param("vehicle.steering_ratio"))
+    for model, pattern in (("quasi-linear", r"precision above — ([^(]*?)\s*\(`tests"),
+                           ("linear", r"linear model of the preset gives ([^:]*?): the")):  # fmt: skip
+        quoted = re.search(pattern, text).group(1).split(", ")
+        got = rm.handling_metrics(v, model=model).as_array()
+        assert len(quoted) == 6
+        for q, x in zip(quoted, got, strict=True):
+            assert_quoted(q, x, model)
+    q = rm.handling_metrics(v).extra
+    m = re.search(r"effective axle stiffness\s+(\d+) / (\d+) kN/rad against (\d+) / (\d+) kN/rad",
+                  text)  # fmt: skip
+    lm = linear_model(v, 100 / 3.6)
+    for quoted, x in zip(m.groups(), (q["front_cornering_stiffness_n_per_rad"],
+                                      q["rear_cornering_stiffness_n_per_rad"], lm.cf, lm.cr),
+                         strict=True):  # fmt: skip
+        assert_quoted(quoted, float(x) / 1e3)
+    tyre = re.search(r"\): (\S+) kN/rad at 4 kN", text).group(1)
+    assert_quoted(tyre, rm.read_tir(ROOT / "src/rollmatch/presets/pacejka2006_205_60R15.tir")
+                  .cornering_stiffness(4000.0) / 1e3)  # fmt: skip
+
+
+# -- docs/nonlinear.md ------------------------------------------------------------------------
+def test_nonlinear_doc_fidelity_table():
+    rows = table(ROOT / "docs" / "nonlinear.md", "metric | linear | quasi-linear | nonlinear")
+    v = rm.load_vehicle("paper-sedan")
+    got = {m: rm.handling_metrics(v, model=m).as_array()
+           for m in ("linear", "quasi-linear", "nonlinear")}  # fmt: skip
+    for i, row in enumerate(rows):
+        lin, ql, nl = (got[m][i] for m in ("linear", "quasi-linear", "nonlinear"))
+        assert_quoted(row[1], lin, row[0])
+        assert_quoted(row[2], ql, row[0])
+        assert_quoted(row[3], nl, row[0])
+        assert_quoted(row[4], 100 * (lin / nl - 1), row[0])
+        assert_quoted(row[5], 100 * (ql / nl - 1), row[0])
+    means = {r[0]: r[1:] for r in table(ROOT / "docs" / "nonlinear.md", "| all six")}
+    five = [0, 1, 2, 4, 5]
+    for m in ("linear", "quasi-linear"):
+        d = np.abs(got[m] / got["nonlinear"] - 1)
+        assert_quoted(means[m][0], 100 * d.mean(), m)
+        assert_quoted(means[m][1], 100 * d[five].mean(), m)
+
+
+def test_nonlinear_doc_step_table_metrics():
+    """The six metrics per internal step (the DOP853 reference columns come from the 5-minute
+    benchmark, not rerun here)."""
+    rows = table(ROOT / "docs" / "nonlinear.md", "step_s [s] | f1")
+    v = rm.load_vehicle("paper-sedan")
+    for row in rows:
+        if row[0] == "DOP853":
+            continue
+        step = float(row[0].split()[0])
+        got = rm.sine_sweep(v, step_s=step).metrics.as_array()
+        for q, x in zip(row[1:7], got, strict=True):
+            assert_quoted(q, x, f"step {step}")
+
+
+# -- docs/optimization.md ---------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    _cli("run", "--quiet", "--out", out)
+    return json.loads((out / "selected.json").read_text()), out
+
+
+def test_optimization_doc_result_is_what_run_gives(default_run):
+    sel, _ = default_run
+    text = _text(ROOT / "docs" / "optimization.md")
+    m = re.search(r"Compromise: front spring (\S+) N/mm \((\S+) %\), rear spring (\S+) N/mm "
+                  r"\((\S+) %, at its bound\), front bar (.+?) N·m/rad \((\S+) %\), rear bar "
+                  r"(\S+) N·m/rad \((\S+) %, at its bound\)", text)  # fmt: skip
+    assert m, "optimization.md states the compromise"
+    vals = m.groups()
+    for j, key in enumerate(rm.DESIGN_KEYS):
+        assert_quoted(vals[2 * j], sel["design"][key], key)
+        assert_quoted(vals[2 * j + 1], sel["percent_change"][key], key)
+    rows = {r[0]: r[1:] for r in table(ROOT / "docs" / "optimization.md", "change vs baseline")}
+    for k, q in zip(rm.METRIC_KEYS, rows["rollmatch, quasi-linear"], strict=True):
+        assert_quoted(q, sel["percent_change"][k], k)
+
+
+def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
+    import pandas as pd
+
+    _, out = default_run
+    t = pd.read_csv(out / "tables.csv")
+    row = t[(t.table == 4) & (t.source == "rollmatch nonlinear") & (t.design == "compromise")]
+    rows = {r[0]: r[1:] for r in table(ROOT / "docs" / "optimization.md", "change vs baseline")}
+    for k, q in zip(rm.METRIC_KEYS, rows["rollmatch, nonlinear re-simulation"], strict=True):
+        assert_quoted(q, float(row[k].iloc[0]), k)
+
+
+def test_nonlinear_doc_estimator_row():
+    """The default estimator's errors at 1° against the linear analytic FRF (0.3–2 Hz)."""
+    from rollmatch.spectral import estimate_frf
+
+    row = next(r for r in table(ROOT / "docs" / "nonlinear.md", "estimator | r gain")
+               if "(default)" in r[0])  # fmt: skip
+    v = rm.load_vehicle("paper-sedan")
+    sim = rm.simulate(v, rm.SineSweep(amplitude_deg=1.0, tail_s=4.0), step_s=0.02)
+    keys = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
+    est = estimate_frf(sim.time, sim.steer, {k: getattr(sim, k) for k in keys}, f_max=10.0)
+    f = est.frequency_hz
+    sel = (f >= 0.3) & (f <= 2.0)
+    h = rm.frequency_response(v, f[sel], model="linear")
+    for cell, k in zip(row[1:5], keys, strict=True):
+        gain, phase = cell.split(" / ")
+        ratio = getattr(est, k)[sel] / getattr(h, k)
+        assert_quoted(gain, 100 * np.max(np.abs(np.abs(ratio) - 1)), k)
+        assert_quoted(phase.rstrip("°"), np.max(np.abs(np.rad2deg(np.angle(ratio)))), k)
+    assert_quoted(row[5].split()[0], int(sel.sum()))
