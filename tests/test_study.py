@@ -277,3 +277,23 @@ def test_optimize_cli_same_seed_same_files(tmp_path):
     for name in ("pareto.csv", "selected.json"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes()
     assert (outs[0] / "report.html").is_file() and (outs[0] / "run.json").is_file()
+
+
+def test_band_study_compares_the_baseline_like_with_like(veh):
+    """With band objectives the baseline in selected.json is band-averaged too (it was once
+    taken at 0.5 Hz, a false 7–9 % change)."""
+    from rollmatch.report import selected_summary
+
+    band = (0.2, 1.0)
+    res = run_study(veh, pop=8, gen=2, seed=2, model="linear", band_hz=band, full=False)
+    freqs = np.linspace(*band, 9)
+    by_f = np.stack([rm.handling_metrics(veh, model="linear", frequency_hz=f).as_array()
+                     for f in freqs])  # fmt: skip
+    want = by_f.mean(axis=0)
+    want[3] = rm.handling_metrics(veh, model="linear").yaw_resonance_hz
+    np.testing.assert_allclose(res.baseline_metrics.as_array(), want, rtol=1e-12)
+    at_05 = rm.handling_metrics(veh, model="linear").as_array()
+    assert np.max(np.abs(want / at_05 - 1)) > 0.05  # the band average is not the 0.5 Hz value
+    sel = selected_summary(res)
+    got = [sel["baseline_metrics"][k] for k in rm.METRIC_KEYS]
+    np.testing.assert_allclose(got, want, rtol=1e-12)
