@@ -245,17 +245,20 @@ def test_input_error_carries_field_value_rule(tmp_path):
     assert isinstance(e, ValueError)
     assert e.field == "car.toml: front.track_mm"
     assert e.value == -12.5
-    assert e.rule == "must be > 0"
-    assert str(e) == "car.toml: front.track_mm: must be > 0 (got -12.5)"
+    assert e.rule == "must be in [300, 4000] (road vehicles)"
+    assert str(e) == "car.toml: front.track_mm: must be in [300, 4000] (road vehicles) (got -12.5)"
 
 
 @pytest.mark.parametrize(
     "section, key, value, rule_part",
     [
-        ("vehicle", "mass_kg", 0.0, "> 0"),
+        ("vehicle", "mass_kg", 0.0, "must be in [100, 60000]"),
         ("vehicle", "yaw_inertia_kgm2", float("nan"), "finite"),
         ("rear", "spring_rate_n_per_mm", float("inf"), "finite"),
-        ("front", "antiroll_bar_nm_per_rad", -1.0, ">= 0"),
+        ("front", "antiroll_bar_nm_per_rad", -1.0, "must be in [0, 1e+07]"),
+        ("front", "spring_motion_ratio", 1e-300, "must be in [0.1, 3]"),
+        ("front", "roll_center_height_mm", 1e308, "must be in [-1000, 3000]"),
+        ("rear", "spring_rate_n_per_mm", 0.0, "must be in (0, 5000]"),
         ("front", "track_mm", "wide", "number"),
         ("vehicle", "steering_ratio", True, "number"),
     ],

@@ -163,26 +163,38 @@ def handling_metrics(
     stable = is_stable(tf.den) & (k_phi > veh.sprung_mass * GRAVITY * veh.sprung_cg_above_roll_axis)
     if designs is None and not np.all(stable):
         raise InputError(
-            f"{vehicle.source}: vehicle", vehicle.name, _instability_reason(veh, speed_kmh)
+            f"{vehicle.source}: vehicle", vehicle.name,
+            _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
     return metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
 
 
-def _instability_reason(vehicle, speed_kmh):
-    """Explain why a single vehicle is unstable at ``speed_kmh``."""
+def _instability_reason(vehicle, speed_kmh, model="linear", extra=None, amplitude_deg=None):
+    """Explain why a single vehicle is unstable at ``speed_kmh`` in ``model``."""
     from .linear import understeer_gradient
 
     lm = linear_model(vehicle, speed_kmh / 3.6)
+    where = ""
+    if model == "quasi-linear" and extra:
+        cf = extra["front_cornering_stiffness_n_per_rad"]
+        cr = extra["rear_cornering_stiffness_n_per_rad"]
+        k_lin = float(understeer_gradient(lm))
+        lm = lm.with_cornering_stiffness(cf, cr)
+        where = (f" at the manoeuvre's amplitude ({amplitude_deg:g} deg: effective axle cornering "
+                 f"stiffness front {float(cf) / 1e3:.0f}, rear {float(cr) / 1e3:.0f} kN/rad; "
+                 f"{np.rad2deg(k_lin) * GRAVITY:+.2f} deg/g at small amplitude)")  # fmt: skip
     k = float(understeer_gradient(lm))
     wb = float(vehicle.wheelbase)
     if k < 0:
         v_crit = np.sqrt(wb / -k) * 3.6
         if speed_kmh >= v_crit:
-            return (f"oversteers (understeer gradient {np.rad2deg(k) * GRAVITY:.2f} deg/g) and is "
-                    f"unstable above its critical speed {v_crit:.0f} km/h (requested {speed_kmh:g} "
-                    "km/h); move the balance rearwards or stiffen the rear tyres")  # fmt: skip
-    return (f"is dynamically unstable at {speed_kmh:g} km/h (a pole of the lateral/yaw/roll model "
-            "in the right half-plane); check roll stiffness and damping")  # fmt: skip
+            hint = "use a smaller steering amplitude, or" if where else ""
+            return (f"oversteers{where} (understeer gradient {np.rad2deg(k) * GRAVITY:.2f} deg/g) "
+                    f"and is unstable above its critical speed {v_crit:.0f} km/h (requested "
+                    f"{speed_kmh:g} km/h); {hint} move the balance rearwards or stiffen the rear "
+                    "tyres").replace(";  ", "; ")  # fmt: skip
+    return (f"is dynamically unstable at {speed_kmh:g} km/h{where} (a pole of the "
+            "lateral/yaw/roll model in the right half-plane); check roll stiffness and damping")  # fmt: skip
 
 
 def frequency_response(

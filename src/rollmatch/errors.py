@@ -1,8 +1,10 @@
-"""The one error type of rollmatch's input boundaries."""
+"""The one error type of rollmatch's input boundaries, and the physical ranges it enforces."""
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+import numpy as np
+
+__all__ = ["InputError", "Range"]
 
 
 class InputError(ValueError):
@@ -23,3 +25,20 @@ class InputError(ValueError):
         self.value = value
         self.rule = rule
         super().__init__(f"{field}: {rule} (got {value!r})")
+
+
+class Range(tuple):
+    """The physical range of a key, in file units: ``(low, high, why)``; ``low`` is excluded
+    when ``open_low`` (a quantity that must be > 0 but may be tiny, e.g. a design's spring)."""
+
+    def __new__(cls, low, high, why, open_low=False):
+        return super().__new__(cls, (float(low), float(high), why, bool(open_low)))
+
+    @property
+    def text(self) -> str:
+        low, high, why, open_low = self
+        return f"must be in {'(' if open_low else '['}{low:g}, {high:g}] ({why})"
+
+    def contains(self, arr) -> bool:
+        low, high, _, open_low = self
+        return bool(np.all((arr > low) if open_low else (arr >= low)) and np.all(arr <= high))

@@ -86,6 +86,10 @@ def yaw_resonance(num, den, f_max=4.0, n_grid=24, f_min=0.02, iterations=40):
     ndarray
         Peak frequency [Hz], NaN where \\|H\\| has no interior maximum in (0, f_max].
     """
+    # work on a (designs, coefficients) batch: a single design is a batch of one
+    batch = np.broadcast_shapes(np.shape(num)[:-1], np.shape(den)[:-1])
+    num = np.broadcast_to(num, batch + np.shape(num)[-1:]).reshape(-1, np.shape(num)[-1])
+    den = np.broadcast_to(den, batch + np.shape(den)[-1:]).reshape(-1, np.shape(den)[-1])
     # scale s = 2π·σ so that x = σ² is the frequency in Hz squared: better conditioning
     scale = _TWO_PI ** np.arange(max(num.shape[-1], den.shape[-1]))
     p, q = _gain_squared_polys(num * scale[: num.shape[-1]], den * scale[: den.shape[-1]])
@@ -125,7 +129,7 @@ def yaw_resonance(num, den, f_max=4.0, n_grid=24, f_min=0.02, iterations=40):
         done |= converged
         if np.all(done):
             break
-    return np.where(found, np.sqrt(xr), np.nan)
+    return np.where(found, np.sqrt(xr), np.nan).reshape(batch)
 
 
 def unwrapped_phase(num, den, f, n_steps=16):

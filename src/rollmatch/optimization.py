@@ -47,6 +47,20 @@ ALGORITHMS = ("nsga2", "nsga3")
 UNSTABLE_PENALTY = 1e3
 
 
+#: physical ranges of the constraint limits: ride frequency [Hz], frequency ratio and roll share
+#: [-], roll and understeer gradients [deg/g]
+_BAND_RANGES = {
+    "ride_frequency_front_hz": (0.0, 10.0),
+    "ride_frequency_rear_hz": (0.0, 10.0),
+    "ride_frequency_ratio": (0.0, 10.0),
+    "front_roll_share": (0.0, 1.0),
+}
+_LIMIT_RANGES = {
+    "roll_gradient_max_deg_per_g": (0.0, 30.0),
+    "understeer_gradient_min_deg_per_g": (-10.0, 30.0),
+}
+
+
 @dataclass(frozen=True)
 class Constraints:
     """Optional design constraints (None: not applied).
@@ -73,25 +87,27 @@ class Constraints:
     front_roll_share: tuple | None = None
 
     def __post_init__(self):
-        for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
-                     "front_roll_share"):  # fmt: skip
+        for name, (lo_, hi_) in _BAND_RANGES.items():
             v = getattr(self, name)
             if v is None:
                 continue
             ok = (
                 isinstance(v, list | tuple)
                 and len(v) == 2
-                and all(isinstance(x, int | float) and np.isfinite(x) for x in v)
-                and 0 <= v[0] < v[1]
-            )
+                and all(isinstance(x, int | float) and not isinstance(x, bool)
+                        and np.isfinite(x) for x in v)
+                and lo_ <= v[0] < v[1] <= hi_
+            )  # fmt: skip
             if not ok:
-                raise InputError(
-                    f"constraints.{name}", v, "must be [low, high] with 0 <= low < high"
-                )
-        for name in ("roll_gradient_max_deg_per_g", "understeer_gradient_min_deg_per_g"):
+                raise InputError(f"constraints.{name}", v,
+                                 f"must be [low, high] with {lo_:g} <= low < high <= {hi_:g}")  # fmt: skip
+        for name, (lo_, hi_) in _LIMIT_RANGES.items():
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, int | float) and np.isfinite(v)):
-                raise InputError(f"constraints.{name}", v, "must be a finite number")
+            if v is None:
+                continue
+            if not (isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
+                    and lo_ <= v <= hi_):  # fmt: skip
+                raise InputError(f"constraints.{name}", v, f"must be a number in [{lo_:g}, {hi_:g}]")
 
     @property
     def names(self) -> list[str]:

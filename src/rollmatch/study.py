@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, Range
 from .optimization import Constraints, evaluate_objectives, optimize
 from .results import DESIGN_KEYS, METRIC_KEYS, StudyResult
 
@@ -52,6 +52,12 @@ PAPER = {
     "solution 3 (x0.8)": ([34.4, 25.6, 23520.0, 10240.0], [0.49, 0.10, 0.09, 0.69, 0.21, 0.13]),
 }
 PAPER_TABLE4 = [50.0, 37.5, -10.0, -28.0, -10.4, -25.0, -17.0, -3.3, -10.0, -21.4]
+#: physical ranges of the study file's scalar keys (those of the manoeuvre)
+STUDY_RANGES = {
+    "speed_kmh": Range(1, 400, "forward speed [km/h]"),
+    "frequency_hz": Range(0.001, 4, "metric frequency [Hz], inside the yaw-peak search band"),
+    "amplitude_deg": Range(0, 720, "steering-wheel amplitude [deg]", open_low=True),
+}
 #: the designs that Table 3/4 compare, in order
 DESIGN_NAMES = ("baseline", "compromise", "solution 2 (x1.2)", "solution 3 (x0.8)")
 #: frequencies of the baseline FRF table and of the design FRF figure [Hz]
@@ -98,7 +104,8 @@ def load_study(path) -> dict:
         out["bounds"] = data["bounds"]
     if "band_hz" in data:
         b = data["band_hz"]
-        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, int | float) for x in b)
+        if not (isinstance(b, list) and len(b) == 2
+                and all(isinstance(x, int | float) and not isinstance(x, bool) for x in b)
                 and 0 < b[0] < b[1] <= 4):  # fmt: skip
             raise InputError(
                 f"{p.name}: band_hz", b, "must be [low, high] with 0 < low < high <= 4"
@@ -106,15 +113,16 @@ def load_study(path) -> dict:
         out["band_hz"] = tuple(b)
     if "weights" in data:
         w = data["weights"]
-        if not (isinstance(w, list) and len(w) == 6 and all(isinstance(x, int | float) and x >= 0
-                                                            for x in w) and sum(w) > 0):  # fmt: skip
-            raise InputError(f"{p.name}: weights", w, "must be 6 numbers >= 0, not all 0")
+        if not (isinstance(w, list) and len(w) == 6
+                and all(isinstance(x, int | float) and not isinstance(x, bool) and 0 <= x <= 1e6
+                        for x in w) and sum(w) > 0):  # fmt: skip
+            raise InputError(f"{p.name}: weights", w, "must be 6 numbers in [0, 1e6], not all 0")
         out["weights"] = [float(x) for x in w]
-    for k in ("speed_kmh", "frequency_hz", "amplitude_deg"):
+    for k, rng in STUDY_RANGES.items():
         if k in data:
             v = data[k]
-            if not isinstance(v, int | float) or isinstance(v, bool) or not v > 0:
-                raise InputError(f"{p.name}: {k}", v, "must be a number > 0")
+            if not isinstance(v, int | float) or isinstance(v, bool) or not rng.contains(v):
+                raise InputError(f"{p.name}: {k}", v, rng.text)
             out[k] = float(v)
     return out
 

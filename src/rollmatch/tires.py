@@ -75,7 +75,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rollmatch.errors import InputError
+from rollmatch.errors import InputError, Range
 
 __all__ = [
     "MagicFormulaTire",
@@ -84,6 +84,7 @@ __all__ = [
     "effective_axle_cornering_stiffness",
     "REQUIRED_COEFFICIENTS",
     "SCALING_FACTORS",
+    "TIR_RANGES",
 ]
 
 #: Coefficients that a .tir file must give (upper-case .tir names).
@@ -112,6 +113,39 @@ _OPTIONAL_COEFFICIENTS = {
 
 #: The user scaling factors (lambda) of the lateral force, all 1 by default.
 SCALING_FACTORS = ("LFZO", "LCY", "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY")
+
+#: Physical range of every coefficient the reader takes (book signs, SI). Generous: the
+#: published MF 5.2 lateral fits of passenger-car, truck and racing tyres lie well inside; a
+#: mistyped exponent or unit (1e308, a load in kN) is caught here, not as an overflow deep in
+#: the model.
+TIR_RANGES = {
+    "FNOMIN": Range(100, 1e5, "nominal load [N]: 0.1 kN (kart) to 100 kN (truck)"),
+    "UNLOADED_RADIUS": Range(0.1, 2.0, "free tyre radius [m]"),
+    "PCY1": Range(0.1, 10, "shape factor C, typically 1.2-1.8"),
+    "PDY1": Range(-10, 10, "friction coefficient at the nominal load (book sign: negative)"),
+    "PDY2": Range(-10, 10, "load dependence of friction"),
+    "PDY3": Range(-100, 100, "camber dependence of friction"),
+    "PEY1": Range(-100, 100, "curvature factor"),
+    "PEY2": Range(-100, 100, "load dependence of curvature"),
+    "PEY3": Range(-100, 100, "asymmetry of curvature"),
+    "PEY4": Range(-100, 100, "camber dependence of curvature asymmetry"),
+    "PKY1": Range(-1000, 1000, "cornering stiffness / nominal load (book sign: negative)"),
+    "PKY2": Range(0.01, 100, "load at the cornering-stiffness maximum / nominal load"),
+    "PKY3": Range(-10, 10, "camber dependence of cornering stiffness"),
+    "PKY4": Range(0.1, 10, "curvature of the stiffness-load curve (MF 6.1; book 2)"),
+    "PKY5": Range(-100, 100, "camber dependence of the load at the maximum (MF 6.1)"),
+    "PHY1": Range(-1, 1, "horizontal shift [rad]"),
+    "PHY2": Range(-1, 1, "load dependence of the horizontal shift [rad]"),
+    "PHY3": Range(-10, 10, "camber dependence of the horizontal shift"),
+    "PVY1": Range(-10, 10, "vertical shift / load"),
+    "PVY2": Range(-10, 10, "load dependence of the vertical shift"),
+    "PVY3": Range(-100, 100, "camber dependence of the vertical shift"),
+    "PVY4": Range(-100, 100, "load-camber dependence of the vertical shift"),
+    **{k: Range(0, 100, "a scaling factor: 1 = as fitted", open_low=True)
+       for k in ("LFZO", "LCY", "LMUY", "LEY", "LKY")},
+    **{k: Range(0, 100, "a scaling factor: 1 = as fitted, 0 = off") for k in ("LHY", "LVY",
+                                                                             "LGAY")},
+}
 
 _KNOWN_KEYS = (*REQUIRED_COEFFICIENTS, *_OPTIONAL_COEFFICIENTS, *SCALING_FACTORS)
 
@@ -564,6 +598,8 @@ def read_tir(path) -> MagicFormulaTire:
             raise InputError(field, value, f"is not a number (line {lineno})") from None
         if not math.isfinite(number):
             raise InputError(field, value, f"must be finite (line {lineno})")
+        if not TIR_RANGES[key].contains(number):
+            raise InputError(field, value, f"{TIR_RANGES[key].text} (line {lineno})")
         values[key] = number
         lines_of[key] = lineno
 

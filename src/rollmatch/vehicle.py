@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, Range
 from .results import DESIGN_KEYS
 from .suspension import GRAVITY, total_roll_stiffness
 from .tires import MagicFormulaTire, read_tir
@@ -38,36 +38,53 @@ __all__ = [
 ]
 
 
-# key -> (attribute, factor to SI, rule); rule in {"pos", "nonneg", "any", "ratio"}
+#: a scaling factor of the tyre file (Magic Formula lambda)
+SCALING_RANGE = Range(0.0, 100.0, "a Magic Formula scaling factor: 1 = as fitted", open_low=True)
+
+# key -> (attribute, factor to SI, physical range in file units and why). The ranges are wide
+# enough for any road vehicle from a city car to a heavy truck, and narrow enough that a typo
+# (a factor 1000, a sign, 1e-300) is caught at the boundary instead of deep in the model.
 _VEHICLE_KEYS = {
-    "mass_kg": ("mass", 1.0, "pos"),
-    "sprung_mass_kg": ("sprung_mass", 1.0, "pos"),
-    "wheelbase_mm": ("wheelbase", 1e-3, "pos"),
-    "cg_to_front_axle_mm": ("cg_to_front_axle", 1e-3, "pos"),
-    "cg_height_mm": ("cg_height", 1e-3, "pos"),
-    "sprung_cg_above_roll_axis_mm": ("sprung_cg_above_roll_axis", 1e-3, "any"),
-    "yaw_inertia_kgm2": ("yaw_inertia", 1.0, "pos"),
-    "roll_inertia_kgm2": ("roll_inertia", 1.0, "pos"),
-    "roll_yaw_product_kgm2": ("roll_yaw_product", 1.0, "any"),
-    "steering_ratio": ("steering_ratio", 1.0, "pos"),
-}
+    "mass_kg": ("mass", 1.0, Range(100, 60000, "road vehicles: 0.1 t quadricycle to 60 t truck")),
+    "sprung_mass_kg": ("sprung_mass", 1.0, Range(50, 60000, "must also be < mass_kg")),
+    "wheelbase_mm": ("wheelbase", 1e-3, Range(500, 12000, "road vehicles")),
+    "cg_to_front_axle_mm": ("cg_to_front_axle", 1e-3,
+                            Range(0, 12000, "must also be < wheelbase_mm", open_low=True)),
+    "cg_height_mm": ("cg_height", 1e-3, Range(50, 5000, "above the ground")),
+    "sprung_cg_above_roll_axis_mm": ("sprung_cg_above_roll_axis", 1e-3,
+                                     Range(-1000, 3000, "negative: centre of mass below the "
+                                           "roll axis")),
+    "yaw_inertia_kgm2": ("yaw_inertia", 1.0, Range(10, 2e6, "whole vehicle about z")),
+    "roll_inertia_kgm2": ("roll_inertia", 1.0, Range(1, 2e6, "sprung mass about its own x")),
+    "roll_yaw_product_kgm2": ("roll_yaw_product", 1.0,
+                              Range(-1e5, 1e5, "small against the roll and yaw inertias")),
+    "steering_ratio": ("steering_ratio", 1.0, Range(1, 60, "steering-wheel / road-wheel angle")),
+}  # fmt: skip
 _AXLE_KEYS = {
-    "track_mm": ("track", 1e-3, "pos"),
-    "spring_rate_n_per_mm": ("spring_rate", 1e3, "pos"),
-    "spring_motion_ratio": ("spring_motion_ratio", 1.0, "pos"),
-    "antiroll_bar_nm_per_rad": ("antiroll_bar", 1.0, "nonneg"),
-    "damper_rate_ns_per_m": ("damper_rate", 1.0, "nonneg"),
-    "damper_motion_ratio": ("damper_motion_ratio", 1.0, "pos"),
-    "tire_vertical_stiffness_n_per_mm": ("tire_vertical_stiffness", 1e3, "pos"),
-    "tire_cornering_stiffness_n_per_rad": ("tire_cornering_stiffness", 1.0, "pos"),
-    "roll_center_height_mm": ("roll_center_height", 1e-3, "any"),
-    "roll_steer": ("roll_steer", 1.0, "any"),
-    "roll_camber": ("roll_camber", 1.0, "any"),
-    "camber_stiffness_n_per_rad": ("camber_stiffness", 1.0, "nonneg"),
+    "track_mm": ("track", 1e-3, Range(300, 4000, "road vehicles")),
+    "spring_rate_n_per_mm": ("spring_rate", 1e3,
+                             Range(0, 5000, "a coil or leaf spring at the spring", open_low=True)),
+    "spring_motion_ratio": ("spring_motion_ratio", 1.0,
+                            Range(0.1, 3, "spring travel per wheel travel; typical 0.5-1")),
+    "antiroll_bar_nm_per_rad": ("antiroll_bar", 1.0,
+                                Range(0, 1e7, "axle roll stiffness of the bar; 0 = no bar")),
+    "damper_rate_ns_per_m": ("damper_rate", 1.0, Range(0, 1e6, "at the damper; 0 = none")),
+    "damper_motion_ratio": ("damper_motion_ratio", 1.0,
+                            Range(0.1, 3, "damper travel per wheel travel")),
+    "tire_vertical_stiffness_n_per_mm": ("tire_vertical_stiffness", 1e3,
+                                         Range(10, 20000, "one tyre")),
+    "tire_cornering_stiffness_n_per_rad": ("tire_cornering_stiffness", 1.0,
+                                           Range(1000, 2e7, "one tyre at its static load")),
+    "roll_center_height_mm": ("roll_center_height", 1e-3,
+                              Range(-1000, 3000, "above the ground; negative: below it")),
+    "roll_steer": ("roll_steer", 1.0, Range(-1, 1, "axle steer per body roll [rad/rad]")),
+    "roll_camber": ("roll_camber", 1.0, Range(-3, 3, "camber change per body roll [rad/rad]")),
+    "camber_stiffness_n_per_rad": ("camber_stiffness", 1.0, Range(0, 1e7, "one tyre")),
     # extensions of the contract (optional)
-    "unsprung_mass_kg": ("unsprung_mass", 1.0, "pos"),
-    "unsprung_cg_height_mm": ("unsprung_cg_height", 1e-3, "pos"),
-}
+    "unsprung_mass_kg": ("unsprung_mass", 1.0, Range(1, 20000, "wheels, hubs, brakes, links")),
+    "unsprung_cg_height_mm": ("unsprung_cg_height", 1e-3, Range(50, 3000, "about the wheel "
+                                                                "radius")),
+}  # fmt: skip
 _AXLE_OPTIONAL = {
     "tire_cornering_stiffness_n_per_rad",
     "camber_stiffness_n_per_rad",
@@ -90,17 +107,16 @@ def _fmt(x):
     return float(f"{float(a.flat[0]):.12g}") if a.size else x
 
 
-def _check(where: str, value, rule: str):
-    """Validate one number (or array) against its rule; return it as float or float array."""
+def _check(where: str, value, rule: Range):
+    """Validate one number (or array) against its physical range; return it as float or float
+    array."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.ndarray | np.number):
         raise InputError(where, value, "must be a number")
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise InputError(where, value, "must be finite (no NaN or inf)")
-    if rule == "pos" and not np.all(arr > 0):
-        raise InputError(where, value, "must be > 0")
-    if rule == "nonneg" and not np.all(arr >= 0):
-        raise InputError(where, value, "must be >= 0")
+    if not rule.contains(arr):
+        raise InputError(where, value, rule.text)
     return float(arr) if arr.ndim == 0 else arr
 
 
@@ -272,7 +288,7 @@ class Vehicle:
             if name.startswith("tire.scaling."):
                 if self.tire is None:
                     raise InputError(name, value, "needs tire.model = 'magic-formula'")
-                scaling[name.rsplit(".", 1)[1]] = _check(name, value, "pos")
+                scaling[name.rsplit(".", 1)[1]] = _check(name, value, SCALING_RANGE)
                 continue
             section, _, key = name.rpartition(".")
             section = section or "vehicle"
@@ -338,6 +354,31 @@ def _iter_values(veh: Vehicle):
             yield v
 
 
+#: what a Magic Formula tyre must give at the car's static wheel loads
+_TIRE_AT_LOAD = {
+    "cornering stiffness": ("cornering_stiffness", Range(1000, 2e7, "N/rad, one tyre")),
+    "friction coefficient": ("friction_coefficient", Range(0.1, 5, "peak |Fy|/Fz")),
+}
+
+
+def _check_tire_at_static_loads(veh: Vehicle) -> None:
+    """A tyre file whose fit gives an implausible tyre at this car's loads is refused (e.g. a
+    file in another sign convention, or a coefficient with a mistyped exponent)."""
+    from .suspension import static_wheel_loads
+
+    for axle, fz in zip(("front", "rear"), static_wheel_loads(veh), strict=True):
+        for what, (method, rng) in _TIRE_AT_LOAD.items():
+            with np.errstate(all="ignore"):
+                value = abs(float(getattr(veh.tire, method)(fz)))
+            if not (np.isfinite(value) and rng.contains(value)):
+                raise InputError(
+                    f"{veh.source}: tire.file ({veh.tire.source})", round(value, 4),
+                    f"gives a {what} at the {axle} static wheel load ({fz / 1e3:.2f} kN) that "
+                    f"{rng.text} (check PKY1, PKY2, PDY1 and the scaling factors; signs as in "
+                    "Pacejka 2006)",
+                )  # fmt: skip
+
+
 def validate_vehicle(veh: Vehicle) -> None:
     """Check the physical consistency of a vehicle; raise :class:`InputError` if impossible.
 
@@ -384,6 +425,8 @@ def validate_vehicle(veh: Vehicle) -> None:
                         "must be absent with tire.model = 'magic-formula' (the tyre file gives "
                         "it; adjust it through the file's scaling factors LKY, LMUY, ...)",
                     )
+    if not is_linear and np.ndim(veh.mass) == 0:
+        _check_tire_at_static_loads(veh)
     # roll divergence: K_phi <= m_s g h_s. Only a single vehicle is rejected here; inside a
     # batch of designs such a design is flagged "unstable" per design and never stops the batch.
     k_phi = np.asarray(total_roll_stiffness(veh))
@@ -422,14 +465,18 @@ def design_bounds(vehicle: Vehicle, bounds: dict | None = None):
                 raise InputError(
                     f"bounds.{k}", v, f"unknown variable (allowed: {', '.join(DESIGN_KEYS)})"
                 )
+            i = DESIGN_KEYS.index(k)
+            ax, key = _DESIGN_TARGETS[i]
+            rng = _AXLE_KEYS[key][2]
             ok = (
                 isinstance(v, list | tuple)
                 and len(v) == 2
-                and all(isinstance(x, int | float) and np.isfinite(x) for x in v)
-            )
-            if not ok or not 0 < v[0] < v[1]:
-                raise InputError(f"bounds.{k}", v, "must be [low, high] with 0 < low < high")
-            i = DESIGN_KEYS.index(k)
+                and all(isinstance(x, int | float) and not isinstance(x, bool)
+                        and np.isfinite(x) for x in v)
+            )  # fmt: skip
+            if not ok or not 0 < v[0] < v[1] or not rng.contains(np.asarray(v, dtype=float)):
+                raise InputError(f"bounds.{k}", v,
+                                 f"must be [low, high] with 0 < low < high, each {rng.text[8:]}")  # fmt: skip
             lo[i], hi[i] = v
     if np.any(lo <= 0):
         raise InputError("bounds", lo.tolist(), "lower bounds must be > 0")
@@ -570,7 +617,7 @@ def _read_tire(t, source: str, folder: Path | None):
     if not isinstance(scaling, dict):
         raise InputError(f"{where}.scaling", scaling, "must be a table of scaling factors")
     for k, v in scaling.items():
-        _check(f"{where}.scaling.{k}", v, "pos")
+        _check(f"{where}.scaling.{k}", v, SCALING_RANGE)
     try:
         return tire.with_scaling(**{k: float(v) for k, v in scaling.items()}) if scaling else tire
     except InputError as exc:
