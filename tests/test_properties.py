@@ -194,7 +194,7 @@ def test_killed_optimization_resumes_to_the_identical_front(tmp_path, sig, where
     else:
         assert proc.returncode == 130, proc.stderr
         assert proc.stderr.count("error:") == 1
-    assert (out / "checkpoint.pkl").is_file()
+    assert (out / "checkpoint.npz").is_file()
     # what is there is complete: no temporary files; pareto.csv only once the front is final
     assert not [p for p in out.iterdir() if p.name.startswith(".") and p.name.endswith(".tmp")]
     if where == "optimisation":
@@ -209,7 +209,7 @@ def test_killed_optimization_resumes_to_the_identical_front(tmp_path, sig, where
     a = json.loads((out / "selected.json").read_text())
     b = json.loads((ref / "selected.json").read_text())
     assert a["design"] == b["design"]
-    assert not (out / "checkpoint.pkl").exists()
+    assert not (out / "checkpoint.npz").exists()
 
 
 def test_interrupted_outputs_are_never_partial(tmp_path, monkeypatch):

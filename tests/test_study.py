@@ -124,7 +124,7 @@ class _Stop(Exception):
 @pytest.mark.parametrize("algorithm", ["nsga2", "nsga3"])
 def test_resume_gives_the_same_front(veh, tmp_path, algorithm):
     ref = optimize(veh, pop=20, gen=6, seed=7, model="linear", algorithm=algorithm)
-    ck = tmp_path / "ck.pkl"
+    ck = tmp_path / "ck.npz"
 
     def interrupt(g, n, hv):
         if g >= 3:
@@ -132,19 +132,71 @@ def test_resume_gives_the_same_front(veh, tmp_path, algorithm):
 
     with pytest.raises(_Stop):
         optimize(veh, pop=20, gen=6, seed=7, model="linear", algorithm=algorithm,
-                 checkpoint=ck, progress=interrupt)  # fmt: skip
+                 checkpoint=ck, progress=interrupt, checkpoint_interval_s=0.0)  # fmt: skip
     assert ck.is_file()
+    with np.load(ck, allow_pickle=False) as z:  # data only: loads without pickle
+        assert {"meta", "pop.X", "pop.F", "pop.G"} <= set(z.files)
+    seen = []
     res = optimize(veh, pop=20, gen=6, seed=7, model="linear", algorithm=algorithm,
-                   checkpoint=ck, resume=True)  # fmt: skip
+                   checkpoint=ck, resume=True, progress=lambda g, n, hv: seen.append(g))  # fmt: skip
+    assert len(seen) == 3  # it continued after generation 3, it did not start again
     np.testing.assert_array_equal(res.designs, ref.designs)
     np.testing.assert_array_equal(res.objectives, ref.objectives)
+    assert res.hypervolume == ref.hypervolume and res.n_evaluations == ref.n_evaluations
 
 
-def test_resume_refuses_other_settings(veh, tmp_path):
-    ck = tmp_path / "ck.pkl"
+def test_resume_refuses_other_inputs(veh, tmp_path):
+    ck = tmp_path / "ck.npz"
     optimize(veh, pop=8, gen=2, seed=1, model="linear", checkpoint=ck)
-    with pytest.raises(rm.InputError, match="other settings"):
+    with pytest.raises(rm.InputError, match="other inputs"):
         optimize(veh, pop=8, gen=3, seed=1, model="linear", checkpoint=ck, resume=True)
+    other_car = veh.with_params({"vehicle.yaw_inertia_kgm2": 2000.0})
+    with pytest.raises(rm.InputError, match="other inputs"):
+        optimize(other_car, pop=8, gen=2, seed=1, model="linear", checkpoint=ck, resume=True)
+
+
+def test_resume_refuses_another_version_and_garbage(veh, tmp_path):
+    import json
+
+    ck = tmp_path / "ck.npz"
+    optimize(veh, pop=8, gen=2, seed=1, model="linear", checkpoint=ck)
+    with np.load(ck, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta["versions"]["pymoo"] = "0.0.1"
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(ck, **arrays)
+    with pytest.raises(rm.InputError, match="0.0.1"):
+        optimize(veh, pop=8, gen=2, seed=1, model="linear", checkpoint=ck, resume=True)
+    ck.write_bytes(b"not a checkpoint")
+    with pytest.raises(rm.InputError, match="not a rollmatch checkpoint"):
+        optimize(veh, pop=8, gen=2, seed=1, model="linear", checkpoint=ck, resume=True)
+
+
+def test_a_planted_pickle_is_never_loaded(tmp_path):
+    """--resume reads checkpoint.npz as data only; a pickle in the folder (the old format, or
+    a planted file) is never unpickled."""
+    import pickle
+
+    marker = tmp_path / "pwned"
+
+    class Evil:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "checkpoint.pkl").write_bytes(pickle.dumps(Evil()))
+    (out / "checkpoint.npz").write_bytes(pickle.dumps(Evil()))  # a pickle under the new name
+    args = [sys.executable, "-m", "rollmatch.cli", "optimize", "--pop", "8", "--gen", "2",
+            "--model", "linear", "--quiet", "--resume", "--out", str(out)]  # fmt: skip
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "not a rollmatch checkpoint" in proc.stderr, proc.stderr
+    assert not marker.exists()
+    (out / "checkpoint.npz").unlink()
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert not marker.exists()
 
 
 def test_constraints_hold_on_the_front(veh):
@@ -219,7 +271,7 @@ def test_study_writes_everything(study):
         assert (out / name).is_file(), name
     for x, y, n in PAIRS:
         assert (out / f"pareto_fig{n}_{x}_vs_{y}.png").is_file()
-    assert not (out / "checkpoint.pkl").exists()
+    assert not (out / "checkpoint.npz").exists()
     assert not list(out.glob(".*tmp"))
     pareto = pd.read_csv(out / "pareto.csv")
     assert list(pareto.columns) == list(rm.DESIGN_KEYS) + KEYS

@@ -337,7 +337,9 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
     sample_designs(veh, 1, method, bounds, seed, 0, 1)  # validates method and bounds
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    with get_backend("local", workers, scheduler) as backend:
+    from .io import output_lock
+
+    with output_lock(outdir, "explore"), get_backend("local", workers, scheduler) as backend:
         prog = Progress(TextColumn("[bold]exploring"), BarColumn(),
                         TextColumn("{task.completed:,.0f}/{task.total:,.0f} designs"),
                         TimeRemainingColumn(), disable=quiet, transient=True,
@@ -423,9 +425,13 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
                     TextColumn("gen {task.completed}/{task.total}  HV {task.fields[hv]:.4g}"),
                     TimeRemainingColumn(), disable=quiet, transient=True,
                     auto_refresh=not quiet, refresh_per_second=4)  # fmt: skip
-    checkpoint = outdir / "checkpoint.pkl"
+    from .io import output_lock
+
+    checkpoint = outdir / "checkpoint.npz"
+    if resume and not checkpoint.is_file():
+        click.echo(f"note: no checkpoint in {outdir}: starting from generation 1", err=True)
     t0 = time.perf_counter()
-    with get_backend("local", workers, scheduler) as backend, prog:
+    with output_lock(outdir, command), get_backend("local", workers, scheduler) as backend, prog:
         task = prog.add_task("optimising", total=gen, hv=0.0)
 
         def progress(g, n, hv):
@@ -515,6 +521,10 @@ def main(argv=None):
         msg = " ".join(exc.format_message().split())
         click.echo(f"error: {where}{msg}{got or ' (got ' + repr(' '.join(map(str, args))) + ')'}",
                    err=True)  # fmt: skip
+        sys.exit(2)
+    except OSError as exc:  # the file system refused (full, read-only, permissions)
+        where = exc.filename or "output"
+        click.echo(f"error: {where}: {exc.strerror or exc} (got {type(exc).__name__})", err=True)
         sys.exit(2)
     except (click.Abort, KeyboardInterrupt):
         click.echo("error: interrupted (complete files stay as they were; an optimisation "

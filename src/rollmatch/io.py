@@ -12,7 +12,7 @@ import numpy as np
 
 __all__ = [
     "read_toml", "write_atomic", "write_json", "write_csv", "save_figure", "json_ready",
-    "provenance",
+    "provenance", "output_lock", "LOCK_NAME",
 ]  # fmt: skip
 
 
@@ -34,14 +34,28 @@ def read_toml(path, option: str) -> dict:
 def write_atomic(path, data: str | bytes, durable: bool = True) -> Path:
     """Write ``data`` to ``path`` atomically (temp file in the same folder + os.replace).
 
-    ``durable=False`` skips the fsync: still atomic against a killed process (what checkpoints
-    need, every generation), not against a power cut.
+    A failure of the file system (read-only, full, no permission) leaves the previous file
+    intact and no temporary file, and is raised as :class:`~rollmatch.errors.InputError`
+    naming the file and the reason.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    data : str or bytes
+        Its whole content.
+    durable : bool
+        ``False`` skips the fsync: still atomic against a killed process (what checkpoints
+        need, every generation), not against a power cut.
     """
+    from .errors import InputError
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        mode = "wb" if isinstance(data, bytes) else "w"
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
             fh.write(data)
             fh.flush()
@@ -51,10 +65,111 @@ def write_atomic(path, data: str | bytes, durable: bool = True) -> Path:
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         os.replace(tmp, path)
+    except OSError as exc:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        reason = exc.strerror or str(exc)
+        raise InputError(str(path), type(exc).__name__,
+                         f"cannot be written ({reason}); the previous file, if any, is "
+                         "unchanged") from None  # fmt: skip
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+#: the lock file of an output folder in use
+LOCK_NAME = ".rollmatch.lock"
+
+
+class output_lock:  # noqa: N801 - used as a context manager, like open()
+    """One writer per output folder: ``with output_lock(folder, "run"): ...``.
+
+    Creates ``folder/.rollmatch.lock`` exclusively (pid, host, command, start time). A second
+    writer is refused with an :class:`~rollmatch.errors.InputError` naming the holder; a lock
+    whose process no longer runs on this host (a killed run) is stale and taken over. The lock
+    is removed on exit, and the folder too if this writer created it and left it empty.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The output folder.
+    command : str
+        What holds the lock (for the message).
+    """
+
+    def __init__(self, folder, command: str = "rollmatch"):
+        self.folder = Path(folder)
+        self.command = command
+        self.path = self.folder / LOCK_NAME
+        self._created = False
+
+    def __enter__(self):
+        import json
+        import socket
+        import time
+
+        from .errors import InputError
+
+        if not self.folder.exists():
+            try:
+                self.folder.mkdir(parents=True)
+            except OSError as exc:
+                raise InputError("--out", str(self.folder),
+                                 f"cannot be created ({exc.strerror or exc})") from None  # fmt: skip
+            self._created = True
+        me = {"pid": os.getpid(), "host": socket.gethostname(), "command": self.command,
+              "started": time.strftime("%Y-%m-%d %H:%M:%S")}  # fmt: skip
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = self._holder()
+                if holder is not None:
+                    raise InputError("--out", str(self.folder),
+                                     f"is in use by another rollmatch {holder.get('command')} "
+                                     f"(pid {holder.get('pid')} on {holder.get('host')}, started "
+                                     f"{holder.get('started')}); wait for it to finish or choose "
+                                     "another --out") from None  # fmt: skip
+                self.path.unlink(missing_ok=True)  # stale: its process is gone
+                continue
+            except OSError as exc:
+                raise InputError("--out", str(self.folder),
+                                 f"cannot be written ({exc.strerror or exc})") from None  # fmt: skip
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(json.dumps(me))
+            return self
+        raise InputError("--out", str(self.folder), "could not take the folder's lock")
+
+    def _holder(self):
+        """The lock's content if its process still runs (None: stale or unreadable)."""
+        import json
+        import socket
+
+        try:
+            holder = json.loads(self.path.read_text(encoding="utf-8"))
+            pid = int(holder["pid"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return None  # a half-written or foreign file: treat as stale
+        if holder.get("host") != socket.gethostname():
+            return holder  # another machine's process: cannot check, assume it runs
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return None
+        except PermissionError:
+            return holder
+        return holder
+
+    def __exit__(self, *exc):
+        self.path.unlink(missing_ok=True)
+        if self._created:
+            try:
+                self.folder.rmdir()  # only if empty
+            except OSError:
+                pass
+        return False
 
 
 def json_ready(obj):

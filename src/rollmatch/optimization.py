@@ -41,6 +41,9 @@ __all__ = [
     "ALGORITHMS",
     "UNSTABLE_PENALTY",
     "StiffnessProblem",
+    "save_checkpoint",
+    "load_checkpoint",
+    "CHECKPOINT_FORMAT",
 ]
 
 ALGORITHMS = ("nsga2", "nsga3")
@@ -214,7 +217,7 @@ class StiffnessProblem(Problem):
         self.vehicle, self.opts, self.constraints = vehicle, opts, constraints
         self.backend = backend
 
-    def __getstate__(self):  # the backend (a live cluster client) is not part of a checkpoint
+    def __getstate__(self):  # the backend (a live cluster client) does not travel to workers
         state = self.__dict__.copy()
         state["backend"] = None
         return state
@@ -258,29 +261,150 @@ def _algorithm(name, pop, seed):
 
         ref = get_reference_directions("energy", 6, pop, seed=seed)
         alg = NSGA3(ref_dirs=ref, pop_size=pop, seed=seed)
-        alg.mating.selection.func_comp = _nsga3_comparison  # picklable (fast checkpoints)
         return alg
     raise InputError("algorithm", name, f"must be one of {', '.join(ALGORITHMS)}")
 
 
-def _nsga3_comparison(pop, P, random_state=None, **kwargs):
-    """pymoo's NSGA-III tournament comparison, behind a module-level (picklable) name: pymoo
-    wraps the original in a local decorator closure that the C pickler refuses."""
-    from pymoo.algorithms.moo.nsga3 import comp_by_cv_then_random
+# -- data-only checkpoints --------------------------------------------------------------------
+#: format of checkpoint files; a file of another format or package version is refused
+CHECKPOINT_FORMAT = 1
+#: per-individual attributes that the next generation reads (tournament, survival)
+_POP_ARRAYS = ("X", "F", "G", "H", "CV")
 
-    return comp_by_cv_then_random(pop, P, random_state=random_state, **kwargs)
+
+def _pop_to_arrays(pop, prefix: str) -> tuple[dict, dict]:
+    """Arrays (X, F, G, H, CV and the survival's per-individual data) of a pymoo Population."""
+    arrays = {f"{prefix}{k}": np.asarray(pop.get(k), dtype=float) for k in _POP_ARRAYS}
+    keys = sorted(set().union(*(ind.data.keys() for ind in pop))) if len(pop) else []
+    for k in keys:
+        arrays[f"{prefix}data.{k}"] = np.asarray([ind.data[k] for ind in pop])
+    evaluated = sorted(set().union(*(ind.evaluated or set() for ind in pop))) if len(pop) else []
+    return arrays, {"data_keys": keys, "evaluated": evaluated}
 
 
-def _dumps(obj) -> bytes:
-    """Checkpoint bytes: the fast C pickler; dill where pymoo holds closures (NSGA-III)."""
-    import pickle
+def _pop_from_arrays(arrays, prefix: str, meta: dict):
+    from pymoo.core.population import Population
 
+    pop = Population.new(X=arrays[f"{prefix}X"])
+    for k in _POP_ARRAYS[1:]:
+        pop.set(k, arrays[f"{prefix}{k}"])
+    for k in meta["data_keys"]:
+        values = arrays[f"{prefix}data.{k}"]
+        for ind, v in zip(pop, values, strict=True):
+            ind.data[k] = v.item() if isinstance(v, np.generic) and v.dtype.kind in "iu" else v
+    for ind in pop:
+        ind.evaluated = set(meta["evaluated"])
+    return pop
+
+
+def _inputs_fingerprint(vehicle, settings) -> str:
+    """sha256 of everything the optimisation depends on: the vehicle's parameters and tyre,
+    the settings (algorithm, sizes, seed, model, bounds, constraints, manoeuvre)."""
+    import dataclasses
+    import hashlib
+    import json
+
+    car = repr(dataclasses.replace(vehicle, name="", source=""))
+    text = json.dumps({"vehicle": car, "settings": settings}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _versions() -> dict:
+    from importlib.metadata import version
+
+    return {p: version(p) for p in ("rollmatch", "pymoo", "numpy")}
+
+
+def save_checkpoint(path, alg, hv, hv_ref, fingerprint) -> None:
+    """Write the optimiser's state as data (``.npz``, no pickle), atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    alg : pymoo Algorithm
+        NSGA-II or NSGA-III after a generation.
+    hv : list of float
+        Hypervolume per generation so far [-].
+    hv_ref : tuple of ndarray or None
+        Normalisation of the hypervolume (ideal, nadir of the first feasible front).
+    fingerprint : str
+        :func:`_inputs_fingerprint` of the run.
+    """
+    import io
+    import json
+
+    from .io import write_atomic
+
+    arrays, pop_meta = _pop_to_arrays(alg.pop, "pop.")
+    meta = {
+        "format": CHECKPOINT_FORMAT, "versions": _versions(), "fingerprint": fingerprint,
+        "n_iter": int(alg.n_iter), "n_eval": int(alg.evaluator.n_eval),
+        "rng": alg.random_state.bit_generator.state, "hypervolume": list(map(float, hv)),
+        "pop": pop_meta, "hv_ref": hv_ref is not None,
+    }  # fmt: skip
+    if hv_ref is not None:
+        arrays["hv_ref.lo"], arrays["hv_ref.hi"] = (np.asarray(x, float) for x in hv_ref)
+    survival = getattr(alg.survival, "norm", None)
+    if survival is not None:  # NSGA-III: the normalisation's memory and the survivors' optimum
+        for k in ("ideal_point", "worst_point", "nadir_point", "extreme_points"):
+            arrays[f"norm.{k}"] = np.asarray(getattr(survival, k), dtype=float)
+        opt_arrays, meta["opt"] = _pop_to_arrays(alg.survival.opt, "opt.")
+        arrays.update(opt_arrays)
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.array(json.dumps(meta)), **arrays)
+    write_atomic(path, buf.getvalue(), durable=False)
+
+
+def load_checkpoint(path, alg, fingerprint):
+    """Rebuild ``alg`` (set up, not yet run) from a checkpoint; returns (hv, hv_ref).
+
+    Raises :class:`InputError` for a file that is not a rollmatch checkpoint, one of another
+    format or package version, or one written for other inputs.
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    alg : pymoo Algorithm
+        A freshly set-up algorithm of the same kind, population size and seed.
+    fingerprint : str
+        :func:`_inputs_fingerprint` of this run.
+    """
+    import json
+    import zipfile
+
+    where = "--resume"
     try:
-        return pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    except (pickle.PicklingError, AttributeError, TypeError):
-        import dill
-
-        return dill.dumps(obj)
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(str(arrays.pop("meta")))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise InputError(where, str(path), f"is not a rollmatch checkpoint ({exc}); delete it or "
+                         "start without --resume") from None  # fmt: skip
+    if meta.get("format") != CHECKPOINT_FORMAT or meta.get("versions") != _versions():
+        raise InputError(where, str(path),
+                         f"was written by {meta.get('versions')} (format {meta.get('format')}), "
+                         f"this is {_versions()} (format {CHECKPOINT_FORMAT}); start without "
+                         "--resume")  # fmt: skip
+    if meta.get("fingerprint") != fingerprint:
+        raise InputError(where, str(path), "was written for other inputs (vehicle, settings or "
+                         "study file); start without --resume or use the same inputs")  # fmt: skip
+    alg.pop = _pop_from_arrays(arrays, "pop.", meta["pop"])
+    alg.n_iter = meta["n_iter"]
+    alg.evaluator.n_eval = meta["n_eval"]
+    alg.random_state.bit_generator.state = meta["rng"]
+    alg.is_initialized = True
+    alg.start_time = time.time()
+    if "opt" in meta:
+        norm = alg.survival.norm
+        for k in ("ideal_point", "worst_point", "nadir_point", "extreme_points"):
+            setattr(norm, k, arrays[f"norm.{k}"])
+        alg.survival.opt = _pop_from_arrays(arrays, "opt.", meta["opt"])
+    alg._set_optimum()
+    alg.termination.update(alg)
+    hv_ref = (arrays["hv_ref.lo"], arrays["hv_ref.hi"]) if meta["hv_ref"] else None
+    return list(meta["hypervolume"]), hv_ref
 
 
 def _feasible_front(algorithm):
@@ -350,7 +474,8 @@ def optimize(
     speed_kmh, frequency_hz, amplitude_deg : float
         Manoeuvre [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
     checkpoint : path, optional
-        File written atomically after a generation: after every generation that ends at least
+        Checkpoint file (``.npz``: data only, read with ``allow_pickle=False``; see
+        :func:`save_checkpoint`), written atomically after a generation: after every generation that ends at least
         ``checkpoint_interval_s`` after the previous checkpoint, and after the last one (the
         state is complete, so a resume from any checkpoint ends on the identical front).
     resume : bool
@@ -381,25 +506,13 @@ def optimize(
                 "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
                 "constraints": constraints.names, **opts}  # fmt: skip
     t0 = time.perf_counter()
-    state = None
+    problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
+    alg = _algorithm(algorithm, pop, seed)
+    alg.setup(problem, termination=("n_gen", gen), verbose=False)
+    hv, hv_ref = [], None
+    fingerprint = _inputs_fingerprint(vehicle, settings)
     if resume and checkpoint is not None and Path(checkpoint).is_file():
-        import dill  # reads both plain pickles and dill's
-
-        with open(checkpoint, "rb") as fh:
-            state = dill.load(fh)
-        if state.get("settings") != settings:
-            raise InputError("--resume", str(checkpoint),
-                             "the checkpoint was written with other settings")  # fmt: skip
-    if state is None:
-        problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
-        alg = _algorithm(algorithm, pop, seed)
-        alg.setup(problem, termination=("n_gen", gen), verbose=False)
-        hv, hv_ref = [], None
-    else:
-        alg, hv, hv_ref = state["algorithm"], state["hypervolume"], state["hv_ref"]
-        alg.problem.backend = backend
-    from .io import write_atomic
-
+        hv, hv_ref = load_checkpoint(checkpoint, alg, fingerprint)
     last_ck = -np.inf
     while alg.has_next():
         alg.next()
@@ -412,9 +525,7 @@ def optimize(
             now - last_ck >= checkpoint_interval_s or not alg.has_next()
         ):
             last_ck = now
-            blob = _dumps({"algorithm": alg, "hypervolume": hv, "hv_ref": hv_ref,
-                                 "settings": settings})  # fmt: skip
-            write_atomic(checkpoint, blob, durable=False)
+            save_checkpoint(checkpoint, alg, hv, hv_ref, fingerprint)
         if progress is not None:
             progress(alg.n_gen - 1 if alg.n_gen else len(hv), gen, hv[-1])
     X, F = _feasible_front(alg)

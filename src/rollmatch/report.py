@@ -319,7 +319,7 @@ def write_study(result, out) -> list[str]:
         "timings_s": {**result.timings, "write_s": time.perf_counter() - t0},
     }
     names = {p.name for p in outdir.iterdir() if not p.name.startswith(".")} | {"run.json"}
-    names.discard("checkpoint.pkl")
+    names.discard("checkpoint.npz")
     info["outputs"] = sorted(names)
     write_json(outdir / "run.json", info)
     return info["outputs"]
