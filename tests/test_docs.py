@@ -12,6 +12,7 @@ import os
 import re
 import subprocess
 import sys
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -288,3 +289,30 @@ def test_nonlinear_doc_estimator_row():
         assert_quoted(gain, 100 * np.max(np.abs(np.abs(ratio) - 1)), k)
         assert_quoted(phase.rstrip("°"), np.max(np.abs(np.rad2deg(np.angle(ratio)))), k)
     assert_quoted(row[5].split()[0], int(sel.sum()))
+
+
+def test_vehicle_file_doc_is_the_schema():
+    from rollmatch.study import study_schema_markdown
+    from rollmatch.vehicle import schema_markdown
+
+    text = (ROOT / "docs" / "vehicle-file.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"<!-- generated: ([\w ]+) -->\n(.*?)<!-- end generated -->", text, re.S)
+    got = dict(blocks)
+    assert got["vehicle schema"] == schema_markdown()
+    assert got["study schema"] == study_schema_markdown()
+
+
+def test_vehicle_file_doc_example_error_is_what_the_cli_prints(tmp_path):
+    text = (ROOT / "docs" / "vehicle-file.md").read_text(encoding="utf-8")
+    shown = re.search(r"^error: car\.toml: .*$", text, re.M).group(0)
+    import shutil
+
+    preset = resources.files("rollmatch.presets")
+    shutil.copy(preset / "pacejka2006_205_60R15.tir", tmp_path)
+    car = (preset / "paper-sedan.toml").read_text(encoding="utf-8")
+    car = re.sub(r"spring_motion_ratio = 0.45 ", "spring_motion_ratio = 1e-300 ", car, count=1)
+    (tmp_path / "car.toml").write_text(car, encoding="utf-8")
+    proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "car.toml"],
+                          capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == shown

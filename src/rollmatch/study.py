@@ -38,7 +38,7 @@ from .errors import InputError, Range
 from .optimization import Constraints, evaluate_objectives, optimize
 from .results import DESIGN_KEYS, METRIC_KEYS, StudyResult
 
-__all__ = ["load_study", "run_study", "percent_change", "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
+__all__ = ["load_study", "run_study", "study_schema_markdown", "percent_change", "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
 
 #: The paper's Table 3 rows (rear spring of the original car 32 N/mm, NOTES item 2) and
 #: Table 4 (Solution 1 springs from Table 4's percentages, NOTES item 3; f2 −25 %, item 4).
@@ -125,6 +125,24 @@ def load_study(path) -> dict:
                 raise InputError(f"{p.name}: {k}", v, rng.text)
             out[k] = float(v)
     return out
+
+
+def study_schema_markdown() -> str:
+    """The study file's scalar keys and constraint limits with their ranges (Markdown)."""
+    from .optimization import _BAND_RANGES, _LIMIT_RANGES
+
+    lines = ["| key | range | why |", "|---|---|---|"]
+    for key, (low, high, why, open_low) in STUDY_RANGES.items():
+        lines.append(f"| `{key}` | {'(' if open_low else '['}{low:g}, {high:g}] | {why} |")
+    lines.append("| `band_hz` | 0 < low < high <= 4 | band objectives [Hz] |")
+    lines.append("| `weights` | 6 numbers in [0, 1e6], not all 0 | compromise weights f1..f6 |")
+    lines.append("| `[bounds]` | 0 < low < high, inside the key's range above | design bounds, "
+                 "file units |")  # fmt: skip
+    for key, (low, high) in _BAND_RANGES.items():
+        lines.append(f"| `constraints.{key}` | {low:g} <= low < high <= {high:g} | band |")
+    for key, (low, high) in _LIMIT_RANGES.items():
+        lines.append(f"| `constraints.{key}` | [{low:g}, {high:g}] | limit [deg/g] |")
+    return "\n".join(lines) + "\n"
 
 
 def percent_change(a, b):

@@ -1,7 +1,8 @@
 """Vehicle file (TOML, human units) → validated, frozen parameter objects in SI units.
 
-The schema is one table, :data:`SCHEMA`: for every key of the file its unit in the key name,
-its conversion factor to SI and the rule it must satisfy. Loading, validation, design
+The schema is one table per section (``_VEHICLE_KEYS``, ``_AXLE_KEYS``): for every key of the
+file its unit in the key name, its conversion factor to SI and its physical range with the
+reason (:func:`schema_markdown` renders it, ``docs/vehicle-file.md`` shows it). Loading, validation, design
 substitution (:meth:`Vehicle.with_designs`), parameter overrides (:meth:`Vehicle.with_params`,
 used by calibration) and writing a file back (:func:`dump_vehicle`) all read this table, so a
 key is defined in one place only.
@@ -34,6 +35,7 @@ __all__ = [
     "preset_names",
     "DESIGN_KEYS",
     "design_bounds",
+    "schema_markdown",
     "GRAVITY",
 ]
 
@@ -177,7 +179,7 @@ class Axle:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """A whole vehicle, SI units (see :data:`SCHEMA` for the file keys).
+    """A whole vehicle, SI units (see :func:`schema_markdown` for the file keys).
 
     Parameters
     ----------
@@ -481,6 +483,31 @@ def design_bounds(vehicle: Vehicle, bounds: dict | None = None):
     if np.any(lo <= 0):
         raise InputError("bounds", lo.tolist(), "lower bounds must be > 0")
     return lo, hi
+
+
+def schema_markdown() -> str:
+    """The keys of a vehicle file and of a ``.tir`` file with their physical ranges and reasons,
+    as Markdown tables (what ``docs/vehicle-file.md`` shows; a test keeps them equal)."""
+    from .tires import TIR_RANGES
+
+    def rows(table, optional=()):
+        out = []
+        for key, (_, _, rng) in table.items():
+            low, high, why, open_low = rng
+            req = "optional" if key in optional else "required"
+            bracket = "(" if open_low else "["
+            out.append(f"| `{key}` | {bracket}{low:g}, {high:g}] | {why} | {req} |")
+        return out
+
+    head = ["| key | range | why | |", "|---|---|---|---|"]
+    lines = ["### `[vehicle]`", "", *head, *rows(_VEHICLE_KEYS), "",
+             "### `[front]` and `[rear]`", "", *head, *rows(_AXLE_KEYS, _AXLE_OPTIONAL), "",
+             "### `[tire.scaling]`", "",
+             f"Every factor: {SCALING_RANGE.text[8:]}.", "",
+             "### `.tir` coefficients (book signs, SI)", "", "| key | range | why |", "|---|---|---|"]  # fmt: skip
+    for key, (low, high, why, open_low) in TIR_RANGES.items():
+        lines.append(f"| `{key}` | {'(' if open_low else '['}{low:g}, {high:g}] | {why} |")
+    return "\n".join(lines) + "\n"
 
 
 # -- file I/O -----------------------------------------------------------------------------------
