@@ -316,3 +316,13 @@ def test_vehicle_file_doc_example_error_is_what_the_cli_prints(tmp_path):
                           capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.strip() == shown
+
+
+def test_tires_doc_command_runs(tmp_path):
+    block = next(b for b in code_blocks(ROOT / "docs" / "tires.md", "") if "rollmatch tire" in b)
+    args = block.split()
+    args = [str(ROOT / a) if a.startswith("src/") else a for a in args[1:]]
+    _cli(*args, cwd=tmp_path)
+    for name in ("tire_curves.csv", "tire_load.csv", "tire_fy.png", "tire_mz.png",
+                 "tire_load.png", "tire.json"):  # fmt: skip
+        assert (tmp_path / "tyre-out" / name).is_file(), name

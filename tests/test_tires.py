@@ -125,8 +125,10 @@ def test_reads_reference_file(tire):
     for key, value in P.items():
         assert getattr(tire, key.lower()) == pytest.approx(value, rel=0, abs=0), key
     assert tire.scaling() == {
-        k: 1.0 for k in ("LFZO", "LCY", "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY")
+        k: 1.0 for k in ("LFZO", "LCY", "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY", "LKYC",
+                         "LTR", "LRES", "LKZC")
     }
+    assert tire.mf_version == "5.2" and not tire.mz_given and tire.limits == ()
 
 
 def test_cornering_stiffness_at_nominal_load(tire):

@@ -29,6 +29,8 @@ def si_factor(key: str) -> float:
         return 1e3
     if key.endswith("_mm"):
         return 1e-3
+    if key.endswith("_kpa"):
+        return 1e3
     return 1.0
 
 
@@ -40,6 +42,10 @@ def linear_dict() -> dict:
     d["front"]["tire_cornering_stiffness_n_per_rad"] = 60000.0
     d["rear"]["tire_cornering_stiffness_n_per_rad"] = 55000.0
     return d
+
+
+#: axle keys that only an MF 6.x tyre file allows (tested in tests/test_tire_versions.py)
+MF6_ONLY = ("tire_inflation_pressure_kpa",)
 
 
 def full_linear_dict() -> dict:
@@ -56,6 +62,8 @@ def full_linear_dict() -> dict:
     d["vehicle"]["roll_yaw_product_kgm2"] = -123.25
     for i, ax in enumerate(("front", "rear")):
         for key in _AXLE_KEYS:
+            if key in MF6_ONLY:
+                continue
             d[ax][key] = base[ax].get(key, extra.get(key))
             assert d[ax][key] is not None, key
         d[ax]["roll_steer"] = (-0.0125, 0.0625)[i]
@@ -85,7 +93,8 @@ def file_values(veh) -> dict:
     for ax in ("front", "rear"):
         for key, (attr, factor, _) in _AXLE_KEYS.items():
             v = getattr(getattr(veh, ax), attr)
-            out[f"{ax}.{key}"] = None if v is None else v / factor
+            if v is not None:
+                out[f"{ax}.{key}"] = v / factor
     return out
 
 
@@ -152,6 +161,8 @@ def test_every_schema_key_round_trips(tmp_path):
     for ax in ("front", "rear"):
         for key, (attr, factor, _) in _AXLE_KEYS.items():
             assert factor == si_factor(key), key
+            if key in MF6_ONLY:
+                continue
             assert getattr(getattr(veh, ax), attr) == pytest.approx(data[ax][key] * factor)
     text = rm.dump_vehicle(veh)
     again = rm.load_vehicle(write(tmp_path, text, "again.toml"))

@@ -23,7 +23,10 @@ MODEL_CHOICE = click.Choice(["linear", "quasi-linear", "nonlinear"])
 def _vehicle(spec):
     from .vehicle import load_vehicle
 
-    return load_vehicle(spec)
+    veh = load_vehicle(spec)
+    for w in veh.warnings:  # what the user allowed, said on every command
+        click.echo(f"warning: {veh.source}: {w}", err=True)
+    return veh
 
 
 def _check_writable_path(p: Path, option: str, want_dir: bool):
@@ -81,6 +84,8 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
     ).to_dict()  # fmt: skip
     m["vehicle"] = veh.name
     m["speed_kmh"] = speed_kmh
+    if veh.warnings:
+        m["warnings"] = list(veh.warnings)
     if as_json:
         click.echo(json.dumps(m))
         return
@@ -199,7 +204,7 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     close(fig)
     summary = {"vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
                "metrics": m, "linear": others["linear"], "quasi-linear": others["quasi-linear"],
-               "seconds": elapsed, **provenance()}  # fmt: skip
+               "seconds": elapsed, "warnings": list(veh.warnings), **provenance()}  # fmt: skip
     write_json(outdir / "sweep.json", summary)
     if as_json:
         click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
@@ -373,11 +378,54 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         "vehicle": veh.name, "n_designs": res.n_designs, "method": method, "model": model,
         "seed": seed, "chunk": chunk, "backend": res.backend, "seconds": res.seconds,
         "designs_per_second": res.designs_per_second, "resumed_chunks": res.resumed_chunks,
-        "outputs": files + [p.name for p in figs], **provenance(),
+        "outputs": files + [p.name for p in figs], "warnings": list(veh.warnings), **provenance(),
     })  # fmt: skip
     click.echo(f"{res.n_designs:,} designs in {res.seconds:.1f} s "
                f"({res.designs_per_second:,.0f}/s, {res.backend}); wrote "
                f"{', '.join(files + [p.name for p in figs])}, explore.json to {outdir}")  # fmt: skip
+
+
+@cli.command()
+@click.argument("tir_file", metavar="FILE.tir")
+@click.option("--pressure-kpa", type=float, default=None,
+              help="Inflation pressure [kPa] (MF 6.x files; default the file's INFLPRES).")  # fmt: skip
+@click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
+def tire(tir_file, pressure_kpa, out):
+    """What a tyre file does: Fy and Mz against slip at several loads, cornering stiffness,
+    friction, camber and aligning stiffness against load (tire_curves.csv, tire_load.csv,
+    tire_fy.png, tire_mz.png, tire_load.png, tire.json in --out)."""
+    from .io import provenance, save_figure, write_csv, write_json
+    from .plots import close, tire_figures
+    from .tires import read_tir, tire_curves
+
+    t = read_tir(Path(tir_file))
+    if pressure_kpa is not None:
+        if not 50 <= pressure_kpa <= 1000:
+            raise InputError("--pressure-kpa", pressure_kpa, "must be in [50, 1000] kPa")
+        t = t.with_pressure(pressure_kpa * 1e3)
+    outdir = _out_dir(out)
+    curves, load = tire_curves(t)
+    write_csv(outdir / "tire_curves.csv", curves)
+    write_csv(outdir / "tire_load.csv", load)
+    names = ["tire_curves.csv", "tire_load.csv"]
+    for name, fig in tire_figures(t, curves, load).items():
+        save_figure(fig, outdir / name)
+        close(fig)
+        names.append(name)
+    fz0 = t.fnomin * t.lfzo
+    write_json(outdir / "tire.json", {
+        "file": t.source, "mf_version": t.mf_version,
+        "inflation_pressure_kpa": t.inflation_pressure / 1e3 if t.inflation_pressure else None,
+        "nominal_pressure_kpa": t.nompres / 1e3 if t.nompres else None,
+        "fnomin_n": t.fnomin, "limits": dict(t.limits), "aligning_moment": t.mz_given,
+        "cornering_stiffness_at_fnomin_n_per_rad": float(t.cornering_stiffness(fz0)),
+        "friction_at_fnomin": float(t.friction_coefficient(fz0)),
+        "aligning_stiffness_at_fnomin_nm_per_rad":
+            float(t.aligning_stiffness(fz0)) if t.mz_given else None,
+        **provenance(),
+    })  # fmt: skip
+    names.append("tire.json")
+    click.echo(f"wrote {', '.join(names)} to {outdir}")
 
 
 def _study_options(f):

@@ -46,7 +46,8 @@ from .suspension import (
     roll_steer_angles,
 )
 
-__all__ = ["NonlinearVehicle", "time_response", "steady_state"]
+__all__ = ["NonlinearVehicle", "time_response", "steady_state", "wheel_slip_angles",
+           "time_outside_slip_range"]
 
 
 @dataclass(frozen=True)
@@ -384,3 +385,58 @@ def steady_state(vehicle, steer_sw, speed):
         raise InputError("steer_sw", steer_sw, f"no steady state found ({sol.message})")
     v, r, phi = sol.x
     return {"lateral_velocity": v, "yaw_rate": r, "roll": phi, "lateral_acceleration": u * r}
+
+
+def wheel_slip_angles(vehicle, sim, speed):
+    """Slip angles of the four wheels (fl, fr, rl, rr) along a simulated record [rad].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The simulated vehicle (designs as in the simulation).
+    sim : SimulationResult
+        Its time series.
+    speed : float
+        Forward speed u [m/s].
+
+    Returns
+    -------
+    ndarray, shape (4, N, T) or (4, T)
+        α = δ − atan2(v + x·r, u − y·r) per wheel (eq. 51), as in the model.
+    """
+    nv = NonlinearVehicle.from_vehicle(vehicle, speed)
+    w, lm = nv.wheel, nv.lm
+    v, r, phi = sim.lateral_velocity, sim.yaw_rate, sim.roll
+    extra = (None,) * np.ndim(v)
+    x, y, rs = w["x"][(..., *extra)], w["y"][(..., *extra)], w["roll_steer"][(..., *extra)]
+    i_s = np.asarray(lm.steering_ratio, dtype=float)
+    if i_s.ndim:  # a batch of designs: one ratio per row of the (N, T) record
+        i_s = i_s[:, None]
+    steer = np.stack([sim.steer / i_s + 0.0 * phi, 0.0 * phi]) + rs * phi
+    td = np.tan(steer)[w["steer_rows"]]
+    q = (v + x * r) / (float(lm.speed) - y * r)
+    return np.arctan((td - q) / (1.0 + q * td))
+
+
+def time_outside_slip_range(vehicle, sim, speed):
+    """Time [s] during which any wheel's slip angle lies outside the tyre file's
+    ``ALPMIN``–``ALPMAX`` (per design), or None where the tyre gives no such range.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The simulated vehicle.
+    sim : SimulationResult
+        Its time series.
+    speed : float
+        Forward speed u [m/s].
+    """
+    tire = vehicle.tire
+    if tire is None or (tire.limit("ALPMIN") is None and tire.limit("ALPMAX") is None):
+        return None
+    lo = -np.inf if tire.limit("ALPMIN") is None else tire.limit("ALPMIN")
+    hi = np.inf if tire.limit("ALPMAX") is None else tire.limit("ALPMAX")
+    alpha = wheel_slip_angles(vehicle, sim, speed)
+    out = np.any((alpha < lo) | (alpha > hi), axis=0)
+    dt = float(sim.time[1] - sim.time[0])
+    return out.sum(axis=-1) * dt

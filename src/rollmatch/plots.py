@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["frf_figure", "time_figure"]
+__all__ = ["frf_figure", "time_figure", "tire_figures"]
 
 
 def _plt():
@@ -77,3 +77,57 @@ def time_figure(df, title: str = ""):
         fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def tire_figures(tire, curves, load) -> dict:
+    """Figures of a tyre file: Fy (and Mz) against slip at several loads, and the stiffnesses
+    and friction against load.
+
+    Parameters
+    ----------
+    tire : MagicFormulaTire
+        The tyre (for titles).
+    curves, load : pandas.DataFrame
+        From :func:`rollmatch.tires.tire_curves`.
+
+    Returns
+    -------
+    dict
+        ``{file name: figure}``.
+    """
+    plt = _plt()
+    p = f", {tire.inflation_pressure / 1e3:g} kPa" if tire.inflation_pressure else ""
+    head = f"{tire.source} (MF {tire.mf_version}{p})"
+    figs = {}
+    keys = [("fy_n", "lateral force Fy [N]", "tire_fy.png")]
+    if tire.mz_given:
+        keys.append(("mz_nm", "aligning moment Mz [N·m]", "tire_mz.png"))
+    for col, label, name in keys:
+        fig, ax = plt.subplots(figsize=(6.0, 4.2))
+        for fz, g in curves.groupby("fz_n"):
+            ax.plot(g["alpha_deg"], g[col], label=f"Fz = {fz / 1e3:.2f} kN")
+        ax.set_xlabel("slip angle α [deg]")
+        ax.set_ylabel(label)
+        ax.set_title(f"{head}: {label.split(' [')[0]} in pure side slip", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        figs[name] = fig
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    axes[0].plot(load["fz_n"] / 1e3, load["cornering_stiffness_n_per_rad"] / 1e3)
+    axes[0].set_ylabel("cornering stiffness [kN/rad]")
+    axes[1].plot(load["fz_n"] / 1e3, load["friction_coefficient"])
+    axes[1].set_ylabel("peak friction μ_y [-]")
+    axes[2].plot(load["fz_n"] / 1e3, load["camber_stiffness_n_per_rad"] / 1e3, label="camber")
+    axes[2].set_ylabel("camber stiffness [kN/rad]")
+    if tire.mz_given:
+        ax2 = axes[2].twinx()
+        ax2.plot(load["fz_n"] / 1e3, load["pneumatic_trail_mm"], "C1", label="trail")
+        ax2.set_ylabel("pneumatic trail at zero slip [mm]", color="C1")
+    for ax in axes:
+        ax.set_xlabel("wheel load Fz [kN]")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{head}: against load")
+    fig.tight_layout()
+    figs["tire_load.png"] = fig
+    return figs

@@ -217,6 +217,7 @@ def _html_report(vehicle, res, selected, sections, figs, title):
     parts = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
         f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
+        *(f"<p class='warn'><b>Warning:</b> {html.escape(w)}</p>" for w in vehicle.warnings),
         "<h2>What was optimised</h2>",
         f"<p>Vehicle <code>{html.escape(vehicle.name)}</code> ({html.escape(vehicle.source)}). "
         "Design variables: front and rear coil-spring rate [N/mm] and front and rear anti-roll "
@@ -315,6 +316,7 @@ def write_study(result, out) -> list[str]:
         "seed": res.settings["seed"],
         "n_evaluations": res.n_evaluations,
         "hypervolume": res.hypervolume,
+        "warnings": list(vehicle.warnings),
         **provenance(),
         "timings_s": {**result.timings, "write_s": time.perf_counter() - t0},
     }

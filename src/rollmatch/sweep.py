@@ -3,11 +3,13 @@ estimate the FRFs from the simulated signals and compute the six metrics from th
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .errors import InputError
 from .maneuvers import SineSweep
-from .nonlinear import time_response
+from .nonlinear import time_outside_slip_range, time_response
 from .results import SweepResult, concat
 from .spectral import estimate_frf, metrics_from_frf
 
@@ -74,8 +76,6 @@ def sine_sweep(
     ):
         raise InputError("speed_kmh", speed_kmh, "must be in [1, 400]")
     base = sweep if sweep is not None else SineSweep(amplitude_deg=amplitude_deg)
-    import dataclasses
-
     sw = dataclasses.replace(base, tail_s=float(tail_s))
     veh = vehicle if designs is None else vehicle.with_designs(designs)
     n_designs = None if designs is None else int(np.asarray(designs).reshape(-1, 4).shape[0])
@@ -106,6 +106,9 @@ def sine_sweep(
         sim.time, sim.steer, outputs, f_max=min(10.0, 0.5 / (sim.time[1] - sim.time[0]))
     )
     met = metrics_from_frf(est, frequency_hz, f_low=base.f0_hz, f_high=base.f_end_hz)
+    outside = time_outside_slip_range(veh, sim, speed_kmh / 3.6)
+    if outside is not None:
+        met = dataclasses.replace(met, extra={**met.extra, "time_outside_slip_range_s": outside})
     if metrics_only:
         return SweepResult(simulation=None, frf=None, metrics=met, sweep=base)
     return SweepResult(simulation=sim.head(base.samples), frf=est, metrics=met, sweep=base)

@@ -85,6 +85,7 @@ __all__ = [
     "REQUIRED_COEFFICIENTS",
     "SCALING_FACTORS",
     "TIR_RANGES",
+    "tire_curves",
 ]
 
 #: Coefficients that a .tir file must give (upper-case .tir names).
@@ -109,10 +110,33 @@ _OPTIONAL_COEFFICIENTS = {
     "PVY2": 0.0,
     "PVY3": 0.0,
     "PVY4": 0.0,
+    # MF 6.1 / 6.2 lateral: camber stiffness, curvature with camber, inflation pressure
+    "PKY6": 0.0,
+    "PKY7": 0.0,
+    "PEY5": 0.0,
+    "PPY1": 0.0,
+    "PPY2": 0.0,
+    "PPY3": 0.0,
+    "PPY4": 0.0,
+    "PPY5": 0.0,
+    # aligning moment (pure slip), MF 5.2 and 6.x; QBZ1 absent: no Mz in the file
+    **{k: 0.0 for k in ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ6", "QBZ9", "QBZ10", "QCZ1",
+                        "QDZ1", "QDZ2", "QDZ3", "QDZ4", "QDZ6", "QDZ7", "QDZ8", "QDZ9", "QDZ10",
+                        "QDZ11", "QEZ1", "QEZ2", "QEZ3", "QEZ4", "QEZ5", "QHZ1", "QHZ2", "QHZ3",
+                        "QHZ4", "PPZ1", "PPZ2")},
+    # operating conditions (MF 6.x): nominal and inflation pressure [Pa]
+    "NOMPRES": 0.0,
+    "INFLPRES": 0.0,
 }
+#: validity ranges of the fit (absent: unlimited)
+LIMIT_KEYS = ("FZMIN", "FZMAX", "ALPMIN", "ALPMAX", "CAMMIN", "CAMMAX", "PRESMIN", "PRESMAX")
+#: FITTYP values and the Magic Formula version they stand for (MF 6.2's pure lateral slip and
+#: aligning moment are MF 6.1's)
+FITTYP_VERSIONS = {6: "5.2", 21: "5.2", 52: "5.2", 61: "6.1", 62: "6.2"}
 
 #: The user scaling factors (lambda) of the lateral force, all 1 by default.
-SCALING_FACTORS = ("LFZO", "LCY", "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY")
+SCALING_FACTORS = ("LFZO", "LCY", "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY", "LKYC", "LTR",
+                   "LRES", "LKZC")  # fmt: skip
 
 #: Physical range of every coefficient the reader takes (book signs, SI). Generous: the
 #: published MF 5.2 lateral fits of passenger-car, truck and racing tyres lie well inside; a
@@ -141,13 +165,32 @@ TIR_RANGES = {
     "PVY2": Range(-10, 10, "load dependence of the vertical shift"),
     "PVY3": Range(-100, 100, "camber dependence of the vertical shift"),
     "PVY4": Range(-100, 100, "load-camber dependence of the vertical shift"),
-    **{k: Range(0, 100, "a scaling factor: 1 = as fitted", open_low=True)
-       for k in ("LFZO", "LCY", "LMUY", "LEY", "LKY")},
-    **{k: Range(0, 100, "a scaling factor: 1 = as fitted, 0 = off") for k in ("LHY", "LVY",
-                                                                             "LGAY")},
+    **{k: Range(0.01, 100, "a scaling factor: 1 = as fitted")
+       for k in ("LFZO", "LCY", "LMUY", "LKY")},
+    "LEY": Range(0, 100, "a scaling factor: 1 = as fitted, 0 = no curvature"),
+    **{k: Range(0, 100, "a scaling factor: 1 = as fitted, 0 = off")
+       for k in ("LHY", "LVY", "LGAY", "LKYC", "LTR", "LRES", "LKZC")},
+    "PKY6": Range(-100, 100, "camber stiffness / load (MF 6.x)"),
+    "PKY7": Range(-100, 100, "load dependence of the camber stiffness (MF 6.x)"),
+    "PEY5": Range(-1000, 1000, "camber-squared dependence of curvature (MF 6.x)"),
+    **{k: Range(-100, 100, "inflation-pressure dependence (MF 6.x)")
+       for k in ("PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2")},
+    **{k: Range(-1000, 1000, "aligning-moment coefficient")
+       for k in ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ6", "QBZ9", "QBZ10", "QDZ1", "QDZ2",
+                 "QDZ3", "QDZ4", "QDZ6", "QDZ7", "QDZ8", "QDZ9", "QDZ10", "QDZ11", "QEZ1", "QEZ2",
+                 "QEZ3", "QEZ4", "QEZ5", "QHZ1", "QHZ2", "QHZ3", "QHZ4")},
+    "QCZ1": Range(0, 10, "shape factor of the pneumatic trail"),
+    "NOMPRES": Range(0, 2e6, "nominal inflation pressure [Pa] (0: not given)"),
+    "INFLPRES": Range(0, 2e6, "inflation pressure [Pa] (0: not given)"),
+    "FITTYP": Range(0, 1000, "Magic Formula version number"),
+    **{k: Range(-1e7, 1e7, "validity range of the fit (SI)") for k in LIMIT_KEYS},
 }
 
-_KNOWN_KEYS = (*REQUIRED_COEFFICIENTS, *_OPTIONAL_COEFFICIENTS, *SCALING_FACTORS)
+#: the epsilon of 4.E27/4.E38 that keeps S_Hy finite where K_ya = 0 [N/rad]
+_EPS_K = 1e-6
+
+_KNOWN_KEYS = (*REQUIRED_COEFFICIENTS, *_OPTIONAL_COEFFICIENTS, *SCALING_FACTORS, *LIMIT_KEYS,
+               "FITTYP")  # fmt: skip
 
 
 def _as_float_array(x) -> np.ndarray:
@@ -206,9 +249,31 @@ class MagicFormulaTire:
         Vertical shift S_Vy / Fz at Fz0' and its variation with dfz [-].
     pvy3, pvy4 : float
         Variation of S_Vy / Fz with camber, and of that with dfz [1/rad].
-    lfzo, lcy, lmuy, ley, lky, lhy, lvy, lgay : float
-        User scaling factors [-] of Fz0, C, mu_y, E, K_ya, S_Hy, S_Vy and of the camber terms
-        of S_Hy and S_Vy; ``lfzo`` > 0.
+    pky6, pky7 : float
+        MF 6.x camber stiffness K_yg0 / Fz at Fz0' and its variation with dfz [1/rad].
+    pey5 : float
+        MF 6.x variation of E with camber squared [1/rad^2].
+    ppy1, ppy2, ppy3, ppy4, ppy5 : float
+        MF 6.x inflation-pressure dependence of K_ya, of its peak load, of mu_y (linear,
+        quadratic) and of K_yg0 [-].
+    qbz1, qbz2, qbz3, qbz4, qbz5, qbz6, qbz9, qbz10, qcz1, qdz1, qdz2, qdz3, qdz4, qdz6, qdz7, qdz8, qdz9, qdz10, qdz11, qez1, qez2, qez3, qez4, qez5, qhz1, qhz2, qhz3, qhz4 : float
+        Aligning-moment coefficients (pneumatic trail B_t, C_t, D_t, E_t, S_Ht; residual
+        torque B_r, D_r) [-], as printed in the file (4.E31-4.E49).
+    ppz1, ppz2 : float
+        MF 6.x inflation-pressure dependence of the trail and of the residual torque [-].
+    nompres, inflpres : float
+        MF 6.x nominal and operating inflation pressure [Pa] (0: not given; the operating
+        pressure defaults to the nominal one).
+    lfzo, lcy, lmuy, ley, lky, lhy, lvy, lgay, lkyc, ltr, lres, lkzc : float
+        User scaling factors [-] of Fz0, C, mu_y, E, K_ya, S_Hy, S_Vy, the MF 5.2 camber terms,
+        the MF 6.x camber stiffness, the pneumatic trail, the residual torque and its camber
+        part; ``lfzo`` > 0.
+    mf_version : {"5.2", "6.1", "6.2"}
+        Magic Formula version of the equations (from the file's ``FITTYP``).
+    limits : tuple of (str, float)
+        The file's validity ranges (``FZMIN``, ``FZMAX``, ``ALPMIN``, ... in SI) that it gives.
+    mz_given : bool
+        Whether the file gives aligning-moment coefficients (QBZ1, QCZ1, QDZ1).
     source : str
         Where the coefficients came from (file name), used in error messages.
     """
@@ -235,6 +300,46 @@ class MagicFormulaTire:
     pvy2: float = 0.0
     pvy3: float = 0.0
     pvy4: float = 0.0
+    pky6: float = 0.0
+    pky7: float = 0.0
+    pey5: float = 0.0
+    ppy1: float = 0.0
+    ppy2: float = 0.0
+    ppy3: float = 0.0
+    ppy4: float = 0.0
+    ppy5: float = 0.0
+    qbz1: float = 0.0
+    qbz2: float = 0.0
+    qbz3: float = 0.0
+    qbz4: float = 0.0
+    qbz5: float = 0.0
+    qbz6: float = 0.0
+    qbz9: float = 0.0
+    qbz10: float = 0.0
+    qcz1: float = 0.0
+    qdz1: float = 0.0
+    qdz2: float = 0.0
+    qdz3: float = 0.0
+    qdz4: float = 0.0
+    qdz6: float = 0.0
+    qdz7: float = 0.0
+    qdz8: float = 0.0
+    qdz9: float = 0.0
+    qdz10: float = 0.0
+    qdz11: float = 0.0
+    qez1: float = 0.0
+    qez2: float = 0.0
+    qez3: float = 0.0
+    qez4: float = 0.0
+    qez5: float = 0.0
+    qhz1: float = 0.0
+    qhz2: float = 0.0
+    qhz3: float = 0.0
+    qhz4: float = 0.0
+    ppz1: float = 0.0
+    ppz2: float = 0.0
+    nompres: float = 0.0
+    inflpres: float = 0.0
     lfzo: float = 1.0
     lcy: float = 1.0
     lmuy: float = 1.0
@@ -243,11 +348,22 @@ class MagicFormulaTire:
     lhy: float = 1.0
     lvy: float = 1.0
     lgay: float = 1.0
+    lkyc: float = 1.0
+    ltr: float = 1.0
+    lres: float = 1.0
+    lkzc: float = 1.0
+    mf_version: str = "5.2"
+    limits: tuple = ()
+    mz_given: bool = False
     source: str = "<memory>"
 
     def __post_init__(self):
+        if self.mf_version not in ("5.2", "6.1", "6.2"):
+            raise InputError(f"{self.source}: FITTYP", self.mf_version,
+                             "unknown Magic Formula version (rollmatch reads 5.2, 6.1, 6.2)")  # fmt: skip
+        object.__setattr__(self, "limits", tuple((str(k), float(v)) for k, v in self.limits))
         for f in dataclasses.fields(self):
-            if f.name == "source":
+            if f.name in ("source", "mf_version", "limits", "mz_given"):
                 continue
             value = getattr(self, f.name)
             field = f"{self.source}: {f.name.upper()}"
@@ -264,7 +380,8 @@ class MagicFormulaTire:
             ("pcy1", "shape factor C must be > 0"),
             ("pky2", "must be > 0"),
             ("lfzo", "must be > 0"),
-        ):
+        ) + ((("nompres", "NOMPRES (nominal inflation pressure) must be > 0 for MF 6.x [Pa]"),)
+             if self.mf_version != "5.2" and self.inflpres else ()):  # fmt: skip
             if not getattr(self, name) > 0:
                 raise InputError(f"{self.source}: {name.upper()}", getattr(self, name), rule)
 
@@ -272,6 +389,43 @@ class MagicFormulaTire:
     def scaling(self) -> dict[str, float]:
         """The user scaling factors, ``{"LFZO": 1.0, "LCY": 1.0, ...}`` [-]."""
         return {name: getattr(self, name.lower()) for name in SCALING_FACTORS}
+
+    @property
+    def inflation_pressure(self) -> float:
+        """Operating inflation pressure [Pa] (MF 6.x; the nominal one unless set; 0 for 5.2)."""
+        return self.inflpres or self.nompres
+
+    @property
+    def dpi(self) -> float:
+        """Normalised pressure change (p − p0)/p0 (4.E2b) [-]; 0 for MF 5.2."""
+        if self.mf_version == "5.2" or not self.nompres:
+            return 0.0
+        return (self.inflation_pressure - self.nompres) / self.nompres
+
+    def limit(self, key: str):
+        """The file's validity limit ``key`` (e.g. ``"FZMAX"``) [SI], or None if not given.
+
+        Parameters
+        ----------
+        key : str
+            One of :data:`LIMIT_KEYS`.
+        """
+        return dict(self.limits).get(key.upper())
+
+    def with_pressure(self, pressure_pa: float) -> MagicFormulaTire:
+        """A copy at another inflation pressure (MF 6.x only).
+
+        Parameters
+        ----------
+        pressure_pa : float
+            Inflation pressure [Pa].
+        """
+        if self.mf_version == "5.2":
+            raise InputError(f"{self.source}: INFLPRES", pressure_pa,
+                             "an MF 5.2 tyre has no pressure terms; use an MF 6.1/6.2 file")  # fmt: skip
+        if not (np.isfinite(pressure_pa) and pressure_pa > 0):
+            raise InputError(f"{self.source}: INFLPRES", pressure_pa, "must be > 0 [Pa]")
+        return dataclasses.replace(self, inflpres=float(pressure_pa))
 
     def with_scaling(self, **factors: float) -> MagicFormulaTire:
         """A copy with some scaling factors replaced.
@@ -319,14 +473,19 @@ class MagicFormulaTire:
         dfz = (fz - fz0) / fz0  # (4.E2a)
         c = self.pcy1 * self.lcy  # (4.E21)
         mu = (self.pdy1 + self.pdy2 * dfz) * ((1.0 - self.pdy3 * gs2) * self.lmuy)  # (4.E23)
+        dpi = self.dpi
+        if dpi:  # MF 6.x pressure terms (4.E23, 4.E25)
+            mu = mu * (1.0 + self.ppy3 * dpi + self.ppy4 * dpi * dpi)
         d = mu * fz  # (4.E22)
+        fz0p = fz0 * (1.0 + self.ppy2 * dpi) if dpi else fz0
         # (4.E25); atan2(Fz, x) = atan(Fz/x) for x > 0 without a division
         if self.pky4 == 2.0:  # sin(2·atan(q)) = 2q/(1 + q²): the same value, no transcendental
-            q = fz / ((self.pky2 + self.pky5 * gs2) * fz0)
+            q = fz / ((self.pky2 + self.pky5 * gs2) * fz0p)
             sin_term = (2.0 * q) / (1.0 + q * q)
         else:
-            sin_term = np.sin(self.pky4 * np.arctan2(fz, (self.pky2 + self.pky5 * gs2) * fz0))
-        kya = (self.pky1 * fz0 * self.lky) * sin_term * (1.0 - self.pky3 * np.abs(gs))
+            sin_term = np.sin(self.pky4 * np.arctan2(fz, (self.pky2 + self.pky5 * gs2) * fz0p))
+        k1 = self.pky1 * fz0 * self.lky * ((1.0 + self.ppy1 * dpi) if dpi else 1.0)
+        kya = k1 * sin_term * (1.0 - self.pky3 * np.abs(gs))
         return fz, dfz, gs, c, mu, d, kya
 
     @staticmethod
@@ -371,6 +530,9 @@ class MagicFormulaTire:
         b = self._stiffness_factor(kya, c, d)
         alpha_star = _as_float_array(tan_alpha)  # (4.E3)
         e0 = (self.pey1 + self.pey2 * dfz) * self.ley
+        if self.mf_version != "5.2":
+            return _out(np.asarray(0.0 - self._fy61(fz, dfz, gs, c, d, kya, b, alpha_star, e0,
+                                                    offsets)[0], dtype=float))  # fmt: skip
         if offsets:
             shy = (self.phy1 + self.phy2 * dfz) * self.lhy + self.phy3 * gs * self.lgay  # (4.E27)
             svy_load = (self.pvy1 + self.pvy2 * dfz) * self.lvy
@@ -389,6 +551,30 @@ class MagicFormulaTire:
         x = b * alpha_y
         fy_book = d * np.sin(c * np.arctan(x - e * (x - np.arctan(x)))) + svy  # (4.E19)
         return _out(np.asarray(0.0 - fy_book, dtype=float))  # 0.0 - x: no -0.0
+
+    def _shifts61(self, fz, dfz, gs, kya, offsets):
+        """MF 6.x S_Hy, S_Vy, S_Vyg and K_yg0 (4.E27-4.E30), book/file signs."""
+        svyg = fz * (self.pvy3 + self.pvy4 * dfz) * gs * (self.lkyc * self.lmuy)  # (4.E28)
+        kyg0 = fz * (self.pky6 + self.pky7 * dfz) * (1.0 + self.ppy5 * self.dpi) * self.lkyc
+        kya_e = kya + _EPS_K * np.where(kya >= 0, 1.0, -1.0)
+        shy = (kyg0 * gs - svyg) / kya_e  # (4.E27), camber part
+        svy = svyg
+        if offsets:
+            shy = (self.phy1 + self.phy2 * dfz) * self.lhy + shy
+            svy = fz * (self.pvy1 + self.pvy2 * dfz) * (self.lvy * self.lmuy) + svyg  # (4.E29)
+        return shy, svy, svyg, kyg0
+
+    def _fy61(self, fz, dfz, gs, c, d, kya, b, alpha_star, e0, offsets):
+        """MF 6.x lateral force (4.E19-4.E30) in the file's signs, and S_Hy, S_Vy."""
+        shy, svy, _, _ = self._shifts61(fz, dfz, gs, kya, offsets)
+        alpha_y = alpha_star + shy  # (4.E20)
+        e = e0 * (1.0 + self.pey5 * gs * gs)
+        if offsets:
+            e = e - e0 * (self.pey3 + self.pey4 * gs) * np.sign(alpha_y)  # (4.E24)
+        e = np.minimum(e, 1.0)
+        x = b * alpha_y
+        fy = d * np.sin(c * np.arctan(x - e * (x - np.arctan(x)))) + svy  # (4.E19)
+        return fy, shy, svy
 
     def cornering_stiffness(self, fz, gamma=0.0):
         """Cornering stiffness K_ya = B C D (4.E25), positive in rollmatch's convention.
@@ -442,6 +628,8 @@ class MagicFormulaTire:
             Camber stiffness [N/rad], positive in rollmatch's convention for a normal tyre.
         """
         fz, dfz, _, c, _, d, kya = self._load_terms(fz, 0.0)
+        if self.mf_version != "5.2":
+            return _out(np.asarray(-self._camber_slope61(fz, dfz, c, d, kya, offsets), float))
         if not offsets:  # symmetric tyre: slope K_ya*dS_Hy/dg + dS_Vy/dg at alpha_y = 0
             dsvy = fz * (self.pvy3 + self.pvy4 * dfz) * self.lgay * self.lmuy
             return _out(np.asarray(-(kya * self.phy3 * self.lgay + dsvy), dtype=float))
@@ -460,6 +648,145 @@ class MagicFormulaTire:
         dphi = b * dshy * (1.0 - e * x**2 / (1.0 + x**2)) - de * (x - np.arctan(x))
         dfy_book = d * c * np.cos(c * np.arctan(phi)) / (1.0 + phi**2) * dphi + dsvy
         return _out(np.asarray(-dfy_book, dtype=float))
+
+    def _camber_slope61(self, fz, dfz, c, d, kya, offsets):
+        """dFy/dg at alpha = gamma = 0 for MF 6.x (file signs): through S_Hy (K_yg0, S_Vyg),
+        S_Vy and E (PEY4); the symmetric tyre's slope is K_yg0 exactly."""
+        kyg0 = fz * (self.pky6 + self.pky7 * dfz) * (1.0 + self.ppy5 * self.dpi) * self.lkyc
+        if not offsets:
+            return kyg0
+        kya_e = kya + _EPS_K * np.where(kya >= 0, 1.0, -1.0)
+        dsvyg = fz * (self.pvy3 + self.pvy4 * dfz) * (self.lkyc * self.lmuy)
+        dshy = (kyg0 - dsvyg) / kya_e
+        b = self._stiffness_factor(kya, c, d)
+        alpha_y = (self.phy1 + self.phy2 * dfz) * self.lhy
+        sg = np.sign(alpha_y)
+        e0 = (self.pey1 + self.pey2 * dfz) * self.ley
+        e_raw = e0 * (1.0 - self.pey3 * sg)
+        e = np.minimum(e_raw, 1.0)
+        de = np.where(e_raw > 1.0, 0.0, -e0 * self.pey4 * sg)
+        x = b * alpha_y
+        phi = x - e * (x - np.arctan(x))
+        dphi = b * dshy * (1.0 - e * x**2 / (1.0 + x**2)) - de * (x - np.arctan(x))
+        return d * c * np.cos(c * np.arctan(phi)) / (1.0 + phi**2) * dphi + dsvyg
+
+    # -- aligning moment --------------------------------------------------------------------
+    def aligning_moment(self, fz, alpha, gamma=0.0, offsets: bool = True):
+        """Aligning moment in pure side slip, Mz = −t·Fy + Mzr (4.E31-4.E47), rollmatch's
+        convention (z up: a normal tyre's moment is negative for a positive slip angle — it
+        turns the wheel back towards its direction of travel).
+
+        The pneumatic trail t and the residual torque Mzr use the Fy, K_ya, S_Hy and S_Vy of
+        the same camber angle (the 2006 book's 4.E31 as printed).
+
+        Parameters
+        ----------
+        fz : array_like
+            Vertical wheel load [N]; ``<= 0`` gives 0.
+        alpha : array_like
+            Slip angle [rad].
+        gamma : array_like, optional
+            Inclination angle [rad]. Default 0.
+        offsets : bool, optional
+            False: the symmetric tyre (no S_Ht, S_Hy, S_Vy offsets at zero camber), odd in
+            ``alpha``.
+
+        Returns
+        -------
+        numpy.ndarray or numpy.float64
+            Aligning moment [N·m].
+        """
+        if not self.mz_given:
+            raise InputError(f"{self.source}: QBZ1", None, "the tyre file has no aligning-moment "
+                             "coefficients (QBZ*, QCZ1, QDZ*); give pneumatic_trail_mm instead")  # fmt: skip
+        alpha = _as_float_array(alpha)
+        fz, dfz, gs, c, mu, d, kya = self._load_terms(fz, gamma)
+        b = self._stiffness_factor(kya, c, d)
+        alpha_star = np.tan(alpha)
+        e0 = (self.pey1 + self.pey2 * dfz) * self.ley
+        if self.mf_version == "5.2":
+            fy = 0.0 - _as_float_array(self.lateral_force(fz, alpha, gamma, offsets))
+            if offsets:
+                shy = (self.phy1 + self.phy2 * dfz) * self.lhy + self.phy3 * gs * self.lgay
+                svy = fz * ((self.pvy1 + self.pvy2 * dfz) * self.lvy
+                            + (self.pvy3 + self.pvy4 * dfz) * gs * self.lgay) * self.lmuy  # fmt: skip
+            else:
+                shy = (self.phy3 * self.lgay) * gs
+                svy = (fz * gs) * (self.pvy3 + self.pvy4 * dfz) * self.lgay * self.lmuy
+        else:
+            fy, shy, svy = self._fy61(fz, dfz, gs, c, d, kya, b, alpha_star, e0, offsets)
+        fz0 = self.fnomin * self.lfzo
+        r0 = self.unloaded_radius
+        dpi = self.dpi
+        cos_a = np.cos(alpha)
+        sht = (self.qhz3 + self.qhz4 * dfz) * gs  # (4.E35)
+        if offsets:
+            sht = self.qhz1 + self.qhz2 * dfz + sht
+        at = alpha_star + sht  # (4.E34)
+        bt_load = self.qbz1 + self.qbz2 * dfz + self.qbz3 * dfz * dfz
+        if self.mf_version == "5.2":
+            bt = bt_load * (1.0 + self.qbz4 * gs + self.qbz5 * np.abs(gs)) * self.lky / self.lmuy
+            dt = (fz * (r0 / fz0) * (self.qdz1 + self.qdz2 * dfz)
+                  * (1.0 + self.qdz3 * gs + self.qdz4 * gs * gs) * self.ltr)  # fmt: skip
+        else:  # (4.E40, 4.E42, 4.E43)
+            bt = bt_load * (1.0 + self.qbz5 * np.abs(gs) + self.qbz6 * gs * gs) * self.lky / self.lmuy
+            dt0 = fz * (r0 / fz0) * (self.qdz1 + self.qdz2 * dfz) * (1.0 - self.ppz1 * dpi) * self.ltr
+            dt = dt0 * (1.0 + self.qdz3 * np.abs(gs) + self.qdz4 * gs * gs)
+        ct = self.qcz1  # (4.E41)
+        et = self.qez1 + self.qez2 * dfz + self.qez3 * dfz * dfz
+        if offsets:  # the asymmetric part (odd in the slip); dropped for the symmetric tyre
+            et = et * (1.0 + (self.qez4 + self.qez5 * gs) * (2.0 / np.pi) * np.arctan(bt * ct * at))
+        et = np.minimum(et, 1.0)  # (4.E44)
+        xt = bt * at
+        t = dt * np.cos(ct * np.arctan(xt - et * (xt - np.arctan(xt)))) * cos_a  # (4.E33)
+        kya_e = kya + _EPS_K * np.where(kya >= 0, 1.0, -1.0)
+        ar = alpha_star + shy + svy / kya_e  # (4.E37, 4.E38)
+        br = self.qbz9 * self.lky / self.lmuy + self.qbz10 * b * c  # (4.E45)
+        if self.mf_version == "5.2":
+            dr = (fz * r0 * ((self.qdz6 + self.qdz7 * dfz) * self.lres
+                             + (self.qdz8 + self.qdz9 * dfz) * gs) * self.lmuy * cos_a)  # fmt: skip
+        else:  # (4.E47)
+            dr = (fz * r0 * ((self.qdz6 + self.qdz7 * dfz) * self.lres
+                             + ((self.qdz8 + self.qdz9 * dfz) * (1.0 + self.ppz2 * dpi)
+                                + (self.qdz10 + self.qdz11 * dfz) * np.abs(gs)) * gs * self.lkzc)
+                  * self.lmuy * cos_a)  # fmt: skip
+        if not offsets:
+            dr = dr - fz * r0 * (self.qdz6 + self.qdz7 * dfz) * self.lres * self.lmuy * cos_a
+        mzr = dr * np.cos(np.arctan(br * ar)) * cos_a  # (4.E36)
+        mz_file = -t * fy + mzr  # (4.E31)
+        return _out(np.asarray(0.0 - mz_file, dtype=float))
+
+    def aligning_stiffness(self, fz):
+        """Aligning stiffness −dMz/dα at α = 0, γ = 0 of the symmetric tyre [N·m/rad] (positive
+        for a normal tyre): the pneumatic trail at zero slip times the cornering stiffness,
+        t(0)·K_ya (the residual torque of the symmetric tyre is 0 at zero camber).
+
+        Parameters
+        ----------
+        fz : array_like
+            Vertical wheel load [N].
+        """
+        if not self.mz_given:
+            raise InputError(f"{self.source}: QBZ1", None, "the tyre file has no aligning-moment "
+                             "coefficients (QBZ*, QCZ1, QDZ*)")  # fmt: skip
+        fz, dfz, _, _, _, _, kya = self._load_terms(fz, 0.0)
+        fz0 = self.fnomin * self.lfzo
+        dt = fz * (self.unloaded_radius / fz0) * (self.qdz1 + self.qdz2 * dfz) * self.ltr
+        if self.mf_version != "5.2":
+            dt = dt * (1.0 - self.ppz1 * self.dpi)
+        return _out(np.asarray(dt * kya, dtype=float) * -1.0 + 0.0)
+
+    def pneumatic_trail(self, fz):
+        """Pneumatic trail at zero slip t(0) = D_t [m] (4.E42) of the symmetric tyre.
+
+        Parameters
+        ----------
+        fz : array_like
+            Vertical wheel load [N].
+        """
+        fz = np.maximum(_as_float_array(fz), 0.0)
+        return _out(np.asarray(self.aligning_stiffness(fz)) / np.maximum(
+            np.asarray(self.cornering_stiffness(fz)), 1e-300))  # fmt: skip
 
     def friction_coefficient(self, fz, gamma=0.0):
         """Peak lateral friction coefficient |mu_y| (4.E23).
@@ -508,6 +835,7 @@ _SI_UNITS = {
     "LENGTH": ("meter", "metre", "m"),
     "FORCE": ("newton", "n"),
     "ANGLE": ("radian", "radians", "rad"),
+    "PRESSURE": ("pascal", "pa"),
 }
 
 
@@ -611,9 +939,35 @@ def read_tir(path) -> MagicFormulaTire:
             raise InputError(f"{name}: {key}", None, "required coefficient missing")
     if not values["FNOMIN"] > 0:
         raise InputError(f"{name}: FNOMIN", values["FNOMIN"], "nominal load must be > 0 [N]")
+    fittyp = values.pop("FITTYP", None)
+    if fittyp is None:
+        version = "5.2"  # no FITTYP: read as the 2006 book's MF 5.2 (rollmatch's first format)
+    else:
+        version = FITTYP_VERSIONS.get(int(fittyp)) if float(fittyp).is_integer() else None
+        if version is None:
+            raise InputError(f"{name}: FITTYP", fittyp,
+                             "unknown Magic Formula version (rollmatch reads FITTYP 6, 21, 52 = "
+                             "MF 5.2; 61 = MF 6.1; 62 = MF 6.2)")  # fmt: skip
+    limits = tuple((k, values.pop(k)) for k in LIMIT_KEYS if k in values)
+    pressure_keys = ("PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2", "PKY6", "PKY7",
+                     "PEY5")  # fmt: skip
+    if version == "5.2":
+        given = [k for k in pressure_keys[:7] if values.get(k)]
+        if given:  # pressure terms that the MF 5.2 equations would silently ignore
+            raise InputError(f"{name}: {given[0]}", values[given[0]],
+                             "is an MF 6.x pressure term, but FITTYP says MF 5.2 (no pressure "
+                             "terms); set FITTYP = 61 or 62 if the file is an MF 6.1/6.2 fit")  # fmt: skip
+        for k in pressure_keys:  # PKY6, PKY7, PEY5: MF 6.x camber terms, not in the 5.2 form
+            values.pop(k, None)
+    elif any(values.get(k) for k in ("PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2")) \
+            and not values.get("NOMPRES"):  # fmt: skip
+        raise InputError(f"{name}: NOMPRES", None, "an MF 6.x file with pressure terms (PPY*, "
+                         "PPZ*) must give the nominal pressure NOMPRES [Pa]")  # fmt: skip
+    mz_given = all(k in values for k in ("QBZ1", "QCZ1", "QDZ1"))
     kwargs = {key.lower(): val for key, val in _OPTIONAL_COEFFICIENTS.items()}
     kwargs.update({key.lower(): val for key, val in values.items()})
-    return MagicFormulaTire(**kwargs, source=name)
+    return MagicFormulaTire(**kwargs, mf_version=version, limits=limits, mz_given=mz_given,
+                            source=name)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -845,3 +1199,55 @@ def effective_axle_cornering_stiffness(
     zero = amp == 0
     result = np.where(zero, limit, b1 / np.where(zero, 1.0, amp))
     return _out(np.asarray(result, dtype=float))
+
+
+def tire_curves(tire, loads=None, slips_deg=None):
+    """Tables of what a tyre does, for ``rollmatch tire``.
+
+    Parameters
+    ----------
+    tire : MagicFormulaTire
+        The tyre.
+    loads : array_like, optional
+        Wheel loads of the slip curves [N]; default four loads across the file's FZMIN–FZMAX
+        (else 0.5–2 × FNOMIN).
+    slips_deg : array_like, optional
+        Slip angles [deg]; default across ALPMIN–ALPMAX (else ±15°).
+
+    Returns
+    -------
+    curves : pandas.DataFrame
+        ``fz_n, alpha_deg, fy_n, mz_nm`` (Mz NaN where the file has no Mz coefficients).
+    load : pandas.DataFrame
+        Against load: ``fz_n, cornering_stiffness_n_per_rad, friction_coefficient,
+        camber_stiffness_n_per_rad, aligning_stiffness_nm_per_rad, pneumatic_trail_mm``.
+    """
+    import pandas as pd
+
+    fz0 = tire.fnomin * tire.lfzo
+    lo = tire.limit("FZMIN") or 0.25 * fz0
+    hi = tire.limit("FZMAX") or 2.0 * fz0
+    lo, hi = max(lo, 0.1 * fz0), min(hi, 3.0 * fz0)
+    if loads is None:
+        loads = np.linspace(max(lo, 0.5 * fz0), min(hi, 2.0 * fz0), 4)
+    if slips_deg is None:
+        amax = np.rad2deg(min(abs(tire.limit("ALPMIN") or np.deg2rad(15)),
+                              abs(tire.limit("ALPMAX") or np.deg2rad(15))))  # fmt: skip
+        slips_deg = np.linspace(-amax, amax, 121)
+    fz, a = np.meshgrid(np.asarray(loads, float), np.asarray(slips_deg, float), indexing="ij")
+    alpha = np.deg2rad(a)
+    mz = tire.aligning_moment(fz, alpha) if tire.mz_given else np.full(fz.shape, np.nan)
+    curves = pd.DataFrame({"fz_n": fz.ravel(), "alpha_deg": a.ravel(),
+                           "fy_n": np.asarray(tire.lateral_force(fz, alpha)).ravel(),
+                           "mz_nm": np.asarray(mz).ravel()})  # fmt: skip
+    f = np.linspace(lo, hi, 60)
+    ks = np.asarray(tire.aligning_stiffness(f)) if tire.mz_given else np.full(f.shape, np.nan)
+    load = pd.DataFrame({
+        "fz_n": f,
+        "cornering_stiffness_n_per_rad": tire.cornering_stiffness(f),
+        "friction_coefficient": tire.friction_coefficient(f),
+        "camber_stiffness_n_per_rad": tire.camber_stiffness(f, offsets=False),
+        "aligning_stiffness_nm_per_rad": ks,
+        "pneumatic_trail_mm": ks / np.asarray(tire.cornering_stiffness(f)) * 1e3,
+    })  # fmt: skip
+    return curves, load

@@ -40,8 +40,14 @@ __all__ = [
 ]
 
 
-#: a scaling factor of the tyre file (Magic Formula lambda)
-SCALING_RANGE = Range(0.0, 100.0, "a Magic Formula scaling factor: 1 = as fitted", open_low=True)
+#: a scaling factor of the tyre file (Magic Formula lambda) not listed in tires.TIR_RANGES
+SCALING_RANGE = Range(0.0, 100.0, "a Magic Formula scaling factor: 1 = as fitted")
+
+
+def _scaling_range(name: str) -> Range:
+    from .tires import TIR_RANGES
+
+    return TIR_RANGES.get(str(name).upper(), SCALING_RANGE)
 
 # key -> (attribute, factor to SI, physical range in file units and why). The ranges are wide
 # enough for any road vehicle from a city car to a heavy truck, and narrow enough that a typo
@@ -86,8 +92,13 @@ _AXLE_KEYS = {
     "unsprung_mass_kg": ("unsprung_mass", 1.0, Range(1, 20000, "wheels, hubs, brakes, links")),
     "unsprung_cg_height_mm": ("unsprung_cg_height", 1e-3, Range(50, 3000, "about the wheel "
                                                                 "radius")),
+    "tire_inflation_pressure_kpa": ("inflation_pressure", 1e3,
+                                    Range(50, 1000, "this axle's tyres (MF 6.x files)")),
 }  # fmt: skip
+#: [tire] inflation_pressure_kpa: all four tyres (MF 6.x files); overrides the file's INFLPRES
+TIRE_PRESSURE_RANGE = Range(50, 1000, "tyre inflation pressure [kPa] (MF 6.x files)")
 _AXLE_OPTIONAL = {
+    "tire_inflation_pressure_kpa",
     "tire_cornering_stiffness_n_per_rad",
     "camber_stiffness_n_per_rad",
     "unsprung_mass_kg",
@@ -159,6 +170,8 @@ class Axle:
         axle loads.
     unsprung_cg_height : float or None
         Height of the unsprung mass centre [m]; None: the tyre's unloaded radius.
+    inflation_pressure : float or None
+        Inflation pressure of this axle's tyres [Pa] (MF 6.x tyre files); None: the tyre's.
     """
 
     track: float
@@ -175,6 +188,7 @@ class Axle:
     camber_stiffness: float | None = None
     unsprung_mass: float | None = None
     unsprung_cg_height: float | None = None
+    inflation_pressure: float | None = None
 
 
 @dataclass(frozen=True)
@@ -212,6 +226,9 @@ class Vehicle:
         are given per axle.
     source : str
         Where the vehicle was read from (file or preset name), for messages.
+    warnings : tuple of str
+        What the user allowed but should see in every output (e.g. a static wheel load outside
+        the tyre file's FZMIN–FZMAX with ``[tire] allow_extrapolation = true``).
     """
 
     name: str
@@ -229,6 +246,7 @@ class Vehicle:
     rear: Axle
     tire: MagicFormulaTire | None = None
     source: str = "<memory>"
+    warnings: tuple = ()
 
     def __post_init__(self):
         validate_vehicle(self)
@@ -290,7 +308,8 @@ class Vehicle:
             if name.startswith("tire.scaling."):
                 if self.tire is None:
                     raise InputError(name, value, "needs tire.model = 'magic-formula'")
-                scaling[name.rsplit(".", 1)[1]] = _check(name, value, SCALING_RANGE)
+                factor = name.rsplit(".", 1)[1]
+                scaling[factor] = _check(name, value, _scaling_range(factor))
                 continue
             section, _, key = name.rpartition(".")
             section = section or "vehicle"
@@ -333,7 +352,9 @@ class Vehicle:
         """The tyre object of each axle, (front, rear): the Magic Formula tyre of all wheels, or
         a :class:`~rollmatch.tires.LinearTire` per axle built from its stiffness keys."""
         if self.tire is not None:
-            return self.tire, self.tire
+            return tuple(self.tire if a.inflation_pressure is None
+                         else self.tire.with_pressure(float(a.inflation_pressure))
+                         for a in (self.front, self.rear))  # fmt: skip
         from .tires import LinearTire
 
         def lin(axle):
@@ -349,6 +370,8 @@ class Vehicle:
 
 def _iter_values(veh: Vehicle):
     for f in dataclasses.fields(veh):
+        if f.name in ("name", "source", "warnings", "tire"):
+            continue
         v = getattr(veh, f.name)
         if isinstance(v, Axle):
             yield from (getattr(v, g.name) for g in dataclasses.fields(v))
@@ -358,7 +381,8 @@ def _iter_values(veh: Vehicle):
 
 #: what a Magic Formula tyre must give at the car's static wheel loads
 _TIRE_AT_LOAD = {
-    "cornering stiffness": ("cornering_stiffness", Range(1000, 2e7, "N/rad, one tyre")),
+    "cornering stiffness": ("cornering_stiffness",
+                            Range(1000, 2e7, "N/rad, one tyre; > 0 in rollmatch's signs")),
     "friction coefficient": ("friction_coefficient", Range(0.1, 5, "peak |Fy|/Fz")),
 }
 
@@ -368,17 +392,53 @@ def _check_tire_at_static_loads(veh: Vehicle) -> None:
     file in another sign convention, or a coefficient with a mistyped exponent)."""
     from .suspension import static_wheel_loads
 
-    for axle, fz in zip(("front", "rear"), static_wheel_loads(veh), strict=True):
+    tires = veh.axle_tires()
+    for i, (axle, fz) in enumerate(zip(("front", "rear"), static_wheel_loads(veh), strict=True)):
         for what, (method, rng) in _TIRE_AT_LOAD.items():
-            with np.errstate(all="ignore"):
-                value = abs(float(getattr(veh.tire, method)(fz)))
+            with np.errstate(all="ignore"):  # signed: a file in the opposite convention fails
+                value = float(getattr(tires[i], method)(fz))
             if not (np.isfinite(value) and rng.contains(value)):
                 raise InputError(
-                    f"{veh.source}: tire.file ({veh.tire.source})", round(value, 4),
+                    f"{veh.source}: tire.file ({tires[i].source})", round(value, 4),
                     f"gives a {what} at the {axle} static wheel load ({fz / 1e3:.2f} kN) that "
                     f"{rng.text} (check PKY1, PKY2, PDY1 and the scaling factors; signs as in "
                     "Pacejka 2006)",
                 )  # fmt: skip
+
+
+def tire_validity(veh: Vehicle) -> list[tuple[str, float, str]]:
+    """Where the car's static operating point leaves the tyre file's validity ranges.
+
+    Returns ``(key, value, message)`` for a static wheel load outside ``FZMIN``–``FZMAX`` and an
+    inflation pressure outside ``PRESMIN``–``PRESMAX``.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        A single vehicle with a Magic Formula tyre (others give an empty list).
+    """
+    from .suspension import static_wheel_loads
+
+    if veh.tire is None or np.ndim(veh.mass) != 0:
+        return []
+    out = []
+    tires = veh.axle_tires()
+    for i, (axle, fz) in enumerate(zip(("front", "rear"), static_wheel_loads(veh), strict=True)):
+        tire = tires[i]
+        lo, hi = tire.limit("FZMIN"), tire.limit("FZMAX")
+        if lo is not None and fz < lo:
+            out.append(("FZMIN", float(fz), f"the {axle} static wheel load {fz:.0f} N is below "
+                        f"the tyre file's FZMIN = {lo:g} N"))  # fmt: skip
+        if hi is not None and fz > hi:
+            out.append(("FZMAX", float(fz), f"the {axle} static wheel load {fz:.0f} N is above "
+                        f"the tyre file's FZMAX = {hi:g} N"))  # fmt: skip
+        p = tire.inflation_pressure
+        plo, phi = tire.limit("PRESMIN"), tire.limit("PRESMAX")
+        if p and ((plo is not None and p < plo) or (phi is not None and p > phi)):
+            out.append(("PRESMIN" if plo is not None and p < plo else "PRESMAX", float(p),
+                        f"the {axle} inflation pressure {p / 1e3:g} kPa is outside the tyre "
+                        f"file's PRESMIN–PRESMAX = {(plo or 0) / 1e3:g}–{(phi or 0) / 1e3:g} kPa"))  # fmt: skip
+    return out
 
 
 def validate_vehicle(veh: Vehicle) -> None:
@@ -411,6 +471,10 @@ def validate_vehicle(veh: Vehicle) -> None:
     is_linear = veh.tire is None
     for ax in ("front", "rear"):
         axle = getattr(veh, ax)
+        if axle.inflation_pressure is not None and (is_linear or veh.tire.mf_version == "5.2"):
+            raise InputError(f"{src}: {ax}.tire_inflation_pressure_kpa",
+                             _fmt(axle.inflation_pressure / 1e3),
+                             "needs an MF 6.1/6.2 tyre file (its pressure terms)")  # fmt: skip
         if is_linear and axle.tire_cornering_stiffness is None:
             raise InputError(
                 f"{src}: {ax}.tire_cornering_stiffness_n_per_rad",
@@ -503,7 +567,7 @@ def schema_markdown() -> str:
     lines = ["### `[vehicle]`", "", *head, *rows(_VEHICLE_KEYS), "",
              "### `[front]` and `[rear]`", "", *head, *rows(_AXLE_KEYS, _AXLE_OPTIONAL), "",
              "### `[tire.scaling]`", "",
-             f"Every factor: {SCALING_RANGE.text[8:]}.", "",
+             "As in the `.tir` file: the ranges of `LFZO` ... `LKZC` below.", "",
              "### `.tir` coefficients (book signs, SI)", "", "| key | range | why |", "|---|---|---|"]  # fmt: skip
     for key, (low, high, why, open_low) in TIR_RANGES.items():
         lines.append(f"| `{key}` | {'(' if open_low else '['}{low:g}, {high:g}] | {why} |")
@@ -606,8 +670,9 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         ax: _read_section(_table(data, ax, source), _AXLE_KEYS, _AXLE_OPTIONAL, f"{source}: {ax}")
         for ax in ("front", "rear")
     }
-    tire = _read_tire(data.get("tire", {"model": "linear"}), source, folder)
-    return Vehicle(
+    tire_table = data.get("tire", {"model": "linear"})
+    tire = _read_tire(tire_table, source, folder)
+    veh = Vehicle(
         name=name,
         front=Axle(**axles["front"]),
         rear=Axle(**axles["rear"]),
@@ -615,18 +680,34 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         source=source,
         **top,
     )
+    problems = tire_validity(veh)
+    allow = isinstance(tire_table, dict) and tire_table.get("allow_extrapolation", False)
+    if problems and not allow:
+        key, value, msg = problems[0]
+        raise InputError(f"{source}: tire.file ({tire.source}): {key}", round(value, 1),
+                         f"{msg}; use a tyre file fitted for this load and pressure, or set "
+                         "[tire] allow_extrapolation = true to accept the extrapolation")  # fmt: skip
+    if problems:
+        veh = dataclasses.replace(veh, warnings=tuple(
+            f"{msg}: the tyre model extrapolates (allow_extrapolation = true)"
+            for _, _, msg in problems))  # fmt: skip
+    return veh
 
 
 def _read_tire(t, source: str, folder: Path | None):
     where = f"{source}: tire"
     if not isinstance(t, dict):
         raise InputError(where, t, "must be a table")
+    allowed = ("model", "file", "scaling", "inflation_pressure_kpa", "allow_extrapolation")
     for k in t:
-        if k not in ("model", "file", "scaling"):
-            raise InputError(f"{where}.{k}", t[k], "unknown key (allowed: model, file, scaling)")
+        if k not in allowed:
+            raise InputError(f"{where}.{k}", t[k], f"unknown key (allowed: {', '.join(allowed)})")
+    if "allow_extrapolation" in t and not isinstance(t["allow_extrapolation"], bool):
+        raise InputError(f"{where}.allow_extrapolation", t["allow_extrapolation"],
+                         "must be true or false")  # fmt: skip
     model = t.get("model", "linear")
     if model == "linear":
-        if "file" in t or "scaling" in t:
+        if "file" in t or "scaling" in t or "inflation_pressure_kpa" in t:
             raise InputError(f"{where}.file", t.get("file"), "only with model = 'magic-formula'")
         return None
     if model != "magic-formula":
@@ -644,11 +725,20 @@ def _read_tire(t, source: str, folder: Path | None):
     if not isinstance(scaling, dict):
         raise InputError(f"{where}.scaling", scaling, "must be a table of scaling factors")
     for k, v in scaling.items():
-        _check(f"{where}.scaling.{k}", v, SCALING_RANGE)
+        _check(f"{where}.scaling.{k}", v, _scaling_range(k))
     try:
-        return tire.with_scaling(**{k: float(v) for k, v in scaling.items()}) if scaling else tire
+        tire = tire.with_scaling(**{k: float(v) for k, v in scaling.items()}) if scaling else tire
     except InputError as exc:
         raise InputError(f"{where}.scaling.{exc.field}", exc.value, exc.rule) from None
+    if "inflation_pressure_kpa" in t:
+        p = _check(f"{where}.inflation_pressure_kpa", t["inflation_pressure_kpa"],
+                   TIRE_PRESSURE_RANGE)  # fmt: skip
+        if tire.mf_version == "5.2":
+            raise InputError(f"{where}.inflation_pressure_kpa", p,
+                             f"needs an MF 6.1/6.2 tyre file ({tire.source} is MF 5.2, without "
+                             "pressure terms)")  # fmt: skip
+        tire = tire.with_pressure(p * 1e3)
+    return tire
 
 
 def dump_vehicle(veh: Vehicle, tire_file: str | None = None, comments: dict | None = None) -> str:
@@ -690,6 +780,10 @@ def dump_vehicle(veh: Vehicle, tire_file: str | None = None, comments: dict | No
         scal = {
             k: v for k, v in veh.tire.scaling().items() if not math.isclose(v, 1.0, rel_tol=1e-12)
         }
+        if veh.tire.mf_version != "5.2" and veh.tire.inflation_pressure:
+            lines.append(f"inflation_pressure_kpa = {veh.tire.inflation_pressure / 1e3!r}")
+        if veh.warnings:
+            lines.append("allow_extrapolation = true")
         if scal:
             lines += ["", "[tire.scaling]"] + [f"{k} = {float(v)!r}" for k, v in scal.items()]
     return "\n".join(lines) + "\n"
