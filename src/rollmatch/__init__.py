@@ -11,7 +11,7 @@ The public API uses file units: designs as (front spring [N/mm], rear spring [N/
 (:mod:`rollmatch.linear`, :mod:`rollmatch.quasilinear`, :mod:`rollmatch.nonlinear`) works in SI.
 """
 
-from .analysis import frequency_response, handling_metrics, simulate
+from .analysis import frequency_response, handling_metrics, simulate, stepped_sine
 from .errors import InputError
 from .maneuvers import ConstantSteer, SineSweep, StepSteer
 from .results import (
@@ -125,6 +125,7 @@ __all__ = [
     "simulate",
     "sine_sweep",
     "sobol_indices",
+    "stepped_sine",
     "write_study",
     "__version__",
 ]

@@ -21,6 +21,7 @@ __all__ = [
     "frequency_response",
     "model_transfer_functions",
     "simulate",
+    "stepped_sine",
 ]
 
 MODELS = ("linear", "quasi-linear", "nonlinear")
@@ -86,6 +87,7 @@ def handling_metrics(
     frequency_hz=0.5,
     amplitude_deg=DEFAULT_AMPLITUDE_DEG,
     *,
+    method="sweep",
     sweep=None,
     step_s=None,
     relaxation_length_mm=0.0,
@@ -110,6 +112,11 @@ def handling_metrics(
         Metric frequency [Hz].
     amplitude_deg : float
         Steering-wheel amplitude of the manoeuvre [deg] (quasi-linear and nonlinear).
+    method : {"sweep", "stepped"}
+        Nonlinear only: the paper's swept sine (its H1 estimate) or the stepped sine
+        (:func:`stepped_sine`; f4 from a 0.1 Hz grid on 0.2–2 Hz refined by a parabola through
+        the three highest of five points 0.025 Hz apart; ``yaw_peak_ratio`` against the
+        quasi-static (0.05 Hz) gain of the same test).
     sweep : SineSweep, optional
         Nonlinear only: the swept-sine input (default the paper's Table 2 at
         ``amplitude_deg``).
@@ -135,9 +142,18 @@ def handling_metrics(
     }  # fmt: skip
     if relaxation_length_mm:
         nonlinear_options["relaxation_length_mm"] = relaxation_length_mm
-    if model != "nonlinear" and nonlinear_options:
-        raise InputError(", ".join(sorted(nonlinear_options)), model,
+    if model != "nonlinear" and (nonlinear_options or method != "sweep"):
+        raise InputError(", ".join(sorted(nonlinear_options) or ["method"]), model,
                          "apply only with model='nonlinear'")  # fmt: skip
+    if method not in ("sweep", "stepped"):
+        raise InputError("method", method, "must be 'sweep' or 'stepped'")
+    if model == "nonlinear" and method == "stepped":
+        _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
+        unused = sorted(set(nonlinear_options) - {"step_s"})
+        if unused:
+            raise InputError(", ".join(unused), method, "apply only with method='sweep'")
+        return _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh,
+                                nonlinear_options.get("step_s", 0.025))  # fmt: skip
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
     if model == "nonlinear":
         from .sweep import sine_sweep
@@ -167,6 +183,65 @@ def handling_metrics(
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
     return metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
+
+
+def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, step_s):
+    """The six metrics (and ``yaw_peak_ratio``) from stepped sines of the nonlinear model."""
+    grid = np.round(np.arange(0.2, 2.0 + 1e-9, 0.1), 10)
+    f = np.unique(np.concatenate([grid, [frequency_hz], np.geomspace(0.05, frequency_hz, 4)]))
+    S = stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
+                     step_s=step_s)  # fmt: skip
+    single = designs is None
+    r = np.atleast_2d(S.yaw_rate)
+    gr = np.abs(r[:, np.isin(f, grid)])
+    i = np.argmax(gr, axis=1)
+    inner = (i > 0) & (i < grid.size - 1)
+    fpk = grid[np.clip(i, 0, grid.size - 1)]
+    X = vehicle.design()[None] if single else np.asarray(designs, float).reshape(-1, 4)
+    # refine: five points 0.025 Hz apart around each grid peak, parabola through the top three
+    df = 0.025
+    local = fpk[:, None] + df * np.arange(-2, 3)[None, :]
+    f4 = np.full(X.shape[0], np.nan)
+    peak_gain = np.full(X.shape[0], np.nan)
+    for j in np.flatnonzero(inner):  # per design: each has its own local grid
+        Sj = stepped_sine(vehicle, local[j], X[j : j + 1], amplitude_deg=amplitude_deg,
+                          speed_kmh=speed_kmh, step_s=step_s)  # fmt: skip
+        g = np.abs(Sj.yaw_rate[0])
+        k = int(np.clip(np.argmax(g), 1, 3))
+        y0, y1, y2 = g[k - 1], g[k], g[k + 1]
+        den = y0 - 2 * y1 + y2
+        shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+        f4[j] = local[j, k] + shift * df
+        peak_gain[j] = y1 - 0.25 * (y0 - y2) * shift
+    # ISO 7401's steady-state gain: the quasi-static end of the same test (0.05 Hz, whose
+    # first harmonic is the describing function of the steady-state curve at this amplitude)
+    static = np.abs(r[:, 0])
+    k0 = int(np.flatnonzero(np.isclose(f, frequency_hz))[0])
+    w = 2 * np.pi * frequency_hz
+
+    def at(h):
+        return np.atleast_2d(h)[:, k0]
+
+    ph = {k: np.unwrap(np.angle(np.atleast_2d(getattr(S, k))), axis=1)[:, k0]
+          for k in ("yaw_rate", "lateral_acceleration")}  # fmt: skip
+    settled = np.all(np.atleast_2d(S.settled), axis=1)
+    out = {
+        "yaw_rate_gain": np.abs(at(S.yaw_rate)),
+        "roll_gain": np.abs(at(S.roll)),
+        "sideslip_gain": np.abs(at(S.sideslip)),
+        "yaw_resonance_hz": f4,
+        "ay_delay_s": -ph["lateral_acceleration"] / w,
+        "yaw_ay_delay_s": (ph["yaw_rate"] - ph["lateral_acceleration"]) / w,
+    }
+    extra = {"yaw_peak_ratio": peak_gain / static, "settled": settled,
+             "distortion_yaw_rate": at(S.distortion["yaw_rate"])}  # fmt: skip
+    status = np.where(np.isnan(f4), "no-peak", "ok")
+    if single:
+        out = {k: v[0] for k, v in out.items()}
+        extra = {k: v[0] for k, v in extra.items()}
+        status = status[0]
+    return Metrics(**out, status=status, model="nonlinear-stepped",
+                   frequency_hz=float(frequency_hz), extra=extra)  # fmt: skip
 
 
 def _instability_reason(vehicle, speed_kmh, model="linear", extra=None, amplitude_deg=None):
@@ -217,26 +292,100 @@ def frequency_response(
     designs : array_like, shape (N, 4), optional
         Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]); the result then has
         shape (N, F).
-    model : {"quasi-linear", "linear"}
+    model : {"quasi-linear", "linear", "nonlinear"}
         Fidelity; the quasi-linear stiffnesses are those at ``frequency_hz`` and
-        ``amplitude_deg``.
+        ``amplitude_deg``; ``"nonlinear"`` is the stepped sine (:func:`stepped_sine`).
     speed_kmh : float
         Forward speed [km/h].
     frequency_hz : float
         Operating-point frequency of the quasi-linear model [Hz].
     amplitude_deg : float
-        Steering-wheel amplitude of the quasi-linear operating point [deg].
+        Steering-wheel amplitude of the quasi-linear operating point and of the stepped sine
+        [deg].
     """
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
+    f = _check_frequencies(frequencies_hz)
     if model == "nonlinear":
-        raise InputError("model", model, "use rollmatch sweep for the nonlinear FRF")
-    f = np.asarray(frequencies_hz, dtype=float)
-    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise InputError("frequencies_hz", frequencies_hz, "must be a 1-D array of values > 0")
+        return stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg,
+                            speed_kmh=speed_kmh)  # fmt: skip
     veh = _apply(vehicle, designs)
     tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     h = tf.evaluate(2j * np.pi * f)
     return FrequencyResponse(frequency_hz=f, model=model, **h)
+
+
+def _check_frequencies(frequencies_hz, lo=0.0, hi=np.inf):
+    f = np.asarray(frequencies_hz, dtype=float)
+    if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= lo) \
+            or np.any(f > hi):  # fmt: skip
+        raise InputError("frequencies_hz", frequencies_hz,
+                         f"must be a 1-D array of values in ({lo:g}, {hi:g}] Hz")  # fmt: skip
+    return f
+
+
+def stepped_sine(
+    vehicle,
+    frequencies_hz,
+    designs=None,
+    amplitude_deg=DEFAULT_AMPLITUDE_DEG,
+    speed_kmh=DEFAULT_SPEED_KMH,
+    step_s=0.025,
+    tol=1e-4,
+) -> FrequencyResponse:
+    """The nonlinear model's FRF by stepped sine (ISO 7401 continuous sinusoidal input): a
+    steady sine at each frequency, first harmonic of the response; the reference the other
+    fidelities are checked against.
+
+    All designs × frequencies run in one batched integration (:mod:`rollmatch.nonlinear`);
+    each response is measured once it has settled — its first harmonic over the last two
+    periods differs from that of the two periods before by less than ``tol`` — with the
+    harmonic distortion (2nd, 3rd harmonics) reported (:func:`rollmatch.sweep.stepped_sine_response`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        From :func:`rollmatch.load_vehicle`.
+    frequencies_hz : array_like, shape (F,)
+        Frequencies [Hz], in (0, 10].
+    designs : array_like, shape (N, 4), optional
+        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]); the result then has
+        shape (N, F).
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
+    speed_kmh : float
+        Forward speed [km/h].
+    step_s : float
+        Internal RK4 step [s] (capped at 1/20 of the shortest period).
+    tol : float
+        Settling tolerance on the first harmonic [-].
+
+    Returns
+    -------
+    FrequencyResponse
+        Per rad of steering-wheel angle, ``model="nonlinear-stepped"``, with ``distortion``
+        and ``settled``.
+    """
+    from .sweep import stepped_sine_response
+
+    _check_number("speed_kmh", speed_kmh, 1.0, 400.0)
+    _check_number("amplitude_deg", amplitude_deg, 1e-6, 720.0)
+    _check_number("tol", tol, 1e-9, 0.1)
+    f = _check_frequencies(frequencies_hz, hi=10.0)
+    if designs is None:
+        X = vehicle.design()[None]
+    else:
+        X = np.asarray(designs, dtype=float).reshape(-1, 4)
+    n, m = X.shape[0], f.size
+    veh = vehicle.with_designs(np.repeat(X, m, axis=0))
+    H, dist, settled = stepped_sine_response(veh, np.tile(f, n), amplitude_deg=amplitude_deg,
+                                             speed_kmh=speed_kmh, step_s=step_s, tol=tol)  # fmt: skip
+    shape = (m,) if designs is None else (n, m)
+    return FrequencyResponse(
+        frequency_hz=f, model="nonlinear-stepped",
+        **{k: v.reshape(shape) for k, v in H.items()},
+        distortion={k: v.reshape(shape) for k, v in dist.items()},
+        settled=settled.reshape(shape),
+    )  # fmt: skip
 
 
 def simulate(

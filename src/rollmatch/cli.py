@@ -154,11 +154,19 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
               help="Tyre relaxation length [mm] (0: none).")  # fmt: skip
 @click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON on stdout.")
+@click.option("--method", type=click.Choice(["sweep", "stepped"]), default="sweep",
+              show_default=True,
+              help="The paper's swept sine, or the stepped sine (ISO 7401 continuous sinusoidal "
+                   "input, the reference).")  # fmt: skip
 def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s, duration_s,
-          start_s, samples, step_s, relaxation_length_mm, out, as_json):  # fmt: skip
+          start_s, samples, step_s, relaxation_length_mm, out, as_json, method):  # fmt: skip
     """Nonlinear swept-sine run (paper Table 2 defaults): time series, FRF with coherence,
     figures and metrics, into --out (sweep_timeseries.csv, sweep_frf.csv, sweep_time.png,
-    sweep_frf.png, sweep.json)."""
+    sweep_frf.png, sweep.json). With --method stepped: the stepped-sine FRF (with harmonic
+    distortion) and metrics (stepped_frf.csv, stepped_frf.png, stepped.json)."""
+    if method == "stepped":
+        return _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz,
+                        f0_hz + rate_hz_per_s * (duration_s - start_s), step_s, out, as_json)  # fmt: skip
     from .analysis import frequency_response, handling_metrics
     from .io import provenance, save_figure, write_csv, write_json
     from .maneuvers import SineSweep
@@ -211,6 +219,44 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     else:
         click.echo(f"wrote sweep_timeseries.csv, sweep_frf.csv, sweep_time.png, sweep_frf.png, "
                    f"sweep.json to {outdir} ({elapsed:.1f} s)")  # fmt: skip
+
+
+def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s, out, as_json):
+    from .analysis import frequency_response, handling_metrics, stepped_sine
+    from .io import provenance, save_figure, write_csv, write_json
+    from .plots import close, frf_figure
+
+    veh = _vehicle(vehicle)
+    outdir = _out_dir(out)
+    t0 = time.perf_counter()
+    m = handling_metrics(veh, model="nonlinear", method="stepped", speed_kmh=speed_kmh,
+                         frequency_hz=frequency_hz, amplitude_deg=amplitude_deg,
+                         step_s=step_s).to_dict()  # fmt: skip
+    f = np.round(np.arange(f_lo, min(f_hi, 4.0) + 1e-9, 0.1), 10)
+    S = stepped_sine(veh, f, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh, step_s=step_s)
+    elapsed = time.perf_counter() - t0
+    df = S.to_frame()
+    for k, stem in (("yaw_rate", "yaw_rate"), ("roll", "roll"), ("sideslip", "sideslip"),
+                    ("lateral_acceleration", "ay")):  # fmt: skip
+        df[f"{stem}_distortion"] = S.distortion[k]
+    df["settled"] = S.settled
+    write_csv(outdir / "stepped_frf.csv", df)
+    curves = {"nonlinear (stepped sine)": df}
+    for k in ("linear", "quasi-linear"):
+        curves[k] = frequency_response(veh, f, model=k, speed_kmh=speed_kmh,
+                                       frequency_hz=frequency_hz,
+                                       amplitude_deg=amplitude_deg).to_frame()  # fmt: skip
+    fig = frf_figure(curves, frequency_hz, f"{veh.name}: stepped sine {amplitude_deg:g} deg")
+    save_figure(fig, outdir / "stepped_frf.png")
+    close(fig)
+    write_json(outdir / "stepped.json", {
+        "vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
+        "metrics": m, "seconds": elapsed, "warnings": list(veh.warnings), **provenance()})  # fmt: skip
+    if as_json:
+        click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
+    else:
+        click.echo(f"wrote stepped_frf.csv, stepped_frf.png, stepped.json to {outdir} "
+                   f"({elapsed:.1f} s)")  # fmt: skip
 
 
 @cli.command()

@@ -278,6 +278,12 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
 
 def _slice_vehicle(vehicle, i0, i1):
     """The designs i0:i1 of a batched vehicle (array parameters sliced, scalars kept)."""
+    return _slice_vehicle_index(vehicle, slice(i0, i1), None)
+
+
+def _slice_vehicle_index(vehicle, index, n):
+    """The batch elements ``index`` of a vehicle whose array parameters have length ``n``
+    (any length if None; scalars kept)."""
     import dataclasses
 
     from .vehicle import Axle
@@ -288,8 +294,8 @@ def _slice_vehicle(vehicle, i0, i1):
             val = getattr(obj, f.name)
             if isinstance(val, Axle):
                 changes[f.name] = cut(val)
-            elif isinstance(val, np.ndarray) and val.ndim == 1:
-                changes[f.name] = val[i0:i1]
+            elif isinstance(val, np.ndarray) and val.ndim == 1 and n in (None, val.shape[0]):
+                changes[f.name] = val[index]
         return dataclasses.replace(obj, **changes)
 
     return cut(vehicle)

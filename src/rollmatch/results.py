@@ -186,7 +186,12 @@ class FrequencyResponse:
     yaw_rate, roll, sideslip, lateral_acceleration : ndarray, shape (..., F)
         r/δ_sw [1/s], φ/δ_sw [-], β/δ_sw [-], a_y/δ_sw [m/s² per rad].
     model : str
-        Fidelity.
+        Fidelity (``"nonlinear-stepped"`` for :func:`rollmatch.stepped_sine`).
+    distortion : dict or None
+        Stepped sine only: total harmonic distortion (2nd and 3rd harmonic against the first)
+        per output, arrays (..., F) [-].
+    settled : ndarray of bool or None
+        Stepped sine only: whether the response was periodic to the tolerance when measured.
     """
 
     frequency_hz: np.ndarray
@@ -195,6 +200,8 @@ class FrequencyResponse:
     sideslip: np.ndarray
     lateral_acceleration: np.ndarray
     model: str = "linear"
+    distortion: dict | None = None
+    settled: np.ndarray | None = None
 
     OUTPUTS = OUTPUTS
     _SHARED = ("frequency_hz", "model")

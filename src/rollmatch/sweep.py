@@ -10,10 +10,10 @@ import numpy as np
 from .errors import InputError
 from .maneuvers import SineSweep
 from .nonlinear import time_outside_slip_range, time_response
-from .results import SweepResult, concat
+from .results import OUTPUTS, SweepResult, concat
 from .spectral import estimate_frf, metrics_from_frf
 
-__all__ = ["sine_sweep", "DEFAULT_TAIL_S", "DEFAULT_STEP_S"]
+__all__ = ["sine_sweep", "stepped_sine_response", "DEFAULT_TAIL_S", "DEFAULT_STEP_S"]
 
 DEFAULT_TAIL_S = 4.0  # ring-down after the 20 s record, for the FRF estimate [s]
 DEFAULT_STEP_S = 0.025  # internal RK4 step [s] (docs/nonlinear.md)
@@ -117,3 +117,135 @@ def sine_sweep(
 def _sweep_chunk(args):
     """Worker function (picklable): the sweep of one chunk of designs."""
     return sine_sweep(*args)
+
+
+# -- the stepped sine (ISO 7401 continuous sinusoidal input) ------------------------------------
+#: harmonics fitted per period (1: the response; 2, 3: its distortion)
+HARMONICS = 3
+
+
+class _SteppedSteer:
+    """A sine of one frequency per batch element, faded in over ``ramp_s`` (raised cosine)."""
+
+    def __init__(self, frequencies_hz, amplitude_rad, duration_s, dt, ramp_s):
+        self.f = np.asarray(frequencies_hz, dtype=float)
+        self.amp = float(amplitude_rad)
+        self.duration_s, self.dt, self.ramp_s = float(duration_s), float(dt), float(ramp_s)
+
+    def time(self):
+        n = int(np.ceil(self.duration_s / self.dt - 1e-9)) + 1
+        return np.arange(n) * self.dt
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        ramp = np.where(t < self.ramp_s, 0.5 - 0.5 * np.cos(np.pi * np.clip(t, 0, None)
+                                                             / self.ramp_s), 1.0)  # fmt: skip
+        if t.ndim == 0:
+            return self.amp * ramp * np.sin(2 * np.pi * self.f * t)
+        return self.amp * ramp * np.sin(2 * np.pi * self.f[:, None] * t)
+
+
+def _harmonics(t, y, f, t_end, n_periods):
+    """Least-squares Fourier coefficients (harmonics 1..HARMONICS, complex, e^{jωt} phase
+    convention: y ≈ Re Σ H_k e^{jkωt}) of y (E, T) over the last ``n_periods`` whole periods
+    before ``t_end`` (E,) of each element's frequency f (E,)."""
+    w = 2 * np.pi * f[:, None]
+    win = (t[None, :] > t_end[:, None] - n_periods / f[:, None] - 1e-12) & (
+        t[None, :] <= t_end[:, None] + 1e-12)  # fmt: skip
+    cols = [np.ones_like(w * t)]
+    for k in range(1, HARMONICS + 1):
+        cols += [np.cos(k * w * t), np.sin(k * w * t)]
+    B = np.stack(cols, axis=-1) * win[..., None]  # (E, T, 2K+1)
+    G = np.einsum("etk,etl->ekl", B, B)
+    rhs = np.einsum("etk,et->ek", B, y)
+    c = np.linalg.solve(G, rhs[..., None])[..., 0]
+    # a cos + b sin = Re[(a − j b) e^{jωt}]
+    return np.stack([c[:, 2 * k - 1] - 1j * c[:, 2 * k] for k in range(1, HARMONICS + 1)], -1)
+
+
+def stepped_sine_response(vehicle, frequencies_hz, amplitude_deg=24.5, speed_kmh=100.0,
+                          step_s=DEFAULT_STEP_S, tol=1e-4, n_periods=2, ramp_s=2.0,
+                          settle_s=6.0, max_s=160.0, samples_per_period=64):  # fmt: skip
+    """First-harmonic FRFs of the nonlinear model under steady sines, batched.
+
+    Every batch element of ``vehicle`` (designs repeated per frequency by the caller) is driven
+    by its own sine ``A·w(t)·sin(2π f t)`` (a raised-cosine fade-in ``w`` over ``ramp_s``), all
+    in one integration. The response's harmonics 1–3 are fitted by least squares over the last
+    ``n_periods`` whole periods, and again over the ``n_periods`` periods before them; an element
+    has settled when the first harmonic of every output changed by less than ``tol`` (relative)
+    between the two windows. Unsettled elements are simulated again for twice as long, up to
+    ``max_s``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Batched vehicle, one element per (design, frequency) pair.
+    frequencies_hz : array_like, shape (E,)
+        Each element's frequency [Hz].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
+    speed_kmh : float
+        Forward speed [km/h].
+    step_s : float
+        Internal RK4 step [s] (capped at 1/20 of the highest frequency's period).
+    tol : float
+        Settling tolerance on the first harmonic between two windows [-].
+    n_periods : int
+        Whole periods per window [-].
+    ramp_s : float
+        Fade-in time [s].
+    settle_s : float
+        First guess of the settling time after the fade-in [s].
+    max_s : float
+        Longest simulation [s].
+    samples_per_period : int
+        Output samples per period of the highest frequency [-].
+
+    Returns
+    -------
+    H : dict
+        ``{output: complex (E,)}`` first harmonic per rad of steering-wheel amplitude.
+    distortion : dict
+        ``{output: (E,)}`` sqrt(|H2|² + |H3|²)/|H1| [-].
+    settled : ndarray of bool (E,)
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    amp = np.deg2rad(amplitude_deg)
+    u = speed_kmh / 3.6
+    h = min(float(step_s), 1.0 / (20.0 * float(f.max())))
+    dt = 1.0 / (samples_per_period * float(f.max()))
+    n = f.size
+    H = {k: np.zeros(n, complex) for k in OUTPUTS}
+    dist = {k: np.zeros(n) for k in OUTPUTS}
+    settled = np.zeros(n, bool)
+    todo = np.arange(n)
+    duration = ramp_s + settle_s + 2 * n_periods / f.min()
+    from .nonlinear import _slice_vehicle_index
+
+    while todo.size:
+        veh = _slice_vehicle_index(vehicle, todo, n)
+        ff = f[todo]
+        span = max(ramp_s + settle_s, 0.0) + 2 * n_periods / ff.min()
+        span = min(max(duration, span), max_s)
+        steer = _SteppedSteer(ff, amp, span, dt, ramp_s)
+        sim = time_response(veh, steer, u, step_s=h)
+        t = sim.time
+        t_end = np.full(ff.shape, t[-1])
+        last, before = {}, {}
+        for k in OUTPUTS:
+            y = np.atleast_2d(getattr(sim, k))
+            last[k] = _harmonics(t, y, ff, t_end, n_periods)
+            before[k] = _harmonics(t, y, ff, t_end - n_periods / ff, n_periods)
+        change = np.max([np.abs(last[k][:, 0] - before[k][:, 0])
+                         / (np.abs(last[k][:, 0]) + 1e-12 * amp) for k in OUTPUTS], axis=0)  # fmt: skip
+        ok = change < tol
+        done = ok | (span >= max_s - 1e-9)
+        for k in OUTPUTS:
+            h1 = last[k][:, 0] / (-1j * amp)  # the input A·sin(ωt) is the phasor −j·A
+            H[k][todo[done]] = h1[done]
+            dist[k][todo[done]] = (np.sqrt(np.sum(np.abs(last[k][:, 1:]) ** 2, axis=-1))
+                                   / np.maximum(np.abs(last[k][:, 0]), 1e-300))[done]  # fmt: skip
+        settled[todo[done]] = ok[done]
+        todo = todo[~done]
+        duration = 2 * span
+    return H, dist, settled
