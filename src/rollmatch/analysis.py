@@ -6,11 +6,13 @@ These are thin: they turn file-unit options into SI, apply designs, and call the
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .errors import InputError
 from .linear import is_stable, linear_model, transfer_functions
-from .metrics import metrics_from_tf
+from .metrics import companion_metrics, metrics_from_tf
 from .quasilinear import quasi_linear_model
 from .results import FrequencyResponse, Metrics, concat
 from .suspension import GRAVITY, roll_stiffness
@@ -182,7 +184,19 @@ def handling_metrics(
             f"{vehicle.source}: vehicle", vehicle.name,
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
-    return metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
+    m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
+    from .suspension import roll_damping
+
+    ixo = veh.roll_inertia + veh.sprung_mass * veh.sprung_cg_above_roll_axis**2
+    k_eff = np.maximum(k_phi - veh.sprung_mass * GRAVITY * veh.sprung_cg_above_roll_axis, 1e-9)
+    c_phi = sum(roll_damping(a.damper_rate, a.damper_motion_ratio, a.track)
+                for a in (veh.front, veh.rear))  # fmt: skip
+    roll_hz = np.sqrt(k_eff / ixo) / (2 * np.pi)
+    roll_zeta = c_phi / (2 * np.sqrt(k_eff * ixo))
+    comp = companion_metrics(tf, m.yaw_resonance_hz, veh.wheelbase, veh.steering_ratio, roll_hz,
+                             roll_zeta, GRAVITY)  # fmt: skip
+    comp = {k: np.where(stable, v, np.nan) for k, v in comp.items()}
+    return dataclasses.replace(m, extra={**m.extra, **comp})
 
 
 def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, step_s):

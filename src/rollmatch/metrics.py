@@ -33,7 +33,7 @@ from .results import METRIC_KEYS, METRIC_SENSE, METRIC_UNITS, Metrics
 
 __all__ = [
     "METRIC_KEYS", "METRIC_SENSE", "METRIC_UNITS", "Metrics", "metrics_from_tf", "yaw_resonance",
-    "unwrapped_phase",
+    "unwrapped_phase", "companion_metrics", "COMPANION_UNITS",
 ]  # fmt: skip
 
 _TWO_PI = 2.0 * np.pi
@@ -210,3 +210,104 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
     return Metrics(
         **out, status=status, model=model, frequency_hz=float(frequency_hz), extra=extra or {}
     )
+
+
+#: the companion metrics of every fidelity (beside the six), with their units
+COMPANION_UNITS = {
+    "yaw_peak_ratio": "-",
+    "understeer_gradient_deg_per_g": "deg/g",
+    "roll_gradient_deg_per_g": "deg/g",
+    "yaw_mode_hz": "Hz",
+    "yaw_mode_damping": "-",
+}
+
+
+def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode_damping,
+                      gravity=9.80665):  # fmt: skip
+    """What makes the six metrics readable: ISO 7401's resonance peak ratio, the steady-state
+    gradients and the yaw mode from the poles (linear and quasi-linear models).
+
+    * ``yaw_peak_ratio`` = \\|r/δ\\|(f4) / \\|r/δ\\|(0); near 1 the peak is flat and f4 is
+      ill-conditioned (NaN without a peak);
+    * ``understeer_gradient_deg_per_g`` K from the steady state δ = l·r/u + K·a_y of the road
+      wheels (δ = δ_sw/i_s);
+    * ``roll_gradient_deg_per_g`` = φ/a_y in the steady state;
+    * ``yaw_mode_hz``, ``yaw_mode_damping``: undamped natural frequency √(p₁p₂)/2π and damping
+      ratio −(p₁+p₂)/(2√(p₁p₂)) of the pole pair that is not the roll mode: the quartic is
+      split into two quadratic factors by Bairstow's iteration started from the body's
+      uncoupled roll mode s² + 2ζωs + ω², whose factor it converges to; the other factor is the
+      yaw mode (NaN where the split does not converge). A damping ratio ≥ 1 means two real
+      poles.
+
+    Parameters
+    ----------
+    tf : TransferFunctions
+        Batched transfer functions per rad of steering-wheel angle (quartic denominator).
+    f4 : ndarray
+        Yaw-rate resonance [Hz] (NaN: none).
+    wheelbase : array_like
+        l [m].
+    steering_ratio : array_like
+        i_s [-].
+    roll_mode_hz : array_like
+        Uncoupled roll frequency ω = √((K_φ − m_s g h_s)/I_xo)/2π [Hz], to tell the roll mode.
+    roll_mode_damping : array_like
+        Uncoupled roll damping ratio ζ = C_φ/(2√((K_φ − m_s g h_s)·I_xo)) [-].
+    gravity : float
+        g [m/s²].
+
+    Returns
+    -------
+    dict
+        Arrays of the batch shape, keys of :data:`COMPANION_UNITS`.
+    """
+    den0 = tf.den[..., 0]
+    g_r = tf.yaw_rate[..., 0] / den0
+    g_phi = tf.roll[..., 0] / den0
+    g_ay = tf.lateral_acceleration[..., 0] / den0
+    u = np.asarray(tf.speed, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = (1.0 / (np.asarray(steering_ratio) * g_r) - np.asarray(wheelbase) / u) / u
+        roll_grad = g_phi / g_ay
+        s4 = np.asarray(1j * _TWO_PI * np.nan_to_num(f4))[..., None]
+        peak = np.abs(polyval(tf.yaw_rate, s4)[..., 0] / polyval(tf.den, s4)[..., 0]) / np.abs(g_r)
+    peak = np.where(np.isnan(f4), np.nan, peak)
+    # poles: split the quartic into the roll-mode quadratic s² + p s + q (Bairstow's Newton
+    # iteration from the uncoupled roll mode) and the other factor, the yaw mode
+    d = np.asarray(tf.den, dtype=float)
+    a3, a2, a1, a0 = (d[..., k] / d[..., 4] for k in (3, 2, 1, 0))
+    w_roll = _TWO_PI * np.asarray(roll_mode_hz, dtype=float)
+    p = np.broadcast_to(2.0 * np.asarray(roll_mode_damping, dtype=float) * w_roll, a0.shape).copy()
+    q = np.broadcast_to(w_roll**2, a0.shape).copy()
+    with np.errstate(all="ignore"):
+        for _ in range(40):
+            b1 = a3 - p
+            b0 = a2 - p * b1 - q
+            r1 = a1 - p * b0 - q * b1
+            r0 = a0 - q * b0
+            j11, j12 = -b0 - p * (p - b1) + q, p - b1
+            j21, j22 = -q * (p - b1), q - b0
+            det = j11 * j22 - j12 * j21
+            dp = (-r1 * j22 + r0 * j12) / det
+            dq = (-r0 * j11 + r1 * j21) / det
+            ok = np.isfinite(dp) & np.isfinite(dq)
+            p = np.where(ok, p + dp, p)
+            q = np.where(ok, q + dq, q)
+            if np.all(~ok | ((np.abs(dp) <= 1e-13 * np.abs(p) + 1e-300)
+                             & (np.abs(dq) <= 1e-13 * np.abs(q) + 1e-300))):  # fmt: skip
+                break
+        b1 = a3 - p
+        b0 = a2 - p * b1 - q
+        resid = (np.abs(a1 - p * b0 - q * b1) + np.abs(a0 - q * b0)) / (
+            np.abs(a1) + np.abs(a0) + 1e-300)  # fmt: skip
+    yaw_s, yaw_p = -b1, np.where(resid < 1e-8, b0, np.nan)  # s² + b1 s + b0: the yaw mode
+    with np.errstate(invalid="ignore"):
+        wn = np.sqrt(yaw_p)
+        zeta = -yaw_s / (2.0 * wn)
+    return {
+        "yaw_peak_ratio": peak,
+        "understeer_gradient_deg_per_g": np.rad2deg(k) * gravity,
+        "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * gravity,
+        "yaw_mode_hz": wn / _TWO_PI,
+        "yaw_mode_damping": zeta,
+    }
