@@ -58,7 +58,8 @@ def full_linear_dict() -> dict:
         "unsprung_cg_height_mm": 310.0,
     }
     for key in _VEHICLE_KEYS:
-        d["vehicle"][key] = base["vehicle"][key]
+        if key != "cg_height_mm":
+            d["vehicle"][key] = base["vehicle"][key]
     d["vehicle"]["roll_yaw_product_kgm2"] = -123.25
     for i, ax in enumerate(("front", "rear")):
         for key in _AXLE_KEYS:
@@ -70,6 +71,13 @@ def full_linear_dict() -> dict:
         d[ax]["camber_stiffness_n_per_rad"] += 100.0 * i
         d[ax]["unsprung_mass_kg"] += 5.0 * i
     d["tire"] = {"model": "linear"}
+    v, f, r = d["vehicle"], d["front"], d["rear"]  # a CG height that agrees with the parts
+    h_ra = f["roll_center_height_mm"] + (r["roll_center_height_mm"] - f["roll_center_height_mm"]) \
+        * v["cg_to_front_axle_mm"] / v["wheelbase_mm"]  # fmt: skip
+    h = (v["sprung_mass_kg"] * (v["sprung_cg_above_roll_axis_mm"] + h_ra)
+         + f["unsprung_mass_kg"] * f["unsprung_cg_height_mm"]
+         + r["unsprung_mass_kg"] * r["unsprung_cg_height_mm"]) / v["mass_kg"]  # fmt: skip
+    v["cg_height_mm"] = round(h, 1) + 0.5
     return d
 
 
@@ -115,7 +123,9 @@ def test_preset_loads_in_si_units():
     assert veh.mass == 1662.0
     assert veh.sprung_mass == 1067.0
     assert veh.unsprung_mass == pytest.approx(595.0)
-    assert veh.cg_height == pytest.approx(0.540)
+    # derived from the parts (the preset leaves cg_height_mm out): m_s (h_s + h_ra) + m_u h_u
+    h_ra = 60.0 + (110.0 - 60.0) * 1249.5 / 2702.1
+    assert veh.cg_height * 1e3 == pytest.approx((1067.0 * (330.0 + h_ra) + 595.0 * 313.0) / 1662.0)
     assert veh.sprung_cg_above_roll_axis == pytest.approx(0.330)
     assert veh.front.spring_rate == pytest.approx(43000.0, rel=1e-12)
     assert veh.rear.spring_rate == pytest.approx(32000.0, rel=1e-12)
@@ -289,10 +299,10 @@ def test_bad_values_raise_input_error(tmp_path, section, key, value, rule_part):
 
 def test_missing_and_unknown_keys(tmp_path):
     data = linear_dict()
-    del data["vehicle"]["cg_height_mm"]
+    del data["vehicle"]["yaw_inertia_kgm2"]
     with pytest.raises(InputError) as info:
         rm.load_vehicle(write(tmp_path, data))
-    assert info.value.field.endswith("vehicle.cg_height_mm")
+    assert info.value.field.endswith("vehicle.yaw_inertia_kgm2")
     assert "missing" in info.value.rule
     data = linear_dict()
     data["rear"]["spring_rate_n_per_m"] = 32000.0
@@ -434,3 +444,32 @@ def test_with_designs_rejects_out_of_rule_values(row, field):
     assert field in info.value.field
 
 
+
+
+# -- consistent geometry: the CG height ------------------------------------------------------
+def _cg_by_hand(d):
+    """(m_s (h_s + h_ra) + m_u h_u)/m from the file's numbers, h_u = 0.3 m (linear tyres)."""
+    v, f, r = d["vehicle"], d["front"], d["rear"]
+    a, wb = v["cg_to_front_axle_mm"], v["wheelbase_mm"]
+    h_ra = f["roll_center_height_mm"] + (r["roll_center_height_mm"] - f["roll_center_height_mm"]) * a / wb
+    mu = v["mass_kg"] - v["sprung_mass_kg"]
+    return (v["sprung_mass_kg"] * (v["sprung_cg_above_roll_axis_mm"] + h_ra) + mu * 300.0) / v["mass_kg"]
+
+
+def test_cg_height_is_derived_when_absent(tmp_path):
+    data = linear_dict()
+    data["vehicle"].pop("cg_height_mm", None)
+    veh = rm.load_vehicle(write(tmp_path, data))
+    assert veh.cg_height * 1e3 == pytest.approx(_cg_by_hand(data), rel=1e-12)
+
+
+def test_contradicting_cg_height_is_refused_with_the_derived_value(tmp_path):
+    data = linear_dict()
+    want = _cg_by_hand(data)
+    data["vehicle"]["cg_height_mm"] = want + 10.0  # within 5 % / 25 mm: accepted as given
+    assert rm.load_vehicle(write(tmp_path, data)).cg_height == pytest.approx((want + 10) / 1e3)
+    data["vehicle"]["cg_height_mm"] = 540.0
+    with pytest.raises(InputError) as info:
+        rm.load_vehicle(write(tmp_path, data))
+    assert info.value.field.endswith("vehicle.cg_height_mm") and info.value.value == 540.0
+    assert f"{want:.0f} mm" in info.value.rule

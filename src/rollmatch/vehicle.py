@@ -36,6 +36,7 @@ __all__ = [
     "DESIGN_KEYS",
     "design_bounds",
     "schema_markdown",
+    "derived_cg_height",
     "GRAVITY",
 ]
 
@@ -406,6 +407,31 @@ def _check_tire_at_static_loads(veh: Vehicle) -> None:
                 )  # fmt: skip
 
 
+#: how far a file's cg_height_mm may be from the derived height [-] (or 25 mm, the larger)
+CG_TOLERANCE = 0.05
+
+
+def derived_cg_height(veh: Vehicle):
+    """Centre-of-mass height from the parts [m]: (m_s·(h_s + h_ra) + Σ m_u,axle·h_u,axle)/m,
+    with h_ra the roll-axis height at the centre of mass (the line through the two roll
+    centres, at a from the front axle).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+    """
+    from .suspension import unsprung_heights, unsprung_masses
+
+    a, wb = veh.cg_to_front_axle, veh.wheelbase
+    h_ra = veh.front.roll_center_height + (veh.rear.roll_center_height
+                                           - veh.front.roll_center_height) * a / wb  # fmt: skip
+    muf, mur = unsprung_masses(veh)
+    huf, hur = unsprung_heights(veh)
+    return (veh.sprung_mass * (veh.sprung_cg_above_roll_axis + h_ra) + muf * huf
+            + mur * hur) / veh.mass  # fmt: skip
+
+
 def tire_validity(veh: Vehicle) -> list[tuple[str, float, str]]:
     """Where the car's static operating point leaves the tyre file's validity ranges.
 
@@ -564,7 +590,7 @@ def schema_markdown() -> str:
         return out
 
     head = ["| key | range | why | |", "|---|---|---|---|"]
-    lines = ["### `[vehicle]`", "", *head, *rows(_VEHICLE_KEYS), "",
+    lines = ["### `[vehicle]`", "", *head, *rows(_VEHICLE_KEYS, {"cg_height_mm"}), "",
              "### `[front]` and `[rear]`", "", *head, *rows(_AXLE_KEYS, _AXLE_OPTIONAL), "",
              "### `[tire.scaling]`", "",
              "As in the `.tir` file: the ranges of `LFZO` ... `LKZC` below.", "",
@@ -665,7 +691,9 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise InputError(f"{source}: name", name, "must be a string")
-    top = _read_section(_table(data, "vehicle", source), _VEHICLE_KEYS, set(), f"{source}: vehicle")
+    top = _read_section(_table(data, "vehicle", source), _VEHICLE_KEYS, {"cg_height_mm"},
+                        f"{source}: vehicle")  # fmt: skip
+    given_cg = top.pop("cg_height", None)
     axles = {
         ax: _read_section(_table(data, ax, source), _AXLE_KEYS, _AXLE_OPTIONAL, f"{source}: {ax}")
         for ax in ("front", "rear")
@@ -678,8 +706,18 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         rear=Axle(**axles["rear"]),
         tire=tire,
         source=source,
+        cg_height=1.0,  # replaced by the derived height below
         **top,
     )
+    derived = float(derived_cg_height(veh))
+    if given_cg is not None and abs(given_cg - derived) > max(CG_TOLERANCE * derived, 0.025):
+        raise InputError(
+            f"{source}: vehicle.cg_height_mm", _fmt(given_cg * 1e3),
+            f"contradicts the height that h_s, the roll axis and the unsprung masses give: "
+            f"{derived * 1e3:.0f} mm = (m_s·(h_s + roll axis at the CG) + m_u·h_u)/m; give "
+            f"{derived * 1e3:.0f} (within {CG_TOLERANCE:.0%} or 25 mm) or leave the key out",
+        )  # fmt: skip
+    veh = dataclasses.replace(veh, cg_height=derived if given_cg is None else given_cg)
     problems = tire_validity(veh)
     allow = isinstance(tire_table, dict) and tire_table.get("allow_extrapolation", False)
     if problems and not allow:
