@@ -326,3 +326,22 @@ def test_tires_doc_command_runs(tmp_path):
     for name in ("tire_curves.csv", "tire_load.csv", "tire_fy.png", "tire_mz.png",
                  "tire_load.png", "tire.json"):  # fmt: skip
         assert (tmp_path / "tyre-out" / name).is_file(), name
+
+
+def test_nonlinear_doc_f4_table():
+    rows = table(ROOT / "docs" / "nonlinear.md", "design | f4 quasi-linear")
+    v = rm.load_vehicle("paper-sedan")
+    b = v.design()
+    X = np.stack([b, 1.2 * b, 0.8 * b])
+    ql = rm.handling_metrics(v, designs=X)
+    sw = rm.handling_metrics(v, designs=X, model="nonlinear")
+    st = rm.handling_metrics(v, designs=X, model="nonlinear", method="stepped")
+    for i, row in enumerate(rows):
+        assert_quoted(row[1], ql.yaw_resonance_hz[i], row[0])
+        assert_quoted(row[2], sw.yaw_resonance_hz[i], row[0])
+        lo, hi = row[3].split("–")
+        assert_quoted(lo, sw.extra["yaw_resonance_low_hz"][i], row[0])
+        assert_quoted(hi, sw.extra["yaw_resonance_high_hz"][i], row[0])
+        assert (row[4] == "yes") == bool(sw.extra["yaw_resonance_resolved"][i])
+        assert_quoted(row[5], st.yaw_resonance_hz[i], row[0])
+        assert_quoted(row[6], st.extra["yaw_peak_ratio"][i], row[0])

@@ -161,3 +161,38 @@ def test_relaxation_length(veh):
     assert m1.ay_delay_s > m0.ay_delay_s + 0.005
     with pytest.raises(rm.InputError, match="step_s"):
         simulate(veh, st, U, step_s=0.02, relaxation_length=0.1)
+
+
+# -- the swept-sine f4: a rational fit that follows the design ---------------------------------
+def test_yaw_peak_fit_recovers_a_known_rational_peak():
+    from rollmatch.metrics import yaw_resonance
+    from rollmatch.spectral import yaw_peak_fit
+
+    num = np.array([[20.0, 3.0, 0.2, 0.001]])
+    den = np.array([[40.0, 9.0, 2.5, 0.12, 0.004]])
+    f = np.linspace(0.2, 3.8, 500)
+    s = 2j * np.pi * f
+    h = np.polyval(num[0][::-1], s) / np.polyval(den[0][::-1], s)
+    f4, lo, hi, ripple = yaw_peak_fit(f, h[None])
+    assert f4[0] == pytest.approx(float(yaw_resonance(num, den)[0]), rel=1e-6)
+    assert ripple[0] < 1e-8 and lo[0] <= f4[0] <= hi[0]
+
+
+def test_swept_f4_at_small_amplitude_is_the_linear_peak(veh):
+    m = sine_sweep(veh, amplitude_deg=1.0).metrics
+    lin = rm.handling_metrics(veh, model="linear").yaw_resonance_hz
+    assert float(m.yaw_resonance_hz) == pytest.approx(float(lin), rel=1e-3)
+    assert bool(m.extra["yaw_resonance_resolved"])
+
+
+def test_swept_f4_follows_the_design_or_says_it_cannot(veh):
+    b = veh.design()
+    X = np.stack([b, 1.2 * b, 0.8 * b])
+    sw = rm.handling_metrics(veh, designs=X, model="nonlinear")
+    st = rm.handling_metrics(veh, designs=X, model="nonlinear", method="stepped")
+    d_sw = np.sign(sw.yaw_resonance_hz[1:] - sw.yaw_resonance_hz[0])
+    d_st = np.sign(st.yaw_resonance_hz[1:] - st.yaw_resonance_hz[0])
+    np.testing.assert_array_equal(d_sw, d_st)  # same direction as the reference
+    close = np.abs(sw.yaw_resonance_hz / st.yaw_resonance_hz - 1) <= 0.05
+    assert np.all(close | ~sw.extra["yaw_resonance_resolved"])
+    assert close[0]  # the baseline within 5 %

@@ -29,7 +29,10 @@ from scipy import signal
 from .errors import InputError
 from .results import OUTPUTS, FRFEstimate, Metrics
 
-__all__ = ["estimate_frf", "metrics_from_frf"]
+__all__ = ["estimate_frf", "metrics_from_frf", "yaw_peak_fit", "RESOLVED_BAND"]
+
+#: a swept-sine f4 is "resolved" when its uncertainty band is at most this fraction of f4
+RESOLVED_BAND = 0.2
 
 
 def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4, f_max=None,
@@ -115,8 +118,12 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     Gains and phases at ``frequency_hz`` are interpolated linearly (gain, unwrapped phase);
     phases are unwrapped from the lowest excited frequency ``f_low`` (where the phase is small,
     so the unwrapping starts on the branch through 0 at zero frequency); the yaw-rate peak is
-    the highest interior maximum of the gain on [f_low, min(f_high, 4 Hz)] refined by a parabola
-    through the three points around it (NaN at an edge).
+    the peak of a rational model (numerator degree 3, denominator 4: the linear model's
+    structure) fitted to the estimated r/δ on [f_low, min(f_high, 2 Hz)] by least squares
+    (Levy, then Sanathanan–Koerner iterations), located exactly on the fit (NaN without an
+    interior peak), with its uncertainty band ``yaw_resonance_low_hz``–``yaw_resonance_high_hz``
+    (where the fitted gain is within the fit's relative RMS residual of its peak) and
+    ``yaw_resonance_resolved`` (band no wider than 20 % of f4).
 
     Parameters
     ----------
@@ -149,19 +156,11 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     ph = {k: np.unwrap(np.angle(v), axis=-1) for k, v in h.items()}
     ph_ay = interp(ph["lateral_acceleration"])
     ph_r = interp(ph["yaw_rate"])
-    # peak of |r|
-    g = np.abs(h["yaw_rate"])
-    i = np.argmax(g, axis=-1)
-    inner = (i > 0) & (i < fb.size - 1)
-    ic = np.clip(i, 1, fb.size - 2)
-    y0 = np.take_along_axis(g, (ic - 1)[..., None], -1)[..., 0]
-    y1 = np.take_along_axis(g, ic[..., None], -1)[..., 0]
-    y2 = np.take_along_axis(g, (ic + 1)[..., None], -1)[..., 0]
-    denom = y0 - 2 * y1 + y2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shift = np.where(denom != 0, 0.5 * (y0 - y2) / denom, 0.0)
-    df = fb[1] - fb[0]
-    f4 = np.where(inner, fb[ic] + shift * df, np.nan)
+    # f4: peak of a rational fit (the linear model's structure: 3 zeros, 4 poles) to r/δ over
+    # f_low..2 Hz; its uncertainty: where the fitted gain is within the fit's relative RMS
+    # residual (the estimate's ripple) of its peak
+    f4, lo4, hi4, ripple = yaw_peak_fit(fb, h["yaw_rate"], f_max=min(f_high, 2.0))
+    resolved = (hi4 - lo4) <= RESOLVED_BAND * f4
     status = np.where(np.isnan(f4), "no-peak", "ok")
     return Metrics(
         yaw_rate_gain=gains["yaw_rate"],
@@ -173,4 +172,73 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
         status=status,
         model=model,
         frequency_hz=float(frequency_hz),
+        extra={"yaw_resonance_low_hz": lo4, "yaw_resonance_high_hz": hi4,
+               "yaw_resonance_resolved": resolved, "frf_ripple": ripple},
     )
+
+
+def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
+    """Peak of a rational fit to an estimated yaw-rate FRF, with its uncertainty band.
+
+    Parameters
+    ----------
+    f : ndarray (F,)
+        Frequencies of the estimate [Hz] (the excited band).
+    h : ndarray (..., F)
+        Estimated r/δ [1/s].
+    f_max : float
+        Upper end of the fitted band [Hz].
+    n_num, n_den : int
+        Degrees of the fitted numerator and denominator [-].
+    iterations : int
+        Sanathanan–Koerner re-weightings after Levy's linear fit [-].
+
+    Returns
+    -------
+    f4, low, high : ndarray (...)
+        Peak of the fit and the band where the fitted gain is within ``ripple`` of it [Hz].
+    ripple : ndarray (...)
+        Relative RMS residual of the fit [-].
+    """
+    from .metrics import yaw_resonance
+    from .polynomials import polyval
+
+    sel = f <= f_max + 1e-12
+    w0 = 2 * np.pi
+    s = 1j * 2 * np.pi * f[sel] / w0  # scaled: s/ω0, |s| <= f_max
+    hh = np.atleast_2d(h)[..., sel]
+    shape = np.shape(h)[:-1]
+    hh = hh.reshape(-1, hh.shape[-1])
+    n = hh.shape[0]
+    weight = np.ones_like(hh)
+    powers_b = np.stack([s**k for k in range(n_num + 1)], -1)  # (F, nb)
+    powers_a = np.stack([s**k for k in range(1, n_den + 1)], -1)  # (F, na)
+    for _ in range(iterations + 1):
+        M = np.concatenate([np.broadcast_to(powers_b, hh.shape + powers_b.shape[-1:]),
+                            -hh[..., None] * powers_a], -1) / weight[..., None]  # fmt: skip
+        rhs = hh / weight
+        Mr = np.concatenate([M.real, M.imag], axis=1)
+        rr = np.concatenate([rhs.real, rhs.imag], axis=1)
+        G = np.einsum("nfk,nfl->nkl", Mr, Mr)
+        c = np.linalg.solve(G + 1e-14 * np.trace(G, axis1=1, axis2=2)[:, None, None]
+                            * np.eye(G.shape[-1]), np.einsum("nfk,nf->nk", Mr, rr)[..., None])[..., 0]  # fmt: skip
+        b = c[:, : n_num + 1]
+        a = np.concatenate([np.ones((n, 1)), c[:, n_num + 1 :]], axis=1)
+        weight = polyval(a, s)
+    fit = polyval(b, s) / polyval(a, s)
+    ripple = np.sqrt(np.mean(np.abs(hh - fit) ** 2 / np.abs(hh) ** 2, axis=-1))
+    # back to s in rad/s: coefficient k scales by ω0^-k
+    scale_b = w0 ** -np.arange(n_num + 1)
+    scale_a = w0 ** -np.arange(n_den + 1)
+    f4 = yaw_resonance(b * scale_b, a * scale_a, f_max=f_max, f_min=max(float(f[0]), 0.02))
+    grid = np.linspace(f[0], f_max, 1201)
+    sg = 1j * 2 * np.pi * grid / w0
+    g = np.abs(polyval(b, sg) / polyval(a, sg))
+    peak = np.max(g, axis=-1, keepdims=True)
+    inside = g >= peak * (1.0 - ripple[:, None])
+    low = np.where(inside, grid, np.inf).min(axis=-1)
+    high = np.where(inside, grid, -np.inf).max(axis=-1)
+    f4f = f4.reshape(-1)
+    low = np.where(np.isnan(f4f), np.nan, np.minimum(low, f4f))  # the band contains the peak
+    high = np.where(np.isnan(f4f), np.nan, np.maximum(high, f4f))
+    return (f4.reshape(shape), low.reshape(shape), high.reshape(shape), ripple.reshape(shape))
