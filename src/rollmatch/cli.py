@@ -167,10 +167,10 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     if method == "stepped":
         return _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz,
                         f0_hz + rate_hz_per_s * (duration_s - start_s), step_s, out, as_json)  # fmt: skip
-    from .analysis import frequency_response, handling_metrics
+    from .analysis import handling_metrics
     from .io import provenance, save_figure, write_csv, write_json
     from .maneuvers import SineSweep
-    from .plots import close, frf_figure, time_figure
+    from .plots import close, time_figure
     from .sweep import sine_sweep
 
     if not 0 <= relaxation_length_mm <= 2000:
@@ -198,15 +198,9 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     est = est[est["frequency_hz"] <= max(4.0, sw.f_end_hz)]
     write_csv(outdir / "sweep_timeseries.csv", res.simulation.to_frame())
     write_csv(outdir / "sweep_frf.csv", est)
-    f = est["frequency_hz"].to_numpy()
-    curves = {"nonlinear (estimated)": est[est["frequency_hz"] >= sw.f0_hz]}
-    for k in ("linear", "quasi-linear"):
-        curves[k] = frequency_response(veh, f, model=k, speed_kmh=speed_kmh,
-                                       frequency_hz=frequency_hz,
-                                       amplitude_deg=amplitude_deg).to_frame()  # fmt: skip
-    fig = frf_figure(curves, frequency_hz, f"{veh.name}: swept sine {amplitude_deg:g} deg")
-    save_figure(fig, outdir / "sweep_frf.png")
-    close(fig)
+    _against_models(veh, {"nonlinear (estimated)": est[est["frequency_hz"] >= sw.f0_hz]},
+                    f"swept sine {amplitude_deg:g} deg", outdir / "sweep_frf.png",
+                    speed_kmh, frequency_hz, amplitude_deg)  # fmt: skip
     fig = time_figure(res.simulation.to_frame(), f"{veh.name}: swept sine {amplitude_deg:g} deg")
     save_figure(fig, outdir / "sweep_time.png")
     close(fig)
@@ -221,10 +215,25 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
                    f"sweep.json to {outdir} ({elapsed:.1f} s)")  # fmt: skip
 
 
-def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s, out, as_json):
-    from .analysis import frequency_response, handling_metrics, stepped_sine
-    from .io import provenance, save_figure, write_csv, write_json
+def _against_models(veh, curves, label, path, speed_kmh, frequency_hz, amplitude_deg):
+    """A nonlinear FRF table drawn against the linear and quasi-linear models."""
+    from .analysis import frequency_response
+    from .io import save_figure
     from .plots import close, frf_figure
+
+    f = next(iter(curves.values()))["frequency_hz"].to_numpy()
+    for k in ("linear", "quasi-linear"):
+        curves[k] = frequency_response(veh, f, model=k, speed_kmh=speed_kmh,
+                                       frequency_hz=frequency_hz,
+                                       amplitude_deg=amplitude_deg).to_frame()  # fmt: skip
+    fig = frf_figure(curves, frequency_hz, f"{veh.name}: {label}")
+    save_figure(fig, path)
+    close(fig)
+
+
+def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s, out, as_json):
+    from .analysis import handling_metrics, stepped_sine
+    from .io import provenance, write_csv, write_json
 
     veh = _vehicle(vehicle)
     outdir = _out_dir(out)
@@ -241,14 +250,8 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
         df[f"{stem}_distortion"] = S.distortion[k]
     df["settled"] = S.settled
     write_csv(outdir / "stepped_frf.csv", df)
-    curves = {"nonlinear (stepped sine)": df}
-    for k in ("linear", "quasi-linear"):
-        curves[k] = frequency_response(veh, f, model=k, speed_kmh=speed_kmh,
-                                       frequency_hz=frequency_hz,
-                                       amplitude_deg=amplitude_deg).to_frame()  # fmt: skip
-    fig = frf_figure(curves, frequency_hz, f"{veh.name}: stepped sine {amplitude_deg:g} deg")
-    save_figure(fig, outdir / "stepped_frf.png")
-    close(fig)
+    _against_models(veh, {"nonlinear (stepped sine)": df}, f"stepped sine {amplitude_deg:g} deg",
+                    outdir / "stepped_frf.png", speed_kmh, frequency_hz, amplitude_deg)  # fmt: skip
     write_json(outdir / "stepped.json", {
         "vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
         "metrics": m, "seconds": elapsed, "warnings": list(veh.warnings), **provenance()})  # fmt: skip
