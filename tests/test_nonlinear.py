@@ -173,8 +173,11 @@ def test_yaw_peak_fit_recovers_a_known_rational_peak():
     f = np.linspace(0.2, 3.8, 500)
     s = 2j * np.pi * f
     h = np.polyval(num[0][::-1], s) / np.polyval(den[0][::-1], s)
-    f4, lo, hi, ripple = yaw_peak_fit(f, h[None])
+    f4, lo, hi, ripple, ratio = yaw_peak_fit(f, h[None])
     assert f4[0] == pytest.approx(float(yaw_resonance(num, den)[0]), rel=1e-6)
+    s4 = 2j * np.pi * f4[0]
+    want = abs(np.polyval(num[0][::-1], s4) / np.polyval(den[0][::-1], s4)) / (20.0 / 40.0)
+    assert ratio[0] == pytest.approx(want, rel=1e-6)
     assert ripple[0] < 1e-8 and lo[0] <= f4[0] <= hi[0]
 
 

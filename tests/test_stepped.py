@@ -82,6 +82,10 @@ def test_small_amplitude_metrics_equal_the_linear_metrics(veh):
     np.testing.assert_allclose(np.delete(a, 3), np.delete(lin, 3), rtol=2e-3)
     assert a[3] == pytest.approx(lin[3], rel=0.02)  # the flat peak: grid + parabola
     assert st.extra["yaw_peak_ratio"] > 1 and bool(st.extra["settled"])
+    lin_x = rm.handling_metrics(veh, model="linear").extra
+    for k in ("yaw_peak_ratio", "understeer_gradient_deg_per_g", "roll_gradient_deg_per_g"):
+        # the quasi-static point of the test is 0.05 Hz, not 0 Hz: within 1 %
+        assert float(st.extra[k]) == pytest.approx(float(lin_x[k]), rel=1e-2), k
 
 
 def test_method_option_rules(veh):

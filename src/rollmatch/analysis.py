@@ -247,7 +247,15 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
         "ay_delay_s": -ph["lateral_acceleration"] / w,
         "yaw_ay_delay_s": (ph["yaw_rate"] - ph["lateral_acceleration"]) / w,
     }
+    # steady-state gradients from the quasi-static (0.05 Hz) point: δ = l·r/u + K·a_y
+    u = speed_kmh / 3.6
+    q = {k: np.atleast_2d(getattr(S, k))[:, 0] for k in ("yaw_rate", "roll", "lateral_acceleration")}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_us = (1.0 / (vehicle.steering_ratio * np.abs(q["yaw_rate"])) - vehicle.wheelbase / u) / u
+        roll_grad = np.abs(q["roll"]) / np.abs(q["lateral_acceleration"])
     extra = {"yaw_peak_ratio": peak_gain / static, "settled": settled,
+             "understeer_gradient_deg_per_g": np.rad2deg(k_us) * GRAVITY,
+             "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * GRAVITY,
              "distortion_yaw_rate": at(S.distortion["yaw_rate"])}  # fmt: skip
     status = np.where(np.isnan(f4), "no-peak", "ok")
     if single:

@@ -159,7 +159,7 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     # f4: peak of a rational fit (the linear model's structure: 3 zeros, 4 poles) to r/δ over
     # f_low..2 Hz; its uncertainty: where the fitted gain is within the fit's relative RMS
     # residual (the estimate's ripple) of its peak
-    f4, lo4, hi4, ripple = yaw_peak_fit(fb, h["yaw_rate"], f_max=min(f_high, 2.0))
+    f4, lo4, hi4, ripple, ratio = yaw_peak_fit(fb, h["yaw_rate"], f_max=min(f_high, 2.0))
     resolved = (hi4 - lo4) <= RESOLVED_BAND * f4
     status = np.where(np.isnan(f4), "no-peak", "ok")
     return Metrics(
@@ -172,13 +172,14 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
         status=status,
         model=model,
         frequency_hz=float(frequency_hz),
-        extra={"yaw_resonance_low_hz": lo4, "yaw_resonance_high_hz": hi4,
-               "yaw_resonance_resolved": resolved, "frf_ripple": ripple},
+        extra={"yaw_peak_ratio": ratio, "yaw_resonance_low_hz": lo4,
+               "yaw_resonance_high_hz": hi4, "yaw_resonance_resolved": resolved,
+               "frf_ripple": ripple},
     )
 
 
 def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
-    """Peak of a rational fit to an estimated yaw-rate FRF, with its uncertainty band.
+    r"""Peak of a rational fit to an estimated yaw-rate FRF, with its uncertainty band.
 
     Parameters
     ----------
@@ -199,6 +200,8 @@ def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
         Peak of the fit and the band where the fitted gain is within ``ripple`` of it [Hz].
     ripple : ndarray (...)
         Relative RMS residual of the fit [-].
+    peak_ratio : ndarray (...)
+        ISO 7401's resonance peak ratio of the fit, \|H(f4)\|/\|H(0)\| [-].
     """
     from .metrics import yaw_resonance
     from .polynomials import polyval
@@ -241,4 +244,9 @@ def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
     f4f = f4.reshape(-1)
     low = np.where(np.isnan(f4f), np.nan, np.minimum(low, f4f))  # the band contains the peak
     high = np.where(np.isnan(f4f), np.nan, np.maximum(high, f4f))
-    return (f4.reshape(shape), low.reshape(shape), high.reshape(shape), ripple.reshape(shape))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s4 = (1j * np.nan_to_num(f4f) * 2 * np.pi / w0)[:, None]
+        ratio = np.abs(polyval(b, s4)[:, 0] / polyval(a, s4)[:, 0]) / np.abs(b[:, 0] / a[:, 0])
+    ratio = np.where(np.isnan(f4f), np.nan, ratio)
+    return (f4.reshape(shape), low.reshape(shape), high.reshape(shape), ripple.reshape(shape),
+            ratio.reshape(shape))
