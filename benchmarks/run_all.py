@@ -62,9 +62,18 @@ def bench_metrics(veh, quick):
 
     t_l, _ = best_of(loop, 1 if quick else 3)
     rate_b, rate_l = n / t_b, len(Xl) / t_l
-    return [("six metrics, batched (linear, exact peak)", f"{rate_b:,.0f} designs/s"),
+    nq = n // 5
+    t_q, _ = best_of(lambda: rm.handling_metrics(veh, X[:nq]))
+    # the stepped sine, the nonlinear reference: cost per design and frequency
+    Xs, fs = X[:8], np.array([0.2, 0.35, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0])
+    t_s, _ = best_of(lambda: rm.stepped_sine(veh, fs, designs=Xs), 1)
+    return [("six metrics, batched (linear, exact peak, with companions)",
+             f"{rate_b:,.0f} designs/s"),
             ("six metrics, per-design freqresp loop (400 pts)", f"{rate_l:,.0f} designs/s"),
-            ("  ratio batched / loop", f"{rate_b / rate_l:,.0f} x")]  # fmt: skip
+            ("  ratio batched / loop", f"{rate_b / rate_l:,.0f} x"),
+            ("six metrics, default fidelity (quasi-linear)", f"{nq / t_q:,.0f} designs/s"),
+            ("stepped sine (24.5 deg, 8 designs x 8 frequencies)",
+             f"{1e3 * t_s / (len(Xs) * fs.size):,.1f} ms per design and frequency")]  # fmt: skip
 
 
 def bench_sweep(veh, quick):
