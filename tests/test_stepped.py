@@ -109,3 +109,19 @@ def test_cli_stepped_and_frf_nonlinear(tmp_path):
                           text=True)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "f" / "frf.csv").is_file()
+
+
+def test_chunks_and_frequency_groups_do_not_change_the_answer(veh):
+    """More (design, frequency) pairs than one integration takes, frequencies spanning several
+    factor-2 groups: each pair equals its own single run."""
+    from rollmatch.analysis import STEPPED_CHUNK
+
+    rng = np.random.default_rng(5)
+    X = veh.design() * rng.uniform(0.6, 1.6, (STEPPED_CHUNK // 8 + 3, 4))
+    f = np.array([0.15, 0.4, 0.45, 0.9, 1.1, 2.5, 3.1, 3.9])
+    S = rm.stepped_sine(veh, f, designs=X, amplitude_deg=2.0)
+    assert S.yaw_rate.shape == (X.shape[0], f.size) and np.all(S.settled)
+    for i in (0, X.shape[0] - 1):
+        one = rm.stepped_sine(veh, f, designs=X[i : i + 1], amplitude_deg=2.0)
+        for k in S.OUTPUTS:
+            np.testing.assert_allclose(getattr(S, k)[i], getattr(one, k)[0], rtol=2e-4)

@@ -30,6 +30,7 @@ MODELS = ("linear", "quasi-linear", "nonlinear")
 DEFAULT_SPEED_KMH = 100.0
 DEFAULT_AMPLITUDE_DEG = 24.5
 CHUNK = 8192  # designs per vectorised chunk (fits the cache; bounded memory)
+STEPPED_CHUNK = 256  # (design, frequency) pairs per stepped-sine integration
 
 
 def _check_number(name, v, lo, hi):
@@ -398,9 +399,31 @@ def stepped_sine(
     else:
         X = np.asarray(designs, dtype=float).reshape(-1, 4)
     n, m = X.shape[0], f.size
-    veh = vehicle.with_designs(np.repeat(X, m, axis=0))
-    H, dist, settled = stepped_sine_response(veh, np.tile(f, n), amplitude_deg=amplitude_deg,
+    # bounded memory and time: frequencies in groups within a factor 2 of each other (each
+    # group's record length and sampling follow its own lowest and highest frequency), at most
+    # STEPPED_CHUNK (design, frequency) pairs per integration
+    order = np.argsort(f)
+    groups, start = [], 0
+    for i in range(1, m + 1):
+        if i == m or f[order[i]] > 2.0 * f[order[start]]:
+            groups.append(order[start:i])
+            start = i
+    H = {k: np.zeros((n, m), complex) for k in FrequencyResponse.OUTPUTS}
+    dist = {k: np.zeros((n, m)) for k in FrequencyResponse.OUTPUTS}
+    settled = np.zeros((n, m), bool)
+    for g in groups:
+        pairs = [(i, j) for i in range(n) for j in g]
+        for c in range(0, len(pairs), STEPPED_CHUNK):
+            chunk = pairs[c : c + STEPPED_CHUNK]
+            rows = np.array([i for i, _ in chunk])
+            cols = np.array([j for _, j in chunk])
+            veh = vehicle.with_designs(X[rows])
+            h, d, ok = stepped_sine_response(veh, f[cols], amplitude_deg=amplitude_deg,
                                              speed_kmh=speed_kmh, step_s=step_s, tol=tol)  # fmt: skip
+            for k in H:
+                H[k][rows, cols] = h[k]
+                dist[k][rows, cols] = d[k]
+            settled[rows, cols] = ok
     shape = (m,) if designs is None else (n, m)
     return FrequencyResponse(
         frequency_hz=f, model="nonlinear-stepped",
