@@ -349,3 +349,29 @@ def test_band_study_compares_the_baseline_like_with_like(veh):
     sel = selected_summary(res)
     got = [sel["baseline_metrics"][k] for k in rm.METRIC_KEYS]
     np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("algorithm", ["nsga2", "nsga3"])
+@pytest.mark.parametrize("case", ["constrained", "last generation", "nothing feasible"])
+def test_resume_with_infeasible_designs_and_at_the_end(veh, tmp_path, algorithm, case):
+    """Checkpoints of populations where only some individuals carry the survival's data (the
+    feasible ones), of an NSGA-III without a feasible front yet, and one generation before the
+    end all resume to the uninterrupted result."""
+    cons, gen, stop = {
+        "constrained": (Constraints(front_roll_share=(0.6, 0.7)), 8, 3),
+        "last generation": (None, 6, 5),
+        "nothing feasible": (Constraints(front_roll_share=(0.95, 0.99)), 5, 2),
+    }[case]
+    kw = dict(pop=20, gen=gen, seed=3, model="linear", algorithm=algorithm, constraints=cons)
+    ref = optimize(veh, **kw)
+    ck = tmp_path / "ck.npz"
+
+    def interrupt(g, n, hv):
+        if g >= stop:
+            raise _Stop
+
+    with pytest.raises(_Stop):
+        optimize(veh, checkpoint=ck, progress=interrupt, checkpoint_interval_s=0.0, **kw)
+    res = optimize(veh, checkpoint=ck, resume=True, **kw)
+    np.testing.assert_array_equal(res.designs, ref.designs)
+    assert res.hypervolume == ref.hypervolume and res.n_evaluations == ref.n_evaluations

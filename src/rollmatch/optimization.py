@@ -267,31 +267,46 @@ def _algorithm(name, pop, seed):
 
 # -- data-only checkpoints --------------------------------------------------------------------
 #: format of checkpoint files; a file of another format or package version is refused
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2
 #: per-individual attributes that the next generation reads (tournament, survival)
 _POP_ARRAYS = ("X", "F", "G", "H", "CV")
 
 
 def _pop_to_arrays(pop, prefix: str) -> tuple[dict, dict]:
-    """Arrays (X, F, G, H, CV and the survival's per-individual data) of a pymoo Population."""
+    """Arrays (X, F, G, H, CV and the survival's per-individual data) of a pymoo Population.
+
+    pymoo sets the survival's data (rank, crowding, niche, ...) only on some individuals (the
+    feasible ones), so every data key is saved with a mask of the individuals that have it.
+    """
+    if pop is None:
+        return {}, {"none": True}
     arrays = {f"{prefix}{k}": np.asarray(pop.get(k), dtype=float) for k in _POP_ARRAYS}
     keys = sorted(set().union(*(ind.data.keys() for ind in pop))) if len(pop) else []
     for k in keys:
-        arrays[f"{prefix}data.{k}"] = np.asarray([ind.data[k] for ind in pop])
+        has = np.array([k in ind.data for ind in pop])
+        arrays[f"{prefix}has.{k}"] = has
+        arrays[f"{prefix}data.{k}"] = np.asarray([float(ind.data[k]) if h else np.nan
+                                                  for ind, h in zip(pop, has, strict=True)])  # fmt: skip
     evaluated = sorted(set().union(*(ind.evaluated or set() for ind in pop))) if len(pop) else []
-    return arrays, {"data_keys": keys, "evaluated": evaluated}
+    ints = [k for k in keys if all(isinstance(ind.data[k], int | np.integer)
+                                   for ind in pop if k in ind.data)]  # fmt: skip
+    return arrays, {"data_keys": keys, "int_keys": ints, "evaluated": evaluated}
 
 
 def _pop_from_arrays(arrays, prefix: str, meta: dict):
     from pymoo.core.population import Population
 
+    if meta.get("none"):
+        return None
     pop = Population.new(X=arrays[f"{prefix}X"])
     for k in _POP_ARRAYS[1:]:
         pop.set(k, arrays[f"{prefix}{k}"])
     for k in meta["data_keys"]:
-        values = arrays[f"{prefix}data.{k}"]
-        for ind, v in zip(pop, values, strict=True):
-            ind.data[k] = v.item() if isinstance(v, np.generic) and v.dtype.kind in "iu" else v
+        values, has = arrays[f"{prefix}data.{k}"], arrays[f"{prefix}has.{k}"]
+        as_int = k in meta.get("int_keys", ())
+        for ind, v, h in zip(pop, values, has, strict=True):
+            if h:
+                ind.data[k] = int(v) if as_int else np.float64(v)
     for ind in pop:
         ind.evaluated = set(meta["evaluated"])
     return pop
@@ -342,13 +357,20 @@ def save_checkpoint(path, alg, hv, hv_ref, fingerprint) -> None:
         "n_iter": int(alg.n_iter), "n_eval": int(alg.evaluator.n_eval),
         "rng": alg.random_state.bit_generator.state, "hypervolume": list(map(float, hv)),
         "pop": pop_meta, "hv_ref": hv_ref is not None,
+        "termination": {"perc": float(alg.termination.perc),
+                        "force": bool(alg.termination.force_termination)},
     }  # fmt: skip
     if hv_ref is not None:
         arrays["hv_ref.lo"], arrays["hv_ref.hi"] = (np.asarray(x, float) for x in hv_ref)
     survival = getattr(alg.survival, "norm", None)
     if survival is not None:  # NSGA-III: the normalisation's memory and the survivors' optimum
+        meta["norm_none"] = []
         for k in ("ideal_point", "worst_point", "nadir_point", "extreme_points"):
-            arrays[f"norm.{k}"] = np.asarray(getattr(survival, k), dtype=float)
+            value = getattr(survival, k)
+            if value is None:  # before the first survival with a feasible front
+                meta["norm_none"].append(k)
+            else:
+                arrays[f"norm.{k}"] = np.asarray(value, dtype=float)
         opt_arrays, meta["opt"] = _pop_to_arrays(alg.survival.opt, "opt.")
         arrays.update(opt_arrays)
     buf = io.BytesIO()
@@ -399,10 +421,12 @@ def load_checkpoint(path, alg, fingerprint):
     if "opt" in meta:
         norm = alg.survival.norm
         for k in ("ideal_point", "worst_point", "nadir_point", "extreme_points"):
-            setattr(norm, k, arrays[f"norm.{k}"])
+            setattr(norm, k, None if k in meta["norm_none"] else arrays[f"norm.{k}"])
         alg.survival.opt = _pop_from_arrays(arrays, "opt.", meta["opt"])
     alg._set_optimum()
-    alg.termination.update(alg)
+    # the termination's own state, as saved (update() would count the next generation too)
+    alg.termination.perc = meta["termination"]["perc"]
+    alg.termination.force_termination = meta["termination"]["force"]
     hv_ref = (arrays["hv_ref.lo"], arrays["hv_ref.hi"]) if meta["hv_ref"] else None
     return list(meta["hypervolume"]), hv_ref
 
