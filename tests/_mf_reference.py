@@ -1,5 +1,7 @@
 """An independent scalar Magic Formula, written for the tests from the printed equations (not
-from the package): lateral force and aligning moment in pure side slip.
+from the package): lateral force and aligning moment in pure side slip. The aligning moment's
+B_t and D_t take the form of the TNO MF-Tyre solver (Besselink et al. 2010, eq. A58, A60),
+and MF 6.x's trail multiplies Fy0 at zero camber (4.E32).
 
 * MF 5.2: Pacejka, "Tyre and Vehicle Dynamics", 2nd ed. (2006), eq. 4.E1-4.E4, 4.E19-4.E49
   (the book's 4.E25 with the MF 6.1 exponent PKY4, default 2).
@@ -90,16 +92,13 @@ def aligning(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str 
     cos_a = math.cos(alpha)  # cos'(alpha) with Vc = Vcx
     sht = g("QHZ1") + g("QHZ2") * dfz + (g("QHZ3") + g("QHZ4") * dfz) * g_s  # 4.E35
     at = a_s + sht  # 4.E34
-    if version == "5.2":
-        bt = ((g("QBZ1") + g("QBZ2") * dfz + g("QBZ3") * dfz**2)
-              * (1 + g("QBZ4") * g_s + g("QBZ5") * abs(g_s)) * lam("LKY") / lam("LMUY"))  # fmt: skip
-        dt = (fz * (r0 / fz0) * (g("QDZ1") + g("QDZ2") * dfz)
-              * (1 + g("QDZ3") * g_s + g("QDZ4") * g_s**2) * lam("LTR"))  # fmt: skip
-    else:
-        bt = ((g("QBZ1") + g("QBZ2") * dfz + g("QBZ3") * dfz**2)
-              * (1 + g("QBZ5") * abs(g_s) + g("QBZ6") * g_s**2) * lam("LKY") / lam("LMUY"))  # fmt: skip
-        dt0 = fz * (r0 / fz0) * (g("QDZ1") + g("QDZ2") * dfz) * (1 - g("PPZ1") * dpi) * lam("LTR")
-        dt = dt0 * (1 + g("QDZ3") * abs(g_s) + g("QDZ4") * g_s**2)  # 4.E43
+    # 4.E40/4.E42-43 in the TNO solver's form (Besselink et al. 2010, A58, A60), both versions
+    bt = ((g("QBZ1") + g("QBZ2") * dfz + g("QBZ3") * dfz**2)
+          * (1 + g("QBZ4") * g_s + g("QBZ5") * abs(g_s)) * lam("LKY") / lam("LMUY"))  # fmt: skip
+    dt = (fz * (r0 / fz0) * (g("QDZ1") + g("QDZ2") * dfz)
+          * (1 + g("QDZ3") * g_s + g("QDZ4") * g_s**2) * lam("LTR"))  # fmt: skip
+    if version != "5.2":
+        dt *= 1 - g("PPZ1") * dpi
     ct = g("QCZ1")  # 4.E41
     et = ((g("QEZ1") + g("QEZ2") * dfz + g("QEZ3") * dfz**2)
           * (1 + (g("QEZ4") + g("QEZ5") * g_s) * (2 / math.pi) * math.atan(bt * ct * at)))  # fmt: skip
@@ -118,4 +117,7 @@ def aligning(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str 
                             + (g("QDZ10") + g("QDZ11") * dfz) * abs(g_s)) * g_s * lam("LKZC"))
               * lam("LMUY") * cos_a)  # fmt: skip  (4.E47)
     mzr = dr * math.cos(math.atan(br * ar)) * cos_a  # 4.E36 (Cr = 1)
-    return -t0 * lat["fy"] + mzr  # 4.E31
+    # 4.E31; MF 6.x: the trail multiplies Fy0 at zero camber (4.E32)
+    fy_trail = lat["fy"] if version == "5.2" else lateral(p, fz, alpha, 0.0, version,
+                                                          pressure)["fy"]  # fmt: skip
+    return -t0 * fy_trail + mzr

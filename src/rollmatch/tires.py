@@ -120,7 +120,7 @@ _OPTIONAL_COEFFICIENTS = {
     "PPY4": 0.0,
     "PPY5": 0.0,
     # aligning moment (pure slip), MF 5.2 and 6.x; QBZ1 absent: no Mz in the file
-    **{k: 0.0 for k in ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ6", "QBZ9", "QBZ10", "QCZ1",
+    **{k: 0.0 for k in ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ9", "QBZ10", "QCZ1",
                         "QDZ1", "QDZ2", "QDZ3", "QDZ4", "QDZ6", "QDZ7", "QDZ8", "QDZ9", "QDZ10",
                         "QDZ11", "QEZ1", "QEZ2", "QEZ3", "QEZ4", "QEZ5", "QHZ1", "QHZ2", "QHZ3",
                         "QHZ4", "PPZ1", "PPZ2")},
@@ -176,7 +176,7 @@ TIR_RANGES = {
     **{k: Range(-100, 100, "inflation-pressure dependence (MF 6.x)")
        for k in ("PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2")},
     **{k: Range(-1000, 1000, "aligning-moment coefficient")
-       for k in ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ6", "QBZ9", "QBZ10", "QDZ1", "QDZ2",
+       for k in ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ9", "QBZ10", "QDZ1", "QDZ2",
                  "QDZ3", "QDZ4", "QDZ6", "QDZ7", "QDZ8", "QDZ9", "QDZ10", "QDZ11", "QEZ1", "QEZ2",
                  "QEZ3", "QEZ4", "QEZ5", "QHZ1", "QHZ2", "QHZ3", "QHZ4")},
     "QCZ1": Range(0, 10, "shape factor of the pneumatic trail"),
@@ -256,7 +256,7 @@ class MagicFormulaTire:
     ppy1, ppy2, ppy3, ppy4, ppy5 : float
         MF 6.x inflation-pressure dependence of K_ya, of its peak load, of mu_y (linear,
         quadratic) and of K_yg0 [-].
-    qbz1, qbz2, qbz3, qbz4, qbz5, qbz6, qbz9, qbz10, qcz1, qdz1, qdz2, qdz3, qdz4, qdz6, qdz7, qdz8, qdz9, qdz10, qdz11, qez1, qez2, qez3, qez4, qez5, qhz1, qhz2, qhz3, qhz4 : float
+    qbz1, qbz2, qbz3, qbz4, qbz5, qbz9, qbz10, qcz1, qdz1, qdz2, qdz3, qdz4, qdz6, qdz7, qdz8, qdz9, qdz10, qdz11, qez1, qez2, qez3, qez4, qez5, qhz1, qhz2, qhz3, qhz4 : float
         Aligning-moment coefficients (pneumatic trail B_t, C_t, D_t, E_t, S_Ht; residual
         torque B_r, D_r) [-], as printed in the file (4.E31-4.E49).
     ppz1, ppz2 : float
@@ -313,7 +313,6 @@ class MagicFormulaTire:
     qbz3: float = 0.0
     qbz4: float = 0.0
     qbz5: float = 0.0
-    qbz6: float = 0.0
     qbz9: float = 0.0
     qbz10: float = 0.0
     qcz1: float = 0.0
@@ -676,8 +675,9 @@ class MagicFormulaTire:
         convention (z up: a normal tyre's moment is negative for a positive slip angle — it
         turns the wheel back towards its direction of travel).
 
-        The pneumatic trail t and the residual torque Mzr use the Fy, K_ya, S_Hy and S_Vy of
-        the same camber angle (the 2006 book's 4.E31 as printed).
+        MF 5.2: the pneumatic trail multiplies Fy at the same camber angle (the 2006 book's
+        4.E31 as printed); MF 6.x: Fy at zero camber (4.E32, as the TNO solver). B_t and D_t
+        take the TNO solver's camber terms (Besselink et al. 2010, A58, A60) for both.
 
         Parameters
         ----------
@@ -724,14 +724,17 @@ class MagicFormulaTire:
             sht = self.qhz1 + self.qhz2 * dfz + sht
         at = alpha_star + sht  # (4.E34)
         bt_load = self.qbz1 + self.qbz2 * dfz + self.qbz3 * dfz * dfz
-        if self.mf_version == "5.2":
-            bt = bt_load * (1.0 + self.qbz4 * gs + self.qbz5 * np.abs(gs)) * self.lky / self.lmuy
-            dt = (fz * (r0 / fz0) * (self.qdz1 + self.qdz2 * dfz)
-                  * (1.0 + self.qdz3 * gs + self.qdz4 * gs * gs) * self.ltr)  # fmt: skip
-        else:  # (4.E40, 4.E42, 4.E43)
-            bt = bt_load * (1.0 + self.qbz5 * np.abs(gs) + self.qbz6 * gs * gs) * self.lky / self.lmuy
-            dt0 = fz * (r0 / fz0) * (self.qdz1 + self.qdz2 * dfz) * (1.0 - self.ppz1 * dpi) * self.ltr
-            dt = dt0 * (1.0 + self.qdz3 * np.abs(gs) + self.qdz4 * gs * gs)
+        # (4.E40, 4.E42-43) in the form of the TNO MF-Tyre solver for both versions (Besselink
+        # et al. 2010, A58 and A60: signed QBZ4·γ and QDZ3·γ; no QBZ6)
+        bt = bt_load * (1.0 + self.qbz4 * gs + self.qbz5 * np.abs(gs)) * self.lky / self.lmuy
+        dt = (fz * (r0 / fz0) * (self.qdz1 + self.qdz2 * dfz)
+              * (1.0 + self.qdz3 * gs + self.qdz4 * gs * gs) * self.ltr)  # fmt: skip
+        if self.mf_version != "5.2":
+            dt = dt * (1.0 - self.ppz1 * dpi)
+            # MF 6.x: the trail multiplies the lateral force at zero camber (4.E32)
+            _, _, gs0, c0, _, d0, kya0 = self._load_terms(fz, 0.0)
+            b0 = self._stiffness_factor(kya0, c0, d0)
+            fy = self._fy61(fz, dfz, gs0, c0, d0, kya0, b0, alpha_star, e0, offsets)[0]
         ct = self.qcz1  # (4.E41)
         et = self.qez1 + self.qez2 * dfz + self.qez3 * dfz * dfz
         if offsets:  # the asymmetric part (odd in the slip); dropped for the symmetric tyre
