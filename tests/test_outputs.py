@@ -134,3 +134,20 @@ def test_write_atomic_error_names_the_file(tmp_path, monkeypatch):
     with pytest.raises(InputError) as info:
         rio.write_atomic(tmp_path / "a.csv", "x")
     assert info.value.field.endswith("a.csv") and "Permission denied" in info.value.rule
+
+
+def test_a_lock_that_is_no_longer_ours_is_not_removed(tmp_path):
+    folder = tmp_path / "x"
+    lock = rio.output_lock(folder, "run")
+    with lock:
+        # a stale-lock takeover by another writer replaced our lock (simulated)
+        _lock(folder, os.getpid())
+    assert (folder / rio.LOCK_NAME).is_file()  # the other writer's lock stays
+    assert [p.name for p in folder.iterdir()] == [rio.LOCK_NAME]  # and no temporary file
+
+
+def test_lock_appears_whole(tmp_path):
+    with rio.output_lock(tmp_path / "y", "explore"):
+        text = (tmp_path / "y" / rio.LOCK_NAME).read_text()
+        assert json.loads(text)["pid"] == os.getpid()
+        assert not [p for p in (tmp_path / "y").iterdir() if p.name != rio.LOCK_NAME]

@@ -106,49 +106,90 @@ class output_lock:  # noqa: N801 - used as a context manager, like open()
         self._created = False
 
     def __enter__(self):
-        import json
         import socket
         import time
+        import uuid
 
         from .errors import InputError
 
-        if not self.folder.exists():
-            try:
-                self.folder.mkdir(parents=True)
-            except OSError as exc:
-                raise InputError("--out", str(self.folder),
-                                 f"cannot be created ({exc.strerror or exc})") from None  # fmt: skip
-            self._created = True
+        existed = self.folder.exists()
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError("--out", str(self.folder),
+                             f"cannot be created ({exc.strerror or exc})") from None  # fmt: skip
+        self._created = not existed
+        self._token = uuid.uuid4().hex
         me = {"pid": os.getpid(), "host": socket.gethostname(), "command": self.command,
-              "started": time.strftime("%Y-%m-%d %H:%M:%S")}  # fmt: skip
-        for _ in range(2):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                holder = self._holder()
-                if holder is not None:
-                    raise InputError("--out", str(self.folder),
-                                     f"is in use by another rollmatch {holder.get('command')} "
-                                     f"(pid {holder.get('pid')} on {holder.get('host')}, started "
-                                     f"{holder.get('started')}); wait for it to finish or choose "
-                                     "another --out") from None  # fmt: skip
-                self.path.unlink(missing_ok=True)  # stale: its process is gone
-                continue
-            except OSError as exc:
-                raise InputError("--out", str(self.folder),
-                                 f"cannot be written ({exc.strerror or exc})") from None  # fmt: skip
+              "started": time.strftime("%Y-%m-%d %H:%M:%S"), "token": self._token}  # fmt: skip
+        try:
+            # the lock appears with its content at once: written aside, then hard-linked into
+            # place (the link fails if a lock is there), so no reader sees a half-written lock
+            fd, tmp = tempfile.mkstemp(prefix=".rollmatch.lock.", dir=self.folder)
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 fh.write(json.dumps(me))
-            return self
+            try:
+                for _ in range(3):
+                    try:
+                        os.link(tmp, self.path)
+                        return self
+                    except FileExistsError:
+                        holder = self._holder()
+                        if holder is not None:
+                            raise InputError(
+                                "--out", str(self.folder),
+                                f"is in use by another rollmatch {holder.get('command')} (pid "
+                                f"{holder.get('pid')} on {holder.get('host')}, started "
+                                f"{holder.get('started')}); wait for it to finish or choose "
+                                "another --out") from None  # fmt: skip
+                        # stale: its process is gone. Move it aside (atomic: of two writers
+                        # that both found it stale, one moves it, the other retries the link);
+                        # if what was moved is not the stale lock read above but a new live
+                        # one, put it back
+                        stale = self._text
+                        aside = f"{tmp}.stale"
+                        try:
+                            os.rename(self.path, aside)
+                        except FileNotFoundError:
+                            continue
+                        if Path(aside).read_text(encoding="utf-8") != stale:
+                            try:
+                                os.link(aside, self.path)
+                            except FileExistsError:
+                                pass
+                            Path(aside).unlink(missing_ok=True)
+                            continue
+                        Path(aside).unlink(missing_ok=True)
+            finally:
+                Path(tmp).unlink(missing_ok=True)
+        except InputError:
+            self._remove_folder()
+            raise
+        except OSError as exc:
+            self._remove_folder()
+            raise InputError("--out", str(self.folder),
+                             f"cannot be written ({exc.strerror or exc})") from None  # fmt: skip
+        self._remove_folder()
         raise InputError("--out", str(self.folder), "could not take the folder's lock")
+
+    def _remove_folder(self):
+        if self._created:
+            try:
+                self.folder.rmdir()  # only if empty
+            except OSError:
+                pass
 
     def _holder(self):
         """The lock's content if its process still runs (None: stale or unreadable)."""
-        import json
         import socket
 
         try:
-            holder = json.loads(self.path.read_text(encoding="utf-8"))
+            self._text = self.path.read_text(encoding="utf-8")
+        except OSError:
+            self._text = None
+            return None
+        try:
+            holder = json.loads(self._text)
             pid = int(holder["pid"])
         except (OSError, ValueError, KeyError, TypeError):
             return None  # a half-written or foreign file: treat as stale
@@ -163,13 +204,15 @@ class output_lock:  # noqa: N801 - used as a context manager, like open()
         return holder
 
     def __exit__(self, *exc):
-        self.path.unlink(missing_ok=True)
-        if self._created:
-            try:
-                self.folder.rmdir()  # only if empty
-            except OSError:
-                pass
+
+        try:  # remove the lock only if it is still ours
+            if json.loads(self.path.read_text(encoding="utf-8")).get("token") == self._token:
+                self.path.unlink(missing_ok=True)
+        except (OSError, ValueError):
+            pass
+        self._remove_folder()
         return False
+
 
 
 def json_ready(obj):
