@@ -28,6 +28,10 @@ from rollmatch.cli import main
 PRESET = (resources.files("rollmatch.presets") / "paper-sedan.toml").read_text(encoding="utf-8")
 TIR_NAME = "pacejka2006_205_60R15.tir"
 TIR = (resources.files("rollmatch.presets") / TIR_NAME).read_text(encoding="utf-8")
+TIR61_NAME = "rollmatch-example-mf61.tir"
+TIR61 = (resources.files("rollmatch.presets") / TIR61_NAME).read_text(encoding="utf-8")
+#: the preset on the MF 6.1 example tyre (pressure terms, Mz, validity ranges)
+PRESET61 = re.sub(r"\[tire.scaling\][^\[]*$", "", PRESET.replace(TIR_NAME, TIR61_NAME), flags=re.S)
 
 
 def run(args, capsys) -> tuple[int, str, str]:
@@ -147,20 +151,23 @@ def mutate(text: str, rng) -> str:
 
 
 def fuzz(n, seed, tmp_path, capsys):
-    """``n`` mutants (half of the TOML, half of the .tir); returns {error field: count}."""
+    """``n`` mutants: of the TOML, of the MF 5.2 .tir, and of the MF 6.1 .tir (with a car on
+    it) in turn; returns {error field: count}."""
     rng = np.random.default_rng(seed)
-    car, tir = tmp_path / "car.toml", tmp_path / TIR_NAME
+    car = tmp_path / "car.toml"
     found = {"ok": 0}
     for i in range(n):
-        toml_text, tir_text = PRESET, TIR
-        if i % 2:
-            tir_text = mutate(TIR, rng)
-        else:
+        kind = ("toml", "tir", "tir61")[i % 3]
+        toml_text, name, tir_text = (PRESET61, TIR61_NAME, TIR61) if kind == "tir61" else (
+            PRESET, TIR_NAME, TIR)  # fmt: skip
+        if kind == "toml":
             toml_text = mutate(PRESET, rng)
+        else:
+            tir_text = mutate(tir_text, rng)
         car.write_text(toml_text, encoding="utf-8", errors="surrogateescape")
-        tir.write_text(tir_text, encoding="utf-8", errors="surrogateescape")
+        (tmp_path / name).write_text(tir_text, encoding="utf-8", errors="surrogateescape")
         code, out, err = run(["metrics", car, "--json"], capsys)
-        what = f"mutant {i} of the {'tir' if i % 2 else 'toml'}"
+        what = f"mutant {i} of the {kind}"
         assert_clean(code, out, err, what)
         if code == 0:
             found["ok"] += 1
