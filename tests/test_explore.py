@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 
 import numpy as np
@@ -202,3 +203,12 @@ def test_missing_dask_gives_a_clear_message(monkeypatch):
 
 def test_local_backend_keeps_order():
     assert LocalBackend().map(lambda x: x * x, [3, 1, 2]) == [9, 1, 4]
+
+
+def test_grid_size_other_than_n_is_said(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "explore", "--n", "20",
+                           "--method", "grid", "--model", "linear", "--sensitivity-n", "0",
+                           "--quiet", "--format", "csv", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "3 levels per variable has 81 designs, not the --n 20" in proc.stderr

@@ -473,3 +473,15 @@ def test_contradicting_cg_height_is_refused_with_the_derived_value(tmp_path):
         rm.load_vehicle(write(tmp_path, data))
     assert info.value.field.endswith("vehicle.cg_height_mm") and info.value.value == 540.0
     assert f"{want:.0f} mm" in info.value.rule
+
+
+def test_a_copied_preset_finds_its_packaged_tyre(tmp_path):
+    """A preset copied elsewhere names its .tir bare: the packaged tyre of that name is used."""
+    (tmp_path / "car.toml").write_text(PRESET_TEXT, encoding="utf-8")
+    veh = rm.load_vehicle(tmp_path / "car.toml")
+    assert veh.tire.source == "pacejka2006_205_60R15.tir"
+    assert veh.tire == rm.load_vehicle("paper-sedan").tire
+    bad = PRESET_TEXT.replace('file = "pacejka2006_205_60R15.tir"', 'file = "nosuch.tir"')
+    (tmp_path / "bad.toml").write_text(bad, encoding="utf-8")
+    with pytest.raises(InputError, match="packaged tyres: .*rollmatch-example-mf61.tir"):
+        rm.load_vehicle(tmp_path / "bad.toml")

@@ -386,9 +386,13 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         raise InputError("--chunk", chunk, "must be >= 1")
     if sensitivity_n < 0:
         raise InputError("--sensitivity-n", sensitivity_n, "must be >= 0")
-    from .exploration import sample_designs
+    from .exploration import levels, sample_designs, total_size
 
     sample_designs(veh, 1, method, bounds, seed, 0, 1)  # validates method and bounds
+    if method == "grid" and total_size(n, method) != n:
+        k = levels(n)
+        click.echo(f"note: a full grid of {k} levels per variable has {k**4:,} designs, not the "
+                   f"--n {n:,} asked for", err=True)  # fmt: skip
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from .io import output_lock

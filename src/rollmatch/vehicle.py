@@ -604,6 +604,12 @@ def schema_markdown() -> str:
 _PRESETS_PACKAGE = "rollmatch.presets"
 
 
+def packaged_tires() -> list[str]:
+    """The ``.tir`` files shipped with the package (a vehicle file may name them bare)."""
+    return sorted(p.name for p in resources.files(_PRESETS_PACKAGE).iterdir()
+                  if p.name.endswith(".tir"))  # fmt: skip
+
+
 def preset_names() -> list[str]:
     """Names of the vehicle presets shipped with the package."""
     files = resources.files(_PRESETS_PACKAGE).iterdir()
@@ -756,8 +762,13 @@ def _read_tire(t, source: str, folder: Path | None):
         tir_path = resources.files(_PRESETS_PACKAGE) / t["file"]
     else:
         tir_path = folder / t["file"]
+        packaged = resources.files(_PRESETS_PACKAGE) / t["file"]
+        if not tir_path.is_file() and Path(t["file"]).name == t["file"] and packaged.is_file():
+            tir_path = packaged  # a copied preset: its bare file name is a packaged tyre
     if not tir_path.is_file():
-        raise InputError(f"{where}.file", t["file"], "tyre file not found")
+        raise InputError(f"{where}.file", t["file"],
+                         f"tyre file not found (looked beside the vehicle file and among the "
+                         f"packaged tyres: {', '.join(packaged_tires())})")  # fmt: skip
     tire = read_tir(tir_path)
     scaling = t.get("scaling", {})
     if not isinstance(scaling, dict):
