@@ -375,3 +375,36 @@ def test_resume_with_infeasible_designs_and_at_the_end(veh, tmp_path, algorithm,
     res = optimize(veh, checkpoint=ck, resume=True, **kw)
     np.testing.assert_array_equal(res.designs, ref.designs)
     assert res.hypervolume == ref.hypervolume and res.n_evaluations == ref.n_evaluations
+
+
+def test_compromise_weak_points_are_flagged(veh):
+    """A variable within 1 % of its bound and a constraint within 1 % of its limit are named in
+    selected.json (and the report), never hidden."""
+    import dataclasses as dc
+
+    from rollmatch.study import _weak_points
+
+    res = optimize(veh, pop=8, gen=2, seed=1, model="linear")
+    lo, hi = np.array(res.settings["lower_bounds"]), np.array(res.settings["upper_bounds"])
+    x = 0.5 * (lo + hi)
+    x[0], x[3] = lo[0] + 0.004 * (hi[0] - lo[0]), hi[3] - 0.002 * (hi[3] - lo[3])
+    # the front ride frequency of x, by hand: wheel rate k·MR² in series with the tyre
+    f = veh.front
+    kw = x[0] * 1e3 * f.spring_motion_ratio**2
+    k = kw * f.tire_vertical_stiffness / (kw + f.tire_vertical_stiffness)
+    corner = veh.sprung_mass * veh.cg_to_rear_axle / veh.wheelbase / 2
+    f_front = np.sqrt(k / corner) / (2 * np.pi)
+    cons = Constraints(ride_frequency_front_hz=(0.998 * f_front, 5.0),
+                       roll_gradient_max_deg_per_g=25.0)  # fmt: skip
+    res = dc.replace(res, designs=x[None], objectives=res.objectives[:1],
+                     settings={**res.settings, "constraints": cons.names})  # fmt: skip
+    opts = dict(speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5)
+    weak = _weak_points(veh, res, 0, cons, opts)
+    assert weak["at_bounds"] == {"front_spring_n_per_mm": "lower", "rear_bar_nm_per_rad": "upper"}
+    assert list(weak["active_constraints"]) == ["ride_frequency_front_hz_low"]
+
+
+def test_selected_json_has_the_weak_point_keys(study):
+    out, _ = study
+    sel = json.loads((out / "selected.json").read_text())
+    assert isinstance(sel["at_bounds"], dict) and isinstance(sel["active_constraints"], dict)

@@ -192,6 +192,8 @@ def selected_summary(result) -> dict:
             },
         },
         "pareto_index": int(sel["index"]),
+        "at_bounds": sel.get("at_bounds", {}),
+        "active_constraints": sel.get("active_constraints", {}),
         "alternatives": {
             m: {k: float(front.iloc[i][k]) for k in DESIGN_KEYS}
             for m, i in sel["alternatives"].items()
@@ -245,7 +247,16 @@ def _html_report(vehicle, res, selected, sections, figs, title):
         "<h2>Result</h2>",
         "<p>Compromise design: " + ", ".join(
             f"{k} = {v:.4g} ({selected['percent_change'][k]:+.1f} %)"
+            + (f" <b class='warn'>at its {selected['at_bounds'][k]} bound</b>"
+               if k in selected["at_bounds"] else "")
             for k, v in selected["design"].items()) + ".</p>",
+        ("<p class='warn'><b>Weak points:</b> "
+         + (f"{len(selected['at_bounds'])} of 4 variables within 1 % of a bound "
+            f"({', '.join(selected['at_bounds'])}): the optimum may lie outside the bounds. "
+            if selected["at_bounds"] else "")
+         + (f"Active constraints: {', '.join(selected['active_constraints'])}."
+            if selected["active_constraints"] else "")
+         + "</p>") if selected["at_bounds"] or selected["active_constraints"] else "",
         sections,
         "<h2>Figures</h2>",
         *(_img(p) for p in figs),

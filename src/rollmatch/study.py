@@ -145,6 +145,34 @@ def study_schema_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: a variable within this fraction of its range from a bound is "at the bound" [-]
+AT_BOUND = 0.01
+#: a constraint whose normalised value G is above −ACTIVE (G <= 0 feasible) is "active" [-]
+ACTIVE = 0.01
+
+
+def _weak_points(vehicle, res, idx, constraints, opts):
+    """The compromise's variables at a bound and its active constraints (what the output must
+    not hide)."""
+    lo = np.asarray(res.settings["lower_bounds"])
+    hi = np.asarray(res.settings["upper_bounds"])
+    x = res.designs[idx]
+    span = hi - lo
+    at = {}
+    for i, k in enumerate(DESIGN_KEYS):
+        if x[i] <= lo[i] + AT_BOUND * span[i]:
+            at[k] = "lower"
+        elif x[i] >= hi[i] - AT_BOUND * span[i]:
+            at[k] = "upper"
+    _, G, _ = evaluate_objectives(vehicle, x[None], model=res.settings["model"],
+                                  band_hz=res.settings["band_hz"], constraints=constraints,
+                                  **opts)  # fmt: skip
+    names = res.settings["constraints"]
+    active = {n: float(g) for n, g in zip(names, G[0], strict=True)
+              if n != "stable" and g > -ACTIVE}  # fmt: skip
+    return {"at_bounds": at, "active_constraints": active}
+
+
 def percent_change(a, b):
     """100·(a/b − 1) [%], NaN/inf where b is 0 (no warning).
 
@@ -293,6 +321,7 @@ def run_study(
         "weights": weights,
         "index": idx,
         "alternatives": {m: int(select(res.objectives, m, weights)) for m in METHODS},
+        **_weak_points(vehicle, res, idx, constraints, opts),
     }
     # the baseline evaluated exactly as the objectives (model, frequency, band)
     _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
