@@ -529,9 +529,12 @@ class MagicFormulaTire:
         b = self._stiffness_factor(kya, c, d)
         alpha_star = _as_float_array(tan_alpha)  # (4.E3)
         e0 = (self.pey1 + self.pey2 * dfz) * self.ley
-        if self.mf_version != "5.2":
-            return _out(np.asarray(0.0 - self._fy61(fz, dfz, gs, c, d, kya, b, alpha_star, e0,
-                                                    offsets)[0], dtype=float))  # fmt: skip
+        fy = self._fy52 if self.mf_version == "5.2" else self._fy61
+        fy_book = fy(fz, dfz, gs, c, d, kya, b, alpha_star, e0, offsets)[0]
+        return _out(np.asarray(0.0 - fy_book, dtype=float))  # 0.0 - x: no -0.0
+
+    def _fy52(self, fz, dfz, gs, c, d, kya, b, alpha_star, e0, offsets):
+        """MF 5.2 lateral force (4.E19-4.E28) in the file's signs, and S_Hy, S_Vy."""
         if offsets:
             shy = (self.phy1 + self.phy2 * dfz) * self.lhy + self.phy3 * gs * self.lgay  # (4.E27)
             svy_load = (self.pvy1 + self.pvy2 * dfz) * self.lvy
@@ -548,8 +551,8 @@ class MagicFormulaTire:
             e = e0
         e = np.minimum(e, 1.0)  # (4.E24): E <= 1
         x = b * alpha_y
-        fy_book = d * np.sin(c * np.arctan(x - e * (x - np.arctan(x)))) + svy  # (4.E19)
-        return _out(np.asarray(0.0 - fy_book, dtype=float))  # 0.0 - x: no -0.0
+        fy = d * np.sin(c * np.arctan(x - e * (x - np.arctan(x)))) + svy  # (4.E19)
+        return fy, shy, svy
 
     def _shifts61(self, fz, dfz, gs, kya, offsets):
         """MF 6.x S_Hy, S_Vy, S_Vyg and K_yg0 (4.E27-4.E30), book/file signs."""
@@ -704,17 +707,8 @@ class MagicFormulaTire:
         b = self._stiffness_factor(kya, c, d)
         alpha_star = np.tan(alpha)
         e0 = (self.pey1 + self.pey2 * dfz) * self.ley
-        if self.mf_version == "5.2":
-            fy = 0.0 - _as_float_array(self.lateral_force(fz, alpha, gamma, offsets))
-            if offsets:
-                shy = (self.phy1 + self.phy2 * dfz) * self.lhy + self.phy3 * gs * self.lgay
-                svy = fz * ((self.pvy1 + self.pvy2 * dfz) * self.lvy
-                            + (self.pvy3 + self.pvy4 * dfz) * gs * self.lgay) * self.lmuy  # fmt: skip
-            else:
-                shy = (self.phy3 * self.lgay) * gs
-                svy = (fz * gs) * (self.pvy3 + self.pvy4 * dfz) * self.lgay * self.lmuy
-        else:
-            fy, shy, svy = self._fy61(fz, dfz, gs, c, d, kya, b, alpha_star, e0, offsets)
+        fy_of = self._fy52 if self.mf_version == "5.2" else self._fy61
+        fy, shy, svy = fy_of(fz, dfz, gs, c, d, kya, b, alpha_star, e0, offsets)
         fz0 = self.fnomin * self.lfzo
         r0 = self.unloaded_radius
         dpi = self.dpi
