@@ -218,14 +218,16 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     local = fpk[:, None] + df * np.arange(-2, 3)[None, :]
     f4 = np.full(X.shape[0], np.nan)
     peak_gain = np.full(X.shape[0], np.nan)
-    for j in np.flatnonzero(inner):  # per design: each has its own local grid
-        Sj = stepped_sine(vehicle, local[j], X[j : j + 1], amplitude_deg=amplitude_deg,
-                          speed_kmh=speed_kmh, step_s=step_s)  # fmt: skip
-        g = np.abs(Sj.yaw_rate[0])
-        k = int(np.clip(np.argmax(g), 1, 3))
-        y0, y1, y2 = g[k - 1], g[k], g[k + 1]
+    j = np.flatnonzero(inner)  # every design's own local grid, all in one batch
+    if j.size:
+        h, _, _ = _stepped_pairs(vehicle, np.repeat(X[j], 5, axis=0), local[j].ravel(),
+                                 amplitude_deg, speed_kmh, step_s, 1e-4)  # fmt: skip
+        g = np.abs(h["yaw_rate"]).reshape(j.size, 5)
+        k = np.clip(np.argmax(g, axis=1), 1, 3)
+        y0, y1, y2 = (np.take_along_axis(g, (k + o)[:, None], 1)[:, 0] for o in (-1, 0, 1))
         den = y0 - 2 * y1 + y2
-        shift = 0.5 * (y0 - y2) / den if den < 0 else 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shift = np.where(den < 0, 0.5 * (y0 - y2) / den, 0.0)
         f4[j] = local[j, k] + shift * df
         peak_gain[j] = y1 - 0.25 * (y0 - y2) * shift
     # ISO 7401's steady-state gain: the quasi-static end of the same test (0.05 Hz, whose
@@ -346,6 +348,35 @@ def _check_frequencies(frequencies_hz, lo=0.0, hi=np.inf):
     return f
 
 
+def _stepped_pairs(vehicle, X, f, amplitude_deg, speed_kmh, step_s, tol):
+    """Stepped sines of (design row, frequency) pairs, in bounded memory and time: pairs in
+    groups of frequencies within a factor 2 of each other (each group's record length and
+    sampling follow its own lowest and highest frequency), at most STEPPED_CHUNK pairs per
+    integration. Returns flat arrays in the order of the pairs."""
+    from .sweep import stepped_sine_response
+
+    e = f.size
+    H = {k: np.zeros(e, complex) for k in FrequencyResponse.OUTPUTS}
+    dist = {k: np.zeros(e) for k in FrequencyResponse.OUTPUTS}
+    settled = np.zeros(e, bool)
+    order = np.argsort(f, kind="stable")
+    start = 0
+    for i in range(1, e + 1):
+        if i < e and f[order[i]] <= 2.0 * f[order[start]]:
+            continue
+        group = order[start:i]
+        start = i
+        for c in range(0, group.size, STEPPED_CHUNK):
+            idx = group[c : c + STEPPED_CHUNK]
+            h, d, ok = stepped_sine_response(vehicle.with_designs(X[idx]), f[idx],
+                                             amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
+                                             step_s=step_s, tol=tol)  # fmt: skip
+            for k in H:
+                H[k][idx], dist[k][idx] = h[k], d[k]
+            settled[idx] = ok
+    return H, dist, settled
+
+
 def stepped_sine(
     vehicle,
     frequencies_hz,
@@ -388,8 +419,6 @@ def stepped_sine(
         Per rad of steering-wheel angle, ``model="nonlinear-stepped"``, with ``distortion``
         and ``settled``.
     """
-    from .sweep import stepped_sine_response
-
     _check_number("speed_kmh", speed_kmh, 1.0, 400.0)
     _check_number("amplitude_deg", amplitude_deg, 1e-6, 720.0)
     _check_number("tol", tol, 1e-9, 0.1)
@@ -399,31 +428,11 @@ def stepped_sine(
     else:
         X = np.asarray(designs, dtype=float).reshape(-1, 4)
     n, m = X.shape[0], f.size
-    # bounded memory and time: frequencies in groups within a factor 2 of each other (each
-    # group's record length and sampling follow its own lowest and highest frequency), at most
-    # STEPPED_CHUNK (design, frequency) pairs per integration
-    order = np.argsort(f)
-    groups, start = [], 0
-    for i in range(1, m + 1):
-        if i == m or f[order[i]] > 2.0 * f[order[start]]:
-            groups.append(order[start:i])
-            start = i
-    H = {k: np.zeros((n, m), complex) for k in FrequencyResponse.OUTPUTS}
-    dist = {k: np.zeros((n, m)) for k in FrequencyResponse.OUTPUTS}
-    settled = np.zeros((n, m), bool)
-    for g in groups:
-        pairs = [(i, j) for i in range(n) for j in g]
-        for c in range(0, len(pairs), STEPPED_CHUNK):
-            chunk = pairs[c : c + STEPPED_CHUNK]
-            rows = np.array([i for i, _ in chunk])
-            cols = np.array([j for _, j in chunk])
-            veh = vehicle.with_designs(X[rows])
-            h, d, ok = stepped_sine_response(veh, f[cols], amplitude_deg=amplitude_deg,
-                                             speed_kmh=speed_kmh, step_s=step_s, tol=tol)  # fmt: skip
-            for k in H:
-                H[k][rows, cols] = h[k]
-                dist[k][rows, cols] = d[k]
-            settled[rows, cols] = ok
+    rows, cols = np.repeat(np.arange(n), m), np.tile(np.arange(m), n)
+    h, d, ok = _stepped_pairs(vehicle, X[rows], f[cols], amplitude_deg, speed_kmh, step_s, tol)
+    H = {k: v.reshape(n, m) for k, v in h.items()}
+    dist = {k: v.reshape(n, m) for k, v in d.items()}
+    settled = ok.reshape(n, m)
     shape = (m,) if designs is None else (n, m)
     return FrequencyResponse(
         frequency_hz=f, model="nonlinear-stepped",

@@ -30,6 +30,7 @@ import numpy as np
 
 from .polynomials import pad_to, polyadd, polyder, polymul, polyval
 from .results import METRIC_KEYS, METRIC_SENSE, METRIC_UNITS, Metrics
+from .suspension import GRAVITY
 
 __all__ = [
     "METRIC_KEYS", "METRIC_SENSE", "METRIC_UNITS", "Metrics", "metrics_from_tf", "yaw_resonance",
@@ -223,7 +224,7 @@ COMPANION_UNITS = {
 
 
 def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode_damping,
-                      gravity=9.80665):  # fmt: skip
+                      gravity=GRAVITY):  # fmt: skip
     """What makes the six metrics readable: ISO 7401's resonance peak ratio, the steady-state
     gradients and the yaw mode from the poles (linear and quasi-linear models).
 
