@@ -36,7 +36,7 @@ LAYERS = {
     # presentation
     "plots": 6, "report": 6,
     # interfaces
-    "cli": 7, "__init__": 8,
+    "cli": 7, "app": 7, "app.core": 7, "app.page": 7, "__init__": 8,
 }  # fmt: skip
 
 

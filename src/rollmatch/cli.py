@@ -1,4 +1,5 @@
-"""Command-line interface: ``rollmatch metrics | frf | calibrate | run``.
+"""Command-line interface: ``rollmatch metrics | frf | sweep | run | optimize | explore |
+calibrate | tire | app``.
 
 A thin shell over the Python API. Every bad input ends with exit status 2 and one line on
 stderr, ``error: <where>: <what is wrong> (got <value>)``, before any output file is written.
@@ -585,6 +586,34 @@ _API_TO_OPTION = {
 
 def _on_sigterm(signum, frame):  # pragma: no cover - exercised through a subprocess test
     raise KeyboardInterrupt
+
+
+@cli.command()
+@click.argument("vehicle", required=False)
+@click.option("--study-dir", default=None,
+              help="Output folder of `rollmatch run` / `optimize` to explore; default: a quick "
+                   "study (pop 40, gen 25) run at start.")
+@click.option("--port", type=click.IntRange(1, 65535), default=8050, show_default=True,
+              help="TCP port.")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Interface to bind (127.0.0.1: this machine only).")
+@click.option("--no-browser", is_flag=True, help="Do not open a browser.")
+def app(vehicle, study_dir, port, host, no_browser):
+    """Interactive decision page: brush the Pareto front, type stiffnesses, see the metrics and
+    FRFs live, verify in the nonlinear model, export the design (needs the app extra)."""
+    from .app import load_study_dir, quick_study, require_dash, serve
+
+    require_dash()
+    veh = _vehicle(vehicle) if vehicle else None
+    if study_dir is not None:
+        data = load_study_dir(study_dir, veh)
+    else:
+        veh = veh or _vehicle("paper-sedan")
+        click.echo(f"no --study-dir: running a quick study of {veh.name} (pop 40, gen 25) ...")
+        t0 = time.perf_counter()
+        data = quick_study(veh)
+        click.echo(f"quick study done in {time.perf_counter() - t0:.1f} s")
+    serve(data, host=host, port=port, open_browser=not no_browser, echo=click.echo)
 
 
 def main(argv=None):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .io import provenance, save_figure, write_atomic, write_csv, write_json
-from .results import DESIGN_KEYS, METRIC_KEYS
+from .results import DESIGN_KEYS, METRIC_KEYS, METRIC_LABELS
 from .study import percent_change
 
 __all__ = ["write_study", "PAIRS", "selected_summary"]
@@ -30,14 +30,7 @@ PAIRS = [
     ("sideslip_gain", "yaw_rate_gain", 25),
     ("sideslip_gain", "yaw_ay_delay_s", 26),
 ]
-SHORT = {
-    "yaw_rate_gain": "f1 yaw-rate gain [1/s]",
-    "roll_gain": "f2 roll gain [deg/deg]",
-    "sideslip_gain": "f3 sideslip gain [deg/deg]",
-    "yaw_resonance_hz": "f4 yaw resonance [Hz]",
-    "ay_delay_s": "f5 a_y delay [s]",
-    "yaw_ay_delay_s": "f6 a_y after r [s]",
-}
+SHORT = METRIC_LABELS
 
 
 def _plt():

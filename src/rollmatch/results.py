@@ -21,6 +21,8 @@ __all__ = [
     "METRIC_KEYS",
     "METRIC_UNITS",
     "METRIC_SENSE",
+    "METRIC_LABELS",
+    "DESIGN_LABELS",
     "OUTPUTS",
     "Metrics",
     "FrequencyResponse",
@@ -60,6 +62,22 @@ METRIC_UNITS = {
     "yaw_ay_delay_s": "s",
 }
 #: +1 minimise, −1 maximise (paper eq. 61)
+#: short labels with units (figures, tables, the app)
+METRIC_LABELS = {
+    "yaw_rate_gain": "f1 yaw-rate gain [1/s]",
+    "roll_gain": "f2 roll gain [deg/deg]",
+    "sideslip_gain": "f3 sideslip gain [deg/deg]",
+    "yaw_resonance_hz": "f4 yaw resonance [Hz]",
+    "ay_delay_s": "f5 a_y delay [s]",
+    "yaw_ay_delay_s": "f6 a_y after r [s]",
+}
+#: labels of the four design variables with their file units
+DESIGN_LABELS = {
+    "front_spring_n_per_mm": "front spring [N/mm]",
+    "rear_spring_n_per_mm": "rear spring [N/mm]",
+    "front_bar_nm_per_rad": "front bar [N·m/rad]",
+    "rear_bar_nm_per_rad": "rear bar [N·m/rad]",
+}
 METRIC_SENSE = {k: (-1.0 if k == "yaw_resonance_hz" else 1.0) for k in METRIC_KEYS}
 
 #: the responses of every frequency response, per rad of steering-wheel angle

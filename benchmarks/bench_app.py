@@ -1,0 +1,98 @@
+"""Latency of the decision page, driven through a real headless Chromium.
+
+Run from the repository root (needs the app extra, Playwright and a system Chromium)::
+
+    python benchmarks/bench_app.py [--n 20] [--screenshot docs/app.png]
+
+Prints, in one run:
+
+(a) the latency from committing a new front spring rate in ``#input-front_spring_n_per_mm``
+    (Enter) until ``#metric-roll_gain`` shows the new value **and** the FRF figure has been
+    redrawn with the new design (its first trace changed), over ``--n`` changes: median, 90th
+    percentile and worst [ms];
+(b) side by side, the server's share: the same two library calls the callbacks make
+    (``evaluate_design`` and ``frf_curves``), timed in-process, median [ms], and the ratio
+    (a)/(b): what the browser, HTTP and Plotly add;
+(c) optionally, a full-page screenshot of the page (``--screenshot``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from browser import FRF_FIRST_Y, browser, chromium_path, serving, set_input  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=20, help="input changes to time")
+    ap.add_argument("--screenshot", default=None, help="write a full-page PNG here")
+    args = ap.parse_args(argv)
+    if chromium_path() is None:
+        sys.exit("no Chromium on this machine (apt-get install -y chromium)")
+
+    import numpy as np
+
+    from rollmatch.app import core
+    from rollmatch.cli import main as cli
+
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            cli(["run", "--out", tmp])
+        except SystemExit as e:
+            if e.code not in (0, None):
+                raise
+        data = core.load_study_dir(tmp)
+    rates = np.linspace(30, 80, args.n)
+
+    # (b) the server's share, in-process
+    server = []
+    for x in rates:
+        d = [x, 32, 29400, 12800]
+        t0 = time.perf_counter()
+        core.evaluate_design(data, d)
+        core.frf_curves(data, np.array([d]))
+        server.append(time.perf_counter() - t0)
+
+    # (a) through the browser
+    lat = []
+    with serving(data) as url, browser() as b:
+        page = b.new_page(viewport={"width": 1400, "height": 2200})
+        page.goto(url)
+        page.wait_for_selector("#metric-roll_gain", timeout=30000)
+        page.wait_for_function(FRF_FIRST_Y)
+        for x in rates:
+            old = page.inner_text("#metric-roll_gain")
+            y_old = page.evaluate(FRF_FIRST_Y)
+            t0 = time.perf_counter()
+            set_input(page, "front_spring_n_per_mm", f"{x:.3f}")
+            page.wait_for_function(
+                "([o, y]) => document.querySelector('#metric-roll_gain').innerText !== o"
+                f" && ({FRF_FIRST_Y})() !== y", arg=[old, y_old], polling="raf")  # fmt: skip
+            lat.append(time.perf_counter() - t0)
+        if args.screenshot:
+            set_input(page, "front_spring_n_per_mm", "55")
+            time.sleep(1.0)
+            page.screenshot(path=args.screenshot, full_page=True)
+            print(f"wrote {args.screenshot}")
+
+    ms = [1e3 * v for v in sorted(lat)]
+    p90 = ms[min(len(ms) - 1, int(round(0.9 * (len(ms) - 1))))]
+    srv = 1e3 * statistics.median(server)
+    print(f"(a) browser latency, input -> metrics and FRF redrawn, {len(ms)} changes: "
+          f"median {statistics.median(ms):.0f} ms, p90 {p90:.0f} ms, worst {ms[-1]:.0f} ms "
+          f"(target <= 250 ms)")  # fmt: skip
+    print(f"(b) server share (evaluate_design + frf_curves in-process): median {srv:.1f} ms; "
+          f"ratio (a)/(b) = {statistics.median(ms) / srv:.1f}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
