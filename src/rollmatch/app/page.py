@@ -448,8 +448,8 @@ def create_app(data: core.AppData):
                 res = core.verify_design(data, design, progress)
                 res["design"] = design
                 state["result"] = json_ready(res)
-            except (InputError, FloatingPointError, ValueError) as exc:
-                state["error"] = str(exc)
+            except Exception as exc:  # any failure is reported on the page, the server goes on
+                state["error"] = f"{type(exc).__name__}: {exc}"
 
         threading.Thread(target=work, daemon=True).start()
         return job, False
