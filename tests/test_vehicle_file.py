@@ -31,6 +31,8 @@ def si_factor(key: str) -> float:
         return 1e-3
     if key.endswith("_kpa"):
         return 1e3
+    if key.endswith("_deg_per_kn") or key.endswith("_deg_per_knm"):
+        return math.pi / 180 / 1e3
     return 1.0
 
 
@@ -56,6 +58,9 @@ def full_linear_dict() -> dict:
         "camber_stiffness_n_per_rad": 1500.0,
         "unsprung_mass_kg": 80.5,
         "unsprung_cg_height_mm": 310.0,
+        "lateral_force_steer_deg_per_kn": 0.125,
+        "aligning_torque_steer_deg_per_knm": 1.5,
+        "pneumatic_trail_mm": 28.0,
     }
     for key in _VEHICLE_KEYS:
         if key != "cg_height_mm":

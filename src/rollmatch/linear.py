@@ -160,7 +160,8 @@ def linear_model(vehicle, speed, axles=None) -> LinearModel:
     """Lump a :class:`~rollmatch.vehicle.Vehicle` into the 3-DOF model at ``speed`` [m/s].
 
     The tyres act with their cornering and camber stiffness at the static wheel loads (for a
-    Magic Formula tyre: the slope at zero slip from the tyre file).
+    Magic Formula tyre: the slope at zero slip from the tyre file), seen through the axle's
+    compliance steer (:func:`rollmatch.suspension.compliance_stiffness`, paper §6.2).
 
     Parameters
     ----------
@@ -173,6 +174,9 @@ def linear_model(vehicle, speed, axles=None) -> LinearModel:
     """
     front, rear = axle_parameters(vehicle) if axles is None else axles
     hs = vehicle.sprung_cg_above_roll_axis
+    # compliance steer (paper §6.2) in the linear range: effective tyre stiffnesses
+    cf, gf = front.with_compliance(front.cornering_stiffness, front.camber_stiffness)
+    cr, gr = rear.with_compliance(rear.cornering_stiffness, rear.camber_stiffness)
     arr = np.asarray
     return LinearModel(
         mass=arr(vehicle.mass, float),
@@ -185,10 +189,10 @@ def linear_model(vehicle, speed, axles=None) -> LinearModel:
         roll_yaw_product=arr(vehicle.roll_yaw_product, float),
         roll_stiffness=arr(front.roll_stiffness + rear.roll_stiffness, float),
         roll_damping=arr(front.roll_damping + rear.roll_damping, float),
-        cf=2 * arr(front.cornering_stiffness, float),
-        cr=2 * arr(rear.cornering_stiffness, float),
-        gf=2 * arr(front.camber_stiffness, float),
-        gr=2 * arr(rear.camber_stiffness, float),
+        cf=2 * arr(cf, float),
+        cr=2 * arr(cr, float),
+        gf=2 * arr(gf, float),
+        gr=2 * arr(gr, float),
         roll_steer_f=arr(front.roll_steer, float),
         roll_steer_r=arr(rear.roll_steer, float),
         roll_camber_f=arr(front.roll_camber, float),

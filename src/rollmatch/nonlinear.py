@@ -22,7 +22,14 @@ Per wheel ij (front/rear, left/right at x = a or −b, y = ±t/2):
   docs/nonlinear.md);
 * lateral force from the *same* tyre object as the linear models (Magic Formula, symmetric
   part: ``offsets=False``; or the linear tyre), with an optional first-order relaxation
-  length σ: (σ/u)·α̇_eff + α_eff = α.
+  length σ: (σ/u)·α̇_eff + α_eff = α;
+* compliance steer (paper §6.2) δ_c = σ(D·F_y + T·M_a) per wheel,
+  :func:`rollmatch.suspension.compliance_steer`, with the aligning torque of the tyre file's
+  Mz or t·F_y. Without relaxation the tyre slip α = α_k + δ_c(F(α)) is solved by two
+  secant-Newton steps from the linear-range solution (exact for a linear tyre; 1e-5 of the
+  steady yaw rate at 20° steer, against 3.5e-4 after one step); with relaxation the lag state
+  is the tyre slip and its target the kinematic slip plus δ_c of the current force. The
+  compliance steer's small turn of the force direction is neglected.
 
 The lumped masses, inertias, roll stiffness and damping come from
 :func:`rollmatch.linear.linear_model` and the suspension module: no physics is written twice.
@@ -42,6 +49,7 @@ from .results import SimulationResult
 from .suspension import (
     GRAVITY,
     axle_parameters,
+    compliance_steer,
     roll_camber_angles,
     roll_steer_angles,
 )
@@ -115,7 +123,46 @@ class NonlinearVehicle:
             "dfz_phi": transfer(roll_angle=1.0),
             "dfz_p": transfer(roll_rate=1.0),
             "dfz_ay": transfer(lateral_acceleration=1.0),
+            # compliance steer (paper §6.2): sigma*D, sigma*T per wheel, and the static-load
+            # factor 1 - sigma(D C + T C_M) of the first guess
+            "sd": per_axle(self.front.steer_sign * self.front.lateral_force_steer,
+                           self.rear.steer_sign * self.rear.lateral_force_steer),
+            "st": per_axle(self.front.steer_sign * self.front.aligning_torque_steer,
+                           self.rear.steer_sign * self.rear.aligning_torque_steer),
+            "den0": per_axle(self.front.compliance_factor, self.rear.compliance_factor),
+            "g0": per_axle(self.front.camber_stiffness, self.rear.camber_stiffness),
+            "mg0": per_axle(self.front.aligning_camber_stiffness,
+                            self.rear.aligning_camber_stiffness),
         }
+
+    #: secant-Newton steps of the compliance-steer slip (tyre evaluations per force: steps + 1)
+    COMPLIANCE_STEPS = 2
+
+    @cached_property
+    def compliance(self) -> bool:
+        """Whether any wheel has compliance steer."""
+        return self.front.has_compliance or self.rear.has_compliance
+
+    def _tire_forces(self, fz, tan_alpha, gam):
+        """Lateral force of the four wheels [N] from the tangent of their slip angles."""
+        if self.tire_front is self.tire_rear:  # one call for the four wheels
+            return self.tire_front.lateral_force_from_tangent(fz, tan_alpha, gam, offsets=False)
+        return np.concatenate([
+            self.tire_front.lateral_force_from_tangent(fz[:2], tan_alpha[:2], gam[:2], False),
+            self.tire_rear.lateral_force_from_tangent(fz[2:], tan_alpha[2:], gam[2:], False),
+        ])  # fmt: skip
+
+    def _steer_of_compliance(self, fz, alpha, gam, fy):
+        """Compliance steer of the four wheels [rad] at their forces (suspension module), and
+        their aligning torques [N·m]."""
+        w = self.wheel
+        if np.any(w["st"] != 0):
+            ma = np.concatenate([self.front.aligning_torque(fz[:2], alpha[:2], gam[:2], fy[:2]),
+                                 self.rear.aligning_torque(fz[2:], alpha[2:], gam[2:], fy[2:])])  # fmt: skip
+        else:
+            ma = 0.0 * fy
+        # compliance_steer with the sign folded into sd, st (one multiply per wheel)
+        return compliance_steer(fy, ma, w["sd"], w["st"], 1.0), ma
 
     def forces(self, x, delta_sw, ay_prev):
         """Wheel forces and their resultants at state ``x`` (n_states, N).
@@ -144,19 +191,35 @@ class NonlinearVehicle:
         q = (v + w["x"] * r) / (u - w["y"] * r)
         tan_alpha = (td - q) / (1.0 + q * td)
         alpha = None
-        if self.relaxation_length > 0:
-            alpha = np.arctan(tan_alpha)
-            tan_alpha = np.tan(x[4:8])
         # loads: static ± transfer (elastic, damping, geometric + unsprung at the lagged a_y)
         fz = w["fz0"] + w["dfz_phi"] * phi + w["dfz_p"] * p + w["dfz_ay"] * ay_prev
         gam = w["camber"] * phi
-        if self.tire_front is self.tire_rear:  # one call for the four wheels
-            fy = self.tire_front.lateral_force_from_tangent(fz, tan_alpha, gam, offsets=False)
+        if self.relaxation_length > 0:
+            # the lag state is the tyre's slip; its target is the kinematic slip plus the
+            # compliance steer of the force it makes now (no algebraic loop)
+            alpha = np.arctan(tan_alpha)
+            fy = self._tire_forces(fz, np.tan(x[4:8]), gam)
+            if self.compliance:
+                alpha = alpha + self._steer_of_compliance(fz, x[4:8], gam, fy)[0]
+        elif self.compliance:
+            # tyre slip a = a_k + dc(F(a)): from the linear-range solution
+            # a0 = (a_k + (sD G + sT M_g) gamma)/den0 one secant-Newton step (the slopes of F
+            # and M_a from the origin to a0), then the force at a1
+            a_k = np.arctan(tan_alpha)
+            a1 = (a_k + (w["sd"] * w["g0"] + w["st"] * w["mg0"]) * gam) / w["den0"]
+            for _ in range(self.COMPLIANCE_STEPS):
+                a0 = a1
+                f0 = self._tire_forces(fz, np.tan(a0), gam)
+                dc0, ma0 = self._steer_of_compliance(fz, a0, gam, f0)
+                small = np.abs(a0) < 1e-7
+                a0s = np.where(small, 1.0, a0)
+                den = 1.0 - (w["sd"] * (f0 - w["g0"] * gam)
+                             + w["st"] * (ma0 - w["mg0"] * gam)) / a0s  # fmt: skip
+                den = np.where(small | (den < 0.2), w["den0"], den)
+                a1 = a0 - (a0 - a_k - dc0) / den
+            fy = self._tire_forces(fz, np.tan(a1), gam)
         else:
-            fy = np.concatenate([
-                self.tire_front.lateral_force_from_tangent(fz[:2], tan_alpha[:2], gam[:2], False),
-                self.tire_rear.lateral_force_from_tangent(fz[2:], tan_alpha[2:], gam[2:], False),
-            ])  # fmt: skip
+            fy = self._tire_forces(fz, tan_alpha, gam)
         cos_d = 1.0 / np.sqrt(1.0 + td * td)  # cos δ, sin δ from tan δ (|δ| < π/2)
         fy_x = fy * cos_d
         fy_total = fy_x.sum(axis=0)

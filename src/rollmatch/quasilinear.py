@@ -76,7 +76,7 @@ class OperatingPoint:
     Attributes
     ----------
     front_cornering_stiffness, rear_cornering_stiffness : ndarray
-        Effective axle cornering stiffness C_F, C_R [N/rad].
+        Effective axle cornering stiffness C_F, C_R [N/rad] (through the compliance steer).
     front_slip_amplitude, rear_slip_amplitude : ndarray
         Slip-angle amplitudes [rad].
     front_load_transfer, rear_load_transfer : ndarray
@@ -98,6 +98,16 @@ class OperatingPoint:
     lateral_acceleration: np.ndarray
     iterations: int
     converged: np.ndarray
+
+
+def _with_tires(lm, front, rear, cf, cr):
+    """The linear model with axle tyre stiffnesses ``cf``, ``cr`` [N/rad] (two tyres) seen
+    through the compliance steer."""
+    from dataclasses import replace
+
+    cfe, gfe = front.with_compliance(0.5 * cf, front.camber_stiffness)
+    cre, gre = rear.with_compliance(0.5 * cr, rear.camber_stiffness)
+    return replace(lm, cf=2.0 * cfe, cr=2.0 * cre, gf=2.0 * gfe, gr=2.0 * gre)
 
 
 def quasi_linear_model(
@@ -137,16 +147,21 @@ def quasi_linear_model(
     s = 2j * np.pi * frequency_hz
     u = lm.speed
     amp = np.asarray(amplitude_sw, dtype=float)
-    cf = np.broadcast_to(lm.cf, shape).astype(float)
-    cr = np.broadcast_to(lm.cr, shape).astype(float)
+    # the iterate is each axle's tyre stiffness (two tyres, before compliance steer)
+    cf = np.broadcast_to(2.0 * front.cornering_stiffness, shape).astype(float)
+    cr = np.broadcast_to(2.0 * rear.cornering_stiffness, shape).astype(float)
+    gam_f, gam_r = -front.roll_camber, -rear.roll_camber  # camber per roll angle
     converged = np.zeros(shape, dtype=bool)
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
-        model = lm.with_cornering_stiffness(cf, cr)
+        model = _with_tires(lm, front, rear, cf, cr)
         V, R, P = single_frequency_response(model, frequency_hz)
         ay = s * V + u * R
-        alpha_f = np.abs(1.0 / lm.steering_ratio - (V + a * R) / u - front.roll_steer * P) * amp
-        alpha_r = np.abs(rear.roll_steer * P - (V - b * R) / u) * amp
+        # kinematic slip phasors and the tyres' own slip through the compliance steer (§6.2)
+        theta_f = 1.0 / lm.steering_ratio - (V + a * R) / u - front.roll_steer * P
+        theta_r = rear.roll_steer * P - (V - b * R) / u
+        alpha_f = np.abs(front.tire_slip(theta_f, gam_f * P, 0.5 * cf)) * amp
+        alpha_r = np.abs(rear.tire_slip(theta_r, gam_r * P, 0.5 * cr)) * amp
         # load transfer of the roll angle and a_y phasors (the roll-damper share, roll rate
         # jω·Φ, is not taken into the operating point yet)
         dfz_f = np.abs(front.load_transfer(P, ay)) * amp
@@ -160,10 +175,10 @@ def quasi_linear_model(
         converged = converged | (change < tol)
         if np.all(converged):
             break
-    model = lm.with_cornering_stiffness(cf, cr)
+    model = _with_tires(lm, front, rear, cf, cr)
     op = OperatingPoint(
-        front_cornering_stiffness=cf,
-        rear_cornering_stiffness=cr,
+        front_cornering_stiffness=model.cf,
+        rear_cornering_stiffness=model.cr,
         front_slip_amplitude=alpha_f,
         rear_slip_amplitude=alpha_r,
         front_load_transfer=dfz_f,

@@ -40,6 +40,8 @@ __all__ = [
     "steady_load_transfer",
     "AxleParameters",
     "axle_parameters",
+    "compliance_steer",
+    "compliance_stiffness",
     "ride_frequencies",
 ]
 
@@ -436,6 +438,18 @@ class AxleParameters:
         Cornering stiffness of one tyre at its static load [N/rad].
     camber_stiffness : ndarray
         Camber stiffness of one tyre at its static load [N/rad] (symmetric part).
+    steer_sign : float
+        σ of :func:`compliance_steer`: −1 front, +1 rear [-].
+    lateral_force_steer : ndarray
+        Road-wheel compliance steer per lateral force D [rad/N] (+ adds understeer).
+    aligning_torque_steer : ndarray
+        Road-wheel compliance steer per aligning torque T [rad/(N·m)] (+ adds understeer).
+    pneumatic_trail : ndarray or None
+        Pneumatic trail from the vehicle file [m] (None: the tyre file's Mz, or no torque).
+    aligning_stiffness : ndarray
+        Aligning stiffness of one tyre at its static load C_M [N·m/rad] (0 without a source).
+    aligning_camber_stiffness : ndarray
+        dM_a/dγ of one tyre at its static load, zero slip [N·m/rad].
     """
 
     track: np.ndarray
@@ -451,6 +465,84 @@ class AxleParameters:
     tire: object
     cornering_stiffness: np.ndarray
     camber_stiffness: np.ndarray
+    steer_sign: float = 1.0
+    lateral_force_steer: np.ndarray = 0.0
+    aligning_torque_steer: np.ndarray = 0.0
+    pneumatic_trail: np.ndarray | None = None
+    aligning_stiffness: np.ndarray = 0.0
+    aligning_camber_stiffness: np.ndarray = 0.0
+
+    @property
+    def has_compliance(self) -> bool:
+        """Whether any compliance steer acts on this axle."""
+        return bool(np.any(np.asarray(self.lateral_force_steer) != 0)
+                    or np.any(np.asarray(self.aligning_torque_steer) != 0))  # fmt: skip
+
+    @property
+    def compliance_factor(self):
+        """1 − σ(D·C + T·C_M) at the static load [-]: tyre slip per kinematic slip."""
+        return 1.0 - self.steer_sign * (self.lateral_force_steer * self.cornering_stiffness
+                                        + self.aligning_torque_steer * self.aligning_stiffness)  # fmt: skip
+
+    def with_compliance(self, cornering_stiffness, camber_stiffness):
+        """Per-tyre cornering and camber stiffness seen through the compliance steer
+        (:func:`compliance_stiffness`) [N/rad], from the tyre's own [N/rad].
+
+        Parameters
+        ----------
+        cornering_stiffness : array_like
+            The tyre's cornering stiffness (static, or a describing-function value) [N/rad].
+        camber_stiffness : array_like
+            The tyre's camber stiffness [N/rad].
+        """
+        if not self.has_compliance:
+            return cornering_stiffness, camber_stiffness
+        trail = self.aligning_stiffness / np.maximum(self.cornering_stiffness, 1e-300)
+        return compliance_stiffness(cornering_stiffness, camber_stiffness,
+                                    trail * cornering_stiffness, self.lateral_force_steer,
+                                    self.aligning_torque_steer, self.steer_sign,
+                                    self.aligning_camber_stiffness)  # fmt: skip
+
+    def tire_slip(self, kinematic_slip, gamma, cornering_stiffness):
+        """The tyre's own slip angle with the compliance steer, linear range [rad]:
+        (θ + σ(D·G + T·M_γ)·γ) / (1 − σ(D·C + T·C_M)) (:func:`compliance_stiffness`).
+
+        Parameters
+        ----------
+        kinematic_slip : array_like
+            Slip angle θ of the wheel's kinematic steer [rad] (real or complex phasor).
+        gamma : array_like
+            Inclination angle [rad].
+        cornering_stiffness : array_like
+            The tyre's cornering stiffness C [N/rad] (C_M scales with it: constant trail).
+        """
+        sd = self.steer_sign * self.lateral_force_steer
+        st = self.steer_sign * self.aligning_torque_steer
+        trail = self.aligning_stiffness / np.maximum(self.cornering_stiffness, 1e-300)
+        den = 1.0 - (sd * cornering_stiffness + st * trail * cornering_stiffness)
+        return (kinematic_slip + (sd * self.camber_stiffness
+                                  + st * self.aligning_camber_stiffness) * gamma) / den  # fmt: skip
+
+    def aligning_torque(self, fz, alpha, gamma, lateral_force):
+        """Aligning torque on one wheel M_a [N·m], positive when it turns the wheel towards
+        less slip: −M_z of the tyre file where it has the coefficients, else t·F_y.
+
+        Parameters
+        ----------
+        fz : array_like
+            Wheel load [N].
+        alpha : array_like
+            Slip angle [rad].
+        gamma : array_like
+            Inclination angle [rad].
+        lateral_force : array_like
+            The wheel's lateral force [N].
+        """
+        if self.pneumatic_trail is not None:
+            return self.pneumatic_trail * lateral_force
+        if getattr(self.tire, "mz_given", False):
+            return -self.tire.aligning_moment(fz, alpha, gamma, offsets=False)
+        return 0.0 * lateral_force
 
     def load_transfer(self, roll_angle=0.0, lateral_acceleration=0.0, roll_rate=0.0):
         """Per-wheel load transfer of this axle [N] (:func:`axle_load_transfer`).
@@ -471,6 +563,70 @@ class AxleParameters:
         )  # fmt: skip
 
 
+def compliance_steer(lateral_force, aligning_torque, lateral_force_steer, aligning_torque_steer,
+                     sign):  # fmt: skip
+    """Compliance (deformation) steer of a road wheel, δ_c = σ·(D·F_y + T·M_a) (paper §6.2,
+    eq. 25–29: the lateral force and the aligning torque deflect the steering and the links).
+
+    Parameters
+    ----------
+    lateral_force : array_like
+        Lateral force on the wheel F_y [N].
+    aligning_torque : array_like
+        Aligning torque on the wheel M_a [N·m], positive towards less slip.
+    lateral_force_steer : array_like
+        D [rad/N], + adds understeer.
+    aligning_torque_steer : array_like
+        T [rad/(N·m)], + adds understeer.
+    sign : float
+        σ [-]: −1 front (understeer = steering out of the turn), +1 rear (into it).
+
+    Returns
+    -------
+    ndarray
+        Steer angle added to the wheel [rad].
+    """
+    return sign * (lateral_force_steer * lateral_force + aligning_torque_steer * aligning_torque)
+
+
+def compliance_stiffness(cornering_stiffness, camber_stiffness, aligning_stiffness,
+                         lateral_force_steer, aligning_torque_steer, sign,
+                         aligning_camber_stiffness=0.0):  # fmt: skip
+    """Cornering and camber stiffness of a tyre seen through its compliance steer (linear range).
+
+    With F = C·α + G·γ, M_a = C_M·α + M_γ·γ and α = θ + σ(D·F + T·M_a) for a kinematic slip
+    θ, F = [C·θ + (G + σ·T·(C·M_γ − G·C_M))·γ] / (1 − σ(D·C + T·C_M)): the effective cornering
+    compliance is 1/C − σ(D + T·C_M/C) per tyre (Milliken & Milliken 1995, ch. 7; Gillespie
+    1992, ch. 6). A torque t·F (pneumatic trail on the whole force) has M_γ = t·G.
+
+    Parameters
+    ----------
+    cornering_stiffness : array_like
+        C [N/rad].
+    camber_stiffness : array_like
+        G [N/rad].
+    aligning_stiffness : array_like
+        C_M [N·m/rad].
+    lateral_force_steer : array_like
+        D [rad/N].
+    aligning_torque_steer : array_like
+        T [rad/(N·m)].
+    sign : float
+        σ [-] of :func:`compliance_steer`.
+    aligning_camber_stiffness : array_like
+        M_γ [N·m/rad].
+
+    Returns
+    -------
+    tuple of ndarray
+        Effective (cornering, camber) stiffness [N/rad].
+    """
+    c, g, cm = cornering_stiffness, camber_stiffness, aligning_stiffness
+    den = 1.0 - sign * (lateral_force_steer * c + aligning_torque_steer * cm)
+    g_eff = g + sign * aligning_torque_steer * (c * aligning_camber_stiffness - g * cm)
+    return c / den, g_eff / den
+
+
 def axle_parameters(vehicle) -> tuple[AxleParameters, AxleParameters]:
     """The (front, rear) :class:`AxleParameters` of ``vehicle`` — the one place where the
     linear, quasi-linear and nonlinear models and the constraints get their axle data.
@@ -489,6 +645,17 @@ def axle_parameters(vehicle) -> tuple[AxleParameters, AxleParameters]:
     out = []
     for i, (axle, k_axle) in enumerate(((vehicle.front, k.front), (vehicle.rear, k.rear))):
         tire = tires[i]
+        c0 = tire.cornering_stiffness(loads[i])
+        g0 = tire.camber_stiffness(loads[i], offsets=False)
+        if axle.pneumatic_trail is not None:
+            c_m, m_g = axle.pneumatic_trail * c0, axle.pneumatic_trail * g0
+        elif getattr(tire, "mz_given", False):
+            c_m = tire.aligning_stiffness(loads[i])
+            h = 1e-4  # dM_a/dγ at zero slip by a central difference (M_a = −M_z)
+            m_g = (tire.aligning_moment(loads[i], 0.0, -h, offsets=False)
+                   - tire.aligning_moment(loads[i], 0.0, h, offsets=False)) / (2 * h)  # fmt: skip
+        else:
+            c_m, m_g = 0.0 * c0, 0.0 * c0
         out.append(AxleParameters(
             track=axle.track,
             roll_stiffness=k_axle,
@@ -501,8 +668,14 @@ def axle_parameters(vehicle) -> tuple[AxleParameters, AxleParameters]:
             roll_steer=axle.roll_steer,
             roll_camber=axle.roll_camber,
             tire=tire,
-            cornering_stiffness=tire.cornering_stiffness(loads[i]),
-            camber_stiffness=tire.camber_stiffness(loads[i], offsets=False),
+            cornering_stiffness=c0,
+            camber_stiffness=g0,
+            steer_sign=-1.0 if i == 0 else 1.0,
+            lateral_force_steer=axle.lateral_force_steer,
+            aligning_torque_steer=axle.aligning_torque_steer,
+            pneumatic_trail=axle.pneumatic_trail,
+            aligning_stiffness=c_m,
+            aligning_camber_stiffness=m_g,
         ))  # fmt: skip
     return out[0], out[1]
 

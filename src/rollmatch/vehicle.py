@@ -69,6 +69,8 @@ _VEHICLE_KEYS = {
                               Range(-1e5, 1e5, "small against the roll and yaw inertias")),
     "steering_ratio": ("steering_ratio", 1.0, Range(1, 60, "steering-wheel / road-wheel angle")),
 }  # fmt: skip
+#: file unit deg/kN (or deg/(kN·m)) in rad/N (rad/(N·m))
+DEG_PER_KN = np.pi / 180.0 / 1e3
 _AXLE_KEYS = {
     "track_mm": ("track", 1e-3, Range(300, 4000, "road vehicles")),
     "spring_rate_n_per_mm": ("spring_rate", 1e3,
@@ -95,10 +97,25 @@ _AXLE_KEYS = {
                                                                 "radius")),
     "tire_inflation_pressure_kpa": ("inflation_pressure", 1e3,
                                     Range(50, 1000, "this axle's tyres (MF 6.x files)")),
+    # compliance (deformation) steer, paper §6.2 eq. 25-29 (optional, default 0)
+    "lateral_force_steer_deg_per_kn": ("lateral_force_steer", DEG_PER_KN,
+                                       Range(-2, 2, "road-wheel steer per kN of the wheel's "
+                                             "lateral force; + adds understeer; typical "
+                                             "front 0.05-0.3")),
+    "aligning_torque_steer_deg_per_knm": ("aligning_torque_steer", DEG_PER_KN,
+                                          Range(-20, 20, "road-wheel steer per kN·m of the "
+                                                "wheel's aligning torque; + adds understeer; "
+                                                "typical front 1-5, rear <= 0")),
+    "pneumatic_trail_mm": ("pneumatic_trail", 1e-3,
+                           Range(0, 200, "of the tyre at zero slip, for the aligning torque "
+                                 "where the tyre file has no Mz coefficients; typical 20-50")),
 }  # fmt: skip
 #: [tire] inflation_pressure_kpa: all four tyres (MF 6.x files); overrides the file's INFLPRES
 TIRE_PRESSURE_RANGE = Range(50, 1000, "tyre inflation pressure [kPa] (MF 6.x files)")
 _AXLE_OPTIONAL = {
+    "lateral_force_steer_deg_per_kn",
+    "aligning_torque_steer_deg_per_knm",
+    "pneumatic_trail_mm",
     "tire_inflation_pressure_kpa",
     "tire_cornering_stiffness_n_per_rad",
     "camber_stiffness_n_per_rad",
@@ -173,6 +190,15 @@ class Axle:
         Height of the unsprung mass centre [m]; None: the tyre's unloaded radius.
     inflation_pressure : float or None
         Inflation pressure of this axle's tyres [Pa] (MF 6.x tyre files); None: the tyre's.
+    lateral_force_steer : float
+        Compliance steer of a road wheel per unit lateral force on it [rad/N]; positive adds
+        understeer (paper §6.2, eq. 25–29).
+    aligning_torque_steer : float
+        Compliance steer of a road wheel per unit aligning torque on it [rad/(N·m)]; positive
+        adds understeer.
+    pneumatic_trail : float or None
+        Pneumatic trail of the tyre at zero slip [m], for the aligning torque t·F_y where the
+        tyre file has no Mz coefficients.
     """
 
     track: float
@@ -190,6 +216,9 @@ class Axle:
     unsprung_mass: float | None = None
     unsprung_cg_height: float | None = None
     inflation_pressure: float | None = None
+    lateral_force_steer: float = 0.0
+    aligning_torque_steer: float = 0.0
+    pneumatic_trail: float | None = None
 
 
 @dataclass(frozen=True)
@@ -467,6 +496,39 @@ def tire_validity(veh: Vehicle) -> list[tuple[str, float, str]]:
     return out
 
 
+def _check_compliance(veh: Vehicle) -> None:
+    """Compliance steer needs an aligning torque source and must not run away (a rear wheel
+    steered into the turn by its own force: the factor 1 − σ(D·C + T·C_M) must stay > 0.2)."""
+    src = veh.source
+    mz_file = veh.tire is not None and getattr(veh.tire, "mz_given", False)
+    for ax in ("front", "rear"):
+        axle = getattr(veh, ax)
+        if axle.pneumatic_trail is not None and mz_file:
+            raise InputError(f"{src}: {ax}.pneumatic_trail_mm", _fmt(axle.pneumatic_trail * 1e3),
+                             f"must be absent: the tyre file {veh.tire.source} gives the aligning "
+                             "moment (QBZ*, QDZ*)")  # fmt: skip
+        if np.any(np.asarray(axle.aligning_torque_steer) != 0) and not mz_file \
+                and axle.pneumatic_trail is None:  # fmt: skip
+            raise InputError(f"{src}: {ax}.aligning_torque_steer_deg_per_knm",
+                             _fmt(np.max(axle.aligning_torque_steer) / DEG_PER_KN),
+                             "needs an aligning torque: give pneumatic_trail_mm, or a tyre file "
+                             "with Mz coefficients")  # fmt: skip
+    if all(np.all(np.asarray(getattr(veh, ax).lateral_force_steer) == 0)
+           and np.all(np.asarray(getattr(veh, ax).aligning_torque_steer) == 0)
+           for ax in ("front", "rear")):  # fmt: skip
+        return
+    from .suspension import axle_parameters
+
+    for ax, axle in zip(("front", "rear"), axle_parameters(veh), strict=True):
+        den = np.asarray(axle.compliance_factor)
+        if np.any(den <= 0.2):
+            raise InputError(f"{src}: {ax}.lateral_force_steer_deg_per_kn",
+                             _fmt(np.max(getattr(veh, ax).lateral_force_steer) / DEG_PER_KN),
+                             f"with the tyre's cornering stiffness it steers the wheel by "
+                             f"{float(np.max(1 - den)):.0%} of its own slip: the axle force "
+                             "runs away; use a smaller compliance")  # fmt: skip
+
+
 def validate_vehicle(veh: Vehicle) -> None:
     """Check the physical consistency of a vehicle; raise :class:`InputError` if impossible.
 
@@ -519,6 +581,7 @@ def validate_vehicle(veh: Vehicle) -> None:
                     )
     if not is_linear and np.ndim(veh.mass) == 0:
         _check_tire_at_static_loads(veh)
+    _check_compliance(veh)
     # roll divergence: K_phi <= m_s g h_s. Only a single vehicle is rejected here; inside a
     # batch of designs such a design is flagged "unstable" per design and never stops the batch.
     k_phi = np.asarray(total_roll_stiffness(veh))
