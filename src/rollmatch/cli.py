@@ -268,7 +268,10 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
 @click.option("--targets", required=True, help="TARGETS.toml: targets, parameter bounds.")
 @click.option("--out", "out_file", required=True, help="Calibrated vehicle TOML to write.")
 @click.option("--json", "as_json", is_flag=True, help="Print the fit as JSON on stdout.")
-def calibrate(vehicle, targets, out_file, as_json):
+@click.option("--markdown", "markdown_file", default=None,
+              help="Also write the fit as Markdown tables (parameters with priors and posterior, "
+                   "targets, plausibility limits, hold-out designs) to this file.")
+def calibrate(vehicle, targets, out_file, as_json, markdown_file):
     """Fit the parameters named in --targets (with bounds) to target metrics or a measured FRF;
     write the calibrated vehicle to --out (its .tir file is copied beside it)."""
     from .calibration import calibrate as run_calibration
@@ -280,6 +283,8 @@ def calibrate(vehicle, targets, out_file, as_json):
     if out_path.suffix != ".toml":
         raise InputError("--out", out_file, "must be a .toml file name")
     _check_writable_path(out_path, "--out", want_dir=False)
+    if markdown_file:
+        _check_writable_path(Path(markdown_file), "--markdown", want_dir=False)
     opts = load_targets(targets)
     tname = Path(targets).name
     try:
@@ -313,6 +318,10 @@ def calibrate(vehicle, targets, out_file, as_json):
     from .vehicle import dump_vehicle
 
     write_atomic(out_path, dump_vehicle(res.vehicle, tire_file=tire_file, comments=comments))
+    if markdown_file:
+        from .report import calibration_markdown
+
+        write_atomic(markdown_file, calibration_markdown(res))
     report = {
         "parameters": res.parameters,
         "initial": res.initial,
@@ -322,6 +331,11 @@ def calibrate(vehicle, targets, out_file, as_json):
         "achieved": res.achieved,
         "relative_errors": res.residuals,
         "correlation": res.correlation,
+        "priors": res.priors,
+        "posterior_sd": res.posterior_sd,
+        "checks": res.checks,
+        "limits": res.limits,
+        "holdout": res.holdout,
         "cost": res.cost,
         "success": res.success,
         "message": res.message,

@@ -18,7 +18,7 @@ from .io import provenance, save_figure, write_atomic, write_csv, write_json
 from .results import DESIGN_KEYS, METRIC_KEYS, METRIC_LABELS
 from .study import percent_change
 
-__all__ = ["write_study", "PAIRS", "selected_summary"]
+__all__ = ["write_study", "PAIRS", "selected_summary", "calibration_markdown"]
 
 #: Pareto pairs of the paper's Fig. 20–26 (x, y)
 PAIRS = [
@@ -329,3 +329,67 @@ def write_study(result, out) -> list[str]:
     info["outputs"] = sorted(names)
     write_json(outdir / "run.json", info)
     return info["outputs"]
+
+
+def _sig(x, digits=4) -> str:
+    if x is None or not np.isfinite(x):
+        return "—"
+    if x == 0:
+        return "0"
+    return f"{float(f'{x:.{digits}g}'):g}".replace("-", "−")
+
+
+def calibration_markdown(res) -> str:
+    """The calibration as Markdown tables (what ``rollmatch calibrate --markdown`` writes and
+    ``docs/calibration.md`` shows): parameters with priors and posterior, targets, plausibility
+    limits, hold-out designs, strong correlations.
+
+    Parameters
+    ----------
+    res : CalibrationResult
+        A finished fit.
+    """
+    from .calibration import CHECK_UNITS
+
+    out = ["| parameter | initial | prior (typical ± spread) | fitted | posterior sd | bounds |",
+           "|---|---|---|---|---|---|"]
+    for n, x in res.parameters.items():
+        pr = res.priors.get(n)
+        b = res.at_bound.get(n)
+        lo, hi = res.bounds[n]
+        out.append(f"| `{n}` | {_sig(res.initial[n])} | "
+                   + (f"{_sig(pr[0])} ± {_sig(pr[1], 2)}" if pr else "—")
+                   + f" | **{_sig(x)}**" + (f" ({b} bound)" if b else "")
+                   + f" | {_sig(res.posterior_sd.get(n), 2)} | {_sig(lo)} – {_sig(hi)} |")
+    out += ["", "| metric | paper Table 3 | rollmatch | error |", "|---|---|---|---|"]
+    for k, t in res.targets.items():
+        got = res.achieved[k]
+        err = res.residuals[k]
+        out.append(f"| {METRIC_LABELS[k]} | {_sig(t)} | {_sig(got, 3)} | "
+                   f"{'—' if not np.isfinite(err) else f'{100 * err:+.1f} %'.replace('-', '−')} |")
+    out += ["", "| plausibility check | value | limit | |", "|---|---|---|---|"]
+    for k, lim in res.limits.items():
+        unit = CHECK_UNITS[k]
+        out.append(f"| {k} [{unit}] | {_sig(lim['value'], 3)} | {_sig(lim['low'])} – "
+                   f"{_sig(lim['high'])} | {'ok' if lim['ok'] else '**outside**'} |")
+    if res.holdout:
+        out += ["", "| hold-out design | metric | paper | rollmatch | error | change vs baseline: "
+                "same sign as the paper's |", "|---|---|---|---|---|---|"]
+        for h in res.holdout:
+            for k, r in h["metrics"].items():
+                agree = {True: "yes", False: "**no**", None: "—"}[r["sign_agrees"]]
+                err = r["relative_error"]
+                out.append(f"| {h['name']} | {METRIC_LABELS[k]} | {_sig(r['target'])} | "
+                           f"{_sig(r['model'], 3)} | "
+                           f"{'—' if err is None else f'{100 * err:+.1f} %'.replace('-', '−')} |"
+                           f" {agree} |")
+    names = list(res.parameters)
+    strong = []
+    corr = np.asarray(res.correlation, float)
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            if np.isfinite(corr[i, j]) and abs(corr[i, j]) >= 0.8:
+                strong.append(f"`{names[i]}` / `{names[j]}` {corr[i, j]:+.2f}".replace("-", "−"))
+    out += ["", "Posterior correlations with |ρ| ≥ 0.8: " + ("; ".join(strong) if strong else
+                                                           "none") + "."]
+    return "\n".join(out) + "\n"

@@ -440,6 +440,17 @@ class CalibrationResult:
         Whether the solver reports convergence.
     message : str
         The solver's message.
+    priors : dict
+        ``{name: (typical, spread)}`` used in the fit.
+    posterior_sd : dict
+        Laplace posterior standard deviation of each fitted parameter (file units).
+    checks : dict
+        :func:`rollmatch.calibration.vehicle_checks` of the calibrated vehicle.
+    limits : dict
+        ``{quantity: {"value", "low", "high", "ok"}}`` of the limited derived quantities.
+    holdout : list
+        Held-out designs: ``{"name", "design", "metrics": {key: {"target", "model",
+        "relative_error", "sign_agrees"}}}``.
     """
 
     vehicle: object
@@ -454,6 +465,11 @@ class CalibrationResult:
     cost: float
     success: bool
     message: str
+    priors: dict = field(default_factory=dict)
+    posterior_sd: dict = field(default_factory=dict)
+    checks: dict = field(default_factory=dict)
+    limits: dict = field(default_factory=dict)
+    holdout: list = field(default_factory=list)
 
     def to_frame(self):
         """Parameters table: name, initial, fitted, lower, upper, at_bound."""

@@ -43,6 +43,8 @@ __all__ = [
     "compliance_steer",
     "compliance_stiffness",
     "ride_frequencies",
+    "ride_damping_ratio",
+    "ride_damping_ratios",
 ]
 
 
@@ -393,6 +395,45 @@ def unsprung_heights(vehicle):
     radius = 0.3 if vehicle.tire is None else vehicle.tire.unloaded_radius
     f, r = vehicle.front.unsprung_cg_height, vehicle.rear.unsprung_cg_height
     return (radius if f is None else f), (radius if r is None else r)
+
+
+def ride_damping_ratio(damper_rate, damper_motion_ratio, spring_rate, spring_motion_ratio,
+                       corner_sprung_mass):  # fmt: skip
+    """Ride damping ratio of one corner, ζ = c·MR_d² / (2·√(k·MR²·m)) (Gillespie 1992, ch. 6:
+    the damper's wheel rate over the critical damping of the sprung corner on its suspension).
+
+    Parameters
+    ----------
+    damper_rate : array_like
+        Damper rate at the damper [N·s/m].
+    damper_motion_ratio : array_like
+        Damper travel per wheel travel [-].
+    spring_rate : array_like
+        Coil spring rate [N/m].
+    spring_motion_ratio : array_like
+        Spring travel per wheel travel [-].
+    corner_sprung_mass : array_like
+        Sprung mass carried by that corner [kg].
+    """
+    wheel_rate = np.asarray(spring_rate) * np.asarray(spring_motion_ratio) ** 2
+    crit = 2.0 * np.sqrt(wheel_rate * np.asarray(corner_sprung_mass))
+    return np.asarray(damper_rate) * np.asarray(damper_motion_ratio) ** 2 / crit
+
+
+def ride_damping_ratios(vehicle):
+    """(front, rear) ride damping ratio of a corner [-] (:func:`ride_damping_ratio`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    """
+    msf, msr = sprung_masses(vehicle)
+    f, r = vehicle.front, vehicle.rear
+    return (ride_damping_ratio(f.damper_rate, f.damper_motion_ratio, f.spring_rate,
+                               f.spring_motion_ratio, msf / 2),
+            ride_damping_ratio(r.damper_rate, r.damper_motion_ratio, r.spring_rate,
+                               r.spring_motion_ratio, msr / 2))  # fmt: skip
 
 
 def ride_frequencies(vehicle):
