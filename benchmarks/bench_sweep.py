@@ -73,6 +73,9 @@ from rollmatch.nonlinear import time_response as simulate
 from rollmatch.spectral import estimate_frf, metrics_from_frf
 from rollmatch.sweep import DEFAULT_STEP_S, sine_sweep
 
+#: the car of docs/nonlinear.md (the preset as first calibrated, kept so its numbers reproduce)
+VEHICLE = str(Path(__file__).resolve().parents[1] / "docs" / "reference-sedan.toml")
+
 SPEED_KMH = 100.0
 U = SPEED_KMH / 3.6
 SEED = 12345
@@ -266,7 +269,7 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
         tc /= 50
         whole = tc * per_step * n_steps
         print(f"{name:<46}{1e6 * tc:9.0f}{per_step:11d}{whole:9.3f}{100 * whole / wall:9.1f}%")
-    nv1 = NonlinearVehicle.from_vehicle(rm.load_vehicle("paper-sedan"), U)
+    nv1 = NonlinearVehicle.from_vehicle(rm.load_vehicle(VEHICLE), U)
     t1, _ = best_of(lambda: [nv1.derivatives(x[:, 0], d, ay[0]) for _ in range(200)], 3)
     tn, _ = best_of(lambda: [nv.derivatives(x, d, ay) for _ in range(50)], 3)
     print(f"derivatives: {1e6 * t1 / 200:.0f} us for 1 design (the fixed per-call overhead) "
@@ -367,7 +370,7 @@ def main(argv=None):
     ap.add_argument("--docs", action="store_true", help="also print the docs/nonlinear.md data")
     args = ap.parse_args(argv)
 
-    veh = rm.load_vehicle("paper-sedan")
+    veh = rm.load_vehicle(VEHICLE)
     X = random_designs(veh, args.n)
     veh_x = veh.with_designs(X)
     sw = SineSweep(tail_s=TAIL_S)
@@ -422,7 +425,7 @@ def main(argv=None):
     m_base_ref = metrics_of(base_ref, sw)[0]
 
     # ---- report
-    print(f"rollmatch {rm.__version__}, numpy {np.__version__}, paper-sedan @ {SPEED_KMH:g} km/h")
+    print(f"rollmatch {rm.__version__}, numpy {np.__version__}, {VEHICLE} @ {SPEED_KMH:g} km/h")
     print(f"sweep: SineSweep(tail_s={TAIL_S}) = Table 2 (24.5 deg, 0.2->3.8 Hz at 0.2 Hz/s from "
           f"2 s, 2048 samples / 20 s) + {t.size - 2048} tail samples, t = 0..{t[-1]:.2f} s")  # fmt: skip
     print(f"designs: uniform 0.5x-2x of baseline {veh.design().tolist()}, seed {SEED}")

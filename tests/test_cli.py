@@ -787,7 +787,7 @@ def test_calibrate_magic_formula_vehicle_copies_tir(tmp_path):
     car = write_vehicle(src, preset_dict())
     spec = {
         "model": "linear",
-        "targets": {"yaw_rate_gain": 0.44},
+        "targets": {"sideslip_gain": 0.07},
         "parameters": {"tire.scaling.LKY": [0.6, 2.0]},
     }
     tfile = tmp_path / "targets.toml"
@@ -800,4 +800,4 @@ def test_calibrate_magic_formula_vehicle_copies_tir(tmp_path):
     lky = json.loads(proc.stdout)["parameters"]["tire.scaling.LKY"]
     assert fitted.tire.scaling()["LKY"] == pytest.approx(lky, rel=1e-5)
     m = rm.handling_metrics(fitted, model="linear").to_dict()
-    assert m["yaw_rate_gain"] == pytest.approx(0.44, rel=1e-3)
+    assert m["sideslip_gain"] == pytest.approx(0.07, rel=1e-3)

@@ -25,7 +25,8 @@ def veh():
 
 def linear_car(veh, cf=55000.0, cr=50000.0, roll_camber=0.0, roll_steer=0.0):
     front = dataclasses.replace(veh.front, tire_cornering_stiffness=cf, camber_stiffness=0.0,
-                                roll_camber=roll_camber, roll_steer=roll_steer)  # fmt: skip
+                                roll_camber=roll_camber, roll_steer=roll_steer,
+                                lateral_force_steer=0.0)  # fmt: skip
     rear = dataclasses.replace(veh.rear, tire_cornering_stiffness=cr, camber_stiffness=0.0,
                                roll_camber=roll_camber, roll_steer=0.0)  # fmt: skip
     return dataclasses.replace(veh, tire=None, front=front, rear=rear)

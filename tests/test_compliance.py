@@ -20,6 +20,7 @@ DEG_PER_KN = np.pi / 180 / 1e3
 def car(tmp_path, front="", rear="", mf61=False) -> str:
     """paper-sedan with lines added to [front] / [rear] (and the MF 6.1 example tyre)."""
     text = (PRESETS / "paper-sedan.toml").read_text(encoding="utf-8")
+    text = re.sub(r"^lateral_force_steer_deg_per_kn = .*\n", "", text, flags=re.M)  # start at 0
     if mf61:
         (tmp_path / MF61).write_text((PRESETS / MF61).read_text(encoding="utf-8"))
         text = re.sub(r'file = "pacejka2006_205_60R15.tir".*', f'file = "{MF61}"', text)
@@ -77,7 +78,9 @@ def test_understeer_gradient_equals_its_closed_form(tmp_path, d_f, t_f, d_r, t_r
     veh = no_roll_terms(veh)
     want = closed_form_understeer_deg_per_g(veh, 0.030, 0.025)
     assert model_understeer_deg_per_g(veh) == pytest.approx(want, rel=1e-9)
-    base = closed_form_understeer_deg_per_g(no_roll_terms(rm.load_vehicle("paper-sedan")), 0, 0)
+    (tmp_path / "base").mkdir()
+    base_car = no_roll_terms(rm.load_vehicle(car(tmp_path / "base")))
+    base = closed_form_understeer_deg_per_g(base_car, 0, 0)
     # the sign convention: + adds understeer at either axle
     if d_f > 0 and d_r >= 0 and t_r >= 0:
         assert want > base
@@ -104,7 +107,8 @@ def test_quasi_linear_tends_to_linear_with_compliance(tmp_path):
     ql = rm.handling_metrics(veh, model="quasi-linear", amplitude_deg=0.01).as_array()
     assert np.allclose(ql, lin, rtol=2e-4)
     # and compliance steer changes the answer (it is not ignored)
-    plain = rm.handling_metrics(rm.load_vehicle("paper-sedan"), model="linear").as_array()
+    (tmp_path / "plain").mkdir()
+    plain = rm.handling_metrics(rm.load_vehicle(car(tmp_path / "plain")), model="linear").as_array()
     assert np.max(np.abs(lin / plain - 1)) > 0.02
 
 
@@ -137,7 +141,8 @@ def test_nonlinear_steady_state_with_and_without_relaxation(tmp_path):
     # unrelaxed one solves it by two secant-Newton steps per force evaluation)
     assert float(b.yaw_rate[..., -1]) == pytest.approx(float(a.yaw_rate[..., -1]), rel=5e-5)
     # and the compliance steer reduces the steady yaw rate of an understeering car
-    plain = rm.simulate(rm.load_vehicle("paper-sedan"), steer, step_s=0.01)
+    (tmp_path / "plain").mkdir()
+    plain = rm.simulate(rm.load_vehicle(car(tmp_path / "plain")), steer, step_s=0.01)
     assert float(a.yaw_rate[..., -1]) < float(plain.yaw_rate[..., -1])
 
 

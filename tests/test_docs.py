@@ -23,6 +23,8 @@ import rollmatch as rm
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 DOCS = sorted((ROOT / "docs").glob("*.md"))
+#: the car of docs/nonlinear.md
+REFERENCE_CAR = str(ROOT / "docs" / "reference-sedan.toml")
 MINUS = {"\u2212": "-", "\u2009": "", "\u202f": ""}
 
 
@@ -129,81 +131,81 @@ def calibration(tmp_path_factory):
     return json.loads(_cli(*args, "--json", cwd=out)), out
 
 
-def test_calibration_doc_parameters_are_what_the_command_gives(calibration):
+def test_calibration_doc_tables_are_what_the_command_writes(calibration):
     res, out = calibration
-    assert (out / "paper-sedan.toml").is_file()
-    rows = table(ROOT / "docs" / "calibration.md", "parameter | initial | fitted")
-    assert len(rows) == len(res["parameters"])
-    n_bound = 0
-    for name, initial, fitted, _ in rows:
-        key = name.strip("`")
-        assert_quoted(initial, res["initial"][key], f"{key} initial")
-        value = fitted.split("(")[0]
-        assert_quoted(value, res["parameters"][key], f"{key} fitted")
-        said = "lower" if "(lower bound)" in fitted else "upper" if "(upper bound)" in fitted else ""
-        assert said == res["at_bound"][key], key
-        n_bound += bool(said)
+    written = (out / "calibration-tables.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "calibration.md").read_text(encoding="utf-8")
+    block = re.search(r"<!-- generated: calibration -->\n(.*?)<!-- end generated -->", text, re.S)
+    assert block and block.group(1) == written
+
+
+def test_the_preset_carries_the_calibrated_values(calibration):
+    res, _ = calibration
+    v = rm.load_vehicle("paper-sedan")
+    for name, x in res["parameters"].items():
+        assert v.get_param(name) == pytest.approx(x, rel=5e-4, abs=1e-4), name
+
+
+def test_the_calibrated_preset_is_a_plausible_car(calibration):
+    """Every limit of the issue, computed here from the preset's own values."""
+    from rollmatch.suspension import ride_damping_ratios, ride_frequencies, static_wheel_loads
+
+    v = rm.load_vehicle("paper-sedan")
+    assert 0.85 - 1e-4 <= v.yaw_inertia / (v.mass * v.cg_to_front_axle * v.cg_to_rear_axle) <= 1.1
+    assert 0.5 <= (v.roll_inertia / v.sprung_mass) ** 0.5 <= 0.7
+    assert abs(v.roll_yaw_product) <= 150
+    assert 13 <= v.steering_ratio <= 20
+    assert v.front.spring_motion_ratio >= 0.55 and v.rear.spring_motion_ratio >= 0.55
+    for f in ride_frequencies(v):
+        assert 0.9 <= float(f) <= 2.0
+    for z in ride_damping_ratios(v):
+        assert float(z) >= 0.2
+    for fz in static_wheel_loads(v):
+        assert 0.9 <= float(v.tire.friction_coefficient(fz)) <= 1.2
+    ku = rm.handling_metrics(v, model="linear").extra["understeer_gradient_deg_per_g"]
+    assert 1.0 <= float(ku) <= 4.0
+
+
+def test_calibration_doc_claims(calibration):
+    res, _ = calibration
     text = _text(ROOT / "docs" / "calibration.md")
-    words = ["Zero", "One", "Two", "Three", "Four", "Five", "Six", "Seven", "Eight", "Nine"]
-    assert f"{words[n_bound]} of ten parameters end on a bound" in text
-
-
-def test_calibration_doc_result_is_what_the_command_gives(calibration):
-    res, _ = calibration
-    rows = table(ROOT / "docs" / "calibration.md", "metric | paper Table 3 | rollmatch")
-    for metric, paper, ours, err in rows:
-        key = metric.split()[1]
-        assert_quoted(paper, res["targets"][key], key)
-        assert_quoted(ours, res["achieved"][key], key)
-        assert_quoted(err, 100 * res["relative_errors"][key], key)
-
-
-def test_calibration_doc_correlation_claim(calibration):
-    res, _ = calibration
+    err = {k: 100 * e for k, e in res["relative_errors"].items()}
+    m = re.search(r"f2 ends about (\d+) % below", text)
+    assert_quoted(m.group(1), -err["roll_gain"])
+    m = re.search(r"roll\s+gradient of about (\S+) deg/g", text)
+    v = rm.load_vehicle("paper-sedan")
+    q = rm.handling_metrics(v).extra
+    assert_quoted(m.group(1), float(q["roll_gradient_deg_per_g"]))
+    m = re.search(r"f6 misses by about (\d+) %", text)
+    assert_quoted(m.group(1), -err["yaw_ay_delay_s"])
+    assert 5 <= err["sideslip_gain"] <= 8 and 5 <= err["ay_delay_s"] <= 8  # "f3 and f5 by 5–8 %"
+    assert abs(err["yaw_rate_gain"]) < 3 and abs(err["yaw_resonance_hz"]) < 3
+    assert res["at_bound"]["vehicle.yaw_inertia_kgm2"] == "lower"
+    assert res["at_bound"]["front.spring_motion_ratio"] == "lower"
+    assert_quoted("0.56", res["parameters"]["rear.spring_motion_ratio"])
+    assert_quoted("0.85", res["checks"]["dynamic_index"])
+    ku = res["checks"]["understeer_gradient_deg_per_g"]
+    assert_quoted(re.search(r"understeer gradient is\s+about (\S+) deg/g", text).group(1), ku)
+    no_compliance = v.with_params({"front.lateral_force_steer_deg_per_kn": 0.0})
+    ku0 = float(rm.handling_metrics(no_compliance, model="linear")
+                .extra["understeer_gradient_deg_per_g"])  # fmt: skip
+    assert 0.35 <= (ku - ku0) / ku <= 0.65  # "of which the front compliance steer gives about half"
     names = list(res["parameters"])
     c = np.array(res["correlation"], dtype=float)
-    i = names.index("vehicle.yaw_inertia_kgm2")
-    for other in ("vehicle.steering_ratio", "tire.scaling.LKY", "rear.roll_steer"):
-        assert abs(c[i, names.index(other)]) >= 0.95 - 5e-3, other
-
-
-def test_calibration_doc_preset_numbers():
-    """The paragraph on the shipped preset: its values, its metrics, linear model, stiffness."""
-    from rollmatch.linear import linear_model
-
-    text = _text(ROOT / "docs" / "calibration.md")
-    v = rm.load_vehicle("paper-sedan")
-    m = re.search(r"LMUY (\S+) \(on its lower bound\) instead of \S+, LKY (\S+) instead of \S+, "
-                  r"rear roll steer (\S+)\s+instead of \S+, steering ratio (\S+) instead", text)  # fmt: skip
-    assert m
-    assert_quoted(m.group(1), v.get_param("tire.scaling.LMUY"))
-    assert_quoted(m.group(2), v.get_param("tire.scaling.LKY"))
-    assert_quoted(m.group(3), v.get_param("rear.roll_steer"))
-    assert_quoted(m.group(4), v.get_param("vehicle.steering_ratio"))
-    for model, pattern in (("quasi-linear", r"precision above — ([^(]*?)\s*\(`tests"),
-                           ("linear", r"linear model of the preset gives ([^:]*?): the")):  # fmt: skip
-        quoted = re.search(pattern, text).group(1).split(", ")
-        got = rm.handling_metrics(v, model=model).as_array()
-        assert len(quoted) == 6
-        for q, x in zip(quoted, got, strict=True):
-            assert_quoted(q, x, model)
-    q = rm.handling_metrics(v).extra
-    m = re.search(r"effective axle stiffness\s+(\d+) / (\d+) kN/rad against (\d+) / (\d+) kN/rad",
-                  text)  # fmt: skip
-    lm = linear_model(v, 100 / 3.6)
-    for quoted, x in zip(m.groups(), (q["front_cornering_stiffness_n_per_rad"],
-                                      q["rear_cornering_stiffness_n_per_rad"], lm.cf, lm.cr),
-                         strict=True):  # fmt: skip
-        assert_quoted(quoted, float(x) / 1e3)
-    tyre = re.search(r"\): (\S+) kN/rad at 4 kN", text).group(1)
-    assert_quoted(tyre, rm.read_tir(ROOT / "src/rollmatch/presets/pacejka2006_205_60R15.tir")
-                  .cornering_stiffness(4000.0) / 1e3)  # fmt: skip
+    rho = c[names.index("rear.roll_steer"), names.index("front.lateral_force_steer_deg_per_kn")]
+    assert abs(rho - -0.8) < 0.05
+    for h in res["holdout"]:
+        assert h["metrics"]["yaw_rate_gain"]["sign_agrees"] is False, h["name"]
+        assert h["metrics"]["yaw_ay_delay_s"]["sign_agrees"] is False, h["name"]
+        assert h["metrics"]["roll_gain"]["sign_agrees"] is True, h["name"]
+    assert res["posterior_sd"]["tire.scaling.LMUY"] == pytest.approx(
+        res["priors"]["tire.scaling.LMUY"][1], rel=0.02)
 
 
 # -- docs/nonlinear.md ------------------------------------------------------------------------
 def test_nonlinear_doc_fidelity_table():
     rows = table(ROOT / "docs" / "nonlinear.md", "metric | linear | quasi-linear | nonlinear")
-    v = rm.load_vehicle("paper-sedan")
+    v = rm.load_vehicle(REFERENCE_CAR)
     got = {m: rm.handling_metrics(v, model=m).as_array()
            for m in ("linear", "quasi-linear", "nonlinear")}  # fmt: skip
     for i, row in enumerate(rows):
@@ -225,7 +227,7 @@ def test_nonlinear_doc_step_table_metrics():
     """The six metrics per internal step (the DOP853 reference columns come from the 5-minute
     benchmark, not rerun here)."""
     rows = table(ROOT / "docs" / "nonlinear.md", "step_s [s] | f1")
-    v = rm.load_vehicle("paper-sedan")
+    v = rm.load_vehicle(REFERENCE_CAR)
     for row in rows:
         if row[0] == "DOP853":
             continue
@@ -246,14 +248,15 @@ def default_run(tmp_path_factory):
 def test_optimization_doc_result_is_what_run_gives(default_run):
     sel, _ = default_run
     text = _text(ROOT / "docs" / "optimization.md")
-    m = re.search(r"Compromise: front spring (\S+) N/mm \((\S+) %\), rear spring (\S+) N/mm "
-                  r"\((\S+) %, at its bound\), front bar (.+?) N·m/rad \((\S+) %\), rear bar "
-                  r"(\S+) N·m/rad \((\S+) %, at its bound\)", text)  # fmt: skip
+    var = r"(\S+|\d+ \d+) N(?:/mm|·m/rad) \((\S+) %(, at its bound)?\)"
+    m = re.search(rf"Compromise: front spring {var}, rear spring {var},\s+front\s+bar {var}, "
+                  rf"rear bar {var}", text)  # fmt: skip
     assert m, "optimization.md states the compromise"
     vals = m.groups()
     for j, key in enumerate(rm.DESIGN_KEYS):
-        assert_quoted(vals[2 * j], sel["design"][key], key)
-        assert_quoted(vals[2 * j + 1], sel["percent_change"][key], key)
+        assert_quoted(vals[3 * j], sel["design"][key], key)
+        assert_quoted(vals[3 * j + 1], sel["percent_change"][key], key)
+        assert bool(vals[3 * j + 2]) == (key in sel["at_bounds"]), key
     rows = {r[0]: r[1:] for r in table(ROOT / "docs" / "optimization.md", "change vs baseline")}
     for k, q in zip(rm.METRIC_KEYS, rows["rollmatch, quasi-linear"], strict=True):
         assert_quoted(q, sel["percent_change"][k], k)
@@ -276,7 +279,7 @@ def test_nonlinear_doc_estimator_row():
 
     row = next(r for r in table(ROOT / "docs" / "nonlinear.md", "estimator | r gain")
                if "(default)" in r[0])  # fmt: skip
-    v = rm.load_vehicle("paper-sedan")
+    v = rm.load_vehicle(REFERENCE_CAR)
     sim = rm.simulate(v, rm.SineSweep(amplitude_deg=1.0, tail_s=4.0), step_s=0.02)
     keys = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
     est = estimate_frf(sim.time, sim.steer, {k: getattr(sim, k) for k in keys}, f_max=10.0)
@@ -310,7 +313,7 @@ def test_vehicle_file_doc_example_error_is_what_the_cli_prints(tmp_path):
     preset = resources.files("rollmatch.presets")
     shutil.copy(preset / "pacejka2006_205_60R15.tir", tmp_path)
     car = (preset / "paper-sedan.toml").read_text(encoding="utf-8")
-    car = re.sub(r"spring_motion_ratio = 0.45 ", "spring_motion_ratio = 1e-300 ", car, count=1)
+    car = re.sub(r"spring_motion_ratio = 0.55 ", "spring_motion_ratio = 1e-300 ", car, count=1)
     (tmp_path / "car.toml").write_text(car, encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "car.toml"],
                           capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
@@ -330,7 +333,7 @@ def test_tires_doc_command_runs(tmp_path):
 
 def test_nonlinear_doc_f4_table():
     rows = table(ROOT / "docs" / "nonlinear.md", "design | f4 quasi-linear")
-    v = rm.load_vehicle("paper-sedan")
+    v = rm.load_vehicle(REFERENCE_CAR)
     b = v.design()
     X = np.stack([b, 1.2 * b, 0.8 * b])
     ql = rm.handling_metrics(v, designs=X)

@@ -68,8 +68,8 @@ def test_batch_equals_single(veh, small):
 def test_unsettled_responses_are_flagged(veh):
     f = np.array([0.4, 1.0])
     v = veh.with_designs(np.repeat(veh.design()[None], 2, 0))
-    _, _, settled = stepped_sine_response(v, f, amplitude_deg=5.0, tol=1e-13, max_s=12.0)
-    assert not np.any(settled)  # 1e-13 is below the integration's own noise: never "settled"
+    _, _, settled = stepped_sine_response(v, f, amplitude_deg=5.0, tol=1e-15, max_s=12.0)
+    assert not np.any(settled)  # 1e-15 is below the integration's own noise: never "settled"
     _, _, settled = stepped_sine_response(v, f, amplitude_deg=5.0, tol=1e-4)
     assert np.all(settled)
 

@@ -169,6 +169,8 @@ def test_pressure_terms_need_nompres(tmp_path):
 def car(tmp_path, tire_lines: str, axle_lines: str = "", tir_text: str = TEXT61) -> str:
     (tmp_path / MF61).write_text(tir_text, encoding="utf-8")
     text = (PRESETS / "paper-sedan.toml").read_text(encoding="utf-8")
+    # no compliance steer here (tests/test_compliance.py): the axle stiffness is the tyre's
+    text = re.sub(r"^lateral_force_steer_deg_per_kn = .*\n", "", text, flags=re.M)
     text = re.sub(r'file = "pacejka2006_205_60R15.tir".*', f'file = "{MF61}"\n{tire_lines}', text)
     text = re.sub(r"\[tire.scaling\][^\[]*$", "", text, flags=re.S)
     if axle_lines:
