@@ -86,12 +86,11 @@ def test_brushing_an_axis_filters_the_table(page):
     page.wait_for_selector("#design-table .ag-row", timeout=20000)
     before = page.inner_text("#brush-summary")
     n_all = int(before.split(" of ")[1].split()[0])
-    # brush f2 (axis 5) to its lower half, as a drag on the axis does
+    # brush f2 (axis 5) from its lowest value to its median, as a drag on the axis does
     page.evaluate("""() => {
         const g = document.querySelector('#parcoords .js-plotly-plot');
-        const v = g._fullData[0].dimensions[5].values;
-        const lo = Math.min(...v), hi = Math.max(...v);
-        Plotly.restyle(g, {'dimensions[5].constraintrange': [[lo, (lo + hi) / 2]]});
+        const v = Array.from(g._fullData[0].dimensions[5].values).sort((a, b) => a - b);
+        Plotly.restyle(g, {'dimensions[5].constraintrange': [[v[0], v[Math.floor(v.length / 2)]]]});
     }""")
     after = wait_changed(page, "#brush-summary", before)
     n = int(after.split(" of ")[0])

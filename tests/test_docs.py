@@ -265,12 +265,23 @@ def test_optimization_doc_result_is_what_run_gives(default_run):
 def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
     import pandas as pd
 
-    _, out = default_run
+    sel, out = default_run
     t = pd.read_csv(out / "tables.csv")
-    row = t[(t.table == 4) & (t.source == "rollmatch nonlinear") & (t.design == "compromise")]
     rows = {r[0]: r[1:] for r in table(ROOT / "docs" / "optimization.md", "change vs baseline")}
-    for k, q in zip(rm.METRIC_KEYS, rows["rollmatch, nonlinear re-simulation"], strict=True):
-        assert_quoted(q, float(row[k].iloc[0]), k)
+    for source, label in (("rollmatch nonlinear", "rollmatch, nonlinear re-simulation"),
+                          ("rollmatch nonlinear-stepped", "rollmatch, nonlinear stepped sine")):  # fmt: skip
+        row = t[(t.table == 4) & (t.source == source) & (t.design == "compromise")]
+        for k, q in zip(rm.METRIC_KEYS, rows[label], strict=True):
+            assert_quoted(q, float(row[k].iloc[0]), k)
+    text = _text(ROOT / "docs" / "optimization.md")
+    assert list(sel["active_constraints"]) == ["ride_frequency_front_hz_low"]  # "an active constraint"
+    alt = sel["sensitivity"]["methods"]
+    m = re.search(r"topsis\s+(\S+) kN·m/rad, knee (\S+) kN·m/rad", text)
+    assert_quoted(m.group(1), alt["topsis"]["front_bar_nm_per_rad"] / 1e3)
+    assert_quoted(m.group(2), alt["knee"]["front_bar_nm_per_rad"] / 1e3)
+    p1 = sel["paper_designs"]["solution 1 (compromise)"]
+    m = re.search(r"Solution 1 violates the default constraints and is\s+dominated by (\d+)", text)
+    assert not p1["feasible"] and int(m.group(1)) == p1["dominated_by"]
 
 
 def test_nonlinear_doc_estimator_row():
@@ -348,3 +359,43 @@ def test_nonlinear_doc_f4_table():
         assert (row[4] == "yes") == bool(sw.extra["yaw_resonance_resolved"][i])
         assert_quoted(row[5], st.yaw_resonance_hz[i], row[0])
         assert_quoted(row[6], st.extra["yaw_peak_ratio"][i], row[0])
+
+
+def test_optimization_doc_vehicle_consequences(default_run):
+    from rollmatch.calibration import vehicle_checks
+    from rollmatch.suspension import roll_stiffness
+
+    sel, _ = default_run
+    text = _text(ROOT / "docs" / "optimization.md")
+    v = rm.load_vehicle("paper-sedan")
+    c = v.with_designs([sel["design"][k] for k in rm.DESIGN_KEYS])
+    m = re.search(r"ratio rises from (\S+)\s+to (\S+) \(flat ride\) and the front takes (\d+) % of "
+                  r"the roll stiffness \((\d+) % before\)", text)  # fmt: skip
+    for q, veh in ((m.group(1), v), (m.group(2), c)):
+        ch = vehicle_checks(veh)
+        assert_quoted(q, ch["ride_frequency_rear_hz"] / ch["ride_frequency_front_hz"])
+    assert_quoted(m.group(3), 100 * float(roll_stiffness(c).front_share))
+    assert_quoted(m.group(4), 100 * float(roll_stiffness(v).front_share))
+
+
+def test_optimization_doc_paper_study(tmp_path):
+    _cli("optimize", "--quiet", "--study", "paper", "--out", tmp_path)
+    sel = json.loads((tmp_path / "selected.json").read_text())
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["study"] == "paper" and run["settings"]["constraints"] == ["stable"]
+    text = _text(ROOT / "docs" / "optimization.md")
+    m = re.search(r"earlier answer: front spring\s+(\S+) N/mm \((\S+) %, at its bound\), rear spring "
+                  r"(\S+) N/mm, front bar (\d+ \d+) N·m/rad \((\S+) %\), rear\s+bar (\d+) N·m/rad "
+                  r"\((\S+) %, at its bound\), f2 (\S+) % for f4 (\S+) %", text)  # fmt: skip
+    assert m, "optimization.md states the paper study's compromise"
+    d, pc = sel["design"], sel["percent_change"]
+    assert_quoted(m.group(1), d["front_spring_n_per_mm"])
+    assert_quoted(m.group(2), pc["front_spring_n_per_mm"])
+    assert_quoted(m.group(3), d["rear_spring_n_per_mm"])
+    assert_quoted(m.group(4), d["front_bar_nm_per_rad"])
+    assert_quoted(m.group(5), pc["front_bar_nm_per_rad"])
+    assert_quoted(m.group(6), d["rear_bar_nm_per_rad"])
+    assert_quoted(m.group(7), pc["rear_bar_nm_per_rad"])
+    assert_quoted(m.group(8), pc["roll_gain"])
+    assert_quoted(m.group(9), pc["yaw_resonance_hz"])
+    assert set(sel["at_bounds"]) == {"front_spring_n_per_mm", "rear_bar_nm_per_rad"}

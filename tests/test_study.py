@@ -309,8 +309,11 @@ def test_report_is_self_contained_and_complete(study):
     assert len(p.imgs) == len(pngs)
     assert all(i["src"].startswith("data:image/png;base64,") for i in p.imgs)
     assert {i["alt"] for i in p.imgs} == set(pngs)
-    assert p.tables == 2  # Table 3 and Table 4
-    for h in ("What was optimised", "How", "How the compromise was chosen", "Result"):
+    # baseline facts, design, metrics, vehicle consequences, sensitivity, paper designs,
+    # Table 3 and Table 4
+    assert p.tables == 8
+    for h in ("The baseline vehicle", "What was optimised", "The compromise",
+              "Comparison with the paper (Table 3: values)"):  # fmt: skip
         assert h in p.h2
     assert "http://" not in text and "https://" not in text  # no external assets
 

@@ -56,7 +56,7 @@ def _common(f):
     f = click.option("--frequency-hz", type=float, default=0.5, show_default=True,
                      help="Metric frequency [Hz].")(f)  # fmt: skip
     f = click.option("--amplitude-deg", type=float, default=24.5, show_default=True,
-                     help="Steering-wheel amplitude [deg] (quasi-linear).")(f)  # fmt: skip
+                     help="Steering-wheel amplitude [deg] (quasi-linear and nonlinear).")(f)  # fmt: skip
     return f
 
 
@@ -108,7 +108,7 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
 @click.option("--model", type=MODEL_CHOICE, default="quasi-linear", show_default=True,
               help="Model fidelity.")  # fmt: skip
 @_common
-@click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
+@click.option("--out", default="rollmatch-out/frf", show_default=True, help="Output folder.")
 @click.option("--f-min", type=float, default=0.05, show_default=True, help="Lowest frequency [Hz].")
 @click.option("--f-max", type=float, default=4.0, show_default=True, help="Highest frequency [Hz].")
 @click.option("--points", type=int, default=400, show_default=True, help="Number of frequencies.")
@@ -153,7 +153,7 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
               help="Internal RK4 step [s].")  # fmt: skip
 @click.option("--relaxation-length-mm", type=float, default=0.0, show_default=True,
               help="Tyre relaxation length [mm] (0: none).")  # fmt: skip
-@click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
+@click.option("--out", default="rollmatch-out/sweep", show_default=True, help="Output folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON on stdout.")
 @click.option("--method", type=click.Choice(["sweep", "stepped"]), default="sweep",
               show_default=True,
@@ -373,7 +373,7 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
 @click.option("--study", "study_file", default=None, help="Study TOML with [bounds].")
 @click.option("--workers", type=int, default=None, help="Dask LocalCluster with N workers.")
 @click.option("--scheduler", default=None, help="Address of an existing Dask scheduler.")
-@click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
+@click.option("--out", default="rollmatch-out/explore", show_default=True, help="Output folder.")
 @click.option("--resume", is_flag=True, help="Keep the finished chunks of an interrupted run.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_file, workers,
@@ -457,7 +457,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
 @click.argument("tir_file", metavar="FILE.tir")
 @click.option("--pressure-kpa", type=float, default=None,
               help="Inflation pressure [kPa] (MF 6.x files; default the file's INFLPRES).")  # fmt: skip
-@click.option("--out", default="rollmatch-out", show_default=True, help="Output folder.")
+@click.option("--out", default="rollmatch-out/tire", show_default=True, help="Output folder.")
 def tire(tir_file, pressure_kpa, out):
     """What a tyre file does: Fy and Mz against slip at several loads, cornering stiffness,
     friction, camber and aligning stiffness against load (tire_curves.csv, tire_load.csv,
@@ -507,9 +507,15 @@ def _study_options(f):
                      show_default=True, help="pymoo algorithm."),
         click.option("--method", type=click.Choice(["minmax", "topsis", "knee"]),
                      default="minmax", show_default=True, help="Compromise selection."),
-        click.option("--study", "study_file", default=None,
-                     help="Study TOML: [bounds], [constraints], band_hz, weights."),
-        click.option("--out", default="rollmatch-out", show_default=True, help="Output folder."),
+        click.option("--study", "study_file", default="default", show_default=True,
+                     help="Study: 'default' (the paper's objectives under engineering "
+                          "constraints: ride frequency 0.9-2.0 Hz per axle, rear/front ratio "
+                          "1.0-1.3, roll gradient <= 6 deg/g, understeer gradient >= 1 deg/g), "
+                          "'paper' (unconstrained, as the paper), or a TOML file with [bounds], "
+                          "[constraints], band_hz, weights. Design bounds: 0.5x-2x the "
+                          "baseline unless [bounds] says otherwise."),
+        click.option("--out", default=None,
+                     help="Output folder [default: rollmatch-out/run or rollmatch-out/optimize]."),
         click.option("--resume", is_flag=True, help="Continue from the last checkpoint in --out."),
         click.option("--quiet", is_flag=True, help="No progress bar."),
         click.option("--workers", type=int, default=None,
@@ -529,7 +535,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
 
     veh = _vehicle(vehicle)
     study = load_study(study_file) if study_file else {}
-    outdir = _out_dir(out)
+    outdir = _out_dir(out or f"rollmatch-out/{command}")  # each command its own folder
     for name, v in (("--pop", pop), ("--gen", gen)):
         if v < 1 or (name == "--pop" and v < 4):
             raise InputError(name, v, "must be >= 4" if name == "--pop" else "must be >= 1")

@@ -22,6 +22,7 @@ delays are averaged over 9 frequencies evenly spaced on the band instead of take
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -528,7 +529,11 @@ def optimize(
                 amplitude_deg=amplitude_deg, band_hz=band_hz)  # fmt: skip
     settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed,
                 "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
-                "constraints": constraints.names, **opts}  # fmt: skip
+                "constraints": constraints.names,
+                "constraint_values": {f.name: (list(v) if isinstance(v, tuple) else v)
+                                      for f in dataclasses.fields(constraints)
+                                      if (v := getattr(constraints, f.name)) is not None},
+                **opts}  # fmt: skip
     t0 = time.perf_counter()
     problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
     alg = _algorithm(algorithm, pop, seed)

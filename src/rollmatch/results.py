@@ -574,6 +574,10 @@ class StudyResult:
         metrics per fidelity.
     timings : dict
         Wall time per stage [s].
+    study : str
+        The study the options came from (``"default"``, ``"paper"``, a file, or ``"custom"``).
+    stepped_frf : FrequencyResponse or None
+        Stepped-sine FRF points of the compared designs (nonlinear model).
     """
 
     vehicle: object
@@ -589,6 +593,8 @@ class StudyResult:
     baseline_frf: dict = field(default_factory=dict)
     baseline: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    study: str = "custom"
+    stepped_frf: FrequencyResponse | None = None
 
     @property
     def compromise(self) -> np.ndarray:

@@ -63,9 +63,15 @@ DESIGN_NAMES = ("baseline", "compromise", "solution 2 (x1.2)", "solution 3 (x0.8
 #: frequencies of the baseline FRF table and of the design FRF figure [Hz]
 BASELINE_FRF_HZ = np.linspace(0.05, 4.0, 400)
 DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
+#: frequencies of the stepped-sine points on the design FRF figure [Hz]
+STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
          "amplitude_deg"}  # fmt: skip
+
+
+#: the packaged studies: name -> file in rollmatch/presets
+STUDIES = {"default": "study-default.toml", "paper": "study-paper.toml"}
 
 
 def load_study(path) -> dict:
@@ -74,11 +80,25 @@ def load_study(path) -> dict:
     Parameters
     ----------
     path : str or Path
-        The study TOML file (keys in the module docstring).
+        The study TOML file (keys in the module docstring), or the name of a packaged study:
+        ``"default"`` (the paper's objectives under engineering constraints: ride frequencies,
+        flat ride, roll and understeer gradients) or ``"paper"`` (the paper's unconstrained
+        formulation).
+
+    Returns
+    -------
+    dict
+        Keyword arguments of :func:`run_study`, with ``study`` naming the file.
     """
+    from importlib import resources
+
     from .io import read_toml
 
-    p = Path(path)
+    name = str(path)
+    if name in STUDIES and not Path(name).exists():
+        p = Path(str(resources.files("rollmatch.presets") / STUDIES[name]))
+    else:
+        p = Path(path)
     data = read_toml(p, "--study")
     for k in data:
         if k not in _KEYS:
@@ -124,6 +144,7 @@ def load_study(path) -> dict:
             if not isinstance(v, int | float) or isinstance(v, bool) or not rng.contains(v):
                 raise InputError(f"{p.name}: {k}", v, rng.text)
             out[k] = float(v)
+    out["study"] = name if name in STUDIES and not Path(name).exists() else str(p)
     return out
 
 
@@ -173,6 +194,43 @@ def _weak_points(vehicle, res, idx, constraints, opts):
     return {"at_bounds": at, "active_constraints": active}
 
 
+def _sensitivity(F, method, weights):
+    """How the pick moves: each method with the given weights, and the chosen method with each
+    objective's weight doubled in turn."""
+    from .decision import METHODS, select
+
+    w = np.ones(6) if weights is None else np.asarray(weights, float)
+    out = {"methods": {m: int(select(F, m, weights)) for m in METHODS}, "weights": {}}
+    for k, key in enumerate(METRIC_KEYS):
+        wk = w.copy()
+        wk[k] *= 2.0
+        out["weights"][key] = int(select(F, method, wk))
+    return out
+
+
+def _paper_against_front(vehicle, res, constraints, opts):
+    """The paper's Solution 1 and ±20 % designs in rollmatch's objective model: their
+    objectives, feasibility, and whether a design of the front dominates each."""
+    base = vehicle.design()
+    named = {"solution 1 (compromise)": np.asarray(PAPER["solution 1 (compromise)"][0]),
+             "solution 2 (x1.2)": 1.2 * base, "solution 3 (x0.8)": 0.8 * base}  # fmt: skip
+    X = np.stack(list(named.values()))
+    F, G, M = evaluate_objectives(vehicle, X, model=res.settings["model"],
+                                  band_hz=res.settings["band_hz"], constraints=constraints,
+                                  **opts)  # fmt: skip
+    P = np.asarray(res.objectives)
+    out = {}
+    for i, name in enumerate(named):
+        dom = np.all(P <= F[i] + 1e-12, axis=1) & np.any(P < F[i] - 1e-12, axis=1)
+        out[name] = {
+            "design": dict(zip(DESIGN_KEYS, X[i].tolist(), strict=True)),
+            "metrics": {k: float(v) for k, v in zip(METRIC_KEYS, M.as_array()[i], strict=True)},
+            "feasible": bool(np.all(G[i] <= 0)),
+            "dominated_by": int(dom.sum()),
+        }
+    return out
+
+
 def percent_change(a, b):
     """100·(a/b − 1) [%], NaN/inf where b is 0 (no warning).
 
@@ -192,10 +250,12 @@ def _tables(names, X, metrics_by_model: dict):
     rows = []
     for model, M in metrics_by_model.items():
         A = M.as_array()
+        ratio = np.asarray(M.extra.get("yaw_peak_ratio", np.full(len(names), np.nan)), float)
         for i, name in enumerate(names):
             rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
                          **dict(zip(DESIGN_KEYS, X[i], strict=True)),
-                         **dict(zip(METRIC_KEYS, A[i], strict=True))})  # fmt: skip
+                         **dict(zip(METRIC_KEYS, A[i], strict=True)),
+                         "yaw_peak_ratio": float(np.atleast_1d(ratio)[i])})  # fmt: skip
         for i, name in enumerate(names[1:], start=1):
             rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
                          **dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
@@ -251,6 +311,7 @@ def run_study(
     progress=None,
     stage=None,
     backend=None,
+    study="custom",
 ) -> StudyResult:
     """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
     the optimiser's checkpoint).
@@ -298,6 +359,9 @@ def run_study(
         ``stage(message)`` at the start of each step after the optimiser.
     backend : Backend, optional
         Where generations and re-simulations are evaluated (local or Dask).
+    study : str
+        Name of the study these options came from (``"default"``, ``"paper"`` or a file), for
+        the outputs.
 
     Returns
     -------
@@ -322,6 +386,8 @@ def run_study(
         "index": idx,
         "alternatives": {m: int(select(res.objectives, m, weights)) for m in METHODS},
         **_weak_points(vehicle, res, idx, constraints, opts),
+        "sensitivity": _sensitivity(res.objectives, method, weights),
+        "paper_designs": _paper_against_front(vehicle, res, constraints, opts),
     }
     # the baseline evaluated exactly as the objectives (model, frequency, band)
     _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
@@ -329,7 +395,8 @@ def run_study(
     if not full:
         timings["total_s"] = time.perf_counter() - t0
         return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
-                           selection=selection, baseline_metrics=base_m[0], timings=timings)  # fmt: skip
+                           selection=selection, baseline_metrics=base_m[0], timings=timings,
+                           study=study)  # fmt: skip
     from .analysis import frequency_response, handling_metrics
 
     base = vehicle.design()
@@ -343,6 +410,15 @@ def run_study(
         by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
                                            metrics_only=True, **opts).metrics  # fmt: skip
     timings["reevaluate_s"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    say("re-simulating the designs (nonlinear stepped sine, ISO 7401)")
+    from .analysis import stepped_sine
+
+    by_model["nonlinear-stepped"] = handling_metrics(vehicle, X, model="nonlinear",
+                                                     method="stepped", **opts)  # fmt: skip
+    stepped_frf = stepped_sine(vehicle, STEPPED_FRF_HZ, X, speed_kmh=speed_kmh,
+                               amplitude_deg=amplitude_deg)  # fmt: skip
+    timings["stepped_s"] = time.perf_counter() - t1
     say("frequency responses and tables")
     fr_model = "quasi-linear" if model == "nonlinear" else model
     design_frf = frequency_response(vehicle, DESIGN_FRF_HZ, designs=X, model=fr_model, **opts)
@@ -354,5 +430,6 @@ def run_study(
         vehicle=vehicle, command="run", optimization=res, selection=selection,
         baseline_metrics=base_m[0], design_names=DESIGN_NAMES, designs=X, metrics=by_model,
         tables=_tables(DESIGN_NAMES, X, by_model), design_frf=design_frf,
-        baseline_frf=baseline_frf, baseline=summary, timings=timings,
+        baseline_frf=baseline_frf, baseline=summary, timings=timings, study=study,
+        stepped_frf=stepped_frf,
     )  # fmt: skip
