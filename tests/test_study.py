@@ -411,3 +411,23 @@ def test_selected_json_has_the_weak_point_keys(study):
     out, _ = study
     sel = json.loads((out / "selected.json").read_text())
     assert isinstance(sel["at_bounds"], dict) and isinstance(sel["active_constraints"], dict)
+
+
+def test_band_study_tables_compare_like_with_like(veh):
+    """A band study's Table 3 rows are band averages in every fidelity (objective model and
+    nonlinear sweep); the stepped sine, which has no band average, is left out."""
+    from rollmatch.analysis import handling_metrics
+
+    band = (0.3, 0.8)
+    res = run_study(veh, pop=8, gen=2, seed=2, model="linear", band_hz=band, full=True)
+    t = res.tables
+    assert "rollmatch nonlinear-stepped" not in set(t["source"])
+    comp = t[(t.table == 3) & (t.source == "rollmatch linear") & (t.design == "compromise")]
+    pareto = res.compromise_metrics
+    for k in rm.METRIC_KEYS:
+        assert float(comp[k].iloc[0]) == pytest.approx(float(getattr(pareto, k)), rel=1e-9), k
+    nl = t[(t.table == 3) & (t.source == "rollmatch nonlinear") & (t.design == "baseline")]
+    freqs = np.linspace(*band, 9)
+    want = np.mean([handling_metrics(veh, model="nonlinear", frequency_hz=f).roll_gain
+                    for f in freqs])  # fmt: skip
+    assert float(nl["roll_gain"].iloc[0]) == pytest.approx(float(want), rel=1e-9)

@@ -430,16 +430,24 @@ def exploration_figures(frame, elastic, sobol, outdir, max_points=5000, seed=0):
     df = frame
     if len(df) > max_points:
         df = df.sample(max_points, random_state=seed)
+    from matplotlib.ticker import MaxNLocator
+
+    from .results import DESIGN_LABELS, METRIC_LABELS
+
     fig, axes = plt.subplots(6, 4, figsize=(14, 16), sharex="col")
     for i, k in enumerate(METRIC_KEYS):
         for j, x in enumerate(DESIGN_KEYS):
             ax = axes[i, j]
-            ax.scatter(df[x], df[k], s=2, alpha=0.3)
+            scale = 1e-3 if x.endswith("_nm_per_rad") else 1.0  # bars in kN·m/rad
+            ax.scatter(df[x] * scale, df[k], s=2, alpha=0.3)
             if i == 5:
-                ax.set_xlabel(x, fontsize=8)
+                ax.set_xlabel(DESIGN_LABELS[x].replace("N·m/rad", "kN·m/rad"), fontsize=8)
             if j == 0:
-                ax.set_ylabel(k, fontsize=8)
+                ax.set_ylabel(METRIC_LABELS[k], fontsize=8)
             ax.tick_params(labelsize=7)
+            for axis in (ax.xaxis, ax.yaxis):  # few, un-offset ticks: no colliding labels
+                axis.set_major_locator(MaxNLocator(4))
+            ax.ticklabel_format(useOffset=False, style="plain")
     fig.tight_layout()
     p1 = outdir / "metrics_vs_variables.png"
     save_figure(fig, p1)

@@ -28,20 +28,29 @@ def frf_figure(curves: dict, marker_hz: float = 0.5, title: str = ""):
     """
     plt = _plt()
     panels = [
-        ("yaw_rate_gain_1_per_s", "yaw_rate_phase_deg", "yaw rate r", "(deg/s)/deg"),
-        ("roll_gain_deg_per_deg", "roll_phase_deg", "roll angle φ", "deg/deg"),
-        ("sideslip_gain_deg_per_deg", "sideslip_phase_deg", "sideslip β", "deg/deg"),
-        ("ay_gain_m_s2_per_deg", "ay_phase_deg", "lateral acceleration a_y", "(m/s²)/deg"),
+        ("yaw_rate_gain_1_per_s", "yaw_rate_phase_deg", "yaw rate r", "(deg/s)/deg", "yaw_rate"),
+        ("roll_gain_deg_per_deg", "roll_phase_deg", "roll angle φ", "deg/deg", "roll"),
+        ("sideslip_gain_deg_per_deg", "sideslip_phase_deg", "sideslip β", "deg/deg", "sideslip"),
+        ("ay_gain_m_s2_per_deg", "ay_phase_deg", "lateral acceleration a_y", "(m/s²)/deg", "ay"),
     ]
-    fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), sharex=True)
-    for j, (g, p, name, unit) in enumerate(panels):
+    # an estimated FRF carries its coherence: shown in a third row (how far to trust the curve)
+    coh = any(f"{panels[0][4]}_coherence" in df and df[f"{panels[0][4]}_coherence"].notna().any()
+              for df in curves.values())  # fmt: skip
+    rows = 3 if coh else 2
+    fig, axes = plt.subplots(rows, 4, figsize=(15, 6.5 if rows == 2 else 9), sharex=True)
+    for j, (g, p, name, unit, stem) in enumerate(panels):
         for label, df in curves.items():
             axes[0, j].plot(df["frequency_hz"], df[g], label=label)
             axes[1, j].plot(df["frequency_hz"], df[p], label=label)
+            if coh and f"{stem}_coherence" in df:
+                axes[2, j].plot(df["frequency_hz"], df[f"{stem}_coherence"], label=label)
         axes[0, j].set_title(name)
         axes[0, j].set_ylabel(f"gain [{unit}]")
         axes[1, j].set_ylabel("phase [deg]")
-        axes[1, j].set_xlabel("frequency [Hz]")
+        if coh:
+            axes[2, j].set_ylabel("coherence γ² [-]")
+            axes[2, j].set_ylim(0, 1.05)
+        axes[rows - 1, j].set_xlabel("frequency [Hz]")
         for ax in axes[:, j]:
             ax.axvline(marker_hz, color="0.6", ls="--", lw=0.8)
             ax.grid(True, alpha=0.3)

@@ -403,19 +403,31 @@ def run_study(
     X = np.stack([base, res.designs[idx], 1.2 * base, 0.8 * base])
     t1 = time.perf_counter()
     say("re-simulating the designs (nonlinear swept sine)")
-    by_model = {model: handling_metrics(vehicle, X, model=model, **opts)}
+    band = res.settings["band_hz"]
+    if band is None:
+        by_model = {model: handling_metrics(vehicle, X, model=model, **opts)}
+    else:  # like with like: every row of the tables averaged over the same band
+        from .optimization import _band_metrics
+
+        by_model = {model: _band_metrics(vehicle, X, model, speed_kmh, band, amplitude_deg,
+                                         frequency_hz)}  # fmt: skip
     if model != "nonlinear":
         from .sweep import sine_sweep
 
-        by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
-                                           metrics_only=True, **opts).metrics  # fmt: skip
+        if band is None:
+            by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
+                                               metrics_only=True, **opts).metrics  # fmt: skip
+        else:
+            by_model["nonlinear"] = _band_metrics(vehicle, X, "nonlinear", speed_kmh, band,
+                                                  amplitude_deg, frequency_hz)  # fmt: skip
     timings["reevaluate_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    say("re-simulating the designs (nonlinear stepped sine, ISO 7401)")
     from .analysis import stepped_sine
 
-    by_model["nonlinear-stepped"] = handling_metrics(vehicle, X, model="nonlinear",
-                                                     method="stepped", **opts)  # fmt: skip
+    if band is None:  # a band study has no band-averaged stepped sine: its rows are left out
+        say("re-simulating the designs (nonlinear stepped sine, ISO 7401)")
+        by_model["nonlinear-stepped"] = handling_metrics(vehicle, X, model="nonlinear",
+                                                         method="stepped", **opts)  # fmt: skip
     stepped_frf = stepped_sine(vehicle, STEPPED_FRF_HZ, X, speed_kmh=speed_kmh,
                                amplitude_deg=amplitude_deg)  # fmt: skip
     timings["stepped_s"] = time.perf_counter() - t1
