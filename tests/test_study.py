@@ -431,3 +431,31 @@ def test_band_study_tables_compare_like_with_like(veh):
     want = np.mean([handling_metrics(veh, model="nonlinear", frequency_hz=f).roll_gain
                     for f in freqs])  # fmt: skip
     assert float(nl["roll_gain"].iloc[0]) == pytest.approx(float(want), rel=1e-9)
+
+
+def test_a_reference_point_picks_the_front_design_at_it(veh):
+    """With the reference point at a front design's own metrics, the minmax pick is that
+    design (its achievement is 0, every other non-dominated design is worse somewhere)."""
+    from rollmatch.decision import select
+
+    res = run_study(veh, pop=12, gen=3, seed=3, model="linear", full=False)
+    F = res.optimization.objectives
+    j = int(np.argmax(F[:, 1]))  # an extreme design: the worst roll gain of the front
+    metrics = res.optimization.metrics.as_array()[j]
+    with_ref = run_study(veh, pop=12, gen=3, seed=3, model="linear", full=False,
+                         reference=list(metrics))  # fmt: skip
+    assert np.allclose(with_ref.compromise, res.optimization.designs[j])
+    with pytest.raises(rm.InputError, match="minmax"):
+        select(F, "topsis", reference=F[j])
+
+
+def test_study_file_reference_is_checked(tmp_path):
+    from rollmatch.study import load_study
+
+    p = tmp_path / "s.toml"
+    p.write_text("reference = [0.45, 0.07, 0.06, 0.7, 0.2]\n")
+    with pytest.raises(rm.InputError, match="reference") as e:
+        load_study(p)
+    assert "6 metric values" in str(e.value)
+    p.write_text("reference = [0.45, 0.07, 0.06, 0.7, 0.2, 0.13]\n")
+    assert load_study(p)["reference"] == [0.45, 0.07, 0.06, 0.7, 0.2, 0.13]

@@ -62,10 +62,21 @@ def _weights(w, m):
     return w / w.sum() * m
 
 
-def minmax(F, weights=None) -> int:
-    """Index of the Tchebycheff (min–max) compromise of front ``F`` (N, M)."""
+def minmax(F, weights=None, reference=None) -> int:
+    """Index of the Tchebycheff (min–max) compromise of front ``F`` (N, M); with a
+    ``reference`` point (aspiration levels, objective units) the achievement scalarising
+    function max_k w_k·(F_n − z_n)_k (Wierzbicki 1980): the design closest to the reference
+    in the weighted worst objective."""
     Fn = normalize_front(F)
     w = _weights(weights, Fn.shape[1])
+    if reference is not None:
+        F = np.asarray(F, dtype=float)
+        z = np.asarray(reference, dtype=float)
+        if z.shape != (Fn.shape[1],) or not np.all(np.isfinite(z)):
+            raise InputError("reference", z.tolist() if z.ndim else z,
+                             f"must be {Fn.shape[1]} finite numbers")  # fmt: skip
+        lo, hi = F.min(axis=0), F.max(axis=0)
+        Fn = Fn - (z - lo) / np.where(hi > lo, hi - lo, 1.0)
     score = np.max(Fn * w, axis=1)
     tie = np.sum(Fn * w, axis=1)
     order = np.lexsort((tie, np.round(score, 12)))
@@ -100,7 +111,7 @@ def knee(F, weights=None) -> int:
     return int(np.argmax(dist))
 
 
-def select(F, method="minmax", weights=None) -> int:
+def select(F, method="minmax", weights=None, reference=None) -> int:
     """Index of the compromise of front ``F`` (N, M) by ``method`` (see module docstring).
 
     Parameters
@@ -111,7 +122,15 @@ def select(F, method="minmax", weights=None) -> int:
         Selection rule.
     weights : array_like, shape (M,), optional
         Relative importance of the objectives [-] (default equal).
+    reference : array_like, shape (M,), optional
+        Reference point (aspiration levels) in objective units, ``minmax`` only [units of
+        each objective].
     """
     if method not in METHODS:
         raise InputError("method", method, f"must be one of {', '.join(METHODS)}")
+    if reference is not None:
+        if method != "minmax":
+            raise InputError("reference", list(np.ravel(reference)),
+                             f"applies to the minmax method, not {method}")  # fmt: skip
+        return minmax(F, weights, reference)
     return {"minmax": minmax, "topsis": topsis, "knee": knee}[method](F, weights)

@@ -222,6 +222,7 @@ def selected_summary(result) -> dict:
     return {
         "method": sel["method"],
         "weights": sel["weights"],
+        "reference": sel.get("reference"),
         "model": result.optimization.settings["model"],
         "design": {k: float(comp[k]) for k in DESIGN_KEYS},
         "metrics": comp_m,

@@ -10,6 +10,7 @@ Study file (TOML) for ``rollmatch optimize`` / ``run``: bounds, constraints, ban
 ```toml
 band_hz = [0.2, 1.0]                      # optional band objectives
 weights = [1, 1, 1, 1, 1, 1]              # optional compromise weights (f1..f6)
+reference = [0.45, 0.07, 0.06, 0.7, 0.2, 0.13]  # optional minmax aspiration levels f1..f6
 speed_kmh = 100.0
 frequency_hz = 0.5
 amplitude_deg = 24.5
@@ -36,7 +37,10 @@ import numpy as np
 
 from .errors import InputError, Range
 from .optimization import Constraints, evaluate_objectives, optimize
-from .results import DESIGN_KEYS, METRIC_KEYS, StudyResult
+from .results import DESIGN_KEYS, METRIC_KEYS, METRIC_SENSE, StudyResult
+
+#: objective = metric × sense (f4 is maximised: its objective is −f4)
+METRIC_SENSE_ARRAY = np.array([METRIC_SENSE[k] for k in METRIC_KEYS])
 
 __all__ = ["load_study", "run_study", "study_schema_markdown", "percent_change", "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
 
@@ -67,7 +71,7 @@ DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
 STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
-         "amplitude_deg"}  # fmt: skip
+         "amplitude_deg", "reference"}  # fmt: skip
 
 
 #: the packaged studies: name -> file in rollmatch/presets
@@ -138,6 +142,15 @@ def load_study(path) -> dict:
                         for x in w) and sum(w) > 0):  # fmt: skip
             raise InputError(f"{p.name}: weights", w, "must be 6 numbers in [0, 1e6], not all 0")
         out["weights"] = [float(x) for x in w]
+    if "reference" in data:
+        z = data["reference"]
+        if not (isinstance(z, list) and len(z) == 6
+                and all(isinstance(x, int | float) and not isinstance(x, bool) and np.isfinite(x)
+                        for x in z)):  # fmt: skip
+            raise InputError(f"{p.name}: reference", z,
+                             "must be 6 metric values f1..f6 (f4 in Hz), the compromise's "
+                             "aspiration levels (minmax)")  # fmt: skip
+        out["reference"] = [float(x) for x in z]
     for k, rng in STUDY_RANGES.items():
         if k in data:
             v = data[k]
@@ -157,6 +170,7 @@ def study_schema_markdown() -> str:
         lines.append(f"| `{key}` | {'(' if open_low else '['}{low:g}, {high:g}] | {why} |")
     lines.append("| `band_hz` | 0 < low < high <= 4 | band objectives [Hz] |")
     lines.append("| `weights` | 6 numbers in [0, 1e6], not all 0 | compromise weights f1..f6 |")
+    lines.append("| `reference` | 6 finite numbers | minmax aspiration levels f1..f6 (f4 in Hz) |")
     lines.append("| `[bounds]` | 0 < low < high, inside the key's range above | design bounds, "
                  "file units |")  # fmt: skip
     for key, (low, high) in _BAND_RANGES.items():
@@ -312,6 +326,7 @@ def run_study(
     stage=None,
     backend=None,
     study="custom",
+    reference=None,
 ) -> StudyResult:
     """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
     the optimiser's checkpoint).
@@ -359,6 +374,9 @@ def run_study(
         ``stage(message)`` at the start of each step after the optimiser.
     backend : Backend, optional
         Where generations and re-simulations are evaluated (local or Dask).
+    reference : sequence of float, optional
+        Reference point of the ``minmax`` compromise: aspiration levels of f1..f6 in metric
+        units (f4 in Hz) [1/s, deg/deg, deg/deg, Hz, s, s].
     study : str
         Name of the study these options came from (``"default"``, ``"paper"`` or a file), for
         the outputs.
@@ -379,10 +397,12 @@ def run_study(
     if len(res.designs) == 0:
         raise InputError("constraints", res.settings["constraints"], "no feasible design found")
     say("choosing the compromise")
-    idx = int(select(res.objectives, method, weights))
+    z = None if reference is None else np.asarray(reference, float) * METRIC_SENSE_ARRAY
+    idx = int(select(res.objectives, method, weights, z))
     selection = {
         "method": method,
         "weights": weights,
+        "reference": None if reference is None else list(map(float, reference)),
         "index": idx,
         "alternatives": {m: int(select(res.objectives, m, weights)) for m in METHODS},
         **_weak_points(vehicle, res, idx, constraints, opts),
