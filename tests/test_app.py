@@ -284,3 +284,23 @@ def test_cli_app_runs_a_quick_study_and_serves_on_localhost():
         proc.terminate()
         proc.wait(10)
         proc.stdout.close()
+
+
+def test_a_late_poll_does_not_overwrite_the_verified_result(callbacks):
+    """Two polls in flight when the verification finishes: the second changes nothing."""
+    import time
+
+    from dash import no_update
+
+    job, enabled = callbacks["on_verify"](1, list(BASE))
+    assert enabled is False  # the poll interval starts
+    t0 = time.time()
+    while True:
+        text, result, disabled, _ = callbacks["on_poll"](1, job)
+        if result is not no_update or time.time() - t0 > 120:
+            break
+        time.sleep(0.2)
+    assert text.startswith("verified") and disabled is True
+    assert result["stepped"]["yaw_rate_gain"] > 0
+    late = callbacks["on_poll"](2, job)
+    assert late[0] is no_update and late[1] is no_update and late[2] is True

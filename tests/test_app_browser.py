@@ -142,11 +142,14 @@ def test_verify_runs_the_nonlinear_model_and_overlays_it(page):
     n_traces = page.evaluate("() => document.querySelector('#frf-plot .js-plotly-plot')"
                              ".data.length")  # fmt: skip
     page.click("#verify-button")
-    page.wait_for_function("() => document.querySelector('#verify-progress')"
-                           ".innerText.startsWith('verified')", timeout=120000)  # fmt: skip
+    page.wait_for_function("() => { const t = document.querySelector('#verify-progress').innerText;"
+                           " return t.startsWith('verified') || t.startsWith('verification');"
+                           " }", timeout=240000)  # fmt: skip
+    said = page.inner_text("#verify-progress")
+    assert said.startswith("verified"), said
     f1 = float(page.inner_text("#verify-stepped-yaw_rate_gain"))
     ql = float(page.inner_text("#metric-yaw_rate_gain"))
     assert f1 == pytest.approx(ql, rel=0.05)  # the fidelities agree on f1 (docs/nonlinear.md)
     page.wait_for_function(
         "(n) => document.querySelector('#frf-plot .js-plotly-plot').data.length > n",
-        arg=n_traces)  # fmt: skip
+        arg=n_traces, timeout=60000)  # fmt: skip

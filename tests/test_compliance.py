@@ -174,3 +174,17 @@ def test_compliance_keys_round_trip_through_dump(tmp_path):
     assert again.front.lateral_force_steer == pytest.approx(0.2 * DEG_PER_KN)
     assert again.front.pneumatic_trail == pytest.approx(0.030)
     assert np.allclose(rm.handling_metrics(again).as_array(), rm.handling_metrics(veh).as_array())
+
+
+def test_warm_started_compliance_agrees_with_the_solved_one(monkeypatch):
+    """The optional stage-lagged warm start (NonlinearVehicle.COMPLIANCE_LAG) against the
+    default two secant-Newton steps, on the calibrated preset (which has compliance steer)."""
+    from rollmatch.nonlinear import NonlinearVehicle
+
+    v = rm.load_vehicle("paper-sedan")
+    X = v.design() * np.array([[1.0] * 4, [1.5, 0.7, 1.2, 0.6]])
+    exact = rm.handling_metrics(v, X, model="nonlinear").as_array()
+    monkeypatch.setattr(NonlinearVehicle, "COMPLIANCE_LAG", True)
+    lagged = rm.handling_metrics(v, X, model="nonlinear").as_array()
+    assert np.allclose(lagged, exact, rtol=5e-4)
+    assert not np.array_equal(lagged, exact)  # it is another computation

@@ -137,6 +137,12 @@ class NonlinearVehicle:
 
     #: secant-Newton steps of the compliance-steer slip (tyre evaluations per force: steps + 1)
     COMPLIANCE_STEPS = 2
+    #: in the time integration, warm-start the compliance steer from the previous RK stage and
+    #: take one secant step (two tyre evaluations per force instead of COMPLIANCE_STEPS + 1).
+    #: Off by default: measured on paper-sedan, 400 designs, it ran 265 against 178 sweeps/s
+    #: but moved the metrics by up to 2.3e-4 (against 9e-6 for the default two steps)
+    COMPLIANCE_LAG = False
+
 
     @cached_property
     def compliance(self) -> bool:
@@ -152,6 +158,21 @@ class NonlinearVehicle:
             self.tire_rear.lateral_force_from_tangent(fz[2:], tan_alpha[2:], gam[2:], False),
         ])  # fmt: skip
 
+    def _compliance_slip(self, fz, a_k, a1, gam, steps):
+        """Tyre slip a = a_k + dc(F(a)) by ``steps`` secant-Newton steps from ``a1`` [rad]."""
+        w = self.wheel
+        for _ in range(steps):
+            a0 = a1
+            f0 = self._tire_forces(fz, np.tan(a0), gam)
+            dc0, ma0 = self._steer_of_compliance(fz, a0, gam, f0)
+            small = np.abs(a0) < 1e-7
+            a0s = np.where(small, 1.0, a0)
+            den = 1.0 - (w["sd"] * (f0 - w["g0"] * gam)
+                         + w["st"] * (ma0 - w["mg0"] * gam)) / a0s  # fmt: skip
+            den = np.where(small | (den < 0.2), w["den0"], den)
+            a1 = a0 - (a0 - a_k - dc0) / den
+        return a1
+
     def _steer_of_compliance(self, fz, alpha, gam, fy):
         """Compliance steer of the four wheels [rad] at their forces (suspension module), and
         their aligning torques [N·m]."""
@@ -164,7 +185,7 @@ class NonlinearVehicle:
         # compliance_steer with the sign folded into sd, st (one multiply per wheel)
         return compliance_steer(fy, ma, w["sd"], w["st"], 1.0), ma
 
-    def forces(self, x, delta_sw, ay_prev):
+    def forces(self, x, delta_sw, ay_prev, steer_prev=None):
         """Wheel forces and their resultants at state ``x`` (n_states, N).
 
         Returns
@@ -175,6 +196,8 @@ class NonlinearVehicle:
             Kinematic slip angles of fl, fr, rl, rr [rad] (computed only with relaxation).
         fz : ndarray (4, N)
             Wheel loads [N].
+        dc : ndarray (4, N) or None
+            Compliance steer of the wheels [rad] (None without compliance, or with relaxation).
         """
         w = self.wheel
         lm = self.lm
@@ -191,6 +214,7 @@ class NonlinearVehicle:
         q = (v + w["x"] * r) / (u - w["y"] * r)
         tan_alpha = (td - q) / (1.0 + q * td)
         alpha = None
+        dc = None  # the compliance steer this evaluation found (for the next RK stage)
         # loads: static ± transfer (elastic, damping, geometric + unsprung at the lagged a_y)
         fz = w["fz0"] + w["dfz_phi"] * phi + w["dfz_p"] * p + w["dfz_ay"] * ay_prev
         gam = w["camber"] * phi
@@ -201,37 +225,47 @@ class NonlinearVehicle:
             fy = self._tire_forces(fz, np.tan(x[4:8]), gam)
             if self.compliance:
                 alpha = alpha + self._steer_of_compliance(fz, x[4:8], gam, fy)[0]
+        elif self.compliance and steer_prev is not None:
+            # warm start from the compliance steer of the previous RK stage, then one
+            # secant-Newton step: two tyre evaluations instead of three
+            a_k = np.arctan(tan_alpha)
+            a1 = self._compliance_slip(fz, a_k, a_k + steer_prev, gam, 1)
+            fy = self._tire_forces(fz, np.tan(a1), gam)
+            dc = a1 - a_k
         elif self.compliance:
             # tyre slip a = a_k + dc(F(a)): from the linear-range solution
-            # a0 = (a_k + (sD G + sT M_g) gamma)/den0 one secant-Newton step (the slopes of F
-            # and M_a from the origin to a0), then the force at a1
+            # a0 = (a_k + (sD G + sT M_g) gamma)/den0, secant-Newton steps (the slopes of F
+            # and M_a from the origin), then the force at the result
             a_k = np.arctan(tan_alpha)
-            a1 = (a_k + (w["sd"] * w["g0"] + w["st"] * w["mg0"]) * gam) / w["den0"]
-            for _ in range(self.COMPLIANCE_STEPS):
-                a0 = a1
-                f0 = self._tire_forces(fz, np.tan(a0), gam)
-                dc0, ma0 = self._steer_of_compliance(fz, a0, gam, f0)
-                small = np.abs(a0) < 1e-7
-                a0s = np.where(small, 1.0, a0)
-                den = 1.0 - (w["sd"] * (f0 - w["g0"] * gam)
-                             + w["st"] * (ma0 - w["mg0"] * gam)) / a0s  # fmt: skip
-                den = np.where(small | (den < 0.2), w["den0"], den)
-                a1 = a0 - (a0 - a_k - dc0) / den
+            a0 = (a_k + (w["sd"] * w["g0"] + w["st"] * w["mg0"]) * gam) / w["den0"]
+            a1 = self._compliance_slip(fz, a_k, a0, gam, self.COMPLIANCE_STEPS)
             fy = self._tire_forces(fz, np.tan(a1), gam)
+            dc = a1 - a_k
         else:
             fy = self._tire_forces(fz, tan_alpha, gam)
         cos_d = 1.0 / np.sqrt(1.0 + td * td)  # cos δ, sin δ from tan δ (|δ| < π/2)
         fy_x = fy * cos_d
         fy_total = fy_x.sum(axis=0)
         yaw = (w["x"] * fy_x + w["y"] * fy_x * td).sum(axis=0)  # x·F cos δ − y·(−F sin δ)
-        return fy_total, yaw, alpha, fz
+        return fy_total, yaw, alpha, fz, dc
 
     def derivatives(self, x, delta_sw, ay_prev):
+        """State derivative and the lagged quantities of the next RK stage: a_y = v' + u·r, or,
+        with lagged compliance steer, ``(a_y, compliance steer of the four wheels)``."""
+        if isinstance(ay_prev, tuple):
+            dx, ay, dc = self._derivatives(x, delta_sw, ay_prev[0], ay_prev[1])
+        else:
+            dx, ay, dc = self._derivatives(x, delta_sw, ay_prev, None)
+        if dc is not None and self.COMPLIANCE_LAG:
+            return dx, (ay, dc)
+        return dx, ay
+
+    def _derivatives(self, x, delta_sw, ay_prev, steer_prev):
         """State derivative and lateral acceleration a_y = v' + u·r."""
         lm = self.lm
         u = lm.speed
         r, phi, p = x[1], x[2], x[3]
-        fy, yaw, alpha, _ = self.forces(x, delta_sw, ay_prev)
+        fy, yaw, alpha, _, dc = self.forces(x, delta_sw, ay_prev, steer_prev)
         ms, hs = lm.sprung_mass, lm.h_s
         c = ms * hs * np.cos(phi)
         sn = np.sin(phi)
@@ -250,8 +284,8 @@ class NonlinearVehicle:
         out = [vd, rd, p, pd]
         if self.relaxation_length > 0:
             out.append((alpha - x[4:8]) * (np.abs(u) / self.relaxation_length))
-            return np.concatenate([np.stack(out[:4]), out[4]]), vd + u * r
-        return np.stack(out), vd + u * r
+            return np.concatenate([np.stack(out[:4]), out[4]]), vd + u * r, dc
+        return np.stack(out), vd + u * r, dc
 
 
 def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
@@ -377,7 +411,7 @@ def _integrate(nv, steer, t, h, progress):
     tk = t[0]
     f0, ay = nv.derivatives(x, steer(tk), ay)
     j = 1  # next output sample to fill (sample 0 is the rest state)
-    out[0, 4] = ay
+    out[0, 4] = ay[0] if isinstance(ay, tuple) else ay
     every = max(n_steps // 50, 1)
     for k in range(n_steps):
         dm, d1 = steer(tk + 0.5 * h), steer(tk + h)

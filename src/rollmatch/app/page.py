@@ -438,6 +438,8 @@ def create_app(data: core.AppData):
         job = uuid.uuid4().hex
         state = {"fraction": 0.0, "message": "starting", "result": None, "error": None}
         with lock:
+            for old in [k for k, v in jobs.items() if v.get("delivered")][:-20]:
+                jobs.pop(old)  # keep the last few delivered jobs for late polls
             jobs[job] = state
 
         def work():
@@ -466,14 +468,14 @@ def create_app(data: core.AppData):
             state = jobs.get(job)
         if state is None:
             return "no verification running", no_update, True, no_update
+        if state.get("delivered"):  # a poll that was in flight when the result went out
+            return no_update, no_update, True, no_update
         if state["error"]:
-            with lock:
-                jobs.pop(job, None)
+            state["delivered"] = True
             return f"verification failed: {state['error']}", no_update, True, no_update
         if state["result"] is None:
             return f"{state['message']} … {100 * state['fraction']:.0f} %", no_update, False, no_update
-        with lock:
-            jobs.pop(job, None)
+        state["delivered"] = True
         res = state["result"]
         rows = [html.Tr([html.Th(h) for h in ("metric", "swept sine", "stepped sine")])]
         for k in METRIC_KEYS:
@@ -497,6 +499,7 @@ def create_app(data: core.AppData):
     app.rollmatch_callbacks = {
         "on_brush": on_brush, "on_ranges": on_ranges, "on_scatter": on_scatter,
         "on_pick": on_pick, "on_design": on_design, "on_frf": on_frf, "on_export": on_export,
+        "on_verify": on_verify, "on_poll": on_poll,
     }  # fmt: skip
     return app
 
