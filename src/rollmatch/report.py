@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .io import provenance, save_figure, write_atomic, write_csv, write_json
-from .results import DESIGN_KEYS, METRIC_KEYS, METRIC_LABELS
+from .results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
 from .study import percent_change
 
 __all__ = ["write_study", "PAIRS", "selected_summary", "calibration_markdown"]
@@ -160,17 +160,10 @@ def _img(path: Path) -> str:
            "</figcaption></figure>"  # fmt: skip
 
 
+#: column headers of the report's tables: the shared labels, bars shown in kN·m/rad
 HTML_NAMES = {
-    "front_spring_n_per_mm": "front spring [N/mm]",
-    "rear_spring_n_per_mm": "rear spring [N/mm]",
-    "front_bar_nm_per_rad": "front bar [kN·m/rad]",
-    "rear_bar_nm_per_rad": "rear bar [kN·m/rad]",
-    "yaw_rate_gain": "f1 yaw-rate gain [1/s]",
-    "roll_gain": "f2 roll gain [deg/deg]",
-    "sideslip_gain": "f3 sideslip gain [deg/deg]",
-    "yaw_resonance_hz": "f4 yaw resonance [Hz]",
-    "ay_delay_s": "f5 a_y delay [s]",
-    "yaw_ay_delay_s": "f6 a_y after r [s]",
+    **{k: v.replace("N·m/rad", "kN·m/rad") for k, v in DESIGN_LABELS.items()},
+    **METRIC_LABELS,
     "yaw_peak_ratio": "yaw peak ratio [-]",
     "source": "source",
     "design": "design",
@@ -303,13 +296,11 @@ def _design_value(key, v) -> str:
 def _vehicle_facts(vehicle, design=None) -> dict:
     """Vehicle-level numbers of the baseline, or of ``design`` on it."""
     from .calibration import vehicle_checks
-    from .suspension import roll_stiffness
+    from .suspension import GRAVITY, roll_gradient, roll_stiffness
 
     v = vehicle if design is None else vehicle.with_designs(np.asarray(design, float))
     c = vehicle_checks(v)
     k = roll_stiffness(v)
-    from .suspension import GRAVITY, roll_gradient
-
     grad = roll_gradient(v.sprung_mass, v.sprung_cg_above_roll_axis, k.total)
     return {
         "front ride frequency [Hz]": c["ride_frequency_front_hz"],
@@ -323,12 +314,14 @@ def _vehicle_facts(vehicle, design=None) -> dict:
     }
 
 
+def _fact(x) -> str:
+    return " / ".join(f"{y:.1f}" for y in x) if isinstance(x, tuple) else f"{x:.3g}"
+
+
 def _facts_rows(before, after=None) -> str:
     rows = []
+    f = _fact
     for k, v in before.items():
-        def f(x):
-            return " / ".join(f"{y:.1f}" for y in x) if isinstance(x, tuple) else f"{x:.3g}"
-
         cells = f"<td style='text-align:left'>{html.escape(k)}</td><td>{f(v)}</td>"
         if after is not None:
             cells += f"<td>{f(after[k])}</td>"

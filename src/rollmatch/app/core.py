@@ -25,6 +25,8 @@ from ..results import (
     METRIC_KEYS,
     METRIC_LABELS,
     METRIC_UNITS,
+    OUTPUTS,
+    FrequencyResponse,
 )
 
 __all__ = [
@@ -359,7 +361,7 @@ def _curves(fr, frequency_hz) -> dict:
     """{output: {"gain": (N, F), "delay_s": (N, F)}} per steering-wheel degree."""
     out = {}
     f = np.asarray(frequency_hz, float)
-    for key in ("yaw_rate", "roll", "sideslip", "lateral_acceleration"):
+    for key in OUTPUTS:
         h = np.atleast_2d(getattr(fr, key))
         scale = np.pi / 180 if key == "lateral_acceleration" else 1.0
         phase = np.unwrap(np.angle(h), axis=-1)
@@ -486,13 +488,8 @@ def verify_design(data: AppData, design, progress=None) -> dict:
     fr = stepped_sine(data.vehicle, VERIFY_HZ, X, **opts)
     est = sw.frf
     band = (est.frequency_hz >= 0.1) & (est.frequency_hz <= 3.0)
-
-    class _Sel:  # the estimate in the band, as a FrequencyResponse-like object
-        pass
-
-    sel = _Sel()
-    for k in ("yaw_rate", "roll", "sideslip", "lateral_acceleration"):
-        setattr(sel, k, np.atleast_2d(getattr(est, k))[..., band])
+    sel = FrequencyResponse(est.frequency_hz[band],
+                            *(np.atleast_2d(getattr(est, k))[..., band] for k in OUTPUTS))  # fmt: skip
     say(1.0, "done")
     return {
         "sweep": sw.metrics.to_dict(0),
