@@ -13,7 +13,7 @@ import numpy as np
 from .errors import InputError
 from .linear import is_stable, linear_model, transfer_functions
 from .metrics import companion_metrics, metrics_from_tf
-from .quasilinear import quasi_linear_model
+from .quasilinear import quasi_linear_analysis, quasi_linear_model, quasi_linear_response
 from .results import FrequencyResponse, Metrics, concat
 from .suspension import GRAVITY, roll_stiffness
 
@@ -74,12 +74,15 @@ def model_transfer_functions(
     if model == "linear":
         return transfer_functions(linear_model(vehicle, u)), {}
     lm, op = quasi_linear_model(vehicle, u, np.deg2rad(amplitude_deg), frequency_hz)
-    extra = {
+    return transfer_functions(lm), _operating_point_extra(op)
+
+
+def _operating_point_extra(op):
+    return {
         "front_cornering_stiffness_n_per_rad": op.front_cornering_stiffness,
         "rear_cornering_stiffness_n_per_rad": op.rear_cornering_stiffness,
         "ay_amplitude_m_s2": op.lateral_acceleration,
     }
-    return transfer_functions(lm), extra
 
 
 def handling_metrics(
@@ -175,7 +178,12 @@ def handling_metrics(
             ]  # fmt: skip
             return concat(parts)
     veh = _apply(vehicle, designs)
-    tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
+    ql = None
+    if model == "linear":
+        tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
+    else:
+        ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz)
+        tf, extra = transfer_functions(ql.model), _operating_point_extra(ql.op)
     # a pole in the right half-plane, or a body that would roll over under its own weight at
     # standstill (K_phi <= m_s*g*h_s; the moving car's roll steer can mask it in the model)
     k_phi = roll_stiffness(veh).total
@@ -186,6 +194,10 @@ def handling_metrics(
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
     m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
+    if ql is not None:  # f4 of the per-frequency describing function
+        f4 = np.where(stable, ql.yaw_resonance_hz, np.nan)
+        status = np.where(stable, np.where(np.isnan(f4), "no-peak", "ok"), "unstable")
+        m = dataclasses.replace(m, yaw_resonance_hz=f4, status=status)
     from .suspension import roll_damping
 
     ixo = veh.roll_inertia + veh.sprung_mass * veh.sprung_cg_above_roll_axis**2
@@ -196,8 +208,23 @@ def handling_metrics(
     roll_zeta = c_phi / (2 * np.sqrt(k_eff * ixo))
     comp = companion_metrics(tf, m.yaw_resonance_hz, veh.wheelbase, veh.steering_ratio, roll_hz,
                              roll_zeta, GRAVITY)  # fmt: skip
+    if ql is not None:  # the peak ratio and gradients of the same describing function
+        comp.update(_steady_companions(ql, veh, speed_kmh / 3.6))
     comp = {k: np.where(stable, v, np.nan) for k, v in comp.items()}
     return dataclasses.replace(m, extra={**m.extra, **comp})
+
+
+def _steady_companions(ql, veh, u):
+    """yaw_peak_ratio and the steady-state gradients from the describing function's own
+    quasi-static (f → 0) response at the manoeuvre's amplitude (as the stepped sine's)."""
+    q = ql.steady
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k_us = (1.0 / (veh.steering_ratio * np.abs(q["yaw_rate"])) - veh.wheelbase / u) / u
+        roll_grad = np.abs(q["roll"]) / np.abs(q["lateral_acceleration"])
+        ratio = ql.peak_gain / np.abs(q["yaw_rate"])
+    return {"yaw_peak_ratio": ratio,
+            "understeer_gradient_deg_per_g": np.rad2deg(k_us) * GRAVITY,
+            "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * GRAVITY}  # fmt: skip
 
 
 def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, step_s):
@@ -334,6 +361,9 @@ def frequency_response(
         return stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg,
                             speed_kmh=speed_kmh)  # fmt: skip
     veh = _apply(vehicle, designs)
+    if model == "quasi-linear":
+        h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), f)
+        return FrequencyResponse(frequency_hz=f, model=model, **h)
     tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     h = tf.evaluate(2j * np.pi * f)
     return FrequencyResponse(frequency_hz=f, model=model, **h)

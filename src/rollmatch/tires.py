@@ -1191,10 +1191,12 @@ def effective_axle_cornering_stiffness(
         fz_down, slip, 0.0, offsets=False
     )
     b1 = (4.0 / np.pi) * np.sum(w * g * s, axis=0)
-    k_sum = tire.cornering_stiffness(fz_up) + tire.cornering_stiffness(fz_down)
-    limit = (4.0 / np.pi) * np.sum(w * k_sum * s**2, axis=0)
     zero = amp == 0
-    result = np.where(zero, limit, b1 / np.where(zero, 1.0, amp))
+    result = b1 / np.where(zero, 1.0, amp)
+    if np.any(zero):  # the small-amplitude limit (a third pass over the loads, only if asked)
+        k_sum = tire.cornering_stiffness(fz_up) + tire.cornering_stiffness(fz_down)
+        limit = (4.0 / np.pi) * np.sum(w * k_sum * s**2, axis=0)
+        result = np.where(zero, limit, result)
     return _out(np.asarray(result, dtype=float))
 
 
