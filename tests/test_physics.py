@@ -264,30 +264,6 @@ def test_quasi_linear_lowers_cornering_stiffness(veh):
     assert m.extra["rear_cornering_stiffness_n_per_rad"] < lm.cr
 
 
-def test_quasi_linear_fixed_point_is_consistent(veh):
-    """At the converged point, recomputing the describing function gives the same stiffness."""
-    from rollmatch.quasilinear import quasi_linear_model, single_frequency_response
-    from rollmatch.tires import effective_axle_cornering_stiffness
-
-    model, op = quasi_linear_model(veh, U, np.deg2rad(24.5), 0.5)
-    assert np.all(op.converged)
-    V, R, P = single_frequency_response(model, 0.5)
-    amp = np.deg2rad(24.5)
-    a = veh.cg_to_front_axle
-    fzf, _ = susp.static_wheel_loads(veh)
-    # the front tyres' own slip through the lateral-force compliance steer D (written out):
-    # per tyre F = C·α + G·γ, α = θ − D·F  →  α = (θ − D·G·γ)/(1 + D·C), C_eff = C/(1 + D·C)
-    d = veh.front.lateral_force_steer
-    c_eff = op.front_cornering_stiffness / 2
-    c = c_eff / (1 - d * c_eff)
-    g = veh.tire.camber_stiffness(fzf, offsets=False)
-    theta = 1 / veh.steering_ratio - (V + a * R) / U - veh.front.roll_steer * P
-    gamma = -veh.front.roll_camber * P
-    alpha_f = abs((theta - d * g * gamma) / (1 + d * c)) * amp
-    cf = effective_axle_cornering_stiffness(veh.tire, fzf, op.front_load_transfer, alpha_f)
-    assert cf == pytest.approx(2 * c, rel=1e-7)
-
-
 def test_linear_tyre_quasi_linear_equals_linear(veh):
     v = linear_vehicle(veh)
     a = rm.handling_metrics(v, model="linear").as_array()

@@ -81,7 +81,12 @@ def test_no_exception_no_nan_and_batched_equals_single(v, scale):
         assert set(st_) <= {"ok", "no-peak", "unstable"}
         i = len(X) - 1  # the last design alone gives the same numbers as inside the batch
         one = rm.handling_metrics(v, designs=X[i : i + 1], model=model).as_array()[0]
-        np.testing.assert_allclose(one, A[i], rtol=1e-12, equal_nan=True)
+        # (f4 of the quasi-linear model is a maximum found from central differences, which
+        # amplify rounding: 1e-10)
+        np.testing.assert_allclose(np.delete(one, 3), np.delete(A[i], 3), rtol=1e-12,
+                                   equal_nan=True)  # fmt: skip
+        np.testing.assert_allclose(one[3], A[i, 3], rtol=1e-12 if model == "linear" else 1e-10,
+                                   equal_nan=True)  # fmt: skip
 
 
 @PROFILE

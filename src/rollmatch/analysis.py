@@ -79,8 +79,8 @@ def model_transfer_functions(
 
 def _operating_point_extra(op):
     return {
-        "front_cornering_stiffness_n_per_rad": op.front_cornering_stiffness,
-        "rear_cornering_stiffness_n_per_rad": op.rear_cornering_stiffness,
+        "front_cornering_stiffness_n_per_rad": np.real(op.front_cornering_stiffness),
+        "rear_cornering_stiffness_n_per_rad": np.real(op.rear_cornering_stiffness),
         "ay_amplitude_m_s2": op.lateral_acceleration,
     }
 
@@ -183,7 +183,7 @@ def handling_metrics(
         tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     else:
         ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz)
-        tf, extra = transfer_functions(ql.model), _operating_point_extra(ql.op)
+        tf, extra = transfer_functions(ql.in_phase_model), _operating_point_extra(ql.op)
     # a pole in the right half-plane, or a body that would roll over under its own weight at
     # standstill (K_phi <= m_s*g*h_s; the moving car's roll steer can mask it in the model)
     k_phi = roll_stiffness(veh).total
@@ -194,10 +194,8 @@ def handling_metrics(
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
     m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
-    if ql is not None:  # f4 of the per-frequency describing function
-        f4 = np.where(stable, ql.yaw_resonance_hz, np.nan)
-        status = np.where(stable, np.where(np.isnan(f4), "no-peak", "ok"), "unstable")
-        m = dataclasses.replace(m, yaw_resonance_hz=f4, status=status)
+    if ql is not None:
+        m = _describing_function_metrics(m, ql, tf, frequency_hz, stable)
     from .suspension import roll_damping
 
     ixo = veh.roll_inertia + veh.sprung_mass * veh.sprung_cg_above_roll_axis**2
@@ -212,6 +210,31 @@ def handling_metrics(
         comp.update(_steady_companions(ql, veh, speed_kmh / 3.6))
     comp = {k: np.where(stable, v, np.nan) for k, v in comp.items()}
     return dataclasses.replace(m, extra={**m.extra, **comp})
+
+
+def _describing_function_metrics(m, ql, tf, frequency_hz, stable):
+    """The quasi-linear metrics from the describing function's own response at the metric
+    frequency (complex stiffnesses: the force's phase to the slip) and its per-frequency f4.
+    The phases take their branch from the in-phase model's transfer functions, followed from
+    f = 0 by :func:`metrics_from_tf`; the describing function adds the (small) angle between
+    the two responses."""
+    h = ql.response
+    h_tf = {k: v[..., 0] for k, v in tf.evaluate(np.array([2j * np.pi * frequency_hz])).items()}
+    w = 2 * np.pi * frequency_hz
+    d_ay = np.angle(h["lateral_acceleration"] / h_tf["lateral_acceleration"])
+    d_r = np.angle(h["yaw_rate"] / h_tf["yaw_rate"])
+    out = {
+        "yaw_rate_gain": np.abs(h["yaw_rate"]),
+        "roll_gain": np.abs(h["roll"]),
+        "sideslip_gain": np.abs(h["sideslip"]),
+        "yaw_resonance_hz": ql.yaw_resonance_hz,
+        "ay_delay_s": m.ay_delay_s - d_ay / w,
+        "yaw_ay_delay_s": m.yaw_ay_delay_s + (d_r - d_ay) / w,
+    }
+    out = {k: np.where(stable, v, np.nan) for k, v in out.items()}
+    status = np.where(stable, np.where(np.isnan(out["yaw_resonance_hz"]), "no-peak", "ok"),
+                      "unstable")  # fmt: skip
+    return dataclasses.replace(m, **out, status=status)
 
 
 def _steady_companions(ql, veh, u):

@@ -126,8 +126,10 @@ class LinearModel:
         u = np.asarray(self.speed, dtype=float)
         z = np.zeros(sh)
 
+        dtype = np.result_type(self.cf, self.cr, self.gf, self.gr, float)  # complex: a DF
+
         def poly(*c):
-            return np.stack([np.broadcast_to(np.asarray(x, dtype=float), sh) for x in c], -1)
+            return np.stack([np.broadcast_to(np.asarray(x, dtype=dtype), sh) for x in c], -1)
 
         m, ms, hs = self.mass, self.sprung_mass, self.h_s
         a, b, cf, cr = self.a, self.b, self.cf, self.cr

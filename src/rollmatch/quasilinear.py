@@ -22,6 +22,7 @@ the static load). As A → 0 the quasi-linear model tends to the linear one.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +30,7 @@ import numpy as np
 from .linear import LinearModel, linear_model
 from .polynomials import polyval
 from .suspension import axle_parameters
-from .tires import effective_axle_cornering_stiffness
+from .tires import LinearTire, axle_force_harmonic
 
 __all__ = [
     "OperatingPoint",
@@ -117,9 +118,16 @@ def _with_tires(lm, front, rear, cf, cr):
     return replace(lm, cf=2.0 * cfe, cr=2.0 * cre, gf=2.0 * gfe, gr=2.0 * gre)
 
 
-#: Gauss-Legendre nodes of the describing-function integral (a quarter cycle): 1e-7 relative
-#: at the manoeuvre's slip and load-transfer amplitudes (8 nodes: 1e-10), for 3/4 of the cost
+#: midpoint nodes of the describing-function integral on the half cycle
+#: (:func:`rollmatch.tires.axle_force_harmonic`): 2e-7 relative at the manoeuvre's slip and
+#: load-transfer amplitudes without camber (8 nodes: 3e-10), about 2e-6 with roll camber (the
+#: |sin γ| term of K_yα, PKY3, has a kink where γ changes sign; more nodes gain little)
 DF_NODES = 6
+
+
+#: relative frequency step of the yaw-peak search's central differences (truncation about
+#: 2e-7 f; the noise from the fixed points' tolerance 1e-10 is below 1e-7 f)
+H_PEAK = 1e-3
 
 
 class _Problem:
@@ -149,24 +157,47 @@ class _Problem:
         # kinematic slip phasors and the tyres' own slip through the compliance steer (§6.2)
         theta_f = 1.0 / lm.steering_ratio - (V + self.a * R) / u - front.roll_steer * P
         theta_r = rear.roll_steer * P - (V - self.b * R) / u
-        alpha_f = np.abs(front.tire_slip(theta_f, -front.roll_camber * P, 0.5 * cf)) * self.amp
-        alpha_r = np.abs(rear.tire_slip(theta_r, -rear.roll_camber * P, 0.5 * cr)) * self.amp
+        gam_f, gam_r = -front.roll_camber * P, -rear.roll_camber * P
+        alpha_f = front.tire_slip(theta_f, gam_f, 0.5 * cf)
+        alpha_r = rear.tire_slip(theta_r, gam_r, 0.5 * cr)
         # load transfer of the roll angle, the roll rate (the dampers' moment C·jω·Φ) and a_y
-        dfz_f = np.abs(front.load_transfer(P, ay, s * P)) * self.amp
-        dfz_r = np.abs(rear.load_transfer(P, ay, s * P)) * self.amp
-        cf_new = effective_axle_cornering_stiffness(front.tire, front.static_load, dfz_f, alpha_f,
-                                                     n=DF_NODES)
-        cr_new = effective_axle_cornering_stiffness(rear.tire, rear.static_load, dfz_r, alpha_r,
-                                                     n=DF_NODES)  # fmt: skip
-        phasors = dict(V=V, R=R, P=P, ay=ay, alpha_f=alpha_f, alpha_r=alpha_r, dfz_f=dfz_f,
-                       dfz_r=dfz_r)  # fmt: skip
-        return cf_new, cr_new, phasors
+        dfz_f = front.load_transfer(P, ay, s * P)
+        dfz_r = rear.load_transfer(P, ay, s * P)
+        amp = self.amp
+        new = []
+        for ax, alpha, gam, dfz in ((front, alpha_f, gam_f, dfz_f), (rear, alpha_r, gam_r, dfz_r)):
+            f1 = axle_force_harmonic(ax.tire, ax.static_load, dfz * amp, alpha * amp, gam * amp,
+                                     n=DF_NODES)  # fmt: skip
+            # the model's tyre force is C·α + G·γ with G the static camber stiffness: the
+            # rest of the first harmonic, over the slip, is the (complex) stiffness C
+            new.append((f1 / amp - 2.0 * ax.camber_stiffness * gam) / alpha)
+        phasors = dict(V=V, R=R, P=P, ay=ay, alpha_f=np.abs(alpha_f) * amp,
+                       alpha_r=np.abs(alpha_r) * amp, dfz_f=np.abs(dfz_f) * amp,
+                       dfz_r=np.abs(dfz_r) * amp)  # fmt: skip
+        return new[0], new[1], phasors
+
+    def take(self, idx):
+        """The problem of the designs ``idx`` of a one-dimensional batch."""
+        n = self.shape[0]
+        sub = object.__new__(_Problem)
+        for k, v in vars(self).items():
+            setattr(sub, k, _take(v, idx, n))
+        sub.shape = (len(idx),)
+        return sub
+
+    def response(self, frequency_hz, cf, cr):
+        """The linear response with axle tyre stiffnesses ``cf``, ``cr`` (no tyre evaluation):
+        dict of complex V, R, P per rad of steering-wheel angle."""
+        V, R, P = single_frequency_response(_with_tires(self.lm, self.front, self.rear, cf, cr),
+                                            frequency_hz)  # fmt: skip
+        return {"V": V, "R": R, "P": P}
 
     def solve(self, frequency_hz, start=None, tol=1e-9, max_iter=60):
         """The fixed point C = DF(C) at ``frequency_hz`` (broadcast against the batch).
 
-        Anderson-accelerated (:func:`_anderson`, in stiffnesses relative to the static ones). A design that has converged is frozen, so its result does not depend on
-        the rest of the batch.
+        Anderson-accelerated (:func:`_anderson`, in stiffnesses relative to the static ones,
+        real and imaginary parts). A design that has converged is frozen at the stiffnesses of
+        its last pass, so its result does not depend on the rest of the batch.
 
         Returns
         -------
@@ -178,54 +209,68 @@ class _Problem:
         converged : ndarray of bool
         """
         shape = np.broadcast_shapes(self.shape, np.shape(frequency_hz))
-        c0f, c0r = (np.broadcast_to(c, shape) for c in self.c0)
-        x = np.stack([np.broadcast_to(c, shape) for c in (start or self.c0)]) / np.stack([c0f, c0r])
+        c0 = np.stack([np.broadcast_to(c, shape) for c in self.c0])
+        x = np.stack([np.broadcast_to(c, shape) for c in (start or self.c0)]) / c0
+        x = _real_rows(x.astype(complex))
         converged = np.zeros(shape, dtype=bool)
-        hist = []  # (r, g) of the last passes
+        hist = []  # (r, g) of the last pass
         it = 0
         for it in range(1, max_iter + 1):  # noqa: B007
-            cf_new, cr_new, ph = self.evaluate(frequency_hz, x[0] * c0f, x[1] * c0r)
-            g = np.stack([cf_new / c0f, cr_new / c0r])
+            xc = x[0::2] + 1j * x[1::2]
+            cf_new, cr_new, ph = self.evaluate(frequency_hz, xc[0] * c0[0], xc[1] * c0[1])
+            g = _real_rows(np.stack([cf_new, cr_new]) / c0)
             r = g - x
-            change = np.max(np.abs(r) / x, axis=0)
+            change = np.max(np.abs(r), axis=0) / np.min(np.abs(xc), axis=0)
             done = converged | (change < tol)
-            step = g
-            if hist:
-                step = _anderson(r, g, hist)
+            step = _anderson(r, g, hist[0]) if hist else g
             hist = [(r, g)]
-            x = np.where(converged, x, step)
+            # a converged design keeps the x its last pass was made at, so that the phasors
+            # returned belong to the stiffnesses returned, whatever the rest of the batch does
+            x = np.where(done, x, step)
             converged = done
             if np.all(converged):
                 break
-        return x[0] * c0f, x[1] * c0r, ph, it, converged
+        x = x[0::2] + 1j * x[1::2]
+        return x[0] * c0[0], x[1] * c0[1], ph, it, converged
 
 
-def _anderson(r, g, hist):
-    """Anderson mixing of the map g = G(x), r = g − x, for two unknowns per design.
+def _take(x, idx, n):
+    """``x`` with its batch arrays (shape (n,)) indexed by ``idx``, through dataclasses and
+    tuples; anything else unchanged."""
+    if isinstance(x, np.ndarray):
+        return x[idx] if x.shape == (n,) else x
+    if isinstance(x, tuple):
+        return tuple(_take(v, idx, n) for v in x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        changes = {}
+        for f in dataclasses.fields(x):
+            v = getattr(x, f.name)
+            t = _take(v, idx, n)
+            if t is not v:
+                changes[f.name] = t
+        return dataclasses.replace(x, **changes) if changes else x
+    return x
 
-    With two previous passes, the 2×2 secant system ΔR·γ = r is solved exactly (Anderson(2),
-    in two unknowns a secant method); with one, or where that system is ill-conditioned,
-    Anderson(1) (γ = ΔR·r/ΔR·ΔR); where neither is well-defined, or the mixed step would leave
-    positive stiffnesses, the plain step g. Returns x_next = g − ΔG·γ.
-    """
-    r1, g1 = hist[0]
-    dr1, dg1 = r - r1, g - g1
+
+def _real_rows(z):
+    """(k, ...) complex → (2k, ...) real: real and imaginary parts interleaved."""
+    out = np.empty((2 * z.shape[0],) + z.shape[1:])
+    out[0::2], out[1::2] = z.real, z.imag
+    return out
+
+
+def _anderson(r, g, last):
+    """Anderson(1) mixing of the map g = G(x), r = g − x (unknowns on axis 0, designs after):
+    x_next = g − γ·Δg with γ = Δr·r/(Δr·Δr) from the last pass ``(r, g)``; the plain step g
+    where γ is ill-defined or the in-phase stiffnesses (even rows) would fall below 5 % of the
+    static ones."""
+    r1, g1 = last
+    dr, dg = r - r1, g - g1
     with np.errstate(divide="ignore", invalid="ignore"):
-        gam1 = np.sum(dr1 * r, axis=0) / np.sum(dr1 * dr1, axis=0)
-    ok1 = np.isfinite(gam1) & (np.abs(gam1) < 10.0)
-    step = np.where(ok1, g - gam1 * dg1, g)
-    if len(hist) > 1:
-        r2, g2 = hist[1]
-        dr2, dg2 = r1 - r2, g1 - g2
-        det = dr1[0] * dr2[1] - dr1[1] * dr2[0]
-        scale = np.hypot(*dr1) * np.hypot(*dr2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a = (r[0] * dr2[1] - r[1] * dr2[0]) / det
-            b = (dr1[0] * r[1] - dr1[1] * r[0]) / det
-        ok2 = (np.abs(det) > 1e-6 * scale) & np.isfinite(a) & np.isfinite(b) \
-            & (np.abs(a) < 10.0) & (np.abs(b) < 10.0)  # fmt: skip
-        step = np.where(ok2, g - a * dg1 - b * dg2, step)
-    return np.where(np.all(step > 0.05, axis=0), step, g)
+        gam = np.sum(dr * r, axis=0) / np.sum(dr * dr, axis=0)
+    ok = np.isfinite(gam) & (np.abs(gam) < 10.0)
+    step = np.where(ok, g - np.where(ok, gam, 0.0) * dg, g)
+    return np.where(np.all(step[0::2] > 0.05, axis=0), step, g)
 
 
 def quasi_linear_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9, max_iter=60):
@@ -282,35 +327,52 @@ class QuasiLinearAnalysis:
     Attributes
     ----------
     model : LinearModel
-        With the describing-function stiffnesses at the metric frequency.
+        With the describing-function stiffnesses at the metric frequency (complex where the
+        load transfer or camber is out of phase with the slip).
+    in_phase_model : LinearModel
+        With their real (in-phase) parts: a real model, for its poles and transfer functions.
     op : OperatingPoint
-        That operating point.
+        The operating point at the metric frequency.
+    response : dict
+        Complex ``yaw_rate`` [1/s], ``roll`` [-], ``sideslip`` [-], ``lateral_acceleration``
+        [m/s²] per rad of steering-wheel angle at the metric frequency.
     yaw_resonance_hz : ndarray
-        f4 [Hz]: the maximum of \\|r/δ_sw\\|(f) where every frequency has its own operating point
-        (NaN where the metric-frequency model has no peak, or the search did not settle).
+        f4 [Hz]: the maximum of |r/δ_sw|(f) where every frequency has its own operating point
+        (NaN where the in-phase model has no peak, or the search did not settle).
     peak_gain : ndarray
-        \\|r/δ_sw\\| at f4 [1/s].
+        |r/δ_sw| at f4 [1/s].
     steady : dict
-        Complex steady-state (f → 0) responses at the manoeuvre's amplitude: ``yaw_rate``
-        [1/s], ``roll`` [-], ``lateral_acceleration`` [m/s²] per rad of steering-wheel angle.
+        The same responses as ``response`` in the steady state (f → 0) at the manoeuvre's
+        amplitude.
     """
 
     model: LinearModel
+    in_phase_model: LinearModel
     op: OperatingPoint
+    response: dict
     yaw_resonance_hz: np.ndarray
     peak_gain: np.ndarray
     steady: dict
 
 
-def _yaw_peak(pb, f_start, start, tol_hz=1e-7, tol_final=1e-9, max_iter=12):
-    """Maximum of g(f) = \|R(f, C(f))\| near ``f_start``, C(f) the fixed point at each f.
+def _outputs(ph, u):
+    return {"yaw_rate": ph["R"], "roll": ph["P"], "sideslip": ph["V"] / u,
+            "lateral_acceleration": ph["ay"]}  # fmt: skip
 
-    Newton's method on g' = 0 with central differences: each step solves the describing
-    function at f − h, f, f + h and moves to the vertex of the parabola through them (at most
-    4 h; towards the larger end where the three points are not concave). h follows the step,
-    between 0.2 % and 2 % of f. The three solves are warm-started from the stiffnesses of the
-    previous step extrapolated along their slope dC/df (from its f ± h), so that each needs
-    only a few passes of the map.
+
+def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
+    """Maximum of g(f) = |R(f, C(f))| near ``f_start``, C(f) the fixed point at each f.
+
+    Newton's method on g' = 0 by central differences: every step solves the describing
+    function at f − h, f, f + h (h = :data:`H_PEAK`·f; one batched solve, warm-started from the
+    stiffnesses at f along their slope dC/df from the previous step) and moves to the vertex
+    of the parabola through the three gains (at most 8 % of f; uphill by 4 % where they are not
+    concave). The first step solves the fixed points to 10⁻⁶, the others to ``tol_final``.
+    A design stops after a step below 10⁻⁵ f (Newton converges quadratically: its next step
+    would be about 10⁻¹⁰ f, so f4 is smooth in the design to that level, which its
+    finite-difference elasticities need); typically after three steps from the start's
+    3–8 %. The differences' truncation is about (h/f)²/6 relative (tests compare f4 with a
+    golden-section search).
 
     Returns
     -------
@@ -318,45 +380,55 @@ def _yaw_peak(pb, f_start, start, tol_hz=1e-7, tol_final=1e-9, max_iter=12):
         [Hz]; NaN where ``f_start`` is NaN or the search did not settle in ``max_iter`` steps.
     gain : ndarray
         g(f4) [1/s].
-    c_slope : tuple of ndarray
-        (C_F, C_R) at f4 and their slopes dC/df [N/rad/Hz] (to warm-start other solves).
+    c_slope : tuple
+        ((C_F, C_R) at f4, their slopes dC/df [N/rad/Hz]), to warm-start other solves.
     """
     f = np.asarray(f_start, dtype=float).copy()
     good = np.isfinite(f)
     f = np.where(good, f, 1.0)
-    cf, cr = (np.broadcast_to(c, f.shape) for c in start)
-    sf = sr = np.zeros(f.shape)  # dC/df
-    h = 0.02 * f
-    done = ~good
+    cf, cr = (np.array(np.broadcast_to(c, f.shape), dtype=complex) for c in start)
+    sf = np.zeros(f.shape, complex)
+    sr = np.zeros(f.shape, complex)
     offsets = np.array([-1.0, 0.0, 1.0]).reshape((3,) + (1,) * f.ndim)
+    done = np.array(~good)
     gain = np.full(f.shape, np.nan)
-    tol = np.full(f.shape, 1e-6)  # loose while far from the peak, then the caller's
-    for _ in range(max_iter):
-        F = f + offsets * h
-        guess = (cf + offsets * h * sf, cr + offsets * h * sr)
-        c3f, c3r, ph, _, conv = pb.solve(F, start=guess, tol=tol)
-        g = np.abs(ph["R"])
-        g0, g1, g2 = g
+    # the designs still searching; a one-dimensional batch is compacted to them (each design's
+    # search is its own: the result does not depend on the rest of the batch)
+    compact = f.ndim == 1 and pb.shape == f.shape
+    idx = np.flatnonzero(~done) if compact else Ellipsis
+    sub = pb.take(idx) if compact and idx.size < f.size else pb
+    for k in range(max_iter):
+        fa, cfa, cra, sfa, sra = f[idx], cf[idx], cr[idx], sf[idx], sr[idx]
+        h = H_PEAK * fa
+        c3f, c3r, ph, _, conv3 = sub.solve(fa + offsets * h, start=(cfa + offsets * h * sfa,
+                                           cra + offsets * h * sra),
+                                           tol=1e-6 if k == 0 else tol_final)  # fmt: skip
+        g0, g1, g2 = np.abs(ph["R"])
         den = g0 - 2 * g1 + g2
         with np.errstate(divide="ignore", invalid="ignore"):
-            vertex = np.where(den < 0, 0.5 * (g0 - g2) / den, np.sign(g2 - g0) * 4.0)
-        shift = np.clip(np.nan_to_num(vertex), -4.0, 4.0) * h
-        shift = np.where(done, 0.0, np.maximum(f + shift, 0.02) - f)
-        sf = np.where(done, sf, (c3f[2] - c3f[0]) / (2 * h))
-        sr = np.where(done, sr, (c3r[2] - c3r[0]) / (2 * h))
-        cf = np.where(done, cf, c3f[1] + shift * sf)
-        cr = np.where(done, cr, c3r[1] + shift * sr)
-        gain = np.where(done, gain, g1 - 0.25 * (g0 - g2) * shift / h)
-        # a step below 1e-4·f from a stencil solved to the final tolerance: the vertex is f4
-        # (its error is of the order of the step squared)
-        settled = ((np.abs(shift) <= max(tol_hz, 0.0)) | (np.abs(shift) <= 1e-4 * f)) \
-            & (den < 0) & np.all(conv, axis=0) & (tol <= tol_final)  # fmt: skip
-        tol = np.where(np.abs(shift) <= 1e-2 * f, tol_final, tol)
-        h = np.where(done, h, np.clip(np.abs(shift), 2e-3 * f, 0.02 * f))
-        f = f + shift
-        done = done | settled
+            vertex = np.where(den < 0, 0.5 * (g0 - g2) / den, np.sign(g2 - g0) * 0.04 * fa / h)
+        step = np.clip(np.nan_to_num(vertex) * h, -0.08 * fa, 0.08 * fa)
+        step = np.where(done[idx], 0.0, np.maximum(fa + step, 0.02) - fa)
+        # a design stops after a step below 1e-5 f from fixed points solved to tol_final: the
+        # next (Newton, quadratic) step would be of the order of 1e-10 f
+        settled = ~done[idx] & (k > 0) & (np.abs(step) <= 1e-5 * fa) \
+            & np.all(conv3, axis=0) & (den < 0)  # fmt: skip
+        live = ~done[idx]
+        gain[idx] = np.where(live, g1 - 0.25 * (g0 - g2) * step / h, gain[idx])
+        sfa = np.where(live, (c3f[2] - c3f[0]) / (2 * h), sfa)
+        sra = np.where(live, (c3r[2] - c3r[0]) / (2 * h), sra)
+        cf[idx] = np.where(live, c3f[1] + step * sfa, cfa)
+        cr[idx] = np.where(live, c3r[1] + step * sra, cra)
+        sf[idx], sr[idx] = sfa, sra
+        f[idx] = fa + step
+        d = done[idx] | settled
+        done[idx] = d
         if np.all(done):
             break
+        if compact and np.count_nonzero(~d) < 0.7 * d.size:
+            keep = ~d
+            sub = sub.take(np.flatnonzero(keep))
+            idx = idx[keep] if isinstance(idx, np.ndarray) else np.flatnonzero(keep)
     ok = good & done
     return np.where(ok, f, np.nan), np.where(ok, gain, np.nan), ((cf, cr), (sf, sr))
 
@@ -398,18 +470,28 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     pb = _Problem(vehicle, speed, amplitude_sw)
     cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
     model, op = _model_and_point(pb, cf, cr, ph, it, conv)
-    tf = transfer_functions(model)
+    in_phase = _with_tires(pb.lm, pb.front, pb.rear, cf.real, cr.real)
+    tf = transfer_functions(in_phase)
     f_start = yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max)
-    f4, g4, ((c4f, c4r), (sf, sr)) = _yaw_peak(pb, f_start, (cf, cr))
+    if all(isinstance(ax.tire, LinearTire) for ax in (pb.front, pb.rear)):
+        # a linear tyre's describing function is its stiffness at every frequency: the
+        # per-frequency gain is the transfer function's, whose peak is exact
+        f4, c4f, c4r = f_start, cf, cr
+        g4 = np.abs(pb.response(np.nan_to_num(f_start), cf, cr)["R"])
+    else:
+        f4, g4, ((c4f, c4r), _) = _yaw_peak(pb, f_start, (cf, cr))
     f4 = np.where(f4 <= f_max, f4, np.nan)
-    # the quasi-static end, warm-started from the stiffnesses at f4 along their slope
-    lo = np.isfinite(f4)
-    guess = (np.where(lo, c4f - f4 * sf, cf), np.where(lo, c4r - f4 * sr, cr))
-    guess = tuple(np.where(g > 0, g, c) for g, c in zip(guess, (cf, cr), strict=True))
-    _, _, ph0, _, _ = pb.solve(0.0, start=guess, tol=tol)
-    steady = {"yaw_rate": ph0["R"], "roll": ph0["P"], "lateral_acceleration": ph0["ay"]}
-    return QuasiLinearAnalysis(model=model, op=op, yaw_resonance_hz=f4, peak_gain=g4,
-                               steady=steady)  # fmt: skip
+    # the quasi-static end, warm-started on the line through the stiffnesses at f and f4
+    lo = np.isfinite(f4) & (np.abs(f4 - frequency_hz) > 0.05)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = frequency_hz / (f4 - frequency_hz)
+    guess = (np.where(lo, cf - t * (c4f - cf), cf), np.where(lo, cr - t * (c4r - cr), cr))
+    guess = tuple(np.where(g.real > 0, g, c) for g, c in zip(guess, (cf, cr), strict=True))
+    _, _, ph0, _, _ = pb.solve(0.0, start=guess, tol=max(tol, 1e-8))
+    u = pb.lm.speed
+    return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
+                               response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
+                               steady=_outputs(ph0, u))  # fmt: skip
 
 
 def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9):
@@ -438,7 +520,6 @@ def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9
     pb = _Problem(vehicle, speed, amplitude_sw)
     f = np.asarray(frequencies_hz, dtype=float).reshape((-1,) + (1,) * len(pb.shape))
     _, _, ph, _, _ = pb.solve(f, tol=tol)
-    out = {"yaw_rate": ph["R"], "roll": ph["P"], "sideslip": ph["V"] / pb.lm.speed,
-           "lateral_acceleration": ph["ay"]}  # fmt: skip
+    out = _outputs(ph, pb.lm.speed)
     return {k: np.moveaxis(np.broadcast_to(v, f.shape[:1] + pb.shape), 0, -1)
             for k, v in out.items()}  # fmt: skip

@@ -1,0 +1,198 @@
+"""The quasi-linear model as a per-frequency describing function: checks against independent
+truths (the FFT of the tyre's own force history, a golden-section search, the stepped sine of
+the nonlinear model, the load-transfer formula written out)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rollmatch as rm
+from rollmatch import quasilinear as ql
+from rollmatch.suspension import axle_parameters
+from rollmatch.tires import axle_force_harmonic, effective_axle_cornering_stiffness
+
+U = 100 / 3.6
+AMP = np.deg2rad(24.5)
+
+
+@pytest.fixture(scope="module")
+def veh():
+    return rm.load_vehicle("paper-sedan")
+
+
+def fft_first_harmonic(tire, fz, dfz, alpha, gamma, n=4096):
+    """The first harmonic of the axle force from its sampled history over one period (FFT)."""
+    t = 2 * np.pi * np.arange(n) / n
+    e = np.exp(1j * t)
+    a, g, d = ((x * e).real for x in (alpha, gamma, dfz))
+    force = sum(tire.lateral_force(np.maximum(fz + s * d, 0.0), a, g, offsets=False)
+                for s in (1.0, -1.0))  # fmt: skip
+    return 2.0 * np.fft.fft(force)[1] / n
+
+
+@pytest.mark.parametrize(
+    ("dfz", "alpha", "gamma", "nodes", "rel"),
+    [
+        # camber: K_ya's |sin γ| term (4.E25, PKY3) has a kink where γ changes sign
+        (1200 * np.exp(-0.4j), np.deg2rad(2.1), np.deg2rad(1.4) * np.exp(-0.9j), 12, 5e-6),
+        (900 * np.exp(0.3j), np.deg2rad(5.0) * np.exp(0.2j), 0.0, 12, 1e-7),
+        # a lifted inner wheel: a kink in the integrand, second-order convergence
+        (5000 * np.exp(-0.2j), np.deg2rad(3.0), np.deg2rad(2.0) * np.exp(-0.5j), 96, 1e-4),
+    ],
+)
+def test_axle_force_harmonic_is_the_fft_of_the_force_history(veh, dfz, alpha, gamma, nodes,
+                                                             rel):  # fmt: skip
+    fz = 4400.0
+    got = axle_force_harmonic(veh.tire, fz, dfz, alpha, gamma, n=nodes)
+    ref = fft_first_harmonic(veh.tire, fz, dfz, alpha, gamma)
+    assert abs(got - ref) <= rel * abs(ref)
+
+
+def test_in_phase_harmonic_is_the_effective_stiffness(veh):
+    """All inputs in phase, no camber: the force is in phase with the slip and its amplitude
+    over the slip's is the in-phase describing function of tires.py."""
+    fz, dfz, alpha = 4380.0, 1180.0, np.deg2rad(2.07)
+    f1 = axle_force_harmonic(veh.tire, fz, dfz, alpha, 0.0, n=12)
+    assert abs(f1.imag) <= 1e-12 * abs(f1)
+    c = effective_axle_cornering_stiffness(veh.tire, fz, dfz, alpha, n=32)
+    assert f1.real / alpha == pytest.approx(float(c), rel=1e-9)
+
+
+def test_load_transfer_out_of_phase_gives_a_quadrature_force(veh):
+    """A load transfer lagging the slip makes the concave load sensitivity act later in the
+    cycle: the force gets a component in quadrature with the slip (a delay)."""
+    fz, alpha = 4380.0, np.deg2rad(2.0)
+    lag = axle_force_harmonic(veh.tire, fz, 1500 * np.exp(-0.5j), alpha, 0.0)
+    lead = axle_force_harmonic(veh.tire, fz, 1500 * np.exp(0.5j), alpha, 0.0)
+    assert lag.imag != 0 and lag.imag == pytest.approx(-lead.imag, rel=1e-9)
+    assert lag.real == pytest.approx(lead.real, rel=1e-12)
+
+
+def test_fixed_point_reproduces_its_own_tyre_forces(veh):
+    """At the converged operating point, the tyre forces of the model's own response (slip,
+    camber and load transfer histories, FFT) over the slip are the model's stiffnesses; the
+    load transfer is the axle formula K·φ + C·p + (m_s h_rc + m_u h_u)·a_y over the track,
+    written out here."""
+    model, op = ql.quasi_linear_model(veh, U, AMP, 0.5)
+    assert np.all(op.converged)
+    V, R, P = ql.single_frequency_response(model, 0.5)
+    w = 2 * np.pi * 0.5
+    ay = 1j * w * V + U * R
+    front, rear = axle_parameters(veh)
+    k = rm.roll_stiffness(veh)
+    a = veh.cg_to_front_axle
+    b = veh.wheelbase - a
+    for ax, axle, k_axle, theta, c_model in (
+        (veh.front, front, k.front, 1 / veh.steering_ratio - (V + a * R) / U
+         - veh.front.roll_steer * P, op.front_cornering_stiffness),
+        (veh.rear, rear, k.rear, veh.rear.roll_steer * P - (V - b * R) / U,
+         op.rear_cornering_stiffness),
+    ):  # fmt: skip
+        c_damp = 0.5 * ax.damper_rate * ax.damper_motion_ratio**2 * ax.track**2
+        m_s = axle.sprung_mass
+        dfz = (k_axle * P + c_damp * 1j * w * P + (m_s * ax.roll_center_height
+               + axle.unsprung_mass * axle.unsprung_cg_height) * ay) / ax.track  # fmt: skip
+        gamma = -ax.roll_camber * P
+        # model: per tyre F = c·α + G·γ with the tyre's own slip α = θ − D·F (front compliance)
+        c_tyre = c_model / 2  # through the compliance: c_eff = c / (1 + D c)
+        d = ax.lateral_force_steer or 0.0
+        c = c_tyre / (1 - d * c_tyre)
+        g = axle.camber_stiffness
+        alpha = (theta - d * g * gamma) / (1 + d * c)
+        f1 = fft_first_harmonic(veh.tire, axle.static_load, dfz * AMP, alpha * AMP, gamma * AMP)
+        assert (f1 / AMP - 2 * g * gamma) / alpha == pytest.approx(2 * c, rel=2e-6)
+        assert np.abs(dfz) * AMP == pytest.approx(
+            float(op.front_load_transfer if ax is veh.front else op.rear_load_transfer), rel=1e-9)
+
+
+def golden_max(fun, lo, hi, n=60):
+    g = (np.sqrt(5) - 1) / 2
+    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+    fc, fd = fun(c), fun(d)
+    for _ in range(n):
+        if fc > fd:
+            hi, d, fd = d, c, fc
+            c = hi - g * (hi - lo)
+            fc = fun(c)
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + g * (hi - lo)
+            fd = fun(d)
+    return 0.5 * (lo + hi)
+
+
+def test_f4_is_the_maximum_of_the_quasi_linear_frf(veh):
+    """f4 and yaw_peak_ratio against a golden-section search on the public quasi-linear FRF."""
+    b = veh.design()
+    X = np.stack([b, 1.2 * b, 0.8 * b])
+    m = rm.handling_metrics(veh, X)
+    for i, x in enumerate(X):
+        def gain(f, x=x):
+            return float(np.abs(rm.frequency_response(veh, [f], designs=x[None]).yaw_rate[0, 0]))
+
+        f4 = m.yaw_resonance_hz[i]
+        ref = golden_max(gain, 0.9 * f4, 1.1 * f4)
+        assert f4 == pytest.approx(ref, rel=2e-6)
+        static = gain(1e-4)
+        assert m.extra["yaw_peak_ratio"][i] == pytest.approx(gain(ref) / static, rel=1e-7)
+
+
+def test_the_frf_at_the_metric_frequency_is_the_metrics(veh):
+    m = rm.handling_metrics(veh)
+    h = rm.frequency_response(veh, [0.5])
+    assert abs(h.yaw_rate[0]) == pytest.approx(float(m.yaw_rate_gain), rel=1e-9)
+    assert abs(h.roll[0]) == pytest.approx(float(m.roll_gain), rel=1e-9)
+    assert abs(h.sideslip[0]) == pytest.approx(float(m.sideslip_gain), rel=1e-9)
+    w = 2 * np.pi * 0.5
+    delay = -np.angle(h.lateral_acceleration[0]) / w  # a small lag: no branch question
+    assert delay == pytest.approx(float(m.ay_delay_s), rel=1e-9)
+
+
+def test_f4_is_smooth_in_the_design(veh):
+    """Fourth differences of f4 along a design variable at steps of 1e-3 in ln k are at the
+    level of a smooth function's (≈ h⁴·f''''), not of a search's noise."""
+    b = veh.design()
+    for j in range(4):
+        X = np.stack([b * np.exp(1e-3 * k * np.eye(4)[j]) for k in range(-2, 3)])
+        f4 = rm.handling_metrics(veh, X).yaw_resonance_hz
+        d4 = f4[0] - 4 * f4[1] + 6 * f4[2] - 4 * f4[3] + f4[4]
+        assert abs(d4) < 1e-9 * f4[2], (j, d4)
+        assert abs(f4[3] - f4[1]) > 1e-7 * f4[2]  # and it does move with the design
+
+
+def test_quasi_linear_is_the_stepped_sine(veh):
+    """The issue's accuracy: the default fidelity against the nonlinear model's stepped sine
+    at 24.5° for the baseline and the ±20 % designs — f1, f2, f3, f5, f6 within 2 %, f4 within
+    5 % (docs/quasi-linear.md has the table over a Sobol sample)."""
+    b = veh.design()
+    X = np.stack([b, 1.2 * b, 0.8 * b])
+    q = rm.handling_metrics(veh, X).as_array()
+    s = rm.handling_metrics(veh, X, model="nonlinear", method="stepped").as_array()
+    err = np.abs(q / s - 1)
+    assert np.all(np.delete(err, 3, axis=1) < 0.02), err
+    assert np.all(err[:, 3] < 0.05), err
+    # and the metric-frequency model alone (one operating point for the whole curve) is
+    # worse on f4: the per-frequency operating point is what makes it
+    from rollmatch.linear import transfer_functions
+    from rollmatch.metrics import yaw_resonance
+
+    one = ql.quasi_linear_analysis(veh.with_designs(X), U, AMP, 0.5).in_phase_model
+    tf = transfer_functions(one)
+    err_one = np.abs(yaw_resonance(tf.yaw_rate, tf.den) / s[:, 3] - 1)
+    assert np.all(err_one > 2 * err[:, 3]), (err_one, err[:, 3])
+
+
+def test_a_linear_tyre_needs_no_search(veh):
+    """With linear tyres the per-frequency describing function is the linear model."""
+    import dataclasses
+
+    front = dataclasses.replace(veh.front, tire_cornering_stiffness=60000.0, camber_stiffness=1000.0)
+    rear = dataclasses.replace(veh.rear, tire_cornering_stiffness=55000.0, camber_stiffness=800.0)
+    v = dataclasses.replace(veh, tire=None, front=front, rear=rear)
+    a = rm.handling_metrics(v, model="linear")
+    q = rm.handling_metrics(v)
+    np.testing.assert_allclose(q.as_array(), a.as_array(), rtol=1e-12)
+    f = np.linspace(0.1, 3, 7)
+    np.testing.assert_allclose(rm.frequency_response(v, f).yaw_rate,
+                               rm.frequency_response(v, f, model="linear").yaw_rate, rtol=1e-12)
