@@ -13,9 +13,11 @@ Prints, in one run:
     grid (0.005–4 Hz incl. 0.5 Hz) and takes the metrics from the grid, best of 3;
 (c) the speed ratio;
 (d) the largest relative disagreement of each metric between the two on the loop designs;
-(e) designs/s of the batched quasi-linear metrics (N/10 designs, best of 3);
+(e) designs/s of the batched quasi-linear metrics (N/10 designs, best of 3), beside its
+    single 0.5 Hz operating point alone (the former default);
 (f) peak memory of evaluating 1,000,000 linear designs (tracemalloc peak of the call, and the
-    peak-RSS growth of a fresh child process doing only that).
+    peak-RSS growth of a fresh child process doing only that);
+(g) the stepped sine's wall time per (design, frequency) pair (8 designs × 19 frequencies).
 
 Below 300,000 designs/s (or with ``--profile``) it also times the pipeline stages, runs cProfile
 on one 65536-design chunk and measures the sensitivity to the chunk size (by overriding
@@ -51,6 +53,19 @@ SPEED_KMH = 100.0
 SEED = 12345
 MEMORY_N = 1_000_000
 TARGET_RATE = 300_000.0  # designs/s below which the batched path is profiled
+
+
+def single_operating_point(veh, X):
+    """The quasi-linear model with one operating point (0.5 Hz) for the whole curve: the
+    fixed point and the six metrics of its transfer functions (what the default was)."""
+    from rollmatch.linear import transfer_functions
+    from rollmatch.metrics import metrics_from_tf
+    from rollmatch.quasilinear import _Problem, _with_tires
+
+    pb = _Problem(veh.with_designs(X), SPEED_KMH / 3.6, np.deg2rad(24.5))
+    cf, cr, *_ = pb.solve(0.5)
+    model = _with_tires(pb.lm, pb.front, pb.rear, cf.real, cr.real)
+    return metrics_from_tf(transfer_functions(model), 0.5)
 
 
 def loop_metrics(veh, X, grid):
@@ -213,12 +228,20 @@ def main(argv=None):
         e = np.asarray(getattr(exact, k), dtype=float)
         disagreement[k] = float(np.max(np.abs(m_loop[k] - e) / np.abs(e)))
 
-    # (e) batched quasi-linear
+    # (e) batched quasi-linear (the default: per-frequency describing function), beside the
+    # single operating point it replaced (one fixed point at 0.5 Hz, metrics from its transfer
+    # functions: the former default's cost)
     n_ql = max(args.n // 10, 1)
     X_ql = X[:n_ql]
     rm.handling_metrics(veh, designs=X_ql[:64], model="quasi-linear")
     t_ql, _ = best_of(lambda: rm.handling_metrics(veh, designs=X_ql, model="quasi-linear"))
     rate_ql = n_ql / t_ql
+    t_one, _ = best_of(lambda: single_operating_point(veh, X_ql))
+    rate_one = n_ql / t_one
+
+    # (g) the stepped sine's cost per (design, frequency)
+    n_st, f_st = 8, np.round(np.arange(0.2, 2.0 + 1e-9, 0.1), 10)
+    t_st, _ = best_of(lambda: rm.stepped_sine(veh, f_st, designs=X[:n_st]), repeats=1)
 
     # (f) memory
     tm_peak, result_mib, input_mib = peak_memory(veh, args.memory_n)
@@ -244,6 +267,10 @@ def main(argv=None):
             flag = "  (< 0.5 %: ok)" if disagreement[k] < 5e-3 else "  (>= 0.5 %: CHECK)"
         print(f"{f'    {k}':<{w}}{disagreement[k]:16.2e}{flag}")
     print(f"{f'(e) batched quasi-linear, N={n_ql}, best of 3 [designs/s]':<{w}}{rate_ql:16,.0f}")
+    print(f"{'    its single 0.5 Hz operating point alone [designs/s]':<{w}}{rate_one:16,.0f}")
+    print(f"{'    cost of the per-frequency f4 and steady state [x]':<{w}}{rate_one / rate_ql:16.1f}")
+    st_label = f"(g) stepped sine, {n_st} designs x {f_st.size} freqs [ms per pair]"
+    print(f"{st_label:<{w}}{1e3 * t_st / (n_st * f_st.size):16.1f}")
     print(f"{f'(f) memory, {args.memory_n} linear designs:':<{w}}")
     print(f"{'    tracemalloc peak during the call [MiB]':<{w}}{tm_peak:16.1f}")
     print(f"{'      of which the result arrays [MiB]':<{w}}{result_mib:16.1f}")

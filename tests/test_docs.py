@@ -180,7 +180,9 @@ def test_calibration_doc_claims(calibration):
     assert_quoted(m.group(1), -err["yaw_ay_delay_s"])
     assert 5 <= err["sideslip_gain"] <= 8 and 5 <= err["ay_delay_s"] <= 8  # "f3 and f5 by 5–8 %"
     assert abs(err["yaw_rate_gain"]) < 3 and abs(err["yaw_resonance_hz"]) < 3
-    assert res["at_bound"]["vehicle.yaw_inertia_kgm2"] == "lower"
+    lo = rm.load_vehicle("paper-sedan")
+    assert res["at_bound"]["front.spring_motion_ratio"] == "lower"  # "just above its lower limit"
+    assert 1.0 < res["checks"]["dynamic_index"] / 0.85 < 1.01 and lo.yaw_inertia > 0
     assert res["at_bound"]["front.spring_motion_ratio"] == "lower"
     assert_quoted("0.56", res["parameters"]["rear.spring_motion_ratio"])
     assert_quoted("0.85", res["checks"]["dynamic_index"])
@@ -193,7 +195,7 @@ def test_calibration_doc_claims(calibration):
     names = list(res["parameters"])
     c = np.array(res["correlation"], dtype=float)
     rho = c[names.index("rear.roll_steer"), names.index("front.lateral_force_steer_deg_per_kn")]
-    assert abs(rho - -0.8) < 0.05
+    assert abs(rho - -0.6) < 0.05
     for h in res["holdout"]:
         assert h["metrics"]["yaw_rate_gain"]["sign_agrees"] is False, h["name"]
         assert h["metrics"]["yaw_ay_delay_s"]["sign_agrees"] is False, h["name"]
@@ -274,7 +276,9 @@ def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
         for k, q in zip(rm.METRIC_KEYS, rows[label], strict=True):
             assert_quoted(q, float(row[k].iloc[0]), k)
     text = _text(ROOT / "docs" / "optimization.md")
-    assert list(sel["active_constraints"]) == ["ride_frequency_front_hz_low"]  # "an active constraint"
+    assert sorted(sel["active_constraints"]) == ["ride_frequency_front_hz_low",  # "three
+                                                 "ride_frequency_ratio_low",  # constraints are
+                                                 "ride_frequency_rear_hz_low"]  # active"
     alt = sel["sensitivity"]["methods"]
     m = re.search(r"topsis\s+(\S+) kN·m/rad, knee (\S+) kN·m/rad", text)
     assert_quoted(m.group(1), alt["topsis"]["front_bar_nm_per_rad"] / 1e3)
@@ -384,9 +388,10 @@ def test_optimization_doc_paper_study(tmp_path):
     run = json.loads((tmp_path / "run.json").read_text())
     assert run["study"] == "paper" and run["settings"]["constraints"] == ["stable"]
     text = _text(ROOT / "docs" / "optimization.md")
-    m = re.search(r"earlier answer: front spring\s+(\S+) N/mm \((\S+) %, at its bound\), rear spring "
-                  r"(\S+) N/mm, front bar (\d+ \d+) N·m/rad \((\S+) %\), rear\s+bar (\d+) N·m/rad "
-                  r"\((\S+) %, at its bound\), f2 (\S+) % for f4 (\S+) %", text)  # fmt: skip
+    m = re.search(r"earlier kind of answer: front\s+spring (\S+) N/mm \((\S+) %\), rear spring "
+                  r"(\S+) N/mm \(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %\), "
+                  r"rear bar (\d+) N·m/rad \((\S+) %, at its bound\), f2 (\S+) % for f4\s+(\S+) %",
+                  text)  # fmt: skip
     assert m, "optimization.md states the paper study's compromise"
     d, pc = sel["design"], sel["percent_change"]
     assert_quoted(m.group(1), d["front_spring_n_per_mm"])
@@ -398,4 +403,19 @@ def test_optimization_doc_paper_study(tmp_path):
     assert_quoted(m.group(7), pc["rear_bar_nm_per_rad"])
     assert_quoted(m.group(8), pc["roll_gain"])
     assert_quoted(m.group(9), pc["yaw_resonance_hz"])
-    assert set(sel["at_bounds"]) == {"front_spring_n_per_mm", "rear_bar_nm_per_rad"}
+    assert set(sel["at_bounds"]) == {"rear_spring_n_per_mm", "rear_bar_nm_per_rad"}
+
+
+# -- docs/quasi-linear.md ---------------------------------------------------------------------
+def test_quasi_linear_doc_tables_are_what_the_benchmark_writes(tmp_path):
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import bench_fidelity
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    out = tmp_path / "tables.md"
+    bench_fidelity.main(["--markdown", str(out)])
+    text = (ROOT / "docs" / "quasi-linear.md").read_text(encoding="utf-8")
+    block = re.search(r"<!-- generated: bench_fidelity -->\n(.*?)<!-- end generated -->", text,
+                      re.S)  # fmt: skip
+    assert block and block.group(1) == out.read_text(encoding="utf-8")

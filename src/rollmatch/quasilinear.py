@@ -1,23 +1,25 @@
-"""Quasi-linear fidelity: the linear 3-DOF model with each axle's *effective* cornering
-stiffness at the manoeuvre's operating point (paper §5, eq. 14–24).
+"""Quasi-linear fidelity: the linear 3-DOF model with each axle's cornering stiffness replaced
+by its describing function at the manoeuvre's amplitude, at every frequency its own operating
+point (paper §5, eq. 14–24; docs/quasi-linear.md).
 
 Definition (the contract's ``quasi-linear``): for a sinusoidal steering-wheel input of amplitude
-A at the metric frequency f, each axle's cornering stiffness is replaced by its describing-
-function (first-harmonic, secant) value ``C_eff = b1/α̂``: the fundamental of the axle's lateral
-force over one cycle, divided by the slip-angle amplitude α̂. Over the cycle the outer wheel's
-load is F_z0 + ΔF̂_z·sin θ and the inner wheel's F_z0 − ΔF̂_z·sin θ, with the slip angle
-α̂·sin θ on both (:func:`rollmatch.tires.effective_axle_cornering_stiffness`). The slip amplitude
-α̂ (incl. roll steer) and the load-transfer amplitude ΔF̂_z (elastic K_axle·φ̂ plus geometric
-and unsprung parts, :func:`rollmatch.suspension.axle_load_transfer`, taken as the modulus of the
-complex sum) come from the linear response at f with the current stiffnesses, so the
-stiffnesses are a fixed point, found by iteration. The load-sensitivity (K_yα(F_z) concave) and
-the saturation of the Magic Formula both lower C_eff; the front/rear split of roll stiffness
-moves load transfer between the axles and so changes the answer, which in the pure linear model
-it does not (only the total roll stiffness enters there).
+A at frequency f, the slip angle, the inclination and the load transfer of each axle are
+sinusoids with their own phases, taken from the linear response at f with the current
+stiffnesses; the axle's lateral force over one cycle, through the Magic Formula of both wheels
+(outer F_z0 + ΔF_z(θ), inner F_z0 − ΔF_z(θ); :func:`rollmatch.tires.axle_force_harmonic`), has
+a first harmonic whose part beyond the static camber stiffness's, over the slip's, is the
+axle's (complex) stiffness C. The load transfer is the elastic K_axle·φ, the dampers' C·jω·φ
+and the geometric and unsprung parts ∝ a_y (:func:`rollmatch.suspension.axle_load_transfer`);
+the slip is the tyre's own, through the compliance steer (§6.2). The stiffnesses are the fixed
+point of that map. Load sensitivity (K_yα(F_z) concave) and saturation lower the in-phase part;
+a load transfer or camber lagging the slip gives a quadrature part (a force that lags), and the
+front/rear split of roll stiffness moves load transfer between the axles, which in the pure
+linear model changes nothing (only the total roll stiffness enters there).
 
-The same effective stiffnesses are used for the whole FRF curve of the quasi-linear model
-(they are evaluated at the metric frequency). Camber thrust stays linear (camber stiffness at
-the static load). As A → 0 the quasi-linear model tends to the linear one.
+:func:`quasi_linear_analysis` gives what the metrics need: the response at the metric
+frequency, f4 as the maximum of the per-frequency gain (Newton on central differences,
+:func:`_yaw_peak`) and the steady state (f → 0). :func:`quasi_linear_response` gives the FRF.
+As A → 0 the model tends to the linear one; with linear tyres it is the linear one.
 """
 
 from __future__ import annotations
