@@ -196,3 +196,34 @@ def test_a_linear_tyre_needs_no_search(veh):
     f = np.linspace(0.1, 3, 7)
     np.testing.assert_allclose(rm.frequency_response(v, f).yaw_rate,
                                rm.frequency_response(v, f, model="linear").yaw_rate, rtol=1e-12)
+
+
+def test_relaxation_keeps_the_steady_state_and_adds_the_lag_of_the_nonlinear_model(veh):
+    """Tyre relaxation σ in the quasi-linear model: the steady state is unchanged, and at 1°
+    its FRF is the nonlinear model's swept sine with the same relaxation (its lag state),
+    within the estimator's accuracy; without relaxation the two differ by far more."""
+    from rollmatch.sweep import sine_sweep
+
+    sigma = 500.0
+    a = rm.handling_metrics(veh)
+    b = rm.handling_metrics(veh, relaxation_length_mm=sigma)
+    for k in ("understeer_gradient_deg_per_g", "roll_gradient_deg_per_g"):
+        assert float(b.extra[k]) == pytest.approx(float(a.extra[k]), rel=1e-8)
+    assert b.ay_delay_s > a.ay_delay_s and b.yaw_ay_delay_s > a.yaw_ay_delay_s
+    # (the nonlinear model's RK4 needs a step well below σ/u = 18 ms for its lag state)
+    est = sine_sweep(veh, amplitude_deg=1.0, relaxation_length_mm=sigma, step_s=0.005).frf
+    f = est.frequency_hz
+    band = (f >= 0.3) & (f <= 2.0)
+    h = rm.frequency_response(veh, f[band], amplitude_deg=1.0, relaxation_length_mm=sigma)
+    h0 = rm.frequency_response(veh, f[band], amplitude_deg=1.0)
+    for k in ("yaw_rate", "roll", "lateral_acceleration"):
+        ratio = getattr(est, k)[band] / getattr(h, k)
+        assert np.max(np.abs(np.abs(ratio) - 1)) < 0.002, k
+        assert np.max(np.abs(np.angle(ratio, deg=True))) < 0.1, k
+        ratio0 = getattr(est, k)[band] / getattr(h0, k)
+        assert np.max(np.abs(np.angle(ratio0, deg=True))) > 3.0, k
+
+
+def test_relaxation_is_refused_by_the_linear_model(veh):
+    with pytest.raises(rm.InputError, match="relaxation_length_mm"):
+        rm.handling_metrics(veh, model="linear", relaxation_length_mm=300.0)

@@ -129,7 +129,9 @@ def handling_metrics(
     step_s : float, optional
         Nonlinear only: internal RK4 step [s] (default 0.025 s).
     relaxation_length_mm : float
-        Nonlinear only: tyre relaxation length [mm] (0: none).
+        Quasi-linear and nonlinear: tyre relaxation length [mm] (0: none), a first-order lag
+        of each tyre's force behind its slip (the quasi-linear model: 1/(1 + jω σ/u) at every
+        frequency).
     backend : Backend, optional
         Nonlinear only: where chunks of designs are simulated (local or Dask).
     chunk : int, optional
@@ -146,8 +148,14 @@ def handling_metrics(
         k: v for k, v in dict(sweep=sweep, step_s=step_s, backend=backend, chunk=chunk,
                               progress=progress).items() if v is not None
     }  # fmt: skip
-    if relaxation_length_mm:
+    if relaxation_length_mm and model == "linear":
+        raise InputError("relaxation_length_mm", relaxation_length_mm,
+                         "applies with model='quasi-linear' or 'nonlinear' (the linear model's "
+                         "transfer functions have no tyre lag states)")  # fmt: skip
+    if relaxation_length_mm and model == "nonlinear":
         nonlinear_options["relaxation_length_mm"] = relaxation_length_mm
+    elif relaxation_length_mm:
+        _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
     if model != "nonlinear" and (nonlinear_options or method != "sweep"):
         raise InputError(", ".join(sorted(nonlinear_options) or ["method"]), model,
                          "apply only with model='nonlinear'")  # fmt: skip
@@ -173,7 +181,7 @@ def handling_metrics(
         if x.ndim == 2 and x.shape[0] > CHUNK:
             parts = [
                 handling_metrics(vehicle, x[i : i + CHUNK], model, speed_kmh, frequency_hz,
-                                 amplitude_deg)
+                                 amplitude_deg, relaxation_length_mm=relaxation_length_mm)
                 for i in range(0, x.shape[0], CHUNK)
             ]  # fmt: skip
             return concat(parts)
@@ -182,7 +190,8 @@ def handling_metrics(
     if model == "linear":
         tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     else:
-        ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz)
+        ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz,
+                                   relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
         tf, extra = transfer_functions(ql.in_phase_model), _operating_point_extra(ql.op)
     # a pole in the right half-plane, or a body that would roll over under its own weight at
     # standstill (K_phi <= m_s*g*h_s; the moving car's roll steer can mask it in the model)
@@ -355,6 +364,8 @@ def frequency_response(
     speed_kmh=DEFAULT_SPEED_KMH,
     frequency_hz=0.5,
     amplitude_deg=DEFAULT_AMPLITUDE_DEG,
+    *,
+    relaxation_length_mm=0.0,
 ) -> FrequencyResponse:
     """Complex FRFs of r, φ, β, a_y per rad of steering-wheel angle, batched.
 
@@ -377,15 +388,23 @@ def frequency_response(
     amplitude_deg : float
         Steering-wheel amplitude of the quasi-linear operating point and of the stepped sine
         [deg].
+    relaxation_length_mm : float
+        Quasi-linear only: tyre relaxation length [mm] (0: none; see
+        :func:`handling_metrics`).
     """
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
     f = _check_frequencies(frequencies_hz)
+    _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
+    if relaxation_length_mm and model != "quasi-linear":
+        raise InputError("relaxation_length_mm", relaxation_length_mm,
+                         "applies to frequency_response with model='quasi-linear' only")  # fmt: skip
     if model == "nonlinear":
         return stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg,
                             speed_kmh=speed_kmh)  # fmt: skip
     veh = _apply(vehicle, designs)
     if model == "quasi-linear":
-        h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), f)
+        h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), f,
+                                  relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
         return FrequencyResponse(frequency_hz=f, model=model, **h)
     tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
     h = tf.evaluate(2j * np.pi * f)

@@ -135,7 +135,8 @@ H_PEAK = 1e-3
 class _Problem:
     """What the describing-function map needs, computed once per batch of designs."""
 
-    def __init__(self, vehicle, speed, amplitude_sw):
+    def __init__(self, vehicle, speed, amplitude_sw, relaxation_length=0.0):
+        self.relaxation_time = float(relaxation_length) / float(np.abs(speed))  # σ/u [s]
         self.front, self.rear = axle_parameters(vehicle)
         self.lm = linear_model(vehicle, speed, axles=(self.front, self.rear))
         self.a = vehicle.cg_to_front_axle
@@ -151,17 +152,21 @@ class _Problem:
         Returns the new stiffnesses and the phasors of the response with the given ones.
         """
         front, rear, lm = self.front, self.rear, self.lm
+        s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
+        # tyre relaxation: the force follows the slip through σ/u·α' + α = α_tyre, so the
+        # model sees C/(1 + s σ/u) and the describing function the lagged slip
+        lag = 1.0 / (1.0 + s * self.relaxation_time) if self.relaxation_time else 1.0
+        cf, cr = cf * lag, cr * lag
         model = _with_tires(lm, front, rear, cf, cr)
         V, R, P = single_frequency_response(model, frequency_hz)
-        s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
         u = lm.speed
         ay = s * V + u * R
         # kinematic slip phasors and the tyres' own slip through the compliance steer (§6.2)
         theta_f = 1.0 / lm.steering_ratio - (V + self.a * R) / u - front.roll_steer * P
         theta_r = rear.roll_steer * P - (V - self.b * R) / u
         gam_f, gam_r = -front.roll_camber * P, -rear.roll_camber * P
-        alpha_f = front.tire_slip(theta_f, gam_f, 0.5 * cf)
-        alpha_r = rear.tire_slip(theta_r, gam_r, 0.5 * cr)
+        alpha_f = front.tire_slip(theta_f, gam_f, 0.5 * cf) * lag
+        alpha_r = rear.tire_slip(theta_r, gam_r, 0.5 * cr) * lag
         # load transfer of the roll angle, the roll rate (the dampers' moment C·jω·Φ) and a_y
         dfz_f = front.load_transfer(P, ay, s * P)
         dfz_r = rear.load_transfer(P, ay, s * P)
@@ -190,8 +195,10 @@ class _Problem:
     def response(self, frequency_hz, cf, cr):
         """The linear response with axle tyre stiffnesses ``cf``, ``cr`` (no tyre evaluation):
         dict of complex V, R, P per rad of steering-wheel angle."""
-        V, R, P = single_frequency_response(_with_tires(self.lm, self.front, self.rear, cf, cr),
-                                            frequency_hz)  # fmt: skip
+        s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
+        lag = 1.0 / (1.0 + s * self.relaxation_time) if self.relaxation_time else 1.0
+        V, R, P = single_frequency_response(
+            _with_tires(self.lm, self.front, self.rear, cf * lag, cr * lag), frequency_hz)
         return {"V": V, "R": R, "P": P}
 
     def solve(self, frequency_hz, start=None, tol=1e-9, max_iter=60):
@@ -435,7 +442,8 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
     return np.where(ok, f, np.nan), np.where(ok, gain, np.nan), ((cf, cr), (sf, sr))
 
 
-def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=4.0, tol=1e-9):
+def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=4.0, tol=1e-9,
+                          relaxation_length=0.0):  # fmt: skip
     """The quasi-linear model's pieces of the metrics (what :func:`rollmatch.handling_metrics`
     uses).
 
@@ -461,6 +469,9 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
         Upper end of the yaw-resonance search [Hz].
     tol : float
         Fixed-point tolerance [-].
+    relaxation_length : float
+        Tyre relaxation length σ [m]: each tyre's force lags its slip by 1/(1 + jω σ/u) (the
+        first-order lag of the nonlinear model's option); 0 for none.
 
     Returns
     -------
@@ -469,7 +480,7 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     from .linear import transfer_functions
     from .metrics import yaw_resonance
 
-    pb = _Problem(vehicle, speed, amplitude_sw)
+    pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
     cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
     model, op = _model_and_point(pb, cf, cr, ph, it, conv)
     in_phase = _with_tires(pb.lm, pb.front, pb.rear, cf.real, cr.real)
@@ -496,7 +507,8 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
                                steady=_outputs(ph0, u))  # fmt: skip
 
 
-def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9):
+def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9,
+                          relaxation_length=0.0):  # fmt: skip
     """FRFs of the per-frequency describing function: at each frequency, the linear model with
     the stiffnesses of that frequency's own operating point.
 
@@ -512,6 +524,8 @@ def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9
         Frequencies [Hz].
     tol : float
         Fixed-point tolerance [-].
+    relaxation_length : float
+        Tyre relaxation length σ [m] (:func:`quasi_linear_analysis`).
 
     Returns
     -------
@@ -519,7 +533,7 @@ def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9
         ``yaw_rate`` [1/s], ``roll`` [-], ``sideslip`` [-], ``lateral_acceleration`` [m/s²]
         per rad of steering-wheel angle, complex, shape ``B + (F,)``.
     """
-    pb = _Problem(vehicle, speed, amplitude_sw)
+    pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
     f = np.asarray(frequencies_hz, dtype=float).reshape((-1,) + (1,) * len(pb.shape))
     _, _, ph, _, _ = pb.solve(f, tol=tol)
     out = _outputs(ph, pb.lm.speed)
