@@ -62,7 +62,9 @@ def model_transfer_functions(
     frequency_hz=0.5,
     amplitude_deg=DEFAULT_AMPLITUDE_DEG,
 ):
-    """Transfer functions of ``vehicle`` at the linear or quasi-linear fidelity.
+    """Transfer functions of ``vehicle`` at the linear or quasi-linear fidelity (for the
+    latter: with the in-phase part of the describing function at ``frequency_hz``, one
+    operating point for the whole curve; the metrics and FRFs use the per-frequency one).
 
     Returns
     -------
@@ -74,6 +76,8 @@ def model_transfer_functions(
     if model == "linear":
         return transfer_functions(linear_model(vehicle, u)), {}
     lm, op = quasi_linear_model(vehicle, u, np.deg2rad(amplitude_deg), frequency_hz)
+    # transfer functions need real coefficients: the in-phase part of the describing function
+    lm = dataclasses.replace(lm, **{k: np.real(getattr(lm, k)) for k in ("cf", "cr", "gf", "gr")})
     return transfer_functions(lm), _operating_point_extra(op)
 
 
@@ -379,12 +383,14 @@ def frequency_response(
         Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]); the result then has
         shape (N, F).
     model : {"quasi-linear", "linear", "nonlinear"}
-        Fidelity; the quasi-linear stiffnesses are those at ``frequency_hz`` and
-        ``amplitude_deg``; ``"nonlinear"`` is the stepped sine (:func:`stepped_sine`).
+        Fidelity; the quasi-linear model is its describing function at ``amplitude_deg`` with
+        every frequency's own operating point (docs/quasi-linear.md); ``"nonlinear"`` is the
+        stepped sine (:func:`stepped_sine`).
     speed_kmh : float
         Forward speed [km/h].
     frequency_hz : float
-        Operating-point frequency of the quasi-linear model [Hz].
+        Metric frequency [Hz], checked but not used here (each frequency is its own
+        operating point).
     amplitude_deg : float
         Steering-wheel amplitude of the quasi-linear operating point and of the stepped sine
         [deg].

@@ -304,7 +304,8 @@ def quasi_linear_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9,
     Returns
     -------
     model : LinearModel
-        With the effective axle cornering stiffnesses.
+        With the describing-function axle stiffnesses (complex: their imaginary part is the
+        force's quadrature to the slip; evaluate it with :func:`single_frequency_response`).
     op : OperatingPoint
         The converged operating point.
     """
