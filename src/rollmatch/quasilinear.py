@@ -452,8 +452,9 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     frequency (:func:`quasi_linear_model`). f4 is the maximum of the *per-frequency* describing
     function's yaw-rate gain: every frequency has its own operating point (smaller slip and
     load-transfer amplitudes above the metric frequency, so stiffer tyres), as a stepped sine
-    of the nonlinear model has. The search starts at the exact peak of the metric-frequency
-    model and converges to 1e-7 Hz. The steady state is the describing function at f → 0 (the
+    of the nonlinear model has. The search (:func:`_yaw_peak`) starts at the exact peak of the
+    metric-frequency model; a golden-section search on the same gain agrees within 2e-6
+    (tests). The steady state is the describing function at f → 0 (the
     quasi-static end of a stepped sine at the same amplitude).
 
     Parameters
