@@ -112,10 +112,25 @@ class LinearModel:
 
         return replace(self, cf=cf, cr=cr)
 
-    def _coefficients(self):
-        """Entries of A(s) and B as tuples of coefficients (increasing powers of s), scalars
-        or batch arrays: the one statement of the model's equations (eq. 47–49)."""
+    def matrix(self):
+        """Polynomial matrix A(s) and input vector B of A·[V, R, Φ] = B·δ (road-wheel angle).
+
+        Returns
+        -------
+        A : list of list of ndarray
+            3×3 entries, coefficient arrays (batch..., 3) in increasing powers of s.
+        B : list of ndarray
+            Right-hand side (constant polynomials).
+        """
+        sh = self.shape
         u = np.asarray(self.speed, dtype=float)
+        z = np.zeros(sh)
+
+        dtype = np.result_type(self.cf, self.cr, self.gf, self.gr, float)  # complex: a DF
+
+        def poly(*c):
+            return np.stack([np.broadcast_to(np.asarray(x, dtype=dtype), sh) for x in c], -1)
+
         m, ms, hs = self.mass, self.sprung_mass, self.h_s
         a, b, cf, cr = self.a, self.b, self.cf, self.cr
         ef, er, kf, kr, gf, gr = (
@@ -133,46 +148,14 @@ class LinearModel:
         n_r = (a * a * cf + b * b * cr) / u
         k_eff = self.roll_stiffness - ms * GRAVITY * hs
         A = [
-            [((cf + cr) / u, m, 0.0), (y_r, 0.0, 0.0), (y_phi, 0.0, -ms * hs)],
-            [((a * cf - b * cr) / u, 0.0, 0.0), (n_r, self.yaw_inertia, 0.0),
-             (n_phi, 0.0, -ixz)],
-            [(0.0, -ms * hs, 0.0), (-ms * hs * u, -ixz, 0.0),
-             (k_eff, self.roll_damping, self.roll_inertia_axis)],
+            [poly((cf + cr) / u, m, z), poly(y_r, z, z), poly(y_phi, z, -ms * hs)],
+            [poly((a * cf - b * cr) / u, z, z), poly(n_r, self.yaw_inertia, z),
+             poly(n_phi, z, -ixz)],
+            [poly(z, -ms * hs, z), poly(-ms * hs * u, -ixz, z),
+             poly(k_eff, self.roll_damping, self.roll_inertia_axis)],
         ]  # fmt: skip
-        B = [(cf,), (a * cf,), (0.0,)]
+        B = [poly(cf), poly(a * cf), poly(z)]
         return A, B
-
-    def matrix(self):
-        """Polynomial matrix A(s) and input vector B of A·[V, R, Φ] = B·δ (road-wheel angle).
-
-        Returns
-        -------
-        A : list of list of ndarray
-            3×3 entries, coefficient arrays (batch..., 3) in increasing powers of s.
-        B : list of ndarray
-            Right-hand side (constant polynomials).
-        """
-        sh = self.shape
-        dtype = np.result_type(self.cf, self.cr, self.gf, self.gr, float)  # complex: a DF
-
-        def poly(c):
-            return np.stack([np.broadcast_to(np.asarray(x, dtype=dtype), sh) for x in c], -1)
-
-        A, B = self._coefficients()
-        return [[poly(e) for e in row] for row in A], [poly(e) for e in B]
-
-    def matrix_at(self, s):
-        """A(s) and B evaluated at the Laplace variable ``s`` (broadcast against the batch):
-        the same entries as :meth:`matrix`, without building coefficient arrays."""
-        A, B = self._coefficients()
-
-        def at(c):
-            out = c[-1]
-            for x in c[-2::-1]:
-                out = out * s + x
-            return out
-
-        return [[at(e) for e in row] for row in A], [at(e) for e in B]
 
 
 def linear_model(vehicle, speed, axles=None) -> LinearModel:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .linear import LinearModel, linear_model
+from .polynomials import polyval
 from .suspension import axle_parameters
 from .tires import LinearTire, axle_force_harmonic
 
@@ -66,9 +67,10 @@ def single_frequency_response(model: LinearModel, frequency_hz):
     tuple of ndarray
         Lateral velocity [m/s per rad], yaw rate [1/s], roll angle [-].
     """
-    s = np.asarray(2j * np.pi * np.asarray(frequency_hz, dtype=float))
-    Ae, B = model.matrix_at(s)
-    Be = [e / model.steering_ratio for e in B]
+    s = np.asarray(2j * np.pi * frequency_hz)
+    A, B = model.matrix()
+    Ae = [[polyval(e, s[..., None])[..., 0] for e in row] for row in A]
+    Be = [polyval(e, s[..., None])[..., 0] / model.steering_ratio for e in B]
     d = _det3(Ae)
     out = []
     for col in range(3):
