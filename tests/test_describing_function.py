@@ -210,8 +210,9 @@ def test_relaxation_keeps_the_steady_state_and_adds_the_lag_of_the_nonlinear_mod
     for k in ("understeer_gradient_deg_per_g", "roll_gradient_deg_per_g"):
         assert float(b.extra[k]) == pytest.approx(float(a.extra[k]), rel=1e-8)
     assert b.ay_delay_s > a.ay_delay_s and b.yaw_ay_delay_s > a.yaw_ay_delay_s
-    # (the nonlinear model's RK4 needs a step well below σ/u = 18 ms for its lag state)
-    est = sine_sweep(veh, amplitude_deg=1.0, relaxation_length_mm=sigma, step_s=0.005).frf
+    # (the nonlinear model's RK4 needs a step well below σ/u = 18 ms for its lag state: its
+    # default step is then σ/(4u))
+    est = sine_sweep(veh, amplitude_deg=1.0, relaxation_length_mm=sigma).frf
     f = est.frequency_hz
     band = (f >= 0.3) & (f <= 2.0)
     h = rm.frequency_response(veh, f[band], amplitude_deg=1.0, relaxation_length_mm=sigma)
@@ -227,3 +228,11 @@ def test_relaxation_keeps_the_steady_state_and_adds_the_lag_of_the_nonlinear_mod
 def test_relaxation_is_refused_by_the_linear_model(veh):
     with pytest.raises(rm.InputError, match="relaxation_length_mm"):
         rm.handling_metrics(veh, model="linear", relaxation_length_mm=300.0)
+
+
+def test_the_default_step_follows_the_tyre_lag():
+    from rollmatch.sweep import DEFAULT_STEP_S, default_step
+
+    assert default_step() == DEFAULT_STEP_S
+    assert default_step(500.0, 100.0) == pytest.approx(0.25 * 0.5 / (100 / 3.6))
+    assert default_step(5000.0, 100.0) == DEFAULT_STEP_S  # a slow lag needs no shorter step

@@ -149,8 +149,9 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
 @click.option("--duration-s", type=float, default=20.0, show_default=True, help="Record [s].")
 @click.option("--start-s", type=float, default=2.0, show_default=True, help="Sweep start [s].")
 @click.option("--samples", type=int, default=2048, show_default=True, help="Output samples.")
-@click.option("--step-s", type=float, default=0.025, show_default=True,
-              help="Internal RK4 step [s].")  # fmt: skip
+@click.option("--step-s", type=float, default=None,
+              help="Internal RK4 step [s] (default 0.025, or a quarter of the tyre lag "
+                   "sigma/u with --relaxation-length-mm).")  # fmt: skip
 @click.option("--relaxation-length-mm", type=float, default=0.0, show_default=True,
               help="Tyre relaxation length [mm] (0: none).")  # fmt: skip
 @click.option("--out", default="rollmatch-out/sweep", show_default=True, help="Output folder.")
@@ -167,7 +168,8 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     distortion) and metrics (stepped_frf.csv, stepped_frf.png, stepped.json)."""
     if method == "stepped":
         return _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz,
-                        f0_hz + rate_hz_per_s * (duration_s - start_s), step_s, out, as_json)  # fmt: skip
+                        f0_hz + rate_hz_per_s * (duration_s - start_s),
+                        0.025 if step_s is None else step_s, out, as_json)  # fmt: skip
     from .analysis import handling_metrics
     from .io import provenance, save_figure, write_csv, write_json
     from .maneuvers import SineSweep
@@ -190,9 +192,11 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
                      step_s=step_s, relaxation_length_mm=relaxation_length_mm)  # fmt: skip
     elapsed = time.perf_counter() - t0
     m = res.metrics.to_dict()
-    others = {
+    others = {  # the quasi-linear model with the same tyre lag (the linear one has none)
         k: handling_metrics(veh, model=k, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
-                            amplitude_deg=amplitude_deg).to_dict()
+                            amplitude_deg=amplitude_deg,
+                            relaxation_length_mm=relaxation_length_mm if k != "linear" else 0.0,
+                            ).to_dict()
         for k in ("linear", "quasi-linear")
     }  # fmt: skip
     est = res.frf.to_frame()

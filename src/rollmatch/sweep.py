@@ -27,7 +27,7 @@ def sine_sweep(
     speed_kmh=100.0,
     frequency_hz=0.5,
     sweep: SineSweep | None = None,
-    step_s=DEFAULT_STEP_S,
+    step_s=None,
     tail_s=DEFAULT_TAIL_S,
     relaxation_length_mm=0.0,
     progress=None,
@@ -52,8 +52,11 @@ def sine_sweep(
         Metric frequency [Hz].
     sweep : SineSweep, optional
         The input; default the paper's Table 2 with ``amplitude_deg``.
-    step_s : float
-        Internal RK4 step [s].
+    step_s : float, optional
+        Internal RK4 step [s]; default :data:`DEFAULT_STEP_S`, or with a relaxation length
+        σ/(4u) where that is shorter (the lag state's time constant σ/u needs it: at 25 ms and
+        σ/u = 18 ms the a_y FRF is 0.6 % off near 2 Hz; at 4.5 ms it is within 0.03 %,
+        ``tests/test_describing_function.py``).
     tail_s : float
         Ring-down simulated after the record for the FRF estimate [s].
     relaxation_length_mm : float
@@ -77,6 +80,8 @@ def sine_sweep(
         raise InputError("speed_kmh", speed_kmh, "must be in [1, 400]")
     base = sweep if sweep is not None else SineSweep(amplitude_deg=amplitude_deg)
     sw = dataclasses.replace(base, tail_s=float(tail_s))
+    if step_s is None:
+        step_s = default_step(relaxation_length_mm, speed_kmh)
     veh = vehicle if designs is None else vehicle.with_designs(designs)
     n_designs = None if designs is None else int(np.asarray(designs).reshape(-1, 4).shape[0])
     if backend is not None and backend.name != "local" and n_designs is not None:
@@ -111,6 +116,23 @@ def sine_sweep(
     if metrics_only:
         return SweepResult(simulation=None, frf=None, metrics=met, sweep=base)
     return SweepResult(simulation=sim.head(base.samples), frf=est, metrics=met, sweep=base)
+
+
+def default_step(relaxation_length_mm=0.0, speed_kmh=100.0):
+    """The default internal RK4 step [s]: :data:`DEFAULT_STEP_S`, or a quarter of the tyre
+    lag's time constant σ/u where that is shorter.
+
+    Parameters
+    ----------
+    relaxation_length_mm : float
+        Tyre relaxation length σ [mm] (0: none).
+    speed_kmh : float
+        Forward speed u [km/h].
+    """
+    if relaxation_length_mm and relaxation_length_mm > 0:
+        tau = relaxation_length_mm * 1e-3 / (abs(float(speed_kmh)) / 3.6)
+        return min(DEFAULT_STEP_S, 0.25 * tau)
+    return DEFAULT_STEP_S
 
 
 def _sweep_chunk(args):
