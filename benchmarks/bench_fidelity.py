@@ -27,7 +27,7 @@ from scipy.stats import qmc
 import rollmatch as rm
 from rollmatch.linear import transfer_functions
 from rollmatch.metrics import yaw_resonance
-from rollmatch.quasilinear import quasi_linear_analysis
+from rollmatch.quasilinear import in_phase_model
 
 SEED = 12345
 N_SOBOL = 32
@@ -48,7 +48,7 @@ def errors(veh, X):
     design), and of the frozen-operating-point f4."""
     q = rm.handling_metrics(veh, X).as_array()
     s = rm.handling_metrics(veh, X, model="nonlinear", method="stepped").as_array()
-    one = quasi_linear_analysis(veh.with_designs(X), 100 / 3.6, np.deg2rad(24.5)).in_phase_model
+    one, _ = in_phase_model(veh.with_designs(X), 100 / 3.6, np.deg2rad(24.5))
     tf = transfer_functions(one)
     f4_one = yaw_resonance(tf.yaw_rate, tf.den)
     return 100 * (q / s - 1), 100 * (f4_one / s[:, 3] - 1)

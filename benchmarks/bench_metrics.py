@@ -60,11 +60,9 @@ def single_operating_point(veh, X):
     fixed point and the six metrics of its transfer functions (what the default was)."""
     from rollmatch.linear import transfer_functions
     from rollmatch.metrics import metrics_from_tf
-    from rollmatch.quasilinear import _Problem, _with_tires
+    from rollmatch.quasilinear import in_phase_model
 
-    pb = _Problem(veh.with_designs(X), SPEED_KMH / 3.6, np.deg2rad(24.5))
-    cf, cr, *_ = pb.solve(0.5)
-    model = _with_tires(pb.lm, pb.front, pb.rear, cf.real, cr.real)
+    model, _ = in_phase_model(veh.with_designs(X), SPEED_KMH / 3.6, np.deg2rad(24.5), 0.5)
     return metrics_from_tf(transfer_functions(model), 0.5)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from .errors import InputError
 from .linear import is_stable, linear_model, transfer_functions
 from .metrics import companion_metrics, metrics_from_tf
-from .quasilinear import quasi_linear_analysis, quasi_linear_model, quasi_linear_response
+from .quasilinear import in_phase_model, quasi_linear_analysis, quasi_linear_response
 from .results import FrequencyResponse, Metrics, concat
 from .suspension import GRAVITY, roll_stiffness
 
@@ -75,9 +75,7 @@ def model_transfer_functions(
     u = speed_kmh / 3.6
     if model == "linear":
         return transfer_functions(linear_model(vehicle, u)), {}
-    lm, op = quasi_linear_model(vehicle, u, np.deg2rad(amplitude_deg), frequency_hz)
-    # transfer functions need real coefficients: the in-phase part of the describing function
-    lm = dataclasses.replace(lm, **{k: np.real(getattr(lm, k)) for k in ("cf", "cr", "gf", "gr")})
+    lm, op = in_phase_model(vehicle, u, np.deg2rad(amplitude_deg), frequency_hz)
     return transfer_functions(lm), _operating_point_extra(op)
 
 

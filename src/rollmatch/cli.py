@@ -166,10 +166,12 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     figures and metrics, into --out (sweep_timeseries.csv, sweep_frf.csv, sweep_time.png,
     sweep_frf.png, sweep.json). With --method stepped: the stepped-sine FRF (with harmonic
     distortion) and metrics (stepped_frf.csv, stepped_frf.png, stepped.json)."""
+    from .sweep import DEFAULT_STEP_S
+
     if method == "stepped":
         return _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz,
                         f0_hz + rate_hz_per_s * (duration_s - start_s),
-                        0.025 if step_s is None else step_s, out, as_json)  # fmt: skip
+                        DEFAULT_STEP_S if step_s is None else step_s, out, as_json)  # fmt: skip
     from .analysis import handling_metrics
     from .io import provenance, save_figure, write_csv, write_json
     from .maneuvers import SineSweep

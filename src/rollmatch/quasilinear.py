@@ -37,6 +37,7 @@ from .tires import LinearTire, axle_force_harmonic
 __all__ = [
     "OperatingPoint",
     "QuasiLinearAnalysis",
+    "in_phase_model",
     "quasi_linear_analysis",
     "quasi_linear_model",
     "quasi_linear_response",
@@ -113,11 +114,9 @@ class OperatingPoint:
 def _with_tires(lm, front, rear, cf, cr):
     """The linear model with axle tyre stiffnesses ``cf``, ``cr`` [N/rad] (two tyres) seen
     through the compliance steer."""
-    from dataclasses import replace
-
     cfe, gfe = front.with_compliance(0.5 * cf, front.camber_stiffness)
     cre, gre = rear.with_compliance(0.5 * cr, rear.camber_stiffness)
-    return replace(lm, cf=2.0 * cfe, cr=2.0 * cre, gf=2.0 * gfe, gr=2.0 * gre)
+    return dataclasses.replace(lm, cf=2.0 * cfe, cr=2.0 * cre, gf=2.0 * gfe, gr=2.0 * gre)
 
 
 #: midpoint nodes of the describing-function integral on the half cycle
@@ -153,12 +152,9 @@ class _Problem:
         """
         front, rear, lm = self.front, self.rear, self.lm
         s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
-        # tyre relaxation: the force follows the slip through σ/u·α' + α = α_tyre, so the
-        # model sees C/(1 + s σ/u) and the describing function the lagged slip
-        lag = 1.0 / (1.0 + s * self.relaxation_time) if self.relaxation_time else 1.0
+        lag = self._lag(s)
         cf, cr = cf * lag, cr * lag
-        model = _with_tires(lm, front, rear, cf, cr)
-        V, R, P = single_frequency_response(model, frequency_hz)
+        V, R, P = single_frequency_response(_with_tires(lm, front, rear, cf, cr), frequency_hz)
         u = lm.speed
         ay = s * V + u * R
         # kinematic slip phasors and the tyres' own slip through the compliance steer (§6.2)
@@ -192,11 +188,15 @@ class _Problem:
         sub.shape = (len(idx),)
         return sub
 
+    def _lag(self, s):
+        """Tyre relaxation: the force follows the slip through σ/u·α' + α = α_tyre, so the
+        model sees C/(1 + s σ/u) and the describing function the lagged slip (1 without)."""
+        return 1.0 / (1.0 + s * self.relaxation_time) if self.relaxation_time else 1.0
+
     def response(self, frequency_hz, cf, cr):
         """The linear response with axle tyre stiffnesses ``cf``, ``cr`` (no tyre evaluation):
         dict of complex V, R, P per rad of steering-wheel angle."""
-        s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
-        lag = 1.0 / (1.0 + s * self.relaxation_time) if self.relaxation_time else 1.0
+        lag = self._lag(2j * np.pi * np.asarray(frequency_hz, dtype=float))
         V, R, P = single_frequency_response(
             _with_tires(self.lm, self.front, self.rear, cf * lag, cr * lag), frequency_hz)
         return {"V": V, "R": R, "P": P}
@@ -313,6 +313,40 @@ def quasi_linear_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9,
     return _model_and_point(pb, *pb.solve(frequency_hz, tol=tol, max_iter=max_iter))
 
 
+def in_phase_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9):
+    """The real linear model with the in-phase part of the describing function at one
+    frequency (one operating point for the whole curve): for transfer functions and poles.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (parameters may be arrays over designs).
+    speed : float
+        Forward speed u [m/s].
+    amplitude_sw : float
+        Steering-wheel angle amplitude A [rad].
+    frequency_hz : float
+        Frequency of the operating point [Hz].
+    tol : float
+        Fixed-point tolerance [-].
+
+    Returns
+    -------
+    model : LinearModel
+        Real stiffnesses: the tyres' in-phase describing function through the compliance steer.
+    op : OperatingPoint
+        The operating point.
+    """
+    pb = _Problem(vehicle, speed, amplitude_sw)
+    cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
+    return _in_phase(pb, cf, cr), _model_and_point(pb, cf, cr, ph, it, conv)[1]
+
+
+def _in_phase(pb, cf, cr):
+    """The linear model with the real (in-phase) parts of the tyre stiffnesses."""
+    return _with_tires(pb.lm, pb.front, pb.rear, np.real(cf), np.real(cr))
+
+
 def _model_and_point(pb, cf, cr, ph, it, converged):
     model = _with_tires(pb.lm, pb.front, pb.rear, cf, cr)
     op = OperatingPoint(
@@ -390,8 +424,8 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
         [Hz]; NaN where ``f_start`` is NaN or the search did not settle in ``max_iter`` steps.
     gain : ndarray
         g(f4) [1/s].
-    c_slope : tuple
-        ((C_F, C_R) at f4, their slopes dC/df [N/rad/Hz]), to warm-start other solves.
+    stiffnesses : tuple
+        (C_F, C_R) at f4 [N/rad], to warm-start other solves.
     """
     f = np.asarray(f_start, dtype=float).copy()
     good = np.isfinite(f)
@@ -440,7 +474,7 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
             sub = sub.take(np.flatnonzero(keep))
             idx = idx[keep] if isinstance(idx, np.ndarray) else np.flatnonzero(keep)
     ok = good & done
-    return np.where(ok, f, np.nan), np.where(ok, gain, np.nan), ((cf, cr), (sf, sr))
+    return np.where(ok, f, np.nan), np.where(ok, gain, np.nan), (cf, cr)
 
 
 def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=4.0, tol=1e-9,
@@ -485,7 +519,7 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
     cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
     model, op = _model_and_point(pb, cf, cr, ph, it, conv)
-    in_phase = _with_tires(pb.lm, pb.front, pb.rear, cf.real, cr.real)
+    in_phase = _in_phase(pb, cf, cr)
     tf = transfer_functions(in_phase)
     f_start = yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max)
     if all(isinstance(ax.tire, LinearTire) for ax in (pb.front, pb.rear)):
@@ -494,7 +528,7 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
         f4, c4f, c4r = f_start, cf, cr
         g4 = np.abs(pb.response(np.nan_to_num(f_start), cf, cr)["R"])
     else:
-        f4, g4, ((c4f, c4r), _) = _yaw_peak(pb, f_start, (cf, cr))
+        f4, g4, (c4f, c4r) = _yaw_peak(pb, f_start, (cf, cr))
     f4 = np.where(f4 <= f_max, f4, np.nan)
     # the quasi-static end, warm-started on the line through the stiffnesses at f and f4
     lo = np.isfinite(f4) & (np.abs(f4 - frequency_hz) > 0.05)
