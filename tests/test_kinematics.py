@@ -144,6 +144,7 @@ def test_instant_centre_from_the_construction_is_that_of_the_motion():
     assert gain == pytest.approx(1 / (k.instant_center[i, 0] - k.wheel_center[i, 1]), rel=1e-6)
     assert np.max(np.abs(k.toe)) < 1e-9
     assert k.axis_instant_center[i] == pytest.approx(k.instant_center[i], abs=1e-9)
+    assert np.allclose(k.motion_instant_center, k.instant_center, atol=1e-9)
     w = k.angular_velocity[i]
     assert np.hypot(w[1], w[2]) < 1e-9 * abs(w[0])
 
@@ -185,11 +186,11 @@ def test_a_multilink_placed_as_a_double_wishbone_reproduces_it():
     dw_b = corner(spring_lower=dw.points["lower_ball"] * 1e3)
     kb = solve_kinematics(dw_b, TRAVEL)
     assert np.allclose(kb.spring_motion_ratio, k2.spring_motion_ratio, atol=1e-10)
-    # the multilink's roll centre from the screw axis: the line contact point → axis centre
-    ic = k1.axis_instant_center
-    ground = TRAVEL
-    y_w = k1.wheel_center[:, 1]
-    rc = (ic[:, 1] - ground) * (0 - y_w) / (ic[:, 0] - y_w)
+    # the multilink's instant centre is the motion's; its roll centre on the line from the
+    # contact point through it
+    assert np.allclose(k2.instant_center, k1.motion_instant_center, atol=1e-10, rtol=1e-9)
+    ic, cp = k1.motion_instant_center, k1.contact_point
+    rc = cp[:, 2] + (ic[:, 1] - cp[:, 2]) * (0 - cp[:, 1]) / (ic[:, 0] - cp[:, 1]) - TRAVEL
     assert np.allclose(k2.roll_center_height, rc, atol=1e-10)
 
 
@@ -274,3 +275,95 @@ def test_bad_geometry_names_the_point_and_the_travel():
         corner(tie_rod_outer=[0, 700, 300])
     with pytest.raises(rm.InputError, match="toe_link_inner"):
         multilink(toe_link_inner=[-170, 690, 220])
+
+
+# -- hardpoints in the vehicle file ---------------------------------------------------------
+def _preset_text(name="paper-sedan-hardpoints"):
+    from importlib import resources
+
+    return (resources.files("rollmatch.presets") / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def _without_hardpoints(text, veh):
+    """The preset's text with its hardpoint tables replaced by the derived values typed in."""
+    out, skip, section = [], False, None
+    for line in text.splitlines():
+        if line.startswith("["):
+            skip = line.strip().endswith(".hardpoints]")
+            section = line.strip()[1:-1]
+            if not skip:
+                out.append(line)
+                if section in ("front", "rear"):
+                    ax = getattr(veh, section)
+                    out += [f"spring_motion_ratio = {ax.spring_motion_ratio!r}",
+                            f"damper_motion_ratio = {ax.damper_motion_ratio!r}",
+                            f"roll_center_height_mm = {ax.roll_center_height * 1e3!r}",
+                            f"roll_steer = {ax.roll_steer!r}", f"roll_camber = {ax.roll_camber!r}"]
+            continue
+        if not skip:
+            out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def test_derived_values_give_the_metrics_of_the_same_values_typed_in(tmp_path):
+    veh = rm.load_vehicle("paper-sedan-hardpoints")
+    assert set(veh.hardpoints) == {"front", "rear"}
+    path = tmp_path / "lumped.toml"
+    path.write_text(_without_hardpoints(_preset_text(), veh), encoding="utf-8")
+    typed = rm.load_vehicle(path)
+    assert typed.hardpoints is None
+    for model in ("linear", "quasi-linear"):
+        a = rm.handling_metrics(veh, model=model)
+        b = rm.handling_metrics(typed, model=model)
+        for key in ("yaw_rate_gain", "roll_gain", "yaw_resonance_hz", "yaw_ay_delay_s"):
+            assert float(getattr(a, key)) == pytest.approx(float(getattr(b, key)), rel=1e-12)
+    # and they are the corners' own lumped values
+    lump = lumped_kinematics(veh.hardpoints["rear"], veh.rear.track, "rear")
+    assert veh.rear.roll_steer == lump["roll_steer"]
+
+
+def test_a_typical_geometry_gives_typical_lumped_values():
+    veh = rm.load_vehicle("paper-sedan-hardpoints")
+    assert 0.55 < veh.front.spring_motion_ratio < 0.8
+    assert 0.03 < veh.front.roll_center_height < 0.10 < veh.rear.roll_center_height < 0.15
+    assert 0.5 < veh.front.roll_camber < 1.0 and 0.5 < veh.rear.roll_camber < 1.0
+    assert 0 < veh.rear.roll_steer < 0.1  # toe-in in bump: roll understeer
+
+
+def test_dumped_vehicle_keeps_its_hardpoints(tmp_path):
+    from rollmatch.vehicle import dump_vehicle
+
+    veh = rm.load_vehicle("paper-sedan-hardpoints")
+    path = tmp_path / "rt.toml"
+    path.write_text(dump_vehicle(veh, tire_file="pacejka2006_205_60R15.tir"), encoding="utf-8")
+    back = rm.load_vehicle(path)
+    assert back.hardpoints["front"].points.keys() == veh.hardpoints["front"].points.keys()
+    assert back.front.roll_center_height == veh.front.roll_center_height
+    assert back.rear.roll_steer == veh.rear.roll_steer
+    # a derived value set by hand: that axle is no longer described by its geometry
+    changed = veh.with_params({"rear.roll_steer": 0.0})
+    assert set(changed.hardpoints) == {"front"}
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (("track_mm = 1508.3", "track_mm = 1508.3\nroll_steer = 0.0"),
+         r"front\.roll_steer.*must be absent with \[front\.hardpoints\]"),
+        (("track_mm = 1508.3", "track_mm = 1608.3"), r"front\.hardpoints\.wheel_center.*track"),
+        (("upper_ball = [0.0, 680.0, 490.0]", "upper_ball = [0.0, 720.0, 150.0]"),
+         r"front\.hardpoints\.upper_ball.*coincides"),
+        (('type = "multilink"', 'type = "mcpherson"'), r"rear\.hardpoints\.type"),
+        (("toe_link_inner = [-260.0, 384.0, 234.0]\n", ""), r"rear\.hardpoints.*toe_link_inner"),
+        (("spindle = [0.0, 654.15, 300.0]", "spindle = [0.0, 654.15]"),
+         r"front\.hardpoints\.spindle"),
+    ],
+)
+def test_bad_hardpoint_tables_name_the_field(tmp_path, edit, match):
+    text = _preset_text()
+    old, new = edit
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+    with pytest.raises(rm.InputError, match=match):
+        rm.load_vehicle(path)

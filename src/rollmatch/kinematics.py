@@ -155,8 +155,9 @@ class _Corner:
         return np.broadcast_shapes(*(p.shape[:-1] for p in self.points.values()))
 
     def to_mm(self) -> dict:
-        """``{name: [x, y, z]}`` in millimetres (a single geometry)."""
-        return {k: [float(x) for x in v * 1e3] for k, v in self.points.items()}
+        """``{name: [x, y, z]}`` in millimetres (a single geometry), rounded to 1 nm so that
+        values read from millimetres come back as written."""
+        return {k: [float(x) for x in np.round(v * 1e3, 6)] for k, v in self.points.items()}
 
 
 def _same(geom, a, b):
@@ -285,11 +286,20 @@ class KinematicCurves:
         Translation along the screw axis per rotation [m/rad] (inf where it translates).
     instant_center : ndarray (..., T, 2)
         Front-view instant centre (y, z) [m] of the type's construction (±inf/NaN where the
-        lines are parallel).
+        lines are parallel): the double wishbone's from its arms' planes, the multilink's
+        :attr:`motion_instant_center`.
+    motion_instant_center : ndarray (..., T, 2)
+        Where the normals to the front-view velocities of the wheel centre and the contact
+        point meet (y, z) [m]: the front-view instant centre of the solved motion.
     axis_instant_center : ndarray (..., T, 2)
-        Where the screw axis pierces the transverse plane of the wheel centre (y, z) [m].
+        Where the screw axis pierces the transverse plane of the wheel centre (y, z) [m] (the
+        paper's §3.2 construction; far away when the axis is nearly parallel to the plane, as
+        it is with caster change or bump steer).
+    contact_point : ndarray (..., T, 3)
+        The upright's point at the design contact patch [m].
     roll_center_height : ndarray
-        Roll-centre height above the ground under the wheel [m].
+        Roll-centre height above the ground under the wheel [m]: the line from the contact
+        point through the instant centre, at y = 0.
     points : dict
         The solved moving points, ``{name: ndarray (..., T, 3)}`` [m].
     """
@@ -309,7 +319,9 @@ class KinematicCurves:
     screw_axis_point: np.ndarray
     screw_pitch: np.ndarray
     instant_center: np.ndarray
+    motion_instant_center: np.ndarray
     axis_instant_center: np.ndarray
+    contact_point: np.ndarray
     roll_center_height: np.ndarray
     points: dict
 
@@ -583,8 +595,8 @@ def _angular_velocity(o, p, q, do, dp, dq):
 
 
 def _roll_center(ic_h, wc_y, ground_z):
-    """Roll-centre height above the ground from the homogeneous front-view instant centre
-    (y, z, w): the line from the contact point (wc_y, ground_z) through it, at y = 0."""
+    """Roll-centre height above the point (wc_y, ground_z) from the homogeneous front-view
+    instant centre (y, z, w): the line from that point through it, at y = 0."""
     w = ic_h[..., 2]
     far = np.abs(w) <= 1e-12 * np.hypot(ic_h[..., 0], ic_h[..., 1])
     d = np.where(far[..., None], ic_h[..., :2],
@@ -711,25 +723,37 @@ def _curves(geom, P, X, dX, W):
         ax_h = np.stack([screw_point[..., 1] * omega[..., 0] + t_cut * omega[..., 1],
                          screw_point[..., 2] * omega[..., 0] + t_cut * omega[..., 2],
                          omega[..., 0]], axis=-1)  # fmt: skip
-    if isinstance(geom, DoubleWishbone):
+    # the contact point: the upright's point at the design contact patch (below the wheel
+    # centre on the ground); the front-view instant centre of the motion: where the normals to
+    # the front-view velocities of the wheel centre and the contact point meet
+    cp_abc = _frame_coefficients(*tri0, P["wheel_center"] * np.array([1.0, 1.0, 0.0]))
+    cp, dcp = upright.point(cp_abc), upright.rate(cp_abc)
+
+    def normal(x, v):  # the front-view line through x perpendicular to v (homogeneous)
+        return np.stack([v[..., 1], v[..., 2], -(v[..., 1] * x[..., 1] + v[..., 2] * x[..., 2])],
+                        axis=-1)  # fmt: skip
+
+    motion_h = _cross(normal(o, do), normal(cp, dcp))
+    if isinstance(geom, DoubleWishbone):  # the classical construction from the arms' planes
         lo = _front_view_line(P["lower_front"], P["lower_rear"], moving["lower_ball"], o[..., 0])
         up = _front_view_line(P["upper_front"], P["upper_rear"], moving["upper_ball"], o[..., 0])
         ic_h = _cross(lo, up)
     else:
-        ic_h = ax_h
+        ic_h = motion_h
     with np.errstate(divide="ignore", invalid="ignore"):
         ic = ic_h[..., :2] / ic_h[..., 2:3]
+        motion_ic = motion_h[..., :2] / motion_h[..., 2:3]
         axis_ic = ax_h[..., :2] / ax_h[..., 2:3]
     ground_z = o[..., 2] - P["wheel_center"][..., 2]  # the ground under the wheel moves with it
-    rc = _roll_center(ic_h, o[..., 1], ground_z)
+    rc = _roll_center(ic_h, cp[..., 1], cp[..., 2]) + (cp[..., 2] - ground_z)
     return dict(
         camber=camber, camber_gain=camber_gain, toe=toe, toe_gain=toe_gain,
         track_change=o[..., 1] - P["wheel_center"][..., 1], wheel_center=o,
         spring_length=lengths["spring"], spring_motion_ratio=ratios["spring"],
         damper_length=lengths["damper"], damper_motion_ratio=ratios["damper"],
         angular_velocity=omega, screw_axis_point=screw_point, screw_pitch=pitch,
-        instant_center=ic, axis_instant_center=axis_ic, roll_center_height=rc,
-        points=moving,
+        instant_center=ic, motion_instant_center=motion_ic, axis_instant_center=axis_ic,
+        contact_point=cp, roll_center_height=rc, points=moving,
     )  # fmt: skip
 
 

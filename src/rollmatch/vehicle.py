@@ -259,6 +259,11 @@ class Vehicle:
     warnings : tuple of str
         What the user allowed but should see in every output (e.g. a static wheel load outside
         the tyre file's FZMIN–FZMAX with ``[tire] allow_extrapolation = true``).
+    hardpoints : dict or None
+        ``{"front": corner, "rear": corner}`` (:class:`~rollmatch.kinematics.DoubleWishbone`
+        or :class:`~rollmatch.kinematics.Multilink`, [m]) for the axles whose spring and damper
+        motion ratios, roll-centre height, roll steer and roll camber were derived from a
+        ``[front.hardpoints]`` / ``[rear.hardpoints]`` table; None: all typed in.
     """
 
     name: str
@@ -277,6 +282,7 @@ class Vehicle:
     tire: MagicFormulaTire | None = None
     source: str = "<memory>"
     warnings: tuple = ()
+    hardpoints: dict | None = None
 
     def __post_init__(self):
         validate_vehicle(self)
@@ -353,6 +359,10 @@ class Vehicle:
         rear = dataclasses.replace(self.rear, **axles["rear"])
         if scaling:
             top["tire"] = self.tire.with_scaling(**scaling)
+        if self.hardpoints:  # a derived value set by hand: that axle is no longer its geometry's
+            derived = {a for a, _ in HARDPOINT_DERIVED.values()}
+            kept = {ax: g for ax, g in self.hardpoints.items() if not derived & set(axles[ax])}
+            top["hardpoints"] = kept or None
         return dataclasses.replace(self, front=front, rear=rear, **top)
 
     def get_param(self, name: str):
@@ -400,7 +410,7 @@ class Vehicle:
 
 def _iter_values(veh: Vehicle):
     for f in dataclasses.fields(veh):
-        if f.name in ("name", "source", "warnings", "tire"):
+        if f.name in ("name", "source", "warnings", "tire", "hardpoints"):
             continue
         v = getattr(veh, f.name)
         if isinstance(v, Axle):
@@ -763,10 +773,15 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
     top = _read_section(_table(data, "vehicle", source), _VEHICLE_KEYS, {"cg_height_mm"},
                         f"{source}: vehicle")  # fmt: skip
     given_cg = top.pop("cg_height", None)
-    axles = {
-        ax: _read_section(_table(data, ax, source), _AXLE_KEYS, _AXLE_OPTIONAL, f"{source}: {ax}")
-        for ax in ("front", "rear")
-    }
+    axles, geometry = {}, {}
+    for ax in ("front", "rear"):
+        table = dict(_table(data, ax, source))
+        corner = None
+        if "hardpoints" in table:
+            table, corner = _derive_from_hardpoints(table, ax, source)
+        axles[ax] = _read_section(table, _AXLE_KEYS, _AXLE_OPTIONAL, f"{source}: {ax}")
+        if corner is not None:
+            geometry[ax] = corner
     tire_table = data.get("tire", {"model": "linear"})
     tire = _read_tire(tire_table, source, folder)
     veh = Vehicle(
@@ -776,6 +791,7 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         tire=tire,
         source=source,
         cg_height=1.0,  # replaced by the derived height below
+        hardpoints=geometry or None,
         **top,
     )
     derived = float(derived_cg_height(veh))
@@ -799,6 +815,54 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
             f"{msg}: the tyre model extrapolates (allow_extrapolation = true)"
             for _, _, msg in problems))  # fmt: skip
     return veh
+
+
+#: the lumped keys a [front.hardpoints] / [rear.hardpoints] table replaces (derived at design
+#: height by :func:`rollmatch.kinematics.lumped_kinematics`), file units per SI
+HARDPOINT_DERIVED = {
+    "spring_motion_ratio": ("spring_motion_ratio", 1.0),
+    "damper_motion_ratio": ("damper_motion_ratio", 1.0),
+    "roll_center_height_mm": ("roll_center_height", 1e3),
+    "roll_steer": ("roll_steer", 1.0),
+    "roll_camber": ("roll_camber", 1.0),
+}
+#: how far the hardpoints' wheel-centre track may differ from track_mm
+HARDPOINT_TRACK_TOLERANCE = 0.02
+
+
+def _derive_from_hardpoints(table: dict, ax: str, source: str):
+    """The axle table with the lumped values derived from its hardpoints, and the corner."""
+    from .kinematics import corner_from_mm, lumped_kinematics
+
+    where = f"{source}: {ax}.hardpoints"
+    given = [k for k in HARDPOINT_DERIVED if k in table]
+    if given:
+        raise InputError(f"{source}: {ax}.{given[0]}", table[given[0]],
+                         f"must be absent with [{ax}.hardpoints]: the hardpoints give "
+                         + ", ".join(HARDPOINT_DERIVED) + " (remove them or the hardpoints)")  # fmt: skip
+    corner = corner_from_mm(table.pop("hardpoints"), where)
+    track = _check(f"{source}: {ax}.track_mm", table.get("track_mm"),
+                   _AXLE_KEYS["track_mm"][2]) * 1e-3  # fmt: skip
+    y = float(corner.points["wheel_center"][1])
+    if not y > 0:
+        raise InputError(f"{where}.wheel_center", _fmt(y * 1e3),
+                         "y must be > 0: give the left corner (ISO 8855, y to the left)")  # fmt: skip
+    if abs(2 * y - track) > HARDPOINT_TRACK_TOLERANCE * track:
+        raise InputError(f"{where}.wheel_center", _fmt(y * 1e3),
+                         f"gives a track of {2 * y * 1e3:.1f} mm, but track_mm = {track * 1e3:g} "
+                         f"(they must agree within {HARDPOINT_TRACK_TOLERANCE:.0%})")  # fmt: skip
+    try:
+        lumped = lumped_kinematics(corner, track, ax)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc.field}", exc.value, exc.rule) from None
+    for key, (attr, factor) in HARDPOINT_DERIVED.items():
+        value = lumped[attr] * factor
+        rule = _AXLE_KEYS[key][2]
+        if not np.isfinite(value) or not rule.contains(np.asarray(value)):
+            raise InputError(f"{where} (derived {key})", round(value, 6),
+                             f"{rule.text}; move the hardpoints")  # fmt: skip
+        table[key] = value
+    return table, corner
 
 
 def _read_tire(t, source: str, folder: Path | None):
@@ -880,10 +944,15 @@ def dump_vehicle(veh: Vehicle, tire_file: str | None = None, comments: dict | No
     for ax in ("front", "rear"):
         lines += ["", f"[{ax}]"]
         axle = getattr(veh, ax)
+        corner = (veh.hardpoints or {}).get(ax)
         for key, (attr, factor, _) in _AXLE_KEYS.items():
             value = getattr(axle, attr)
-            if value is not None:
+            if value is not None and not (corner is not None and key in HARDPOINT_DERIVED):
                 lines.append(fmt(ax, key, value / factor))
+        if corner is not None:  # the derived keys stay derived
+            lines += ["", f"[{ax}.hardpoints]", f'type = "{corner.TYPE}"']
+            lines += [f"{k} = [{', '.join(repr(float(x)) for x in v)}]"
+                      for k, v in corner.to_mm().items()]  # fmt: skip
     lines += ["", "[tire]"]
     if veh.tire is None:
         lines.append('model = "linear"')
