@@ -419,3 +419,23 @@ def test_quasi_linear_doc_tables_are_what_the_benchmark_writes(tmp_path):
     block = re.search(r"<!-- generated: bench_fidelity -->\n(.*?)<!-- end generated -->", text,
                       re.S)  # fmt: skip
     assert block and block.group(1) == out.read_text(encoding="utf-8")
+
+
+def test_kinematics_doc_table_is_what_the_library_gives(tmp_path):
+    text = (ROOT / "docs" / "kinematics.md").read_text(encoding="utf-8")
+    block = re.search(r"<!-- generated: kinematics summary -->\n(.*?)<!-- end generated -->",
+                      text, re.S).group(1)  # fmt: skip
+    kin = rm.suspension_kinematics(rm.load_vehicle("paper-sedan-hardpoints"))
+    assert block == kin.summary_markdown()
+    # the command of the page writes what it lists
+    cmd = next(b for b in code_blocks(ROOT / "docs" / "kinematics.md", "")
+               if "rollmatch kinematics" in b).split()
+    proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", *cmd[1:]], capture_output=True,
+                          text=True, cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    listed = set(re.findall(r"^\| `([\w.]+)`", text, re.M)) | {
+        "kinematics_toe.png", "kinematics_camber.png"}
+    written = {p.name for p in (tmp_path / "kin").iterdir()}
+    assert listed <= written and written <= listed | {"kinematics_roll_center.png"}
+    summary = json.loads((tmp_path / "kin" / "kinematics.json").read_text())["axles"]
+    assert summary["front"]["roll_steer"] == kin.summary["front"]["roll_steer"]

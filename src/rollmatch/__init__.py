@@ -11,7 +11,13 @@ The public API uses file units: designs as (front spring [N/mm], rear spring [N/
 (:mod:`rollmatch.linear`, :mod:`rollmatch.quasilinear`, :mod:`rollmatch.nonlinear`) works in SI.
 """
 
-from .analysis import frequency_response, handling_metrics, simulate, stepped_sine
+from .analysis import (
+    frequency_response,
+    handling_metrics,
+    simulate,
+    stepped_sine,
+    suspension_kinematics,
+)
 from .errors import InputError
 from .maneuvers import ConstantSteer, SineSweep, StepSteer
 from .results import (
@@ -26,6 +32,7 @@ from .results import (
     OptimizationResult,
     SimulationResult,
     StudyResult,
+    SuspensionKinematics,
     SweepResult,
 )
 from .suspension import roll_stiffness
@@ -105,6 +112,7 @@ __all__ = [
     "SineSweep",
     "StepSteer",
     "StudyResult",
+    "SuspensionKinematics",
     "SweepResult",
     "Vehicle",
     "calibrate",
@@ -126,6 +134,7 @@ __all__ = [
     "sine_sweep",
     "sobol_indices",
     "stepped_sine",
+    "suspension_kinematics",
     "write_study",
     "__version__",
 ]

@@ -24,6 +24,7 @@ __all__ = [
     "model_transfer_functions",
     "simulate",
     "stepped_sine",
+    "suspension_kinematics",
 ]
 
 MODELS = ("linear", "quasi-linear", "nonlinear")
@@ -567,3 +568,102 @@ def simulate(
     return time_response(_apply(vehicle, designs), steer, speed_kmh / 3.6, step_s=step_s,
                          relaxation_length=relaxation_length_mm * 1e-3,
                          progress=progress)  # fmt: skip
+
+
+def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
+    """Kinematic curves of the axles that a vehicle file gives as hardpoints.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        With ``[front.hardpoints]`` and/or ``[rear.hardpoints]`` (e.g. the preset
+        ``paper-sedan-hardpoints``).
+    travel_mm : float
+        Wheel travel each way from design height [mm] (bump and rebound).
+    points : int
+        Travel points (and roll angles) [-], odd so that the design height is one.
+    roll_deg : float
+        Body roll each way [deg] for the opposite-wheel roll curves.
+
+    Returns
+    -------
+    SuspensionKinematics
+
+    Raises
+    ------
+    InputError
+        Without hardpoints, for options out of range, or where the linkage cannot close
+        (naming the rod and the travel).
+    """
+    import pandas as pd
+
+    from .kinematics import (
+        DoubleWishbone,
+        eq5_motion_ratio,
+        lumped_kinematics,
+        roll_kinematics,
+        solve_kinematics,
+    )
+    from .results import SuspensionKinematics
+
+    if not getattr(vehicle, "hardpoints", None):
+        raise InputError("vehicle", getattr(vehicle, "source", vehicle),
+                         "has no [front.hardpoints] or [rear.hardpoints] table (the preset "
+                         "paper-sedan-hardpoints has both)")  # fmt: skip
+    if vehicle.batch_shape:
+        raise InputError("vehicle", vehicle.batch_shape, "must be a single vehicle")
+    _check_number("travel_mm", travel_mm, 1.0, 300.0)
+    _check_number("roll_deg", roll_deg, 0.1, 15.0)
+    if isinstance(points, bool) or not isinstance(points, int | np.integer) or not (
+            3 <= points <= 2001 and points % 2 == 1):  # fmt: skip
+        raise InputError("points", points, "must be an odd integer in [3, 2001]")
+    travel = np.linspace(-travel_mm, travel_mm, points) * 1e-3
+    phis = np.linspace(-roll_deg, roll_deg, points)
+    curves, rolls, stiff, summary = [], [], [], {}
+    mid = points // 2
+    for ax, geom in vehicle.hardpoints.items():
+        axle = getattr(vehicle, ax)
+        k = solve_kinematics(geom, travel)
+        df = k.to_frame()
+        df.insert(0, "axle", ax)
+        curves.append(df)
+        r = roll_kinematics(geom, axle.track, phis, ax)
+        rolls.append(pd.DataFrame({
+            "axle": ax, "roll_deg": phis, "steer_deg": np.degrees(r.steer),
+            "roll_steer": r.roll_steer, "inclination_deg": np.degrees(r.inclination),
+            "roll_camber": r.roll_camber, "roll_center_y_mm": r.roll_center[:, 0] * 1e3,
+            "roll_center_z_mm": r.roll_center[:, 1] * 1e3,
+        }))  # fmt: skip
+        lump = lumped_kinematics(geom, axle.track, ax)
+        summary[ax] = {
+            "type": geom.TYPE,
+            "spring_motion_ratio": lump["spring_motion_ratio"],
+            "damper_motion_ratio": lump["damper_motion_ratio"],
+            "roll_center_height_mm": lump["roll_center_height"] * 1e3,
+            "roll_steer": lump["roll_steer"],
+            "roll_camber": lump["roll_camber"],
+            "camber_gain_deg_per_mm": float(np.degrees(k.camber_gain[mid]) * 1e-3),
+            "bump_steer_deg_per_mm": float(np.degrees(k.toe_gain[mid]) * 1e-3),
+        }
+        if isinstance(geom, DoubleWishbone):
+            e = eq5_motion_ratio(geom)
+            summary[ax]["eq5_motion_ratio"] = e.motion_ratio
+            summary[ax]["eq5_levers_mm"] = {"c": e.c * 1e3, "p": e.p * 1e3, "n1": e.n1 * 1e3,
+                                            "n2": e.n2 * 1e3}  # fmt: skip
+            summary[ax]["eq5_gamma_deg"] = float(np.degrees(e.gamma))
+    scales = np.linspace(0.5, 2.0, 31)
+    base = vehicle.design()
+    for ax in ("front", "rear"):
+        for varied, col in (("spring", 0 if ax == "front" else 1), ("bar", 2 if ax == "front" else 3)):
+            X = np.tile(base, (scales.size, 1))
+            X[:, col] = base[col] * scales
+            rs = roll_stiffness(vehicle.with_designs(X))
+            stiff.append(pd.DataFrame({
+                "axle": ax, "varied": varied, "value": X[:, col],
+                "suspension_nm_per_rad": np.asarray(getattr(rs, f"{ax}_suspension")),
+                "axle_nm_per_rad": np.asarray(getattr(rs, ax)),
+            }))  # fmt: skip
+    return SuspensionKinematics(curves=pd.concat(curves, ignore_index=True),
+                                roll=pd.concat(rolls, ignore_index=True),
+                                roll_stiffness=pd.concat(stiff, ignore_index=True),
+                                summary=summary)  # fmt: skip

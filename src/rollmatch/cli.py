@@ -502,6 +502,53 @@ def tire(tir_file, pressure_kpa, out):
     click.echo(f"wrote {', '.join(names)} to {outdir}")
 
 
+@cli.command()
+@click.argument("vehicle", default="paper-sedan-hardpoints")
+@click.option("--travel-mm", type=float, default=80.0, show_default=True,
+              help="Wheel travel each way from design height [mm].")
+@click.option("--roll-deg", type=float, default=4.0, show_default=True,
+              help="Body roll each way for the opposite-wheel curves [deg].")
+@click.option("--points", type=int, default=41, show_default=True,
+              help="Travel points and roll angles (odd).")
+@click.option("--out", default="rollmatch-out/kinematics", show_default=True, help="Output folder.")
+def kinematics(vehicle, travel_mm, roll_deg, points, out):
+    """Suspension curves from the vehicle's hardpoints: camber, toe, roll centre, motion
+    ratios and screw axis against wheel travel, the axle in roll, roll stiffness against bar
+    and spring (kinematics_curves.csv, kinematics_roll.csv, roll_stiffness.csv,
+    kinematics.json and the paper's Fig. 6/7, 10, 13, 16 as PNG in --out)."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    from .analysis import suspension_kinematics
+    from .io import provenance, save_figure, write_csv, write_json
+    from .plots import close, kinematics_figures
+
+    veh = _vehicle(vehicle)
+    kin = suspension_kinematics(veh, travel_mm=travel_mm, points=points, roll_deg=roll_deg)
+    outdir = _out_dir(out)
+    names = []
+    for name, df in (("kinematics_curves.csv", kin.curves), ("kinematics_roll.csv", kin.roll),
+                     ("roll_stiffness.csv", kin.roll_stiffness)):  # fmt: skip
+        write_csv(outdir / name, df)
+        names.append(name)
+    for name, fig in kinematics_figures(kin).items():
+        save_figure(fig, outdir / name)
+        close(fig)
+        names.append(name)
+    write_json(outdir / "kinematics.json", {"vehicle": veh.source, "travel_mm": travel_mm,
+                                            "axles": kin.summary, **provenance()})  # fmt: skip
+    names.append("kinematics.json")
+    table = Table(title=f"{veh.name}: suspension at design height (derived from hardpoints)")
+    table.add_column("")
+    for ax in kin.summary:
+        table.add_column(f"{ax} ({kin.summary[ax]['type']})", justify="right")
+    for label, vals in kin.summary_rows():
+        table.add_row(escape(label), *vals)
+    Console().print(table)
+    click.echo(f"wrote {', '.join(names)} to {outdir}")
+
+
 def _study_options(f):
     opts = [
         click.option("--pop", type=int, default=100, show_default=True, help="Population size."),

@@ -478,30 +478,39 @@ def _solve_numpy(sys_, travel, tol=1e-12, max_iter=30):
     X = sys_.x0[:, None] + lift  # (G, T, 3, 3)
     s = travel[None, :]
     ok = np.zeros((G, T), dtype=bool)
+    failed = np.zeros((G, T), dtype=bool)
     for _ in range(max_iter):
         res, jac = _residual_jacobian(sys_, X, s)
-        with np.errstate(all="ignore"):
-            try:
-                step = np.linalg.solve(jac, -res[..., None])[..., 0]
-            except np.linalg.LinAlgError:
-                break
-        step = np.where(ok[..., None], 0.0, step)
-        if not np.all(np.isfinite(step)):
-            break
+        step = _batched_solve(jac, -res)
+        failed |= ~np.all(np.isfinite(step), axis=-1)
+        step = np.where((ok | failed)[..., None], 0.0, step)  # converged or lost: held
         X = X + step.reshape(G, T, 3, 3)
-        ok |= np.max(np.abs(step), axis=-1) < tol
-        if np.all(ok):
+        ok |= ~failed & (np.max(np.abs(step), axis=-1) < tol)
+        if np.all(ok | failed):
             break
     res, jac = _residual_jacobian(sys_, X, s)
-    rhs = np.zeros((G, T, 9, 1))
-    rhs[..., 8, 0] = 1.0
-    with np.errstate(all="ignore"):
-        try:
-            dX = np.linalg.solve(jac, rhs)[..., 0].reshape(G, T, 3, 3)
-        except np.linalg.LinAlgError:
-            dX = np.full((G, T, 3, 3), np.nan)
+    rhs = np.zeros((G, T, 9))
+    rhs[..., 8] = 1.0
+    dX = _batched_solve(jac, rhs).reshape(G, T, 3, 3)
     ok &= np.all(np.isfinite(dX), axis=(-1, -2)) & np.all(np.abs(res) < 1e-9, axis=-1)
     return X, dX, ok
+
+
+def _batched_solve(a, b):
+    """a⁻¹ b over a batch; NaN where a matrix is singular or not finite (the others solved)."""
+    with np.errstate(all="ignore"):
+        good = np.all(np.isfinite(a), axis=(-1, -2)) & np.all(np.isfinite(b), axis=-1)
+        a = np.where(good[..., None, None], a, np.eye(a.shape[-1]))
+        try:
+            x = np.linalg.solve(a, np.where(good[..., None], b, 0.0)[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # some singular: one at a time
+            x = np.full(b.shape, np.nan)
+            for i in np.ndindex(b.shape[:-1]):
+                try:
+                    x[i] = np.linalg.solve(a[i], b[i])
+                except np.linalg.LinAlgError:
+                    pass
+    return np.where(good[..., None], x, np.nan)
 
 
 def _worst_rod(sys_, g, s, links):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["frf_figure", "time_figure", "tire_figures"]
+__all__ = ["frf_figure", "kinematics_figures", "time_figure", "tire_figures"]
 
 
 def _plt():
@@ -139,4 +139,60 @@ def tire_figures(tire, curves, load) -> dict:
     fig.suptitle(f"{head}: against load")
     fig.tight_layout()
     figs["tire_load.png"] = fig
+    return figs
+
+
+def kinematics_figures(kin) -> dict:
+    """The paper's suspension figures from :func:`rollmatch.suspension_kinematics`: roll centre
+    (Fig. 10), toe (Fig. 13) and camber (Fig. 16) against wheel travel, and the axle roll
+    stiffness against the bar and the spring (Fig. 6–7).
+
+    Parameters
+    ----------
+    kin : SuspensionKinematics
+        The curves.
+
+    Returns
+    -------
+    dict
+        ``{file name: figure}``.
+    """
+    plt = _plt()
+    figs = {}
+    panels = [
+        ("roll_center_height_mm", "roll-centre height [mm]", "kinematics_roll_center.png",
+         "roll centre against wheel travel (paper Fig. 10)"),
+        ("toe_deg", "toe [deg] (+ toe-in)", "kinematics_toe.png",
+         "toe against wheel travel (paper Fig. 13)"),
+        ("camber_deg", "camber [deg] (+ top out)", "kinematics_camber.png",
+         "camber against wheel travel (paper Fig. 16)"),
+    ]  # fmt: skip
+    for col, label, name, title in panels:
+        fig, ax = plt.subplots(figsize=(6.0, 4.2))
+        for axle, g in kin.curves.groupby("axle", sort=False):
+            kind = kin.summary[axle]["type"]
+            ax.plot(g["travel_mm"], g[col], label=f"{axle} ({kind})")
+        ax.axvline(0.0, color="0.6", ls="--", lw=0.8)
+        ax.set_xlabel("wheel travel [mm] (+ bump)")
+        ax.set_ylabel(label)
+        ax.set_title(title, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        figs[name] = fig
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, (varied, unit, what) in zip(axes, [("bar", "N·m/rad", "anti-roll bar (Fig. 6)"),
+                                               ("spring", "N/mm", "spring (Fig. 7)")], strict=True):  # fmt: skip
+        for axle, g in kin.roll_stiffness[kin.roll_stiffness["varied"] == varied].groupby(
+                "axle", sort=False):  # fmt: skip
+            (line,) = ax.plot(g["value"], g["suspension_nm_per_rad"] / 1e3, label=f"{axle}")
+            ax.plot(g["value"], g["axle_nm_per_rad"] / 1e3, ls="--", color=line.get_color(),
+                    label=f"{axle}, tyres in series")  # fmt: skip
+        ax.set_xlabel(f"{varied} stiffness [{unit}]")
+        ax.set_ylabel("axle roll stiffness [kN·m/rad]")
+        ax.set_title(f"roll stiffness against the {what}", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    figs["roll_stiffness.png"] = fig
     return figs

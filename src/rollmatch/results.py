@@ -28,6 +28,7 @@ __all__ = [
     "FrequencyResponse",
     "FRFEstimate",
     "SimulationResult",
+    "SuspensionKinematics",
     "SweepResult",
     "OptimizationResult",
     "CalibrationResult",
@@ -537,6 +538,65 @@ class ExploreResult:
         if self.path.suffix == ".parquet":
             return pd.read_parquet(self.path)
         return pd.read_csv(self.path)
+
+
+@dataclass(frozen=True)
+class SuspensionKinematics:
+    """Outcome of :func:`rollmatch.suspension_kinematics`: the curves of the axles that have
+    hardpoints, in file units (mm, deg).
+
+    Attributes
+    ----------
+    curves : pandas.DataFrame
+        One row per axle and wheel travel (``axle``, ``travel_mm``, camber, toe, track change,
+        wheel-centre path, spring/damper lengths and motion ratios, instant and roll centres,
+        screw axis).
+    roll : pandas.DataFrame
+        One row per axle and body roll angle (opposite-wheel travel): ``roll_deg``, mean steer,
+        roll steer, inclination, roll camber and the roll centre of the two wheels' force lines.
+    roll_stiffness : pandas.DataFrame
+        Axle roll stiffness against the bar and the spring, each scaled 0.5–2× of the vehicle's
+        (the paper's Fig. 6–7): ``axle``, ``varied`` (bar/spring), ``value`` (N·m/rad or N/mm),
+        ``suspension_nm_per_rad`` (spring + bar) and ``axle_nm_per_rad`` (tyres in series).
+    summary : dict
+        Per axle: type, the lumped values the vehicle uses (derived at design height), camber
+        gain and bump steer at design, and for a double wishbone the paper's eq. 5 motion ratio
+        beside the 3-D one.
+    """
+
+    curves: object
+    roll: object
+    roll_stiffness: object
+    summary: dict
+
+    def to_frame(self):
+        """The travel curves (:attr:`curves`)."""
+        return self.curves
+
+    #: (label, summary key, format) of :meth:`summary_markdown`'s rows
+    SUMMARY_ROWS = (
+        ("spring motion ratio [-]", "spring_motion_ratio", "{:.4f}"),
+        ("damper motion ratio [-]", "damper_motion_ratio", "{:.4f}"),
+        ("eq. 5 motion ratio (paper) [-]", "eq5_motion_ratio", "{:.4f}"),
+        ("roll-centre height [mm]", "roll_center_height_mm", "{:.1f}"),
+        ("roll steer [rad/rad] (+ understeer)", "roll_steer", "{:+.4f}"),
+        ("roll camber [rad/rad]", "roll_camber", "{:.3f}"),
+        ("camber gain [deg/mm]", "camber_gain_deg_per_mm", "{:+.4f}"),
+        ("bump steer [deg/mm] (+ toe-in)", "bump_steer_deg_per_mm", "{:+.5f}"),
+    )
+
+    def summary_rows(self):
+        """The summary as (label, value text per axle) rows."""
+        return [(label, [fmt.format(self.summary[ax][key]) if key in self.summary[ax] else "-"
+                         for ax in self.summary]) for label, key, fmt in self.SUMMARY_ROWS]  # fmt: skip
+
+    def summary_markdown(self) -> str:
+        """The summary as a Markdown table (what ``docs/kinematics.md`` shows)."""
+        head = [f"{ax} ({v['type']})" for ax, v in self.summary.items()]
+        lines = ["| at design height | " + " | ".join(head) + " |",
+                 "|---|" + "---|" * len(head)]  # fmt: skip
+        lines += [f"| {label} | " + " | ".join(vals) + " |" for label, vals in self.summary_rows()]
+        return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)

@@ -648,6 +648,14 @@ def design_bounds(vehicle: Vehicle, bounds: dict | None = None):
     return lo, hi
 
 
+def _hardpoint_rows() -> list[str]:
+    """Markdown rows: each suspension type and its point names."""
+    from .kinematics import SUSPENSION_TYPES
+
+    return [f"| `{k}` | " + ", ".join(f"`{p}`" for p in cls.POINTS) + " |"
+            for k, cls in SUSPENSION_TYPES.items()]  # fmt: skip
+
+
 def schema_markdown() -> str:
     """The keys of a vehicle file and of a ``.tir`` file with their physical ranges and reasons,
     as Markdown tables (what ``docs/vehicle-file.md`` shows; a test keeps them equal)."""
@@ -665,6 +673,16 @@ def schema_markdown() -> str:
     head = ["| key | range | why | |", "|---|---|---|---|"]
     lines = ["### `[vehicle]`", "", *head, *rows(_VEHICLE_KEYS, {"cg_height_mm"}), "",
              "### `[front]` and `[rear]`", "", *head, *rows(_AXLE_KEYS, _AXLE_OPTIONAL), "",
+             "### `[front.hardpoints]` and `[rear.hardpoints]` (optional)", "",
+             "`type = \"double-wishbone\"` or `\"multilink\"`, then every point of that type as "
+             "`name = [x, y, z]` in mm: ISO 8855 axes (x forward, y left, z up), z from the "
+             "ground at design ride height, the left corner (y > 0; the right one is its mirror). "
+             "They replace " + ", ".join(f"`{k}`" for k in HARDPOINT_DERIVED) + ", which are "
+             "derived at design height (giving both is an error); the wheel centres' track must "
+             f"agree with `track_mm` within {HARDPOINT_TRACK_TOLERANCE:.0%}. `damper_lower` and "
+             "`damper_upper` are optional (absent: the damper acts along the spring).", "",
+             "| type | points |", "|---|---|",
+             *_hardpoint_rows(), "",
              "### `[tire.scaling]`", "",
              "As in the `.tir` file: the ranges of `LFZO` ... `LKZC` below.", "",
              "### `.tir` coefficients (book signs, SI)", "", "| key | range | why |", "|---|---|---|"]  # fmt: skip
