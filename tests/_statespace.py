@@ -20,6 +20,11 @@ with, term by term from the docstring (ISO axes, φ > 0 = roll out of the turn):
 
 Outputs y = (β, r, φ, a_y) with β = v/u and a_y = v' + u r = (A[0] + u e_r) x + B[0] δ_sw.
 
+With tyre relaxation (``LinearModel.relaxation_time`` > 0) two more states, each axle's lagged
+force part x: F = G γ + x with τ_e x' + x = C_e θ + (G_e − G) γ (θ the kinematic slip, C_e, G_e
+the stiffnesses through the compliance steer, G = ``camber_lag``/``lag`` the tyres' own camber
+stiffness, τ_e = ``lag``), the state form of F = [C_e θ + (G_e + s τ_e G) γ]/(1 + s τ_e).
+
 Metrics from frequency responses sampled on a grid (:func:`metrics_from_grid`) follow the
 definitions of :mod:`rollmatch.metrics`, but numerically (grid search, unwrapped phase), not
 from the transfer-function polynomials.
@@ -88,13 +93,27 @@ def matrices(model):
     )
     i_s = p["steering_ratio"]
 
-    # axle forces as (row over x = (v, r, φ, p), coefficient of the road-wheel angle δ)
-    ff = np.array([-c_f / u, -a * c_f / u, -c_f * e_f - g_f * k_f, 0.0])
-    ff_d = c_f
-    fr = np.array([-c_r / u, b * c_r / u, c_r * e_r - g_r * k_r, 0.0])
+    tau = float(p.get("relaxation_time", 0.0))
+    n = 6 if tau else 4
+    # axle forces as (row over the states, coefficient of the road-wheel angle δ)
+    kin_f = np.array([-1.0 / u, -a / u, -e_f, 0.0])  # the kinematic slips over (v, r, φ, p)
+    kin_r = np.array([-1.0 / u, b / u, e_r, 0.0])
+    ff, fr = np.zeros(n), np.zeros(n)
+    if tau:  # F = G·γ + x, τ_e x' + x = C_e θ + (G_e − G) γ: the lagged parts x_f, x_r
+        lag_f, lag_r = p["lag_f"], p["lag_r"]
+        own_f, own_r = p["camber_lag_f"] / lag_f, p["camber_lag_r"] / lag_r
+        ff[4], fr[5] = 1.0, 1.0
+        ff[2], fr[2] = -own_f * k_f, -own_r * k_r
+        ff_d = 0.0
+    else:
+        ff[:4], fr[:4] = c_f * kin_f, c_r * kin_r
+        ff[2] -= g_f * k_f
+        fr[2] -= g_r * k_r
+        ff_d = c_f
     fr_d = 0.0
 
-    M = np.array(
+    M = np.eye(n)
+    M[:4, :4] = np.array(
         [
             [m, 0.0, 0.0, -ms * hs],
             [0.0, iz, 0.0, -ixz],
@@ -102,26 +121,26 @@ def matrices(model):
             [-ms * hs, -ixz, 0.0, ixo],
         ]
     )
-    K = np.array(
-        [
-            ff + fr - np.array([0.0, m * u, 0.0, 0.0]),
-            a * ff - b * fr,
-            [0.0, 0.0, 0.0, 1.0],
-            [0.0, ms * hs * u, -(k_phi - ms * GRAVITY * hs), -c_phi],
-        ]
-    )
-    b_road = np.array([[ff_d + fr_d], [a * ff_d - b * fr_d], [0.0], [0.0]])
+    K = np.zeros((n, n))
+    K[0] = ff + fr
+    K[0, 1] -= m * u
+    K[1] = a * ff - b * fr
+    K[2, 3] = 1.0
+    K[3, :4] = [0.0, ms * hs * u, -(k_phi - ms * GRAVITY * hs), -c_phi]
+    b_road = np.zeros((n, 1))
+    b_road[0, 0], b_road[1, 0] = ff_d + fr_d, a * ff_d - b * fr_d
+    if tau:  # τ_e x' = C_e θ + (G_e − G) γ − x
+        K[4, :4] = (c_f * kin_f + np.array([0.0, 0.0, -(g_f - own_f) * k_f, 0.0])) / lag_f
+        K[5, :4] = (c_r * kin_r + np.array([0.0, 0.0, -(g_r - own_r) * k_r, 0.0])) / lag_r
+        K[4, 4], K[5, 5] = -1.0 / lag_f, -1.0 / lag_r
+        b_road[4, 0] = c_f / lag_f
 
     A = np.linalg.solve(M, K)
     B = np.linalg.solve(M, b_road) / i_s
-    C = np.array(
-        [
-            [1.0 / u, 0.0, 0.0, 0.0],  # β = v/u
-            [0.0, 1.0, 0.0, 0.0],  # r
-            [0.0, 0.0, 1.0, 0.0],  # φ
-            A[0] + np.array([0.0, u, 0.0, 0.0]),  # a_y = v' + u r
-        ]
-    )
+    C = np.zeros((4, n))
+    C[0, 0], C[1, 1], C[2, 2] = 1.0 / u, 1.0, 1.0  # β = v/u, r, φ
+    C[3] = A[0]
+    C[3, 1] += u  # a_y = v' + u r
     D = np.array([[0.0], [0.0], [0.0], [B[0, 0]]])
     return A, B, C, D
 

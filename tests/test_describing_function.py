@@ -225,9 +225,9 @@ def test_relaxation_keeps_the_steady_state_and_adds_the_lag_of_the_nonlinear_mod
         assert np.max(np.abs(np.angle(ratio0, deg=True))) > 3.0, k
 
 
-def test_relaxation_is_refused_by_the_linear_model(veh):
+def test_relaxation_is_refused_by_the_stepped_sine_frf(veh):
     with pytest.raises(rm.InputError, match="relaxation_length_mm"):
-        rm.handling_metrics(veh, model="linear", relaxation_length_mm=300.0)
+        rm.frequency_response(veh, [0.5], model="nonlinear", relaxation_length_mm=300.0)
 
 
 def test_the_default_step_follows_the_tyre_lag():

@@ -62,10 +62,12 @@ def model_transfer_functions(
     speed_kmh=DEFAULT_SPEED_KMH,
     frequency_hz=0.5,
     amplitude_deg=DEFAULT_AMPLITUDE_DEG,
+    relaxation_length_mm=0.0,
 ):
     """Transfer functions of ``vehicle`` at the linear or quasi-linear fidelity (for the
     latter: with the in-phase part of the describing function at ``frequency_hz``, one
     operating point for the whole curve; the metrics and FRFs use the per-frequency one).
+    ``relaxation_length_mm`` [mm]: the linear model's tyre lag states (two more poles).
 
     Returns
     -------
@@ -75,7 +77,8 @@ def model_transfer_functions(
     """
     u = speed_kmh / 3.6
     if model == "linear":
-        return transfer_functions(linear_model(vehicle, u)), {}
+        lm = linear_model(vehicle, u, relaxation_length=relaxation_length_mm * 1e-3)
+        return transfer_functions(lm), {}
     lm, op = in_phase_model(vehicle, u, np.deg2rad(amplitude_deg), frequency_hz)
     return transfer_functions(lm), _operating_point_extra(op)
 
@@ -132,9 +135,9 @@ def handling_metrics(
     step_s : float, optional
         Nonlinear only: internal RK4 step [s] (default 0.025 s).
     relaxation_length_mm : float
-        Quasi-linear and nonlinear: tyre relaxation length [mm] (0: none), a first-order lag
-        of each tyre's force behind its slip (the quasi-linear model: 1/(1 + jω σ/u) at every
-        frequency).
+        Every fidelity: tyre relaxation length [mm] (0: none), a first-order lag
+        of each tyre's force behind its slip (the linear model: two lag states, τ = σ/u; the
+        quasi-linear model: 1/(1 + jω σ/u) at every frequency).
     backend : Backend, optional
         Nonlinear only: where chunks of designs are simulated (local or Dask).
     chunk : int, optional
@@ -151,10 +154,6 @@ def handling_metrics(
         k: v for k, v in dict(sweep=sweep, step_s=step_s, backend=backend, chunk=chunk,
                               progress=progress).items() if v is not None
     }  # fmt: skip
-    if relaxation_length_mm and model == "linear":
-        raise InputError("relaxation_length_mm", relaxation_length_mm,
-                         "applies with model='quasi-linear' or 'nonlinear' (the linear model's "
-                         "transfer functions have no tyre lag states)")  # fmt: skip
     if relaxation_length_mm and model == "nonlinear":
         nonlinear_options["relaxation_length_mm"] = relaxation_length_mm
     elif relaxation_length_mm:
@@ -191,7 +190,8 @@ def handling_metrics(
     veh = _apply(vehicle, designs)
     ql = None
     if model == "linear":
-        tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
+        tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg,
+                                             relaxation_length_mm)  # fmt: skip
     else:
         ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz,
                                    relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
@@ -394,15 +394,16 @@ def frequency_response(
         Steering-wheel amplitude of the quasi-linear operating point and of the stepped sine
         [deg].
     relaxation_length_mm : float
-        Quasi-linear only: tyre relaxation length [mm] (0: none; see
+        Linear and quasi-linear: tyre relaxation length [mm] (0: none; see
         :func:`handling_metrics`).
     """
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
     f = _check_frequencies(frequencies_hz)
     _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
-    if relaxation_length_mm and model != "quasi-linear":
+    if relaxation_length_mm and model == "nonlinear":
         raise InputError("relaxation_length_mm", relaxation_length_mm,
-                         "applies to frequency_response with model='quasi-linear' only")  # fmt: skip
+                         "applies to frequency_response with model='linear' or 'quasi-linear' "
+                         "(the stepped sine has no tyre lag)")  # fmt: skip
     if model == "nonlinear":
         return stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg,
                             speed_kmh=speed_kmh)  # fmt: skip
@@ -411,7 +412,8 @@ def frequency_response(
         h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), f,
                                   relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
         return FrequencyResponse(frequency_hz=f, model=model, **h)
-    tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg)
+    tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg,
+                                     relaxation_length_mm)  # fmt: skip
     h = tf.evaluate(2j * np.pi * f)
     return FrequencyResponse(frequency_hz=f, model=model, **h)
 

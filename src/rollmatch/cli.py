@@ -194,11 +194,10 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
                      step_s=step_s, relaxation_length_mm=relaxation_length_mm)  # fmt: skip
     elapsed = time.perf_counter() - t0
     m = res.metrics.to_dict()
-    others = {  # the quasi-linear model with the same tyre lag (the linear one has none)
+    others = {  # the linear and quasi-linear models with the same tyre lag
         k: handling_metrics(veh, model=k, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
                             amplitude_deg=amplitude_deg,
-                            relaxation_length_mm=relaxation_length_mm if k != "linear" else 0.0,
-                            ).to_dict()
+                            relaxation_length_mm=relaxation_length_mm).to_dict()
         for k in ("linear", "quasi-linear")
     }  # fmt: skip
     est = res.frf.to_frame()

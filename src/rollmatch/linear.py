@@ -78,6 +78,15 @@ class LinearModel:
         i_s [-].
     speed : float or ndarray
         Forward speed u [m/s].
+    relaxation_time : float
+        Tyre lag τ = σ/u [s] (relaxation length over speed; 0: none): each tyre's slip follows
+        its input slip through τ·α' + α = α_in, two more states. With compliance steer the
+        input slip contains the steer of the lagged force, so each axle's force is
+        F = [C_e·θ + (G_e + s·τ_e·G)·γ]/(1 + s·τ_e) with τ_e = τ·C_e/C (:func:`linear_model`).
+    lag_f, lag_r : float or ndarray
+        τ_e of each axle [s] (= ``relaxation_time`` without compliance steer).
+    camber_lag_f, camber_lag_r : float or ndarray
+        τ_e·G of each axle (two tyres, G the tyres' own camber stiffness) [N·s/rad].
     """
 
     mass: np.ndarray
@@ -100,6 +109,11 @@ class LinearModel:
     roll_camber_r: np.ndarray
     steering_ratio: np.ndarray
     speed: np.ndarray
+    relaxation_time: float = 0.0
+    lag_f: np.ndarray = 0.0
+    lag_r: np.ndarray = 0.0
+    camber_lag_f: np.ndarray = 0.0
+    camber_lag_r: np.ndarray = 0.0
 
     @property
     def shape(self):
@@ -118,7 +132,8 @@ class LinearModel:
         Returns
         -------
         A : list of list of ndarray
-            3×3 entries, coefficient arrays (batch..., 3) in increasing powers of s.
+            3×3 entries, coefficient arrays (batch..., 3) in increasing powers of s (the two
+            force rows (batch..., 4) with tyre relaxation).
         B : list of ndarray
             Right-hand side (constant polynomials).
         """
@@ -141,24 +156,50 @@ class LinearModel:
             self.gf,
             self.gr,
         )
-        y_phi = cf * ef - cr * er + gf * kf + gr * kr
-        n_phi = a * cf * ef + b * cr * er + a * gf * kf - b * gr * kr
+        # the two force rows, term by term: with tyre relaxation the front force carries
+        # 1/(1 + τ_f s), the rear 1/(1 + τ_r s); both rows are multiplied through by
+        # q = (1 + τ_f s)(1 + τ_r s) (the transfer functions divide it out again)
         ixz = self.roll_yaw_product
-        y_r = m * u + (a * cf - b * cr) / u
-        n_r = (a * a * cf + b * b * cr) / u
+        tau = float(np.asarray(self.relaxation_time))
+        if tau:
+            lf, lr = poly(1.0, self.lag_f), poly(1.0, self.lag_r)
+            q = polymul(lf, lr)
+            front, rear = lr, lf  # what the front / rear terms are multiplied by
+            # the camber forces (G_e + s·τ_e·G)·γ over the same lag, times the other factor
+            gfs = polymul(polyadd(poly(gf), poly(z, self.camber_lag_f)), lr)
+            grs = polymul(polyadd(poly(gr), poly(z, self.camber_lag_r)), lf)
+        else:
+            gfs, grs = poly(gf), poly(gr)
+
+        def tyres(cf_coef, cr_coef):  # C_F·x + C_R·y with the rows' lag factors
+            if not tau:
+                return poly(cf_coef + cr_coef)
+            return polyadd(polymul(front, poly(cf_coef)), polymul(rear, poly(cr_coef)))
+
+        def lin(*c):
+            return polymul(q, poly(*c)) if tau else poly(*c)
+
         k_eff = self.roll_stiffness - ms * GRAVITY * hs
         A = [
-            [poly((cf + cr) / u, m, z), poly(y_r, z, z), poly(y_phi, z, -ms * hs)],
-            [poly((a * cf - b * cr) / u, z, z), poly(n_r, self.yaw_inertia, z),
-             poly(n_phi, z, -ixz)],
+            [polyadd(tyres(cf / u, cr / u), lin(z, m)),
+             polyadd(tyres(a * cf / u, -b * cr / u), lin(m * u)),
+             polyadd(polyadd(tyres(cf * ef, -cr * er), gfs * kf[..., None] + grs * kr[..., None]),
+                     lin(z, z, -ms * hs))],
+            [tyres(a * cf / u, -b * cr / u),
+             polyadd(tyres(a * a * cf / u, b * b * cr / u), lin(z, self.yaw_inertia)),
+             polyadd(polyadd(tyres(a * cf * ef, b * cr * er),
+                             gfs * (a * kf)[..., None] - grs * (b * kr)[..., None]),
+                     lin(z, z, -ixz))],
             [poly(z, -ms * hs, z), poly(-ms * hs * u, -ixz, z),
              poly(k_eff, self.roll_damping, self.roll_inertia_axis)],
         ]  # fmt: skip
-        B = [poly(cf), poly(a * cf), poly(z)]
+        if not tau:
+            return A, [poly(cf), poly(a * cf), poly(z)]
+        B = [polymul(front, poly(cf)), polymul(front, poly(a * cf)), poly(z)]
         return A, B
 
 
-def linear_model(vehicle, speed, axles=None) -> LinearModel:
+def linear_model(vehicle, speed, axles=None, relaxation_length=0.0) -> LinearModel:
     """Lump a :class:`~rollmatch.vehicle.Vehicle` into the 3-DOF model at ``speed`` [m/s].
 
     The tyres act with their cornering and camber stiffness at the static wheel loads (for a
@@ -173,12 +214,19 @@ def linear_model(vehicle, speed, axles=None) -> LinearModel:
         Forward speed u [m/s].
     axles : tuple of AxleParameters, optional
         ``suspension.axle_parameters(vehicle)`` if the caller has it already.
+    relaxation_length : float, optional
+        Tyre relaxation length σ [m] (0: none): a first-order lag of each tyre's slip with
+        time constant σ/u.
     """
     front, rear = axle_parameters(vehicle) if axles is None else axles
     hs = vehicle.sprung_cg_above_roll_axis
     # compliance steer (paper §6.2) in the linear range: effective tyre stiffnesses
     cf, gf = front.with_compliance(front.cornering_stiffness, front.camber_stiffness)
     cr, gr = rear.with_compliance(rear.cornering_stiffness, rear.camber_stiffness)
+    tau = float(relaxation_length) / abs(float(speed)) if relaxation_length else 0.0
+    # the lag inside the compliance loop: τ_e = τ·C_e/C per axle
+    lag_f = tau * np.asarray(cf, float) / np.asarray(front.cornering_stiffness, float)
+    lag_r = tau * np.asarray(cr, float) / np.asarray(rear.cornering_stiffness, float)
     arr = np.asarray
     return LinearModel(
         mass=arr(vehicle.mass, float),
@@ -201,6 +249,11 @@ def linear_model(vehicle, speed, axles=None) -> LinearModel:
         roll_camber_r=arr(rear.roll_camber, float),
         steering_ratio=arr(vehicle.steering_ratio, float),
         speed=arr(speed, float),
+        relaxation_time=tau,
+        lag_f=lag_f,
+        lag_r=lag_r,
+        camber_lag_f=2 * lag_f * arr(front.camber_stiffness, float),
+        camber_lag_r=2 * lag_r * arr(rear.camber_stiffness, float),
     )
 
 
@@ -261,12 +314,22 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
     c11 = cof2(A[0][0], A[0][2], A[2][0], A[2][2])
     c12 = -cof2(A[0][0], A[0][1], A[2][0], A[2][1])
     den = polyadd(polyadd(polymul(A[0][0], c00), polymul(A[0][1], c01)), polymul(A[0][2], c02))
-    den = den[..., :5]  # quartic: m·s · I_z·s · I_xo·s² (higher terms are exact zeros)
+    # quartic: m·s · I_z·s · I_xo·s² (higher terms are exact zeros); with tyre relaxation
+    # the rows were multiplied by q = (1 + τ_f s)(1 + τ_r s): the determinants carry q once
+    # more than the system's two lag states, divided out exactly (ascending division)
+    lagged = bool(float(np.asarray(model.relaxation_time)))
+    extra = 4 if lagged else 0
+    den = den[..., : 5 + extra]
     b0, b1 = B[0], B[1]
     nums = [
-        polyadd(polymul(b0, c0), polymul(b1, c1))[..., : degree + 1]
+        polyadd(polymul(b0, c0), polymul(b1, c1))[..., : degree + 1 + extra]
         for c0, c1, degree in ((c00, c10, 3), (c01, c11, 3), (c02, c12, 2))
     ]
+    if lagged:
+        q = (np.ones(np.shape(model.lag_f)), np.asarray(model.lag_f) + model.lag_r,
+             np.asarray(model.lag_f) * model.lag_r)  # fmt: skip
+        den = _divide_out(den, q)
+        nums = [_divide_out(n, q) for n in nums]
     i_s = np.asarray(model.steering_ratio, dtype=float)[..., None]
     u = np.asarray(model.speed, dtype=float)[..., None]
     n_v, n_r, n_phi = (n / i_s for n in nums)
@@ -283,13 +346,32 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
     )
 
 
+def _divide_out(p, q):
+    """p / q for a batched polynomial p that q = 1 + q1·s + q2·s² divides exactly (ascending
+    long division, stable for q's roots far from the origin); the quotient's degree is 2 less.
+    """
+    q0, q1, q2 = (np.asarray(c, dtype=float)[..., None] for c in q)
+    p = np.asarray(p)
+    n = p.shape[-1] - 2
+    out = np.zeros(np.broadcast_shapes(p.shape[:-1], q1.shape[:-1]) + (n,), dtype=p.dtype)
+    for k in range(n):
+        acc = p[..., k : k + 1].copy()
+        if k >= 1:
+            acc = acc - q1 * out[..., k - 1 : k]
+        if k >= 2:
+            acc = acc - q2 * out[..., k - 2 : k - 1]
+        out[..., k : k + 1] = acc / q0
+    return out
+
+
 def is_stable(den):
-    """Routh–Hurwitz test of a quartic denominator (batch..., 5): all poles in the left half-plane.
+    """Routh–Hurwitz test of a denominator (batch..., n+1): all poles in the left half-plane
+    (closed form for the quartic, the Routh array otherwise).
 
     Parameters
     ----------
     den : ndarray
-        Coefficients d0..d4 in increasing powers of s.
+        Coefficients d0..dn in increasing powers of s.
 
     Returns
     -------
@@ -297,9 +379,30 @@ def is_stable(den):
     """
     den = np.asarray(den)
     sign = np.sign(den[..., -1:])
+    if den.shape[-1] != 5:
+        return _routh_stable(den * sign)
     d0, d1, d2, d3, d4 = np.moveaxis(den * sign, -1, 0)[:5]
     pos = (d0 > 0) & (d1 > 0) & (d2 > 0) & (d3 > 0) & (d4 > 0)
     return pos & (d3 * d2 > d4 * d1) & (d3 * d2 * d1 > d4 * d1 * d1 + d3 * d3 * d0)
+
+
+def _routh_stable(den):
+    """The Routh array's first column all positive (leading coefficient > 0)."""
+    c = den[..., ::-1]  # decreasing powers
+    n = c.shape[-1]
+    width = (n + 1) // 2
+    r0 = np.zeros(c.shape[:-1] + (width,))
+    r1 = np.zeros(c.shape[:-1] + (width,))
+    r0[..., : len(range(0, n, 2))] = c[..., 0::2]
+    r1[..., : len(range(1, n, 2))] = c[..., 1::2]
+    ok = (r0[..., 0] > 0) & (r1[..., 0] > 0)
+    with np.errstate(all="ignore"):
+        for _ in range(n - 2):
+            new = np.zeros_like(r0)
+            new[..., :-1] = (r1[..., :1] * r0[..., 1:] - r0[..., :1] * r1[..., 1:]) / r1[..., :1]
+            r0, r1 = r1, new
+            ok &= r1[..., 0] > 0
+    return ok
 
 
 def understeer_gradient(model: LinearModel):

@@ -223,6 +223,30 @@ COMPANION_UNITS = {
 }
 
 
+def _yaw_mode_from_poles(den, w_roll, zeta_roll):
+    """Yaw-mode frequency [rad/s] and damping of a denominator of degree > 4 (tyre lag): the
+    roots by the companion matrix's eigenvalues; the two fastest are the tyres' lag, the two
+    nearest the uncoupled roll mode the roll mode, the other two the yaw mode."""
+    n = den.shape[-1] - 1
+    a = den[..., :-1] / den[..., -1:]
+    comp = np.zeros(den.shape[:-1] + (n, n))
+    comp[..., np.arange(1, n), np.arange(n - 1)] = 1.0
+    comp[..., :, -1] = -a
+    ok = np.all(np.isfinite(comp), axis=(-1, -2))
+    poles = np.linalg.eigvals(np.where(ok[..., None, None], comp, 0.0))
+    order = np.argsort(-np.abs(poles.real), axis=-1)  # fastest first
+    rest = np.take_along_axis(poles, order[..., n - 4:], axis=-1)  # drop the n − 4 fastest
+    w = np.broadcast_to(w_roll, den.shape[:-1])[..., None]
+    z = np.broadcast_to(zeta_roll, den.shape[:-1])[..., None]
+    roll = -z * w + 1j * w * np.sqrt(np.maximum(1.0 - z * z, 0.0))
+    dist = np.minimum(np.abs(rest - roll), np.abs(rest - np.conj(roll)))
+    yaw = np.take_along_axis(rest, np.argsort(dist, axis=-1)[..., 2:], axis=-1)
+    with np.errstate(invalid="ignore"):
+        wn = np.sqrt(np.real(yaw[..., 0] * yaw[..., 1]))
+        zeta = -np.real(yaw[..., 0] + yaw[..., 1]) / (2.0 * wn)
+    return np.where(ok, wn, np.nan), np.where(ok, zeta, np.nan)
+
+
 def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode_damping,
                       gravity=GRAVITY):  # fmt: skip
     """What makes the six metrics readable: ISO 7401's resonance peak ratio, the steady-state
@@ -273,11 +297,20 @@ def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode
         s4 = np.asarray(1j * _TWO_PI * np.nan_to_num(f4))[..., None]
         peak = np.abs(polyval(tf.yaw_rate, s4)[..., 0] / polyval(tf.den, s4)[..., 0]) / np.abs(g_r)
     peak = np.where(np.isnan(f4), np.nan, peak)
+    d = np.asarray(tf.den, dtype=float)
+    w_roll = _TWO_PI * np.asarray(roll_mode_hz, dtype=float)
+    if d.shape[-1] != 5:  # tyre lag states: the poles by eigenvalues
+        wn, zeta = _yaw_mode_from_poles(d, w_roll, np.asarray(roll_mode_damping, dtype=float))
+        return {
+            "yaw_peak_ratio": peak,
+            "understeer_gradient_deg_per_g": np.rad2deg(k) * gravity,
+            "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * gravity,
+            "yaw_mode_hz": wn / _TWO_PI,
+            "yaw_mode_damping": zeta,
+        }
     # poles: split the quartic into the roll-mode quadratic s² + p s + q (Bairstow's Newton
     # iteration from the uncoupled roll mode) and the other factor, the yaw mode
-    d = np.asarray(tf.den, dtype=float)
     a3, a2, a1, a0 = (d[..., k] / d[..., 4] for k in (3, 2, 1, 0))
-    w_roll = _TWO_PI * np.asarray(roll_mode_hz, dtype=float)
     p = np.broadcast_to(2.0 * np.asarray(roll_mode_damping, dtype=float) * w_roll, a0.shape).copy()
     q = np.broadcast_to(w_roll**2, a0.shape).copy()
     with np.errstate(all="ignore"):
