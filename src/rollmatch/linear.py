@@ -156,30 +156,37 @@ class LinearModel:
             self.gf,
             self.gr,
         )
-        # the two force rows, term by term: with tyre relaxation the front force carries
+        ixz = self.roll_yaw_product
+        k_eff = self.roll_stiffness - ms * GRAVITY * hs
+        tau = float(np.asarray(self.relaxation_time))
+        if not tau:
+            y_phi = cf * ef - cr * er + gf * kf + gr * kr
+            n_phi = a * cf * ef + b * cr * er + a * gf * kf - b * gr * kr
+            y_r = m * u + (a * cf - b * cr) / u
+            n_r = (a * a * cf + b * b * cr) / u
+            A = [
+                [poly((cf + cr) / u, m, z), poly(y_r, z, z), poly(y_phi, z, -ms * hs)],
+                [poly((a * cf - b * cr) / u, z, z), poly(n_r, self.yaw_inertia, z),
+                 poly(n_phi, z, -ixz)],
+                [poly(z, -ms * hs, z), poly(-ms * hs * u, -ixz, z),
+                 poly(k_eff, self.roll_damping, self.roll_inertia_axis)],
+            ]  # fmt: skip
+            return A, [poly(cf), poly(a * cf), poly(z)]
+        # with tyre relaxation, the two force rows term by term: the front force carries
         # 1/(1 + τ_f s), the rear 1/(1 + τ_r s); both rows are multiplied through by
         # q = (1 + τ_f s)(1 + τ_r s) (the transfer functions divide it out again)
-        ixz = self.roll_yaw_product
-        tau = float(np.asarray(self.relaxation_time))
-        if tau:
-            lf, lr = poly(1.0, self.lag_f), poly(1.0, self.lag_r)
-            q = polymul(lf, lr)
-            front, rear = lr, lf  # what the front / rear terms are multiplied by
-            # the camber forces (G_e + s·τ_e·G)·γ over the same lag, times the other factor
-            gfs = polymul(polyadd(poly(gf), poly(z, self.camber_lag_f)), lr)
-            grs = polymul(polyadd(poly(gr), poly(z, self.camber_lag_r)), lf)
-        else:
-            gfs, grs = poly(gf), poly(gr)
+        lf, lr = poly(1.0, self.lag_f), poly(1.0, self.lag_r)
+        q = polymul(lf, lr)
+        # the camber forces (G_e + s·τ_e·G)·γ over the same lag, times the other factor
+        gfs = polymul(polyadd(poly(gf), poly(z, self.camber_lag_f)), lr)
+        grs = polymul(polyadd(poly(gr), poly(z, self.camber_lag_r)), lf)
 
-        def tyres(cf_coef, cr_coef):  # C_F·x + C_R·y with the rows' lag factors
-            if not tau:
-                return poly(cf_coef + cr_coef)
-            return polyadd(polymul(front, poly(cf_coef)), polymul(rear, poly(cr_coef)))
+        def tyres(cf_coef, cr_coef):  # C_F·x + C_R·y, each over its own lag
+            return polyadd(polymul(lr, poly(cf_coef)), polymul(lf, poly(cr_coef)))
 
         def lin(*c):
-            return polymul(q, poly(*c)) if tau else poly(*c)
+            return polymul(q, poly(*c))
 
-        k_eff = self.roll_stiffness - ms * GRAVITY * hs
         A = [
             [polyadd(tyres(cf / u, cr / u), lin(z, m)),
              polyadd(tyres(a * cf / u, -b * cr / u), lin(m * u)),
@@ -193,10 +200,7 @@ class LinearModel:
             [poly(z, -ms * hs, z), poly(-ms * hs * u, -ixz, z),
              poly(k_eff, self.roll_damping, self.roll_inertia_axis)],
         ]  # fmt: skip
-        if not tau:
-            return A, [poly(cf), poly(a * cf), poly(z)]
-        B = [polymul(front, poly(cf)), polymul(front, poly(a * cf)), poly(z)]
-        return A, B
+        return A, [polymul(lr, poly(cf)), polymul(lr, poly(a * cf)), poly(z)]
 
 
 def linear_model(vehicle, speed, axles=None, relaxation_length=0.0) -> LinearModel:
