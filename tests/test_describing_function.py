@@ -236,3 +236,41 @@ def test_the_default_step_follows_the_tyre_lag():
     assert default_step() == DEFAULT_STEP_S
     assert default_step(500.0, 100.0) == pytest.approx(0.25 * 0.5 / (100 / 3.6))
     assert default_step(5000.0, 100.0) == DEFAULT_STEP_S  # a slow lag needs no shorter step
+
+
+@pytest.mark.parametrize("tir", ["pacejka2006_205_60R15.tir", "rollmatch-example-mf61.tir"])
+def test_compiled_harmonic_equals_the_numpy_reference(tir):
+    """The numba kernel against the numpy path: MF 5.2 and 6.1, loads that lift a wheel,
+    camber, phases all round; and the same kernel from a pressure-shifted MF 6.1 tyre."""
+    pytest.importorskip("numba")
+    from importlib import resources
+
+    tire = rm.read_tir(resources.files("rollmatch.presets") / tir)
+    tires = [tire] + ([tire.with_pressure(1.15 * tire.nompres)] if tire.mf_version != "5.2"
+                      else [])  # fmt: skip
+    rng = np.random.default_rng(11)
+    n = 500
+    fz = rng.uniform(1500, 6000, n)
+    dfz = rng.uniform(0, 1.3, n) * fz * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
+    alpha = np.radians(rng.uniform(0.1, 12, n)) * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
+    gamma = np.radians(rng.uniform(0, 4, n)) * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
+    for t in tires:
+        a = axle_force_harmonic(t, fz, dfz, alpha, gamma, n=6, backend="numpy")
+        b = axle_force_harmonic(t, fz, dfz, alpha, gamma, n=6, backend="numba")
+        assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12
+
+
+def test_quasi_linear_metrics_with_and_without_the_compiled_harmonic(veh, monkeypatch):
+    """The default fidelity's six metrics through the kernel and through numpy: 1e-9."""
+    pytest.importorskip("numba")
+    from rollmatch import tires
+
+    rng = np.random.default_rng(5)
+    X = veh.design() * 2.0 ** rng.uniform(-1, 1, (24, 4))
+    monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 10**12)
+    ref = rm.handling_metrics(veh, X)
+    monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 0)
+    fast = rm.handling_metrics(veh, X)
+    for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
+              "yaw_ay_delay_s"):
+        assert np.allclose(getattr(fast, k), getattr(ref, k), rtol=1e-9, atol=0), k

@@ -1201,7 +1201,31 @@ def effective_axle_cornering_stiffness(
     return _out(np.asarray(result, dtype=float))
 
 
-def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n: int = 12):
+#: values per call above which the compiled harmonic is used (when numba is installed)
+HARMONIC_NUMBA_MIN = 2048
+_HARMONIC = None
+
+
+def _harmonic_kernel():
+    """(kernel, pack) of :mod:`rollmatch._tires_numba`, None without numba or with
+    ROLLMATCH_NUMBA=0."""
+    global _HARMONIC
+    if _HARMONIC is None:
+        import os
+
+        _HARMONIC = False
+        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
+            try:
+                from ._tires_numba import harmonic, pack
+            except ImportError:
+                pass
+            else:
+                _HARMONIC = (harmonic, pack)
+    return _HARMONIC or None
+
+
+def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n: int = 12,
+                        backend: str = "auto"):  # fmt: skip
     """First harmonic of an axle's lateral force (two tyres) under sinusoidal slip, inclination
     and load transfer of any phases (the describing function of paper eqs. 19-24 with phases).
 
@@ -1239,6 +1263,10 @@ def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n
         Complex amplitude of the inclination of both wheels [rad].
     n : int, optional
         Nodes on the half cycle, >= 2. Default 12.
+    backend : {"auto", "numpy", "numba"}, optional
+        The compiled kernel for a scalar Magic Formula tyre and at least
+        :data:`HARMONIC_NUMBA_MIN` values ("auto", with numba installed), or the numpy
+        reference; they agree to 1e-12.
 
     Returns
     -------
@@ -1249,6 +1277,21 @@ def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n
         raise InputError("n", n, "must be an integer >= 2 (nodes on the half cycle)")
     fz_static = _as_float_array(fz_static)
     args = [np.asarray(x, dtype=complex) for x in (load_transfer, slip, inclination)]
+    if backend not in ("auto", "numpy", "numba"):
+        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+    shape = np.broadcast_shapes(fz_static.shape, *(x.shape for x in args))
+    size = int(np.prod(shape))
+    kernel = None
+    if (backend == "numba" or (backend == "auto" and size >= HARMONIC_NUMBA_MIN)) and (
+            isinstance(tire, MagicFormulaTire) and _tire_param_ndim(tire) == 0):  # fmt: skip
+        kernel = _harmonic_kernel()
+    if kernel is None and backend == "numba":
+        raise InputError("backend", backend, "needs numba and a scalar Magic Formula tyre")
+    if kernel is not None:
+        params, v61 = kernel[1](tire, _EPS_K)
+        flat = [np.ascontiguousarray(np.broadcast_to(x, shape)).reshape(-1)
+                for x in (fz_static, *args)]  # fmt: skip
+        return kernel[0](params, v61, *flat, int(n)).reshape(shape)
     k = max(fz_static.ndim, *(x.ndim for x in args), _tire_param_ndim(tire))
     theta = (np.pi * (np.arange(n) + 0.5) / n).reshape((-1,) + (1,) * k)
     e = np.exp(1j * theta)
