@@ -439,3 +439,21 @@ def test_kinematics_doc_table_is_what_the_library_gives(tmp_path):
     assert listed <= written and written <= listed | {"kinematics_roll_center.png"}
     summary = json.loads((tmp_path / "kin" / "kinematics.json").read_text())["axles"]
     assert summary["front"]["roll_steer"] == kin.summary["front"]["roll_steer"]
+
+
+def test_the_calibration_does_not_move_with_the_models_rounding(calibration, tmp_path):
+    """The same fit through the compiled describing-function harmonic (rounding-level
+    differences in every metric) writes the same tables: the fit is converged, not a product
+    of the Jacobian's noise."""
+    pytest.importorskip("numba")
+    res, out = calibration
+    block = code_blocks(ROOT / "docs" / "calibration.md", "")[0]
+    args = [str(ROOT / a) if a.startswith("docs/") else a
+            for a in block.replace("\\\n", " ").split()[1:]]  # fmt: skip
+    code = ("import sys; from rollmatch import tires; tires.HARMONIC_NUMBA_MIN = 0; "
+            "from rollmatch.cli import main; sys.exit(main(sys.argv[1:]))")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                          cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "calibration-tables.md").read_text(encoding="utf-8") == (
+        out / "calibration-tables.md").read_text(encoding="utf-8")

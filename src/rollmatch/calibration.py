@@ -136,6 +136,11 @@ def _frf_residuals(vehicle, frf, opts):
     return np.concatenate(res) / np.sqrt(len(f))
 
 
+#: step of the central differences of the calibration's Jacobian, in the parameters scaled to
+#: their bounds (0-1): truncation ~1e-10, the metrics' noise over it ~1e-5
+JAC_STEP = 1e-5
+
+
 def calibrate(
     vehicle,
     parameters: dict,
@@ -260,8 +265,22 @@ def calibrate(
         parts.append(_limit_residuals(v, limits, speed_kmh)[0])
         return np.concatenate(parts)
 
+    def jac(z):
+        # central differences with an absolute step in the scaled parameters (one-sided at a
+        # bound): the metrics carry the fixed points' iteration noise (about 1e-10), which a
+        # step relative to a parameter near its lower bound (z ~ 0.01) turned into Jacobian
+        # errors large enough to move the solution with the rounding of the model
+        f0 = fun(z)
+        out = np.empty((f0.size, z.size))
+        for i in range(z.size):
+            up, dn = z.copy(), z.copy()
+            up[i] = min(z[i] + JAC_STEP, 1.0)
+            dn[i] = max(z[i] - JAC_STEP, 0.0)
+            out[:, i] = (fun(up) - fun(dn)) / (up[i] - dn[i])
+        return out
+
     z0 = (x0 - lo) / (hi - lo)
-    sol = least_squares(fun, z0, bounds=(0.0, 1.0), x_scale=1.0, max_nfev=max_nfev, diff_step=1e-6)
+    sol = least_squares(fun, z0, jac=jac, bounds=(0.0, 1.0), x_scale=1.0, max_nfev=max_nfev)
     best = build(sol.x)
     x = lo + sol.x * (hi - lo)
     achieved = handling_metrics(best, **opts).to_dict()
