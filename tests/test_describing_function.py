@@ -260,16 +260,40 @@ def test_compiled_harmonic_equals_the_numpy_reference(tir):
         assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12
 
 
-def test_quasi_linear_metrics_with_and_without_the_compiled_harmonic(veh, monkeypatch):
-    """The default fidelity's six metrics through the kernel and through numpy: 1e-9."""
+def test_compiled_single_frequency_response_equals_the_numpy_reference(veh, monkeypatch):
+    """The numba 3 × 3 solve at s = j2πf against the polynomial matrix, complex stiffnesses
+    and per-design frequencies."""
+    pytest.importorskip("numba")
+    import dataclasses
+
+    from rollmatch.linear import linear_model
+
+    rng = np.random.default_rng(9)
+    X = veh.design() * 2.0 ** rng.uniform(-1, 1, (300, 4))
+    lm = linear_model(veh.with_designs(X), 100 / 3.6)
+    lm = dataclasses.replace(lm, cf=lm.cf * (1 - 0.2j * rng.random(300)),
+                             cr=lm.cr * (0.9 - 0.1j * rng.random(300)))  # fmt: skip
+    f = rng.uniform(0.01, 4.0, 300)
+    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
+    ref = ql.single_frequency_response(lm, f)
+    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 0)
+    fast = ql.single_frequency_response(lm, f)
+    for a, b in zip(ref, fast, strict=True):
+        assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12
+
+
+def test_quasi_linear_metrics_with_and_without_the_compiled_kernels(veh, monkeypatch):
+    """The default fidelity's six metrics through the kernels and through numpy: 1e-9."""
     pytest.importorskip("numba")
     from rollmatch import tires
 
     rng = np.random.default_rng(5)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (24, 4))
     monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 10**12)
+    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
     ref = rm.handling_metrics(veh, X)
     monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 0)
+    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 0)
     fast = rm.handling_metrics(veh, X)
     for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
               "yaw_ay_delay_s"):

@@ -31,7 +31,7 @@ import numpy as np
 
 from .linear import LinearModel, linear_model
 from .polynomials import polyval
-from .suspension import axle_parameters
+from .suspension import GRAVITY, axle_parameters
 from .tires import LinearTire, axle_force_harmonic
 
 __all__ = [
@@ -53,6 +53,30 @@ def _det3(m):
     )
 
 
+#: designs per call above which the compiled response is used (when numba is installed)
+RESPONSE_NUMBA_MIN = 2048
+_RESPONSE = None
+
+
+def _response_kernel(model, shape):
+    """The compiled response for a large batch without tyre lag states, else None."""
+    global _RESPONSE
+    if float(np.asarray(model.relaxation_time)) or int(np.prod(shape)) < RESPONSE_NUMBA_MIN:
+        return None
+    if _RESPONSE is None:
+        import os
+
+        _RESPONSE = False
+        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
+            try:
+                from ._linear_numba import response
+            except ImportError:
+                pass
+            else:
+                _RESPONSE = response
+    return _RESPONSE or None
+
+
 def single_frequency_response(model: LinearModel, frequency_hz):
     """Complex (V, R, Φ) per rad of steering-wheel angle at one frequency, batched.
 
@@ -68,6 +92,18 @@ def single_frequency_response(model: LinearModel, frequency_hz):
     tuple of ndarray
         Lateral velocity [m/s per rad], yaw rate [1/s], roll angle [-].
     """
+    shape = np.broadcast_shapes(model.shape, np.shape(frequency_hz))
+    kernel = _response_kernel(model, shape)
+    if kernel is not None:
+        from ._linear_numba import FIELDS
+
+        n = int(np.prod(shape))
+        flat = lambda x, dt=float: np.ascontiguousarray(  # noqa: E731
+            np.broadcast_to(np.asarray(x, dtype=dt), shape)).reshape(n)
+        real = np.stack([flat(getattr(model, k)) for k in FIELDS])
+        out = kernel(real, *(flat(getattr(model, k), complex) for k in ("cf", "cr", "gf", "gr")),
+                     flat(frequency_hz), GRAVITY)  # fmt: skip
+        return tuple(x.reshape(shape) for x in out)
     s = np.asarray(2j * np.pi * frequency_hz)
     A, B = model.matrix()
     Ae = [[polyval(e, s[..., None])[..., 0] for e in row] for row in A]
