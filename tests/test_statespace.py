@@ -242,3 +242,26 @@ def test_metrics_sanity(grid_metrics):
     assert np.all(grid_metrics["ay_delay_s"] > 0)
     assert np.all(grid_metrics["yaw_ay_delay_s"] > 0)
     assert np.all((grid_metrics["yaw_resonance_hz"] > 0.3) & (grid_metrics["yaw_resonance_hz"] < 2))
+
+
+def test_compiled_coefficients_equal_the_polynomial_algebra(veh, monkeypatch):
+    """The numba kernel of the transfer functions' coefficients against the numpy Cramer's
+    rule on the polynomial matrix, and the six linear metrics through both (1e-12)."""
+    pytest.importorskip("numba")
+    from rollmatch import linear
+
+    rng = np.random.default_rng(21)
+    X = veh.design() * 2.0 ** rng.uniform(-1, 1, (500, 4))
+    lm = linear_model(veh.with_designs(X), 100 / 3.6)
+    monkeypatch.setattr(linear, "COEFFICIENTS_NUMBA_MIN", 10**12)
+    ref = transfer_functions(lm)
+    m_ref = rm.handling_metrics(veh, X, model="linear")
+    monkeypatch.setattr(linear, "COEFFICIENTS_NUMBA_MIN", 0)
+    fast = transfer_functions(lm)
+    m_fast = rm.handling_metrics(veh, X, model="linear")
+    for k in ("den", *ref.OUTPUTS):
+        a, b = getattr(ref, k), getattr(fast, k)
+        assert a.shape == b.shape, k
+        assert np.max(np.abs(a - b) / np.max(np.abs(a), axis=-1, keepdims=True)) < 1e-12, k
+    for k in METRIC_KEYS:
+        assert np.allclose(getattr(m_fast, k), getattr(m_ref, k), rtol=1e-12, atol=0), k

@@ -1,15 +1,17 @@
-"""The compiled single-frequency response of :func:`rollmatch.quasilinear.single_frequency_response`
-(numba): the 3 × 3 system of :meth:`rollmatch.linear.LinearModel.matrix` (without tyre lag)
-evaluated at s = j2πf and solved by Cramer's rule per design, designs in parallel — the numpy
-path's equations without building and evaluating coefficient arrays. The numpy path is the
-reference it is tested against."""
+"""Compiled kernels of the linear model (numba), designs in parallel, the numpy paths their
+references (tested): :func:`response`, the single-frequency response of
+:func:`rollmatch.quasilinear.single_frequency_response` (the 3 × 3 system of
+:meth:`rollmatch.linear.LinearModel.matrix` without tyre lag at s = j2πf, Cramer's rule), and
+:func:`coefficients`, the polynomial coefficients of :func:`rollmatch.linear.transfer_functions`
+(Cramer's rule on the polynomial matrix) — the numpy paths' equations without their
+temporaries."""
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
-__all__ = ["FIELDS", "response"]
+__all__ = ["FIELDS", "coefficients", "response"]
 
 #: LinearModel fields in the kernel's order (each broadcast to (N,); cf, cr, gf, gr complex)
 FIELDS = ("mass", "sprung_mass", "h_s", "a", "b", "yaw_inertia", "roll_inertia_axis",
@@ -58,3 +60,66 @@ def response(real, cf, cr, gf, gr, freq, gravity):
         R[i] = _det3(a00, b0, a02, a10, b1, a12, a20, 0.0, a22) / d
         P[i] = _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) / d
     return V, R, P
+
+
+@nb.njit(cache=True, inline="always")
+def _mul(p, q, out):
+    """out = p·q for coefficient arrays (increasing powers); out zeroed first."""
+    out[:] = 0.0
+    for i in range(p.size):
+        for j in range(q.size):
+            out[i + j] += p[i] * q[j]
+
+
+@nb.njit(parallel=True, cache=True)
+def coefficients(real, cf, cr, gf, gr, gravity):
+    """Denominator (N, 5) and the numerators of V, R, Φ per rad of road-wheel angle (N, 4),
+    (N, 4), (N, 3): Cramer's rule on the polynomial matrix of
+    :meth:`rollmatch.linear.LinearModel.matrix` (real stiffnesses, no tyre lag)."""
+    N = cf.size
+    den = np.empty((N, 5))
+    nv = np.empty((N, 4))
+    nr = np.empty((N, 4))
+    nphi = np.empty((N, 3))
+    for i in nb.prange(N):
+        m, ms, hs, a, b = real[0, i], real[1, i], real[2, i], real[3, i], real[4, i]
+        iz, ixo, ixz, kphi, cphi = real[5, i], real[6, i], real[7, i], real[8, i], real[9, i]
+        ef, er, kf, kr, u = real[10, i], real[11, i], real[12, i], real[13, i], real[15, i]
+        f, r, g_f, g_r = cf[i], cr[i], gf[i], gr[i]
+        A = np.zeros((3, 3, 3))
+        A[0, 0, 0], A[0, 0, 1] = (f + r) / u, m
+        A[0, 1, 0] = m * u + (a * f - b * r) / u
+        A[0, 2, 0], A[0, 2, 2] = f * ef - r * er + g_f * kf + g_r * kr, -ms * hs
+        A[1, 0, 0] = (a * f - b * r) / u
+        A[1, 1, 0], A[1, 1, 1] = (a * a * f + b * b * r) / u, iz
+        A[1, 2, 0], A[1, 2, 2] = a * f * ef + b * r * er + a * g_f * kf - b * g_r * kr, -ixz
+        A[2, 0, 1] = -ms * hs
+        A[2, 1, 0], A[2, 1, 1] = -ms * hs * u, -ixz
+        A[2, 2, 0], A[2, 2, 1], A[2, 2, 2] = kphi - ms * gravity * hs, cphi, ixo
+        t1 = np.empty(5)
+        t2 = np.empty(5)
+        cof = np.empty((2, 3, 5))  # cofactors of rows 0 and 1
+        for row in range(2):
+            o1, o2 = (1, 2) if row == 0 else (0, 2)
+            for col in range(3):
+                c1, c2 = (1, 2) if col == 0 else ((0, 2) if col == 1 else (0, 1))
+                _mul(A[o1, c1], A[o2, c2], t1)
+                _mul(A[o1, c2], A[o2, c1], t2)
+                sign = 1.0 if (row + col) % 2 == 0 else -1.0
+                for k in range(5):
+                    cof[row, col, k] = sign * (t1[k] - t2[k])
+        t3 = np.empty(7)
+        dd = np.zeros(7)
+        for col in range(3):
+            _mul(A[0, col], cof[0, col], t3)
+            for k in range(7):
+                dd[k] += t3[k]
+        for k in range(5):
+            den[i, k] = dd[k]
+        b0, b1 = f, a * f
+        for k in range(4):
+            nv[i, k] = b0 * cof[0, 0, k] + b1 * cof[1, 0, k]
+            nr[i, k] = b0 * cof[0, 1, k] + b1 * cof[1, 1, k]
+        for k in range(3):
+            nphi[i, k] = b0 * cof[0, 2, k] + b1 * cof[1, 2, k]
+    return den, nv, nr, nphi

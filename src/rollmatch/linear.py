@@ -304,6 +304,18 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
     TransferFunctions
         Per rad of steering-wheel angle (the road-wheel input divided by i_s).
     """
+    kernel = _coefficient_kernel(model)
+    if kernel is not None:
+        from ._linear_numba import FIELDS
+
+        shape = model.shape
+        n = int(np.prod(shape))
+        flat = [np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(model, k), dtype=float),
+                                                     shape)).reshape(n)
+                for k in (*FIELDS, "cf", "cr", "gf", "gr")]  # fmt: skip
+        den, *nums = (x.reshape(shape + x.shape[1:])
+                      for x in kernel(np.stack(flat[:16]), *flat[16:], GRAVITY))  # fmt: skip
+        return _assemble(model, den, nums)
     A, B = model.matrix()
 
     def cof2(a, b, c, d):  # a·d − b·c of polynomials
@@ -334,6 +346,38 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
              np.asarray(model.lag_f) * model.lag_r)  # fmt: skip
         den = _divide_out(den, q)
         nums = [_divide_out(n, q) for n in nums]
+    return _assemble(model, den, nums)
+
+
+#: designs per call above which the compiled coefficients are used (when numba is installed)
+COEFFICIENTS_NUMBA_MIN = 2048
+_COEFFICIENTS = None
+
+
+def _coefficient_kernel(model):
+    """The compiled coefficients for a large real batch without tyre lag, else None."""
+    global _COEFFICIENTS
+    if (float(np.asarray(model.relaxation_time)) or np.iscomplexobj(model.cf)
+            or np.iscomplexobj(model.cr) or np.iscomplexobj(model.gf) or np.iscomplexobj(model.gr)
+            or int(np.prod(model.shape)) < COEFFICIENTS_NUMBA_MIN):  # fmt: skip
+        return None
+    if _COEFFICIENTS is None:
+        import os
+
+        _COEFFICIENTS = False
+        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
+            try:
+                from ._linear_numba import coefficients
+            except ImportError:
+                pass
+            else:
+                _COEFFICIENTS = coefficients
+    return _COEFFICIENTS or None
+
+
+def _assemble(model, den, nums):
+    """The transfer functions per rad of steering-wheel angle from the denominator and the
+    numerators of V, R, Φ per rad of road-wheel angle."""
     i_s = np.asarray(model.steering_ratio, dtype=float)[..., None]
     u = np.asarray(model.speed, dtype=float)[..., None]
     n_v, n_r, n_phi = (n / i_s for n in nums)
