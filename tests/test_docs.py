@@ -170,38 +170,52 @@ def test_calibration_doc_claims(calibration):
     res, _ = calibration
     text = _text(ROOT / "docs" / "calibration.md")
     err = {k: 100 * e for k, e in res["relative_errors"].items()}
-    m = re.search(r"f2 ends about (\d+) % below", text)
-    assert_quoted(m.group(1), -err["roll_gain"])
-    m = re.search(r"roll\s+gradient of about (\S+) deg/g", text)
+    bound = int(re.search(r"baseline row is met within (\d+) %", text).group(1))
+    assert max(abs(e) for e in err.values()) < bound
+    assert not any(res["at_bound"].values())
+    assert all(c["ok"] for c in res["limits"].values())
     v = rm.load_vehicle("paper-sedan")
-    q = rm.handling_metrics(v).extra
-    assert_quoted(m.group(1), float(q["roll_gradient_deg_per_g"]))
-    m = re.search(r"f6 misses by about (\d+) %", text)
-    assert_quoted(m.group(1), -err["yaw_ay_delay_s"])
-    assert 5 <= err["sideslip_gain"] <= 8 and 5 <= err["ay_delay_s"] <= 8  # "f3 and f5 by 5–8 %"
-    assert abs(err["yaw_rate_gain"]) < 3 and abs(err["yaw_resonance_hz"]) < 3
-    lo = rm.load_vehicle("paper-sedan")
-    assert res["at_bound"]["front.spring_motion_ratio"] == "lower"  # "just above its lower limit"
-    assert 1.0 < res["checks"]["dynamic_index"] / 0.85 < 1.01 and lo.yaw_inertia > 0
-    assert res["at_bound"]["front.spring_motion_ratio"] == "lower"
-    assert_quoted("0.56", res["parameters"]["rear.spring_motion_ratio"])
-    assert_quoted("0.85", res["checks"]["dynamic_index"])
+    # the bars read at the axle (motion ratio 1): the roll gradient and f2 quoted
+    v1 = v.with_params({"front.antiroll_bar_motion_ratio": 1.0,
+                        "rear.antiroll_bar_motion_ratio": 1.0})  # fmt: skip
+    m1 = rm.handling_metrics(v1)
+    m = re.search(r"roll gradient of (\S+) deg/g and f2 (\d+) % below", text)
+    assert_quoted(m.group(1), float(m1.extra["roll_gradient_deg_per_g"]))
+    assert_quoted(m.group(2), 100 * (1 - float(m1.roll_gain) / 0.09))
+    m = re.search(r"fitted \((\S+) front, (\S+) rear: within (\S+) and (\S+) prior", text)
+    fb, rb = (res["parameters"][f"{a}.antiroll_bar_motion_ratio"] for a in ("front", "rear"))
+    assert_quoted(m.group(1), fb)
+    assert_quoted(m.group(2), rb)
+    mu, sd = res["priors"]["front.antiroll_bar_motion_ratio"]
+    assert_quoted(m.group(3), abs(fb - mu) / sd)
+    assert_quoted(m.group(4), abs(rb - mu) / sd)
+    m = re.search(r"the roll gradient is\s+(\S+) deg/g, typical of a sedan, and f2 is within (\d+) %",
+                  text)  # fmt: skip
+    assert_quoted(m.group(1), float(rm.handling_metrics(v).extra["roll_gradient_deg_per_g"]))
+    assert abs(err["roll_gain"]) < int(m.group(2))
+    assert_quoted(re.search(r"dynamic index (\S+), inside", text).group(1),
+                  res["checks"]["dynamic_index"])  # fmt: skip
     ku = res["checks"]["understeer_gradient_deg_per_g"]
-    assert_quoted(re.search(r"understeer gradient is\s+about (\S+) deg/g", text).group(1), ku)
+    assert_quoted(re.search(r"understeer\s+gradient is about (\S+) deg/g", text).group(1), ku)
     no_compliance = v.with_params({"front.lateral_force_steer_deg_per_kn": 0.0})
     ku0 = float(rm.handling_metrics(no_compliance, model="linear")
                 .extra["understeer_gradient_deg_per_g"])  # fmt: skip
-    assert 0.35 <= (ku - ku0) / ku <= 0.65  # "of which the front compliance steer gives about half"
+    assert 0.4 <= (ku - ku0) / ku <= 0.6  # "of which the front compliance steer gives about half"
     names = list(res["parameters"])
     c = np.array(res["correlation"], dtype=float)
-    rho = c[names.index("rear.roll_steer"), names.index("front.lateral_force_steer_deg_per_kn")]
-    assert abs(rho - -0.6) < 0.05
+    m = re.search(r"correlations about (\S+) and (\S+)\)", text)
+    rho1 = c[names.index("rear.roll_steer"), names.index("front.lateral_force_steer_deg_per_kn")]
+    rho2 = c[names.index("rear.roll_steer"), names.index("tire.scaling.LKY")]
+    assert_quoted(m.group(1), rho1)
+    assert_quoted(m.group(2), rho2)
     for h in res["holdout"]:
         assert h["metrics"]["yaw_rate_gain"]["sign_agrees"] is False, h["name"]
         assert h["metrics"]["yaw_ay_delay_s"]["sign_agrees"] is False, h["name"]
         assert h["metrics"]["roll_gain"]["sign_agrees"] is True, h["name"]
     assert res["posterior_sd"]["tire.scaling.LMUY"] == pytest.approx(
         res["priors"]["tire.scaling.LMUY"][1], rel=0.02)
+    g = float(rm.handling_metrics(v).extra["ay_amplitude_m_s2"]) / 9.80665
+    assert_quoted(re.search(r"six targets at (\S+) g", text).group(1), g)
 
 
 # -- docs/nonlinear.md ------------------------------------------------------------------------
@@ -275,17 +289,23 @@ def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
         row = t[(t.table == 4) & (t.source == source) & (t.design == "compromise")]
         for k, q in zip(rm.METRIC_KEYS, rows[label], strict=True):
             assert_quoted(q, float(row[k].iloc[0]), k)
+            gap = abs(float(row[k].iloc[0]) - sel["percent_change"][k])
+            assert gap < 0.75, (label, k)  # "agree with the objective model within 0.7 points"
     text = _text(ROOT / "docs" / "optimization.md")
-    assert sorted(sel["active_constraints"]) == ["ride_frequency_front_hz_low",  # "three
-                                                 "ride_frequency_ratio_low",  # constraints are
-                                                 "ride_frequency_rear_hz_low"]  # active"
+    assert not sel["active_constraints"] and not sel["at_bounds"]  # "no constraint is active"
     alt = sel["sensitivity"]["methods"]
-    m = re.search(r"topsis\s+(\S+) kN·m/rad, knee (\S+) kN·m/rad", text)
+    m = re.search(r"front bar\s+(\S+) kN·m/rad, knee (\S+) kN·m/rad", text)
     assert_quoted(m.group(1), alt["topsis"]["front_bar_nm_per_rad"] / 1e3)
     assert_quoted(m.group(2), alt["knee"]["front_bar_nm_per_rad"] / 1e3)
+    assert alt["topsis"] == alt["knee"]  # "pick the same other design"
+    base = rm.load_vehicle("paper-sedan")
+    m0 = rm.handling_metrics(base).to_dict()
+    m = re.search(r"f4 up by (\d+) % for a\s+roll gain up by (\d+) %", text)
+    assert_quoted(m.group(1), 100 * (alt["topsis"]["yaw_resonance_hz"] / m0["yaw_resonance_hz"] - 1))
+    assert_quoted(m.group(2), 100 * (alt["topsis"]["roll_gain"] / m0["roll_gain"] - 1))
     p1 = sel["paper_designs"]["solution 1 (compromise)"]
-    m = re.search(r"Solution 1 violates the default constraints and is\s+dominated by (\d+)", text)
-    assert not p1["feasible"] and int(m.group(1)) == p1["dominated_by"]
+    m = re.search(r"Solution 1 satisfies the default constraints and is dominated by (\d+)", text)
+    assert p1["feasible"] and int(m.group(1)) == p1["dominated_by"]
 
 
 def test_nonlinear_doc_estimator_row():
@@ -328,7 +348,7 @@ def test_vehicle_file_doc_example_error_is_what_the_cli_prints(tmp_path):
     preset = resources.files("rollmatch.presets")
     shutil.copy(preset / "pacejka2006_205_60R15.tir", tmp_path)
     car = (preset / "paper-sedan.toml").read_text(encoding="utf-8")
-    car = re.sub(r"spring_motion_ratio = 0.55 ", "spring_motion_ratio = 1e-300 ", car, count=1)
+    car = re.sub(r"spring_motion_ratio = [\d.]+ ", "spring_motion_ratio = 1e-300 ", car, count=1)
     (tmp_path / "car.toml").write_text(car, encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "car.toml"],
                           capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
@@ -373,7 +393,7 @@ def test_optimization_doc_vehicle_consequences(default_run):
     text = _text(ROOT / "docs" / "optimization.md")
     v = rm.load_vehicle("paper-sedan")
     c = v.with_designs([sel["design"][k] for k in rm.DESIGN_KEYS])
-    m = re.search(r"ratio rises from (\S+)\s+to (\S+) \(flat ride\) and the front takes (\d+) % of "
+    m = re.search(r"ratio falls from (\S+)\s+to (\S+) \(flat ride\) and the front takes (\d+) % of "
                   r"the roll stiffness \((\d+) % before\)", text)  # fmt: skip
     for q, veh in ((m.group(1), v), (m.group(2), c)):
         ch = vehicle_checks(veh)
@@ -390,8 +410,8 @@ def test_optimization_doc_paper_study(tmp_path):
     text = _text(ROOT / "docs" / "optimization.md")
     m = re.search(r"earlier kind of answer: front\s+spring (\S+) N/mm \((\S+) %\), rear spring "
                   r"(\S+) N/mm \(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %\), "
-                  r"rear bar (\d+) N·m/rad \((\S+) %, at its bound\), f2 (\S+) % for f4\s+(\S+) %",
-                  text)  # fmt: skip
+                  r"rear bar (\d+) N·m/rad \((\S+) %\), f2 (\S+) % for f4\s+(\S+) % — a rear ride "
+                  r"frequency of (\S+) Hz", text)  # fmt: skip
     assert m, "optimization.md states the paper study's compromise"
     d, pc = sel["design"], sel["percent_change"]
     assert_quoted(m.group(1), d["front_spring_n_per_mm"])
@@ -403,7 +423,11 @@ def test_optimization_doc_paper_study(tmp_path):
     assert_quoted(m.group(7), pc["rear_bar_nm_per_rad"])
     assert_quoted(m.group(8), pc["roll_gain"])
     assert_quoted(m.group(9), pc["yaw_resonance_hz"])
-    assert set(sel["at_bounds"]) == {"rear_spring_n_per_mm", "rear_bar_nm_per_rad"}
+    assert set(sel["at_bounds"]) == {"rear_spring_n_per_mm"}
+    from rollmatch.calibration import vehicle_checks
+
+    car = rm.load_vehicle("paper-sedan").with_designs([d[k] for k in rm.DESIGN_KEYS])
+    assert_quoted(m.group(10), vehicle_checks(car)["ride_frequency_rear_hz"])
 
 
 # -- docs/quasi-linear.md ---------------------------------------------------------------------
@@ -457,3 +481,20 @@ def test_the_calibration_does_not_move_with_the_models_rounding(calibration, tmp
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "calibration-tables.md").read_text(encoding="utf-8") == (
         out / "calibration-tables.md").read_text(encoding="utf-8")
+
+
+def test_quasi_linear_doc_f4_claim_is_its_table():
+    raw = (ROOT / "docs" / "quasi-linear.md").read_text(encoding="utf-8")
+    text = _text(ROOT / "docs" / "quasi-linear.md")
+    block = re.search(r"<!-- generated: bench_fidelity -->\n(.*?)<!-- end generated -->", raw,
+                      re.S).group(1)  # fmt: skip
+    rows = [r for r in block.splitlines() if re.match(r"\| (baseline|x|sobol)", r)]
+    f4 = [_num(r.split("|")[5])[0] for r in rows]
+    line = next(r for r in block.splitlines() if "frozen at 0.5 Hz" in r)
+    frozen = _num(next(c for c in line.split("|") if c.strip().endswith("%")))[0]
+    m = re.search(r"f4 is (\S+)–(\S+) % low for every design \(within the\s+issue's 2 % goal\), "
+                  r"against up to (\S+) % low", text)  # fmt: skip
+    assert_quoted(m.group(1), -max(f4))
+    assert_quoted(m.group(2), -min(f4))
+    assert max(abs(x) for x in f4) < 2.0
+    assert_quoted(m.group(3), frozen)

@@ -118,9 +118,15 @@ def test_sobol_indices_are_sensible(veh):
     assert np.all(s["S1"] <= s["ST"] + tol)
     sums = s.groupby("metric")["S1"].sum()
     assert np.all(sums <= 1.1) and np.all(sums >= 0.5)  # nearly additive in the 0.5-2x box
-    # the rear bar dominates the roll gain's variance less than the front bar (bigger range)
+    # each variable scales its own roll-stiffness contribution over the same 0.5-2x range: the
+    # larger contribution at the baseline has the larger share of the roll gain's variance
     roll = s[s.metric == "roll_gain"].set_index("variable")["ST"]
-    assert roll["front_bar_nm_per_rad"] > roll["front_spring_n_per_mm"]
+    k = rm.roll_stiffness(veh)
+    pairs = {"front_spring_n_per_mm": float(k.front_spring), "front_bar_nm_per_rad": float(k.front_bar),
+             "rear_spring_n_per_mm": float(k.rear_spring), "rear_bar_nm_per_rad": float(k.rear_bar)}
+    for ax in ("front", "rear"):  # per axle: spring against bar
+        spring, bar = f"{ax}_spring_n_per_mm", f"{ax}_bar_nm_per_rad"
+        assert (roll[spring] > roll[bar]) == (pairs[spring] > pairs[bar]), ax
 
 
 def test_spring_contribution_linear_in_spring_rate(veh):

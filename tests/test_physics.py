@@ -33,13 +33,15 @@ def linear_vehicle(veh, cf=55000.0, cr=50000.0, cgf=0.0, cgr=0.0):
 # -- roll-stiffness chain ---------------------------------------------------------------------
 def test_roll_stiffness_chain_by_hand(veh):
     k = rm.roll_stiffness(veh)
-    t, kspr, mr, bar, kt = 1.5083, 43000.0, veh.front.spring_motion_ratio, 29400.0, 210000.0
+    t, kspr, mr, kt = 1.5083, 43000.0, veh.front.spring_motion_ratio, 210000.0
+    bar = 29400.0 * veh.front.antiroll_bar_motion_ratio**2  # the bar seen at the axle
     ks = 0.5 * kspr * mr**2 * t**2
     kti = 0.5 * kt * t**2
     assert k.front_spring == pytest.approx(ks, rel=1e-12)
     assert k.front_tire == pytest.approx(kti, rel=1e-12)
     assert k.front == pytest.approx(1 / (1 / (ks + bar) + 1 / kti), rel=1e-12)
-    tr, kspr_r, mr_r, bar_r = 1.4878, 32000.0, veh.rear.spring_motion_ratio, 12800.0
+    tr, kspr_r, mr_r = 1.4878, 32000.0, veh.rear.spring_motion_ratio
+    bar_r = 12800.0 * veh.rear.antiroll_bar_motion_ratio**2
     kt_r = 240000.0  # rear tyre vertical stiffness [N/m], paper Table 1
     k_rear = 1 / (1 / (0.5 * kspr_r * mr_r**2 * tr**2 + bar_r) + 1 / (0.5 * kt_r * tr**2))
     assert veh.rear.track == pytest.approx(tr, abs=1e-9)
@@ -231,14 +233,15 @@ def test_linear_model_depends_on_total_roll_stiffness_only(veh):
     kf_new = k.front - 5000.0
     kr_new = k.rear + 5000.0
 
-    def bar_for(axle_k, kt, ks):
-        return 1 / (1 / axle_k - 1 / kt) - ks
+    def bar_for(axle_k, kt, ks, ratio):  # the bar value whose axle share gives axle_k
+        return (1 / (1 / axle_k - 1 / kt) - ks) / ratio**2
 
     X = np.array(
         [
             base,
-            [base[0], base[1], bar_for(kf_new, k.front_tire, k.front_spring),
-             bar_for(kr_new, k.rear_tire, k.rear_spring)],
+            [base[0], base[1],
+             bar_for(kf_new, k.front_tire, k.front_spring, veh.front.antiroll_bar_motion_ratio),
+             bar_for(kr_new, k.rear_tire, k.rear_spring, veh.rear.antiroll_bar_motion_ratio)],
         ]
     )  # fmt: skip
     lin = rm.handling_metrics(veh, designs=X, model="linear").as_array()
@@ -271,14 +274,13 @@ def test_linear_tyre_quasi_linear_equals_linear(veh):
     assert np.allclose(a, b, rtol=1e-12)
 
 
-def test_paper_baseline_within_15_percent_but_the_roll_gain(veh):
-    """The plausible calibrated car meets Table 3's baseline within 15 % except f2, which it
-    cannot reach with motion ratios >= 0.55 (docs/calibration.md): it rolls less."""
+def test_paper_baseline_within_10_percent(veh):
+    """The plausible calibrated car meets Table 3's baseline within 10 % on every metric (the
+    issue's goal; docs/calibration.md)."""
     paper = np.array([0.48, 0.09, 0.06, 0.61, 0.20, 0.14])
     m = rm.handling_metrics(veh).as_array()
     err = m / paper - 1
-    assert np.all(np.abs(np.delete(err, 1)) < 0.15), m
-    assert -0.25 < err[1] < -0.10, m
+    assert np.all(np.abs(err) < 0.10), m
 
 
 def test_metrics_frame_and_dict(veh):
@@ -340,3 +342,21 @@ def test_calibrate_to_a_measured_frf(veh, tmp_path):
     assert res.parameters["vehicle.yaw_inertia_kgm2"] == pytest.approx(2400.0, rel=1e-4)
     assert res.parameters["vehicle.steering_ratio"] == pytest.approx(15.0, rel=1e-5)
     assert res.cost < 1e-12
+
+
+def test_bar_motion_ratio_scales_the_bars_roll_stiffness_by_its_square():
+    """The axle gets the bar's roll stiffness times (bar-link travel / wheel travel)²; absent
+    the ratio is 1 (the bar value is the axle's)."""
+    import rollmatch as rm
+
+    v = rm.load_vehicle("paper-sedan")
+    one = v.with_params({"front.antiroll_bar_motion_ratio": 1.0,
+                         "rear.antiroll_bar_motion_ratio": 1.0})  # fmt: skip
+    half = v.with_params({"front.antiroll_bar_motion_ratio": 0.5,
+                          "rear.antiroll_bar_motion_ratio": 1.0})  # fmt: skip
+    r1, rh = rm.roll_stiffness(one), rm.roll_stiffness(half)
+    assert float(r1.front_bar) == pytest.approx(29400.0, rel=1e-12)
+    assert float(rh.front_bar) == pytest.approx(0.25 * 29400.0, rel=1e-12)
+    assert float(rh.rear_bar) == float(r1.rear_bar) == pytest.approx(12800.0, rel=1e-12)
+    assert float(rm.roll_stiffness(v).front_bar) == pytest.approx(
+        29400.0 * v.front.antiroll_bar_motion_ratio**2, rel=1e-12)

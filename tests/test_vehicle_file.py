@@ -144,9 +144,10 @@ def test_preset_loads_in_si_units():
     # magic-formula tyre: no per-axle linear stiffnesses
     assert veh.tire is not None
     assert veh.front.tire_cornering_stiffness is None
-    assert veh.tire.scaling()["LKY"] == pytest.approx(1.2788)
-    assert veh.tire.scaling()["LMUY"] == pytest.approx(1.0119)
-    assert veh.front.lateral_force_steer == pytest.approx(0.14067 * np.pi / 180 / 1e3)
+    assert veh.tire.scaling()["LKY"] == pytest.approx(1.2550)
+    assert veh.tire.scaling()["LMUY"] == pytest.approx(1.0109)
+    assert veh.front.lateral_force_steer == pytest.approx(0.14714 * np.pi / 180 / 1e3)
+    assert veh.front.antiroll_bar_motion_ratio == pytest.approx(0.67002)
 
 
 def test_default_spec_is_the_preset():

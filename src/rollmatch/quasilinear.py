@@ -157,7 +157,7 @@ def _with_tires(lm, front, rear, cf, cr):
 
 #: midpoint nodes of the describing-function integral on the half cycle
 #: (:func:`rollmatch.tires.axle_force_harmonic`): 2e-7 relative at the manoeuvre's slip and
-#: load-transfer amplitudes without camber (8 nodes: 3e-10), about 2e-6 with roll camber (the
+#: load-transfer amplitudes without camber (8 nodes: 3e-10), 2-3e-6 with roll camber (the
 #: |sin γ| term of K_yα, PKY3, has a kink where γ changes sign; more nodes gain little)
 DF_NODES = 6
 

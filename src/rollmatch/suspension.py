@@ -355,7 +355,7 @@ def roll_stiffness(vehicle) -> RollStiffness:
     for ax in ("front", "rear"):
         a = getattr(vehicle, ax)
         ks = spring_roll_stiffness(a.spring_rate, a.spring_motion_ratio, a.track)
-        kb = np.asarray(a.antiroll_bar, dtype=float)
+        kb = np.asarray(a.antiroll_bar, dtype=float) * np.square(a.antiroll_bar_motion_ratio)
         kt = tire_roll_stiffness(a.tire_vertical_stiffness, a.track)
         out[f"{ax}_spring"], out[f"{ax}_bar"] = ks, kb
         out[f"{ax}_suspension"], out[f"{ax}_tire"] = ks + kb, kt

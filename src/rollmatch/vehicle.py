@@ -79,6 +79,10 @@ _AXLE_KEYS = {
                             Range(0.1, 3, "spring travel per wheel travel; typical 0.5-1")),
     "antiroll_bar_nm_per_rad": ("antiroll_bar", 1.0,
                                 Range(0, 1e7, "axle roll stiffness of the bar; 0 = no bar")),
+    "antiroll_bar_motion_ratio": ("antiroll_bar_motion_ratio", 1.0,
+                                  Range(0.1, 2, "bar-link travel per wheel travel: the axle "
+                                        "gets the bar's roll stiffness times its square; "
+                                        "absent: 1, the bar value is the axle's")),
     "damper_rate_ns_per_m": ("damper_rate", 1.0, Range(0, 1e6, "at the damper; 0 = none")),
     "damper_motion_ratio": ("damper_motion_ratio", 1.0,
                             Range(0.1, 3, "damper travel per wheel travel")),
@@ -113,6 +117,7 @@ _AXLE_KEYS = {
 #: [tire] inflation_pressure_kpa: all four tyres (MF 6.x files); overrides the file's INFLPRES
 TIRE_PRESSURE_RANGE = Range(50, 1000, "tyre inflation pressure [kPa] (MF 6.x files)")
 _AXLE_OPTIONAL = {
+    "antiroll_bar_motion_ratio",
     "lateral_force_steer_deg_per_kn",
     "aligning_torque_steer_deg_per_knm",
     "pneumatic_trail_mm",
@@ -199,6 +204,9 @@ class Axle:
     pneumatic_trail : float or None
         Pneumatic trail of the tyre at zero slip [m], for the aligning torque t·F_y where the
         tyre file has no Mz coefficients.
+    antiroll_bar_motion_ratio : float
+        Bar-link travel per wheel travel [-]: the axle gets ``antiroll_bar`` times its square
+        (1: the bar value is already the axle's).
     """
 
     track: float
@@ -219,6 +227,7 @@ class Axle:
     lateral_force_steer: float = 0.0
     aligning_torque_steer: float = 0.0
     pneumatic_trail: float | None = None
+    antiroll_bar_motion_ratio: float = 1.0
 
 
 @dataclass(frozen=True)
