@@ -1,11 +1,15 @@
 """One table of every benchmark of rollmatch, each measured side by side in this run.
 
-    python benchmarks/run_all.py [--quick]
+    python benchmarks/run_all.py [--quick] [--markdown FILE] [--json FILE]
 
 Rows: batched six metrics vs a per-design scipy freqresp loop; nonlinear sweep vs a per-design
 solve_ivp loop; optimize wall time (pop 100 x gen 200, quasi-linear); explore throughput and
 peak memory; dask LocalCluster (2 workers) vs one local process for the nonlinear sweep at
-several chunk sizes. Prints the machine's core count and load.
+several chunk sizes; suspension kinematics (10,000 geometries x 41 points) vs a per-point
+fsolve loop; cold start: a fresh process's first `rollmatch metrics`, and the first large
+default-fidelity call with the compiled kernels' disk cache empty (compile) and filled (load).
+Prints the machine's core count and load; ``--markdown`` / ``--json`` also write the table so
+that the next change can be compared with this one.
 """
 
 from __future__ import annotations
@@ -164,12 +168,63 @@ def bench_dask(veh, quick):
     return rows
 
 
+def bench_kinematics(quick):
+    import bench_kinematics as bk
+
+    from rollmatch.kinematics import solve_kinematics
+
+    n = 2000 if quick else 10_000
+    rows = []
+    for name, make in (("double wishbone", bk.corner), ("multilink", bk.multilink)):
+        G = bk.geometries(make, n)
+        solve_kinematics(bk.geometries(make, 100), bk.TRAVEL)  # compile or load the kernel
+        t, _ = best_of(lambda G=G: solve_kinematics(G, bk.TRAVEL))
+        pts = {nm: v[0] for nm, v in G.points.items()}
+        t0 = time.perf_counter()
+        for s in bk.TRAVEL:
+            bk.fsolve_point(G, pts, s)
+        rate_loop = bk.TRAVEL.size / (time.perf_counter() - t0)
+        rate = n * bk.TRAVEL.size / t
+        rows.append((f"kinematics {name}, {n:,} x {bk.TRAVEL.size} points",
+                     f"{t:.2f} s, {rate:,.0f} points/s ({rate / rate_loop:,.0f} x an fsolve "
+                     "loop)"))  # fmt: skip
+    return rows
+
+
+def bench_cold():
+    """A fresh process: `rollmatch metrics`, and the first large default-fidelity call with the
+    kernels' cache empty and then filled (NUMBA_CACHE_DIR in a temporary folder)."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "--json"], check=True,
+                   capture_output=True)  # fmt: skip
+    rows = [("cold `rollmatch metrics` (fresh process, wall)",
+             f"{time.perf_counter() - t0:.2f} s")]  # fmt: skip
+    code = ("import time, numpy as np, rollmatch as rm\n"
+            "v = rm.load_vehicle(); X = v.design() * np.ones((4096, 4))\n"
+            "t0 = time.perf_counter(); rm.handling_metrics(v, X); t1 = time.perf_counter()\n"
+            "rm.handling_metrics(v, X); t2 = time.perf_counter()\n"
+            "print(t1 - t0, t2 - t1)\n")  # fmt: skip
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        for label in ("cache empty (compile)", "cache filled (load)"):
+            out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                 check=True, env=env).stdout.split()  # fmt: skip
+            first, second = map(float, out)
+            rows.append((f"first 4096-design default-fidelity call, {label}",
+                         f"{first:.2f} s (the second call {second:.2f} s)"))  # fmt: skip
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="smaller sizes (a few minutes)")
+    ap.add_argument("--markdown", default=None, help="also write the table as Markdown")
+    ap.add_argument("--json", dest="json_file", default=None, help="also write it as JSON")
     args = ap.parse_args(argv)
     veh = rm.load_vehicle("paper-sedan")
     rows = [("machine", f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")]
+    rows += bench_cold()
+    rows += bench_kinematics(args.quick)
     for fn in (bench_metrics, bench_sweep, bench_optimize):
         rows += fn(veh, args.quick)
         print(f"  done {fn.__name__}", file=sys.stderr)
@@ -183,6 +238,17 @@ def main(argv=None):
     print("-" * (w + 40))
     for a, b in rows:
         print(f"{a:{w}s}{b}")
+    if args.markdown:
+        lines = ["| benchmark | result |", "|---|---|"]
+        lines += [f"| {a.strip()} | {b} |" for a, b in rows]
+        Path(args.markdown).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    if args.json_file:
+        import json
+
+        Path(args.json_file).write_text(json.dumps(
+            {"rollmatch": rm.__version__, "quick": args.quick,
+             "rows": [{"benchmark": a.strip(), "result": b} for a, b in rows]}, indent=1),
+            encoding="utf-8")  # fmt: skip
 
 
 if __name__ == "__main__":
