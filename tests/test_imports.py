@@ -20,7 +20,7 @@ PKG = "rollmatch"
 #: lower number = lower layer; a module imports only from its layer or lower ones
 LAYERS = {
     # leaf: data, no physics
-    "results": 0, "polynomials": 0, "errors": 0, "presets": 0,
+    "results": 0, "polynomials": 0, "errors": 0, "presets": 0, "_compiled": 0,
     # physics: pure batched functions
     "tires": 1, "suspension": 1, "kinematics": 1, "_kinematics_numba": 1, "_tires_numba": 1, "_linear_numba": 1,
     # inputs: files, the vehicle dataclass, provenance

@@ -188,12 +188,7 @@ def solve_corners(x0, chassis, abc, rod2, side2, travel, tol=1e-8, max_iter=30):
             have = direction == -1 and ok[g, order[i0]]
             s_prev = travel[order[i0]]
             if have:  # downwards: from the point nearest the design
-                for a in range(3):
-                    o_keep[a] = o_0[a]
-                    for b in range(3):
-                        R_keep[a, b] = R_0[a, b]
-                for a in range(6):
-                    v_keep[a] = v_0[a]
+                o_keep[:], R_keep[:, :], v_keep[:] = o_0, R_0, v_0
             for k in range(start, stop, direction):
                 j = order[k]
                 s = travel[j]
@@ -203,11 +198,10 @@ def solve_corners(x0, chassis, abc, rod2, side2, travel, tol=1e-8, max_iter=30):
                         o[a] = o_keep[a] + v_keep[a] * ds
                     _rotate(R_keep, v_keep[3] * ds, v_keep[4] * ds, v_keep[5] * ds, R)
                 else:  # the design translated by the travel
-                    for a in range(3):
-                        o[a] = x0[g, 0, a]
-                        for b in range(3):
-                            R[a, b] = 1.0 if a == b else 0.0
+                    o[:] = x0[g, 0]
                     o[2] += s
+                    R[:, :] = 0.0
+                    R[0, 0] = R[1, 1] = R[2, 2] = 1.0
                 good = _newton(o, R, r0, chassis[g], rod2[g], z0 + s, vel, res, jac, jz, step,
                                work, rhs, Rn, tol, max_iter)
                 if good:
@@ -229,19 +223,9 @@ def solve_corners(x0, chassis, abc, rod2, side2, travel, tol=1e-8, max_iter=30):
                         dX[g, j, t, 0] += vel[4] * e2 - vel[5] * e1
                         dX[g, j, t, 1] += vel[5] * e0 - vel[3] * e2
                         dX[g, j, t, 2] += vel[3] * e1 - vel[4] * e0
-                    for a in range(3):
-                        o_keep[a] = o[a]
-                        for b in range(3):
-                            R_keep[a, b] = R[a, b]
-                    for a in range(6):
-                        v_keep[a] = vel[a]
+                    o_keep[:], R_keep[:, :], v_keep[:] = o, R, vel
                     s_prev = s
                     have = True
-                    if k == i0:
-                        for a in range(3):
-                            o_0[a] = o[a]
-                            for b in range(3):
-                                R_0[a, b] = R[a, b]
-                        for a in range(6):
-                            v_0[a] = vel[a]
+                    if k == i0:  # kept for the downward pass
+                        o_0[:], R_0[:, :], v_0[:] = o, R, vel
     return X, dX, W, ok

@@ -49,11 +49,11 @@ paper's planar lever formula (eq. 5) for the double wishbone.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from ._compiled import compiled
 from .errors import InputError
 
 __all__ = [
@@ -534,31 +534,12 @@ def _worst_rod(sys_, g, s, links):
     return f"{inner}–{outer}"
 
 
-_KERNEL = None
-
-
-def _numba_kernel():
-    """The compiled solve (None without numba or with ROLLMATCH_NUMBA=0)."""
-    global _KERNEL
-    if _KERNEL is None:
-        if os.environ.get("ROLLMATCH_NUMBA", "1") == "0":
-            _KERNEL = False
-        else:
-            try:
-                from ._kinematics_numba import solve_corners
-            except ImportError:
-                _KERNEL = False
-            else:
-                _KERNEL = solve_corners
-    return _KERNEL or None
-
-
 def _solve(geom, travel, backend="auto"):
     sys_ = _system(geom)
     n = sys_.x0.shape[0] * travel.size
     kernel = None
     if backend == "numba" or (backend == "auto" and n >= NUMBA_MIN_POINTS):
-        kernel = _numba_kernel()
+        kernel = compiled("_kinematics_numba", "solve_corners")
         if kernel is None and backend == "numba":
             raise InputError("backend", backend, "needs numba installed (pip install numba)")
     if backend not in ("auto", "numpy", "numba"):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._compiled import compiled
 from .polynomials import polyadd, polymul, polyval
 from .suspension import GRAVITY, axle_parameters
 
@@ -351,28 +352,15 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
 
 #: designs per call above which the compiled coefficients are used (when numba is installed)
 COEFFICIENTS_NUMBA_MIN = 2048
-_COEFFICIENTS = None
 
 
 def _coefficient_kernel(model):
     """The compiled coefficients for a large real batch without tyre lag, else None."""
-    global _COEFFICIENTS
-    if (float(np.asarray(model.relaxation_time)) or np.iscomplexobj(model.cf)
-            or np.iscomplexobj(model.cr) or np.iscomplexobj(model.gf) or np.iscomplexobj(model.gr)
+    if (float(np.asarray(model.relaxation_time))
+            or any(np.iscomplexobj(getattr(model, k)) for k in ("cf", "cr", "gf", "gr"))
             or int(np.prod(model.shape)) < COEFFICIENTS_NUMBA_MIN):  # fmt: skip
         return None
-    if _COEFFICIENTS is None:
-        import os
-
-        _COEFFICIENTS = False
-        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
-            try:
-                from ._linear_numba import coefficients
-            except ImportError:
-                pass
-            else:
-                _COEFFICIENTS = coefficients
-    return _COEFFICIENTS or None
+    return compiled("_linear_numba", "coefficients")
 
 
 def _assemble(model, den, nums):

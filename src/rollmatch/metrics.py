@@ -301,17 +301,23 @@ def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode
     w_roll = _TWO_PI * np.asarray(roll_mode_hz, dtype=float)
     if d.shape[-1] != 5:  # tyre lag states: the poles by eigenvalues
         wn, zeta = _yaw_mode_from_poles(d, w_roll, np.asarray(roll_mode_damping, dtype=float))
-        return {
-            "yaw_peak_ratio": peak,
-            "understeer_gradient_deg_per_g": np.rad2deg(k) * gravity,
-            "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * gravity,
-            "yaw_mode_hz": wn / _TWO_PI,
-            "yaw_mode_damping": zeta,
-        }
-    # poles: split the quartic into the roll-mode quadratic s² + p s + q (Bairstow's Newton
-    # iteration from the uncoupled roll mode) and the other factor, the yaw mode
+    else:
+        wn, zeta = _yaw_mode_bairstow(d, w_roll, np.asarray(roll_mode_damping, dtype=float))
+    return {
+        "yaw_peak_ratio": peak,
+        "understeer_gradient_deg_per_g": np.rad2deg(k) * gravity,
+        "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * gravity,
+        "yaw_mode_hz": wn / _TWO_PI,
+        "yaw_mode_damping": zeta,
+    }
+
+
+def _yaw_mode_bairstow(d, w_roll, zeta_roll):
+    """Yaw-mode frequency [rad/s] and damping of a quartic denominator: split it into the
+    roll-mode quadratic s² + p s + q (Bairstow's Newton iteration from the uncoupled roll
+    mode) and the other factor, the yaw mode."""
     a3, a2, a1, a0 = (d[..., k] / d[..., 4] for k in (3, 2, 1, 0))
-    p = np.broadcast_to(2.0 * np.asarray(roll_mode_damping, dtype=float) * w_roll, a0.shape).copy()
+    p = np.broadcast_to(2.0 * zeta_roll * w_roll, a0.shape).copy()
     q = np.broadcast_to(w_roll**2, a0.shape).copy()
     with np.errstate(all="ignore"):
         for _ in range(40):
@@ -337,11 +343,4 @@ def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode
     yaw_s, yaw_p = -b1, np.where(resid < 1e-8, b0, np.nan)  # s² + b1 s + b0: the yaw mode
     with np.errstate(invalid="ignore"):
         wn = np.sqrt(yaw_p)
-        zeta = -yaw_s / (2.0 * wn)
-    return {
-        "yaw_peak_ratio": peak,
-        "understeer_gradient_deg_per_g": np.rad2deg(k) * gravity,
-        "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * gravity,
-        "yaw_mode_hz": wn / _TWO_PI,
-        "yaw_mode_damping": zeta,
-    }
+        return wn, -yaw_s / (2.0 * wn)

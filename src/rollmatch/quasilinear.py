@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._compiled import compiled
 from .linear import LinearModel, linear_model
 from .polynomials import polyval
 from .suspension import GRAVITY, axle_parameters
@@ -55,26 +56,13 @@ def _det3(m):
 
 #: designs per call above which the compiled response is used (when numba is installed)
 RESPONSE_NUMBA_MIN = 2048
-_RESPONSE = None
 
 
 def _response_kernel(model, shape):
     """The compiled response for a large batch without tyre lag states, else None."""
-    global _RESPONSE
     if float(np.asarray(model.relaxation_time)) or int(np.prod(shape)) < RESPONSE_NUMBA_MIN:
         return None
-    if _RESPONSE is None:
-        import os
-
-        _RESPONSE = False
-        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
-            try:
-                from ._linear_numba import response
-            except ImportError:
-                pass
-            else:
-                _RESPONSE = response
-    return _RESPONSE or None
+    return compiled("_linear_numba", "response")
 
 
 def single_frequency_response(model: LinearModel, frequency_hz):

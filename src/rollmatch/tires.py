@@ -75,6 +75,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch._compiled import compiled
 from rollmatch.errors import InputError, Range
 
 __all__ = [
@@ -1203,25 +1204,6 @@ def effective_axle_cornering_stiffness(
 
 #: values per call above which the compiled harmonic is used (when numba is installed)
 HARMONIC_NUMBA_MIN = 2048
-_HARMONIC = None
-
-
-def _harmonic_kernel():
-    """(kernel, pack) of :mod:`rollmatch._tires_numba`, None without numba or with
-    ROLLMATCH_NUMBA=0."""
-    global _HARMONIC
-    if _HARMONIC is None:
-        import os
-
-        _HARMONIC = False
-        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
-            try:
-                from ._tires_numba import harmonic, pack
-            except ImportError:
-                pass
-            else:
-                _HARMONIC = (harmonic, pack)
-    return _HARMONIC or None
 
 
 def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n: int = 12,
@@ -1284,7 +1266,7 @@ def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n
     kernel = None
     if (backend == "numba" or (backend == "auto" and size >= HARMONIC_NUMBA_MIN)) and (
             isinstance(tire, MagicFormulaTire) and _tire_param_ndim(tire) == 0):  # fmt: skip
-        kernel = _harmonic_kernel()
+        kernel = compiled("_tires_numba", "harmonic", "pack")
     if kernel is None and backend == "numba":
         raise InputError("backend", backend, "needs numba and a scalar Magic Formula tyre")
     if kernel is not None:

@@ -1,0 +1,40 @@
+"""Loading rollmatch's compiled kernels (numba), once per kernel module.
+
+The kernels are optional accelerations of numpy reference paths: :func:`compiled` returns
+``None`` (the caller keeps its numpy path) when numba cannot be imported or when the
+environment sets ``ROLLMATCH_NUMBA=0``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+__all__ = ["compiled"]
+
+_LOADED: dict = {}
+
+
+def compiled(module: str, *names: str):
+    """The functions ``names`` of the kernel module ``rollmatch.<module>`` as a tuple (a single
+    function for one name), or None without numba or with ``ROLLMATCH_NUMBA=0``.
+
+    Parameters
+    ----------
+    module : str
+        Kernel module inside the package, e.g. ``"_tires_numba"``.
+    *names : str
+        Functions to take from it.
+    """
+    key = (module, names)
+    if key not in _LOADED:
+        _LOADED[key] = None
+        if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
+            try:
+                mod = importlib.import_module(f"rollmatch.{module}")
+            except ImportError:
+                pass
+            else:
+                found = tuple(getattr(mod, n) for n in names)
+                _LOADED[key] = found[0] if len(found) == 1 else found
+    return _LOADED[key]
