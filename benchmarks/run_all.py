@@ -2,8 +2,9 @@
 
     python benchmarks/run_all.py [--quick] [--markdown FILE] [--json FILE]
 
-Rows: batched six metrics vs a per-design scipy freqresp loop; nonlinear sweep vs a per-design
-solve_ivp loop; optimize wall time (pop 100 x gen 200, quasi-linear); explore throughput and
+Rows: the public calls beside their numpy reference paths (the compiled kernels off): the six
+metrics (linear, vs a per-design scipy freqresp loop too; default fidelity) and the nonlinear
+swept-sine metrics (vs a per-design solve_ivp loop too); `rollmatch run` in a fresh process; optimize wall time (pop 100 x gen 200, quasi-linear); explore throughput and
 peak memory; dask LocalCluster (2 workers) vs one local process for the nonlinear sweep at
 several chunk sizes; suspension kinematics (10,000 geometries x 41 points) vs a per-point
 fsolve loop; cold start: a fresh process's first `rollmatch metrics`, and the first large
@@ -46,6 +47,35 @@ def designs(veh, n, seed=12345):
     return veh.design() * np.random.default_rng(seed).uniform(0.5, 2.0, (n, 4))
 
 
+class numpy_reference:
+    """Within: every compiled kernel off (their thresholds out of reach, the nonlinear
+    integration's dispatch returning None), so the public calls run their numpy references."""
+
+    THRESHOLDS = (("rollmatch.metrics", "METRICS_NUMBA_MIN"),
+                  ("rollmatch.linear", "COEFFICIENTS_NUMBA_MIN"),
+                  ("rollmatch.quasilinear", "ANALYSIS_NUMBA_MIN"),
+                  ("rollmatch.quasilinear", "RESPONSE_NUMBA_MIN"),
+                  ("rollmatch.tires", "HARMONIC_NUMBA_MIN"))  # fmt: skip
+
+    def __enter__(self):
+        import importlib
+
+        from rollmatch import nonlinear
+
+        self.saved = []
+        for mod, name in self.THRESHOLDS:
+            m = importlib.import_module(mod)
+            self.saved.append((m, name, getattr(m, name)))
+            setattr(m, name, 10**15)
+        self.saved.append((nonlinear, "_compiled_integration", nonlinear._compiled_integration))
+        nonlinear._compiled_integration = lambda *a: None
+        return self
+
+    def __exit__(self, *exc):
+        for m, name, v in self.saved:
+            setattr(m, name, v)
+
+
 def bench_metrics(veh, quick):
     import _statespace as ss
 
@@ -53,7 +83,10 @@ def bench_metrics(veh, quick):
 
     n = 50_000 if quick else 200_000
     X = designs(veh, n)
-    t_b, _ = best_of(lambda: rm.handling_metrics(veh, X, model="linear"))
+    rm.handling_metrics(veh, X[:4096], model="linear")  # load the kernels
+    t_b, _ = best_of(lambda: rm.handling_metrics(veh, X, model="linear"), 5)
+    with numpy_reference():
+        t_r, _ = best_of(lambda: rm.handling_metrics(veh, X, model="linear"))
     grid = ss.frequency_grid()
     Xl = X[: 100 if quick else 300]
 
@@ -66,16 +99,25 @@ def bench_metrics(veh, quick):
 
     t_l, _ = best_of(loop, 1 if quick else 3)
     rate_b, rate_l = n / t_b, len(Xl) / t_l
-    nq = n // 5
-    t_q, _ = best_of(lambda: rm.handling_metrics(veh, X[:nq]))
+    nq = n // 10
+    rm.handling_metrics(veh, X[:256])  # load the kernels
+    t_q, _ = best_of(lambda: rm.handling_metrics(veh, X[:nq]), 5)
+    nr = nq // 4
+    with numpy_reference():
+        t_qr, _ = best_of(lambda: rm.handling_metrics(veh, X[:nr]), 1)
     # the stepped sine, the nonlinear reference: cost per design and frequency
     Xs, fs = X[:8], np.array([0.2, 0.35, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0])
     t_s, _ = best_of(lambda: rm.stepped_sine(veh, fs, designs=Xs), 1)
-    return [("six metrics, batched (linear, exact peak, with companions)",
-             f"{rate_b:,.0f} designs/s"),
-            ("six metrics, per-design freqresp loop (400 pts)", f"{rate_l:,.0f} designs/s"),
+    return [(f"handling_metrics(model='linear'), {n:,} designs (six metrics, exact peak, "
+             "companions)", f"{rate_b:,.0f} designs/s"),
+            ("  the same, numpy reference path", f"{n / t_r:,.0f} designs/s "
+             f"(compiled {t_r / t_b:.1f} x)"),
+            ("  per-design freqresp loop (400 pts)", f"{rate_l:,.0f} designs/s"),
             ("  ratio batched / loop", f"{rate_b / rate_l:,.0f} x"),
-            ("six metrics, default fidelity (quasi-linear)", f"{nq / t_q:,.0f} designs/s"),
+            (f"handling_metrics() default fidelity (quasi-linear), {nq:,} designs",
+             f"{nq / t_q:,.0f} designs/s"),
+            (f"  the same, numpy reference path ({nr:,} designs)",
+             f"{nr / t_qr:,.0f} designs/s (compiled {(nq / t_q) / (nr / t_qr):.1f} x)"),
             ("stepped sine (24.5 deg, 8 designs x 8 frequencies)",
              f"{1e3 * t_s / (len(Xs) * fs.size):,.1f} ms per design and frequency")]  # fmt: skip
 
@@ -88,7 +130,12 @@ def bench_sweep(veh, quick):
     n = 200 if quick else 1000
     X = designs(veh, n)
     sw = SineSweep(tail_s=4.0)
-    t_b, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 1)
+    rm.handling_metrics(veh, X[:8], model="nonlinear")  # load the kernel
+    t_m, _ = best_of(lambda: rm.handling_metrics(veh, X, model="nonlinear"), 3)
+    t_b, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 3)
+    nr = n // 5
+    with numpy_reference():
+        t_r, _ = best_of(lambda: rm.handling_metrics(veh, X[:nr], model="nonlinear"), 1)
     from scipy.integrate import solve_ivp
 
     def one(x):
@@ -107,10 +154,26 @@ def bench_sweep(veh, quick):
 
     nl = 2 if quick else 5
     t_l, _ = best_of(lambda: [one(x) for x in X[:nl]], 1)
-    rb, rl = n / t_b, nl / t_l
-    return [(f"nonlinear sweep, batched RK4 ({n} designs)", f"{rb:,.1f} sweeps/s"),
-            ("nonlinear sweep, per-design solve_ivp RK45", f"{rl:,.2f} sweeps/s"),
-            ("  ratio batched / loop", f"{rb / rl:,.0f} x")]  # fmt: skip
+    rb, rl, rm_ = n / t_b, nl / t_l, n / t_m
+    return [(f"handling_metrics(model='nonlinear'), {n} designs (Table 2 sweep, FRF, metrics)",
+             f"{rm_:,.1f} sweeps/s"),
+            (f"  the same, numpy reference path ({nr} designs)",
+             f"{nr / t_r:,.1f} sweeps/s (compiled {rm_ / (nr / t_r):.1f} x)"),
+            ("  its simulation alone (compiled RK4)", f"{rb:,.1f} sweeps/s"),
+            ("  per-design solve_ivp RK45 loop (simulation)", f"{rl:,.2f} sweeps/s"),
+            ("  ratio public call / loop", f"{rm_ / rl:,.0f} x")]  # fmt: skip
+
+
+def bench_run():
+    """`rollmatch run` in a fresh process (the default study, report included), best of 2."""
+    best = np.inf
+    with tempfile.TemporaryDirectory() as d:
+        for k in range(2):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "rollmatch.cli", "run", "--out", f"{d}/{k}"],
+                           check=True, capture_output=True)  # fmt: skip
+            best = min(best, time.perf_counter() - t0)
+    return [("`rollmatch run` (default study + report, fresh process, wall)", f"{best:.1f} s")]
 
 
 def bench_optimize(veh, quick):
@@ -224,6 +287,7 @@ def main(argv=None):
     veh = rm.load_vehicle("paper-sedan")
     rows = [("machine", f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")]
     rows += bench_cold()
+    rows += bench_run()
     rows += bench_kinematics(args.quick)
     for fn in (bench_metrics, bench_sweep, bench_optimize):
         rows += fn(veh, args.quick)

@@ -289,6 +289,7 @@ def test_quasi_linear_metrics_with_and_without_the_compiled_kernels(veh, monkeyp
 
     rng = np.random.default_rng(5)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (24, 4))
+    monkeypatch.setattr(ql, "ANALYSIS_NUMBA_MIN", 10**12)  # the per-pass kernels only
     monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 10**12)
     monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
     ref = rm.handling_metrics(veh, X)
@@ -298,3 +299,75 @@ def test_quasi_linear_metrics_with_and_without_the_compiled_kernels(veh, monkeyp
     for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
               "yaw_ay_delay_s"):
         assert np.allclose(getattr(fast, k), getattr(ref, k), rtol=1e-9, atol=0), k
+
+
+def _mf61_sedan(veh):
+    """The sedan on the MF 6.1 example tyre (aligning moment from the file), the rear at
+    another inflation pressure (a different tyre per axle), aligning-torque steer in front and
+    lateral-force steer behind."""
+    import dataclasses
+    from importlib import resources
+
+    tire = rm.read_tir(resources.files("rollmatch.presets") / "rollmatch-example-mf61.tir")
+    front = dataclasses.replace(veh.front, aligning_torque_steer=np.radians(0.3) / 1e3)
+    rear = dataclasses.replace(veh.rear, inflation_pressure=1.1 * tire.nompres,
+                               lateral_force_steer=np.radians(0.05) / 1e3)  # fmt: skip
+    return dataclasses.replace(veh, tire=tire, front=front, rear=rear)
+
+
+@pytest.mark.parametrize("case", ["sedan", "relaxation", "mf61"])
+def test_compiled_analysis_equals_the_numpy_reference(veh, case, monkeypatch):
+    """The fused quasi-linear kernel (fixed point, per-frequency peak, quasi-static end, one
+    design per iteration) against the numpy path on random designs: the six metrics and the
+    companions from the steady state to 1e-9, the operating point to 1e-12; MF 5.2 and 6.1
+    tyres (two per car), compliance steer of both kinds, tyre relaxation."""
+    pytest.importorskip("numba")
+    from rollmatch import tires
+    from rollmatch._quasilinear_numba import H_PEAK
+
+    assert H_PEAK == ql.H_PEAK
+    v = _mf61_sedan(veh) if case == "mf61" else veh
+    relax = 400.0 if case == "relaxation" else 0.0
+    rng = np.random.default_rng(21)
+    X = v.design() * 2.0 ** rng.uniform(-1, 1, (40, 4))
+    monkeypatch.setattr(ql, "ANALYSIS_NUMBA_MIN", 10**12)
+    monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 10**12)
+    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
+    ref = rm.handling_metrics(v, X, relaxation_length_mm=relax)
+    ref_ql = ql.quasi_linear_analysis(v.with_designs(X), 100 / 3.6, np.radians(24.5),
+                                      relaxation_length=relax * 1e-3)  # fmt: skip
+    monkeypatch.setattr(ql, "ANALYSIS_NUMBA_MIN", 1)
+    fast = rm.handling_metrics(v, X, relaxation_length_mm=relax)
+    fast_ql = ql.quasi_linear_analysis(v.with_designs(X), 100 / 3.6, np.radians(24.5),
+                                       relaxation_length=relax * 1e-3, backend="numba")  # fmt: skip
+    for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
+              "yaw_ay_delay_s"):
+        assert np.allclose(getattr(fast, k), getattr(ref, k), rtol=1e-9, atol=0), k
+        assert np.array_equal(np.isnan(getattr(fast, k)), np.isnan(getattr(ref, k)))
+    for k in ("yaw_peak_ratio", "understeer_gradient_deg_per_g", "roll_gradient_deg_per_g"):
+        assert np.allclose(fast.extra[k], ref.extra[k], rtol=1e-9, atol=0), k
+    for k in ("front_cornering_stiffness", "rear_cornering_stiffness", "front_slip_amplitude",
+              "rear_load_transfer", "lateral_acceleration"):
+        a, b = getattr(fast_ql.op, k), getattr(ref_ql.op, k)
+        assert np.max(np.abs(a - b) / np.abs(b)) < 1e-12, k
+    assert np.array_equal(fast_ql.op.converged, ref_ql.op.converged)
+
+
+def test_compiled_analysis_is_refused_where_it_does_not_apply(veh):
+    """backend="numba" on a single design (not a 1-D batch) or a linear tyre names the
+    backend; "auto" runs numpy there."""
+    pytest.importorskip("numba")
+    import dataclasses
+
+    from rollmatch.errors import InputError
+
+    with pytest.raises(InputError, match="backend"):
+        ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="numba")
+    lin = dataclasses.replace(veh, tire=None,
+                              front=dataclasses.replace(veh.front, tire_cornering_stiffness=6e4),
+                              rear=dataclasses.replace(veh.rear, tire_cornering_stiffness=5e4))
+    X = np.tile(veh.design(), (80, 1))
+    with pytest.raises(InputError, match="backend"):
+        ql.quasi_linear_analysis(lin.with_designs(X), 100 / 3.6, 0.4, backend="numba")
+    with pytest.raises(InputError, match="backend"):
+        ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="gpu")

@@ -200,3 +200,108 @@ def test_swept_f4_follows_the_design_or_says_it_cannot(veh):
     close = np.abs(sw.yaw_resonance_hz / st.yaw_resonance_hz - 1) <= 0.05
     assert np.all(close | ~sw.extra["yaw_resonance_resolved"])
     assert close[0]  # the baseline within 5 %
+
+
+def _mf61_vehicle(veh, aligning_steer=0.0):
+    """The sedan on the MF 6.1 example tyre, the rear axle at another inflation pressure (two
+    different tyres), rear compliance steer too."""
+    from importlib import resources
+
+    tire = rm.read_tir(resources.files("rollmatch.presets") / "rollmatch-example-mf61.tir")
+    front = dataclasses.replace(veh.front, aligning_torque_steer=aligning_steer)
+    rear = dataclasses.replace(veh.rear, inflation_pressure=1.1 * tire.nompres,
+                               lateral_force_steer=np.radians(0.05) / 1e3)  # fmt: skip
+    return dataclasses.replace(veh, tire=tire, front=front, rear=rear)
+
+
+def _trail_vehicle(veh):
+    """Aligning-torque compliance steer through a pneumatic trail (the MF 5.2 file has no Mz)."""
+    front = dataclasses.replace(veh.front, aligning_torque_steer=np.radians(0.3) / 1e3,
+                                pneumatic_trail=0.03)  # fmt: skip
+    return dataclasses.replace(veh, front=front)
+
+
+@pytest.mark.parametrize("case", ["compliance", "relaxation", "no-compliance", "mf61", "trail"])
+def test_compiled_integration_equals_the_numpy_reference(veh, case):
+    """The numba RK4 against the numpy path, time series of random designs to 1e-11 of each
+    signal's peak: the compliance steer's secant steps, the relaxation states, the plain tyre,
+    MF 6.1 tyres differing front/rear, and aligning-torque steer through a trail."""
+    pytest.importorskip("numba")
+    v, relax = veh, 0.0
+    if case == "relaxation":
+        relax = 0.5
+    elif case == "no-compliance":
+        v = dataclasses.replace(veh, front=dataclasses.replace(veh.front, lateral_force_steer=0.0))
+    elif case == "mf61":
+        v = _mf61_vehicle(veh)
+    elif case == "trail":
+        v = _trail_vehicle(veh)
+    rng = np.random.default_rng(3)
+    X = v.design() * 2.0 ** rng.uniform(-1, 1, (6, 4))
+    batch = v.with_designs(X)
+    steer = SineSweep(duration_s=10.0, samples=1024, tail_s=1.0)
+    ref = simulate(batch, steer, U, relaxation_length=relax, backend="numpy")
+    fast = simulate(batch, steer, U, relaxation_length=relax, backend="numba")
+    for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration"):
+        a, b = getattr(ref, k), getattr(fast, k)
+        assert a.shape == b.shape == (6, steer.time().size)
+        assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k
+    one = simulate(v.with_designs(X[2]), steer, U, relaxation_length=relax, backend="numba")
+    assert one.yaw_rate.shape == steer.time().shape
+    assert np.max(np.abs(one.yaw_rate - fast.yaw_rate[2])) < 1e-14 * np.max(np.abs(one.yaw_rate))
+
+
+def test_nonlinear_metrics_with_and_without_the_compiled_integration(veh, monkeypatch):
+    """The six swept-sine metrics of random designs through the kernel and through numpy
+    agree to 1e-9 (the issue's bar for fused paths)."""
+    pytest.importorskip("numba")
+    from rollmatch import nonlinear
+
+    rng = np.random.default_rng(8)
+    X = veh.design() * 2.0 ** rng.uniform(-1, 1, (8, 4))
+    fast = rm.handling_metrics(veh, X, model="nonlinear")
+    monkeypatch.setattr(nonlinear, "_compiled_integration", lambda *a: None)
+    ref = rm.handling_metrics(veh, X, model="nonlinear")
+    for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
+              "yaw_ay_delay_s"):
+        assert np.allclose(getattr(fast, k), getattr(ref, k), rtol=1e-9, atol=0), k
+
+
+def test_compiled_integration_falls_back_where_it_does_not_cover_the_model(veh, lin_veh):
+    """A linear tyre, or aligning-torque steer from the tyre file's Mz, runs the numpy path
+    under "auto" and is refused under "numba"."""
+    pytest.importorskip("numba")
+    from rollmatch.errors import InputError
+    from rollmatch.nonlinear import NonlinearVehicle, _compiled_integration
+
+    steer = SineSweep(duration_s=4.0, samples=400)
+    assert _compiled_integration(NonlinearVehicle.from_vehicle(lin_veh, U), steer,
+                                 steer.time()) is None  # fmt: skip
+    with pytest.raises(InputError, match="backend"):
+        simulate(lin_veh, steer, U, backend="numba")
+    a = simulate(lin_veh, steer, U)
+    b = simulate(lin_veh, steer, U, backend="numpy")
+    assert np.array_equal(a.yaw_rate, b.yaw_rate)
+    mz = _mf61_vehicle(veh, aligning_steer=np.radians(0.3) / 1e3)
+    assert _compiled_integration(NonlinearVehicle.from_vehicle(mz, U), steer,
+                                 steer.time()) is None  # fmt: skip
+    assert _compiled_integration(NonlinearVehicle.from_vehicle(_mf61_vehicle(veh), U), steer,
+                                 steer.time()) is not None  # fmt: skip
+    with pytest.raises(InputError, match="backend"):
+        simulate(veh, steer, U, backend="fortran")
+
+
+def test_compiled_integration_with_a_steer_per_design(veh):
+    """The stepped sine's input (one sine per batch element): the kernel takes one steering
+    row per design and matches the numpy path."""
+    pytest.importorskip("numba")
+    from rollmatch.sweep import _SteppedSteer
+
+    X = np.tile(veh.design(), (3, 1)) * np.array([[1.0], [1.3], [0.7]])
+    batch = veh.with_designs(X)
+    steer = _SteppedSteer(np.array([0.3, 0.9, 1.7]), np.radians(20.0), 6.0, 0.01, 2.0)
+    ref = simulate(batch, steer, U, step_s=0.02, backend="numpy")
+    fast = simulate(batch, steer, U, step_s=0.02, backend="numba")
+    for k in ("yaw_rate", "roll", "lateral_acceleration"):
+        a, b = getattr(ref, k), getattr(fast, k)
+        assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k

@@ -265,3 +265,38 @@ def test_compiled_coefficients_equal_the_polynomial_algebra(veh, monkeypatch):
         assert np.max(np.abs(a - b) / np.max(np.abs(a), axis=-1, keepdims=True)) < 1e-12, k
     for k in METRIC_KEYS:
         assert np.allclose(getattr(m_fast, k), getattr(m_ref, k), rtol=1e-12, atol=0), k
+
+
+def test_compiled_metrics_equal_the_numpy_path(veh, monkeypatch):
+    """The numba six metrics (gains, phases followed from 0, the exact yaw peak) against
+    metrics_from_tf's numpy path to 1e-12 on random designs over a wide box: designs with and
+    without an interior peak (NaN where numpy has NaN), the lagged sextic denominators of tyre
+    relaxation, and a given f4 carried through unchanged."""
+    pytest.importorskip("numba")
+    from rollmatch import metrics
+
+    rng = np.random.default_rng(4)
+    X = veh.design() * 4.0 ** rng.uniform(-1, 1, (3000, 4))
+    for kw in ({}, {"relaxation_length_mm": 500.0}):
+        monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 10**12)
+        ref = rm.handling_metrics(veh, X, model="linear", **kw)
+        monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 1)
+        fast = rm.handling_metrics(veh, X, model="linear", **kw)
+        for k in METRIC_KEYS:
+            a, b = getattr(fast, k), getattr(ref, k)
+            assert np.array_equal(np.isnan(a), np.isnan(b)), k
+            assert np.allclose(a, b, rtol=1e-12, atol=0, equal_nan=True), k
+    lm = linear_model(veh.with_designs(X[:50]), 100 / 3.6)
+    tf = transfer_functions(lm)
+    # two interior maxima of |r/δ| (4 and 20 rad/s, the first higher): the higher one is taken
+    two = dataclasses.replace(tf, yaw_rate=np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)),
+                              den=np.tile(np.polymul(np.polymul([1, 0.2, 16.0], [1, 0.1, 400.0]),
+                                                     [1.0])[::-1], (50, 1)))  # fmt: skip
+    monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 10**12)
+    a = metrics.metrics_from_tf(two)
+    monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 1)
+    b = metrics.metrics_from_tf(two)
+    assert np.allclose(b.yaw_resonance_hz, a.yaw_resonance_hz, rtol=1e-12)
+    assert np.allclose(a.yaw_resonance_hz, np.sqrt(16.0 - 0.5 * 0.2**2) / (2 * np.pi), rtol=1e-3)
+    given = metrics.metrics_from_tf(tf, yaw_resonance_hz=np.full(50, 0.7))
+    assert np.all(given.yaw_resonance_hz == 0.7)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["FIELDS", "coefficients", "response"]
+__all__ = ["FIELDS", "coefficients", "response", "response1"]
 
 #: LinearModel fields in the kernel's order (each broadcast to (N,); cf, cr, gf, gr complex)
 FIELDS = ("mass", "sprung_mass", "h_s", "a", "b", "yaw_inertia", "roll_inertia_axis",
@@ -25,6 +25,36 @@ def _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22):
             + a02 * (a10 * a21 - a11 * a20))  # fmt: skip
 
 
+@nb.njit(cache=True, inline="always")
+def response1(real, i, f, r, g_f, g_r, freq, gravity):
+    """(V, R, Φ) of design ``i`` (column of ``real``) at ``freq`` [Hz] with axle stiffnesses
+    f, r, g_f, g_r (complex allowed)."""
+    m, ms, hs, a, b = real[0, i], real[1, i], real[2, i], real[3, i], real[4, i]
+    iz, ixo, ixz, kphi, cphi = real[5, i], real[6, i], real[7, i], real[8, i], real[9, i]
+    ef, er, kf, kr, i_s, u = (real[10, i], real[11, i], real[12, i], real[13, i],
+                              real[14, i], real[15, i])  # fmt: skip
+    s = 2j * np.pi * freq
+    y_phi = f * ef - r * er + g_f * kf + g_r * kr
+    n_phi = a * f * ef + b * r * er + a * g_f * kf - b * g_r * kr
+    y_r = m * u + (a * f - b * r) / u
+    n_r = (a * a * f + b * b * r) / u
+    k_eff = kphi - ms * gravity * hs
+    a00 = (f + r) / u + m * s
+    a01 = y_r + 0.0 * s
+    a02 = y_phi - ms * hs * s * s
+    a10 = (a * f - b * r) / u + 0.0 * s
+    a11 = n_r + iz * s
+    a12 = n_phi - ixz * s * s
+    a20 = -ms * hs * s
+    a21 = -ms * hs * u - ixz * s
+    a22 = k_eff + cphi * s + ixo * s * s
+    b0, b1 = f / i_s, a * f / i_s
+    d = _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22)
+    return (_det3(b0, a01, a02, b1, a11, a12, 0.0, a21, a22) / d,
+            _det3(a00, b0, a02, a10, b1, a12, a20, 0.0, a22) / d,
+            _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) / d)  # fmt: skip
+
+
 @nb.njit(parallel=True, cache=True)
 def response(real, cf, cr, gf, gr, freq, gravity):
     """(V, R, Φ) per rad of steering-wheel angle, complex (N,); ``real`` (16, N) holds
@@ -34,31 +64,7 @@ def response(real, cf, cr, gf, gr, freq, gravity):
     R = np.empty(N, dtype=np.complex128)
     P = np.empty(N, dtype=np.complex128)
     for i in nb.prange(N):
-        m, ms, hs, a, b = real[0, i], real[1, i], real[2, i], real[3, i], real[4, i]
-        iz, ixo, ixz, kphi, cphi = real[5, i], real[6, i], real[7, i], real[8, i], real[9, i]
-        ef, er, kf, kr, i_s, u = (real[10, i], real[11, i], real[12, i], real[13, i],
-                                  real[14, i], real[15, i])  # fmt: skip
-        s = 2j * np.pi * freq[i]
-        f, r, g_f, g_r = cf[i], cr[i], gf[i], gr[i]
-        y_phi = f * ef - r * er + g_f * kf + g_r * kr
-        n_phi = a * f * ef + b * r * er + a * g_f * kf - b * g_r * kr
-        y_r = m * u + (a * f - b * r) / u
-        n_r = (a * a * f + b * b * r) / u
-        k_eff = kphi - ms * gravity * hs
-        a00 = (f + r) / u + m * s
-        a01 = y_r + 0.0 * s
-        a02 = y_phi - ms * hs * s * s
-        a10 = (a * f - b * r) / u + 0.0 * s
-        a11 = n_r + iz * s
-        a12 = n_phi - ixz * s * s
-        a20 = -ms * hs * s
-        a21 = -ms * hs * u - ixz * s
-        a22 = k_eff + cphi * s + ixo * s * s
-        b0, b1 = f / i_s, a * f / i_s
-        d = _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22)
-        V[i] = _det3(b0, a01, a02, b1, a11, a12, 0.0, a21, a22) / d
-        R[i] = _det3(a00, b0, a02, a10, b1, a12, a20, 0.0, a22) / d
-        P[i] = _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) / d
+        V[i], R[i], P[i] = response1(real, i, cf[i], cr[i], gf[i], gr[i], freq[i], gravity)
     return V, R, P
 
 

@@ -11,7 +11,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ["PARAMS", "harmonic", "pack"]
+__all__ = ["PARAMS", "harmonic", "harmonic1", "nodes", "pack"]
 
 #: the tyre's coefficients in the kernel's order
 PARAMS = ("fz0", "c", "pdy1", "pdy2", "pdy3", "lmuy", "dpi", "ppy2", "ppy3", "ppy4", "k1",
@@ -32,6 +32,22 @@ def pack(tire, eps_k):
 @nb.njit(cache=True, inline="always")
 def _fy(P, v61, fz, ta, gs):
     """rollmatch-signed lateral force of the symmetric tyre at load fz [N], tan α, sin γ."""
+    d, c, b, e, shy, svy = _load_terms(P, v61, fz, gs)
+    return _fy_at(ta, d, c, b, e, shy, svy)
+
+
+@nb.njit(cache=True, inline="always")
+def _fy_at(ta, d, c, b, e, shy, svy):
+    """The force at tan α of a tyre whose load terms :func:`_load_terms` gave."""
+    x = b * (ta + shy)
+    fy = d * math.sin(c * math.atan(x - e * (x - math.atan(x)))) + svy
+    return 0.0 - fy
+
+
+@nb.njit(cache=True, inline="always")
+def _load_terms(P, v61, fz, gs):
+    """D, C, B, E, S_Hy, S_Vy (file signs) at load fz [N] and sin γ: what does not depend on
+    the slip."""
     if fz < 0.0:
         fz = 0.0
     fz0 = P[0]
@@ -66,9 +82,38 @@ def _fy(P, v61, fz, ta, gs):
         e = e0 * (1.0 + P[26] * gs * gs)
     if e > 1.0:
         e = 1.0
-    x = b * (ta + shy)
-    fy = d * math.sin(c * math.atan(x - e * (x - math.atan(x)))) + svy
-    return 0.0 - fy
+    return d, c, b, e, shy, svy
+
+
+@nb.njit(cache=True, inline="always")
+def harmonic1(P, v61, f0, dfz, alpha, gamma, co, si):
+    """First harmonic of one axle's force (complex) at complex amplitudes of the load
+    transfer, slip and inclination; ``co``, ``si`` the cosines and sines of the nodes."""
+    n = co.size
+    acc_re = 0.0
+    acc_im = 0.0
+    dr, di = dfz.real, dfz.imag
+    ar, ai = alpha.real, alpha.imag
+    gr, gi = gamma.real, gamma.imag
+    for k in range(n):
+        dz = dr * co[k] - di * si[k]
+        ta = math.tan(ar * co[k] - ai * si[k])  # both wheels at one slip and inclination
+        gs = math.sin(gr * co[k] - gi * si[k])
+        g = _fy(P, v61, f0 + dz, ta, gs) + _fy(P, v61, f0 - dz, ta, gs)
+        acc_re += g * co[k]
+        acc_im -= g * si[k]
+    return complex(2.0 / n * acc_re, 2.0 / n * acc_im)
+
+
+@nb.njit(cache=True)
+def nodes(n):
+    """Cosines and sines of the ``n`` midpoint nodes on the half cycle."""
+    co = np.empty(n)
+    si = np.empty(n)
+    for k in range(n):
+        th = math.pi * (k + 0.5) / n
+        co[k], si[k] = math.cos(th), math.sin(th)
+    return co, si
 
 
 @nb.njit(parallel=True, cache=True)
@@ -77,24 +122,7 @@ def harmonic(P, v61, fz_static, dfz, alpha, gamma, n):
     load transfer, slip and inclination, ``n`` midpoint nodes on the half cycle."""
     N = fz_static.size
     out = np.empty(N, dtype=np.complex128)
-    co = np.empty(n)
-    si = np.empty(n)
-    for k in range(n):
-        th = math.pi * (k + 0.5) / n
-        co[k], si[k] = math.cos(th), math.sin(th)
+    co, si = nodes(n)
     for i in nb.prange(N):
-        acc_re = 0.0
-        acc_im = 0.0
-        dr, di = dfz[i].real, dfz[i].imag
-        ar, ai = alpha[i].real, alpha[i].imag
-        gr, gi = gamma[i].real, gamma[i].imag
-        f0 = fz_static[i]
-        for k in range(n):
-            dz = dr * co[k] - di * si[k]
-            ta = math.tan(ar * co[k] - ai * si[k])  # both wheels at one slip and inclination
-            gs = math.sin(gr * co[k] - gi * si[k])
-            g = _fy(P, v61, f0 + dz, ta, gs) + _fy(P, v61, f0 - dz, ta, gs)
-            acc_re += g * co[k]
-            acc_im -= g * si[k]
-        out[i] = complex(2.0 / n * acc_re, 2.0 / n * acc_im)
+        out[i] = harmonic1(P, v61, fz_static[i], dfz[i], alpha[i], gamma[i], co, si)
     return out

@@ -195,7 +195,10 @@ def handling_metrics(
     else:
         ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz,
                                    relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
-        tf, extra = transfer_functions(ql.in_phase_model), _operating_point_extra(ql.op)
+        tf = ql.transfer_functions
+        if tf is None:
+            tf = transfer_functions(ql.in_phase_model)
+        extra = _operating_point_extra(ql.op)
     # a pole in the right half-plane, or a body that would roll over under its own weight at
     # standstill (K_phi <= m_s*g*h_s; the moving car's roll steer can mask it in the model)
     k_phi = roll_stiffness(veh).total
@@ -205,7 +208,8 @@ def handling_metrics(
             f"{vehicle.source}: vehicle", vehicle.name,
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
-    m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra)
+    m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra,
+                        yaw_resonance_hz=None if ql is None else ql.yaw_resonance_hz)  # fmt: skip
     if ql is not None:
         m = _describing_function_metrics(m, ql, tf, frequency_hz, stable)
     from .suspension import roll_damping

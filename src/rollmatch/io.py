@@ -245,7 +245,8 @@ def save_figure(fig, path) -> Path:
     import io as _io
 
     buf = _io.BytesIO()
-    fig.savefig(buf, format=Path(path).suffix.lstrip("."), dpi=120, bbox_inches="tight")
+    # every figure is laid out by its maker (tight_layout): no second, cropping draw
+    fig.savefig(buf, format=Path(path).suffix.lstrip("."), dpi=120)
     return write_atomic(path, buf.getvalue())
 
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compiled import compiled
 from .polynomials import pad_to, polyadd, polyder, polymul, polyval
 from .results import METRIC_KEYS, METRIC_SENSE, METRIC_UNITS, Metrics
 from .suspension import GRAVITY
@@ -161,7 +162,8 @@ def _follow_phase(h, num, den, f, n_steps):
     return ph
 
 
-def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None, extra=None):
+def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None, extra=None,
+                    yaw_resonance_hz=None):  # fmt: skip
     """The six metrics of :data:`METRIC_KEYS` from batched transfer functions.
 
     Parameters
@@ -178,8 +180,14 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
         Per-design stability; unstable designs get NaN metrics and status ``"unstable"``.
     extra : dict, optional
         Further per-design arrays to carry in the result.
+    yaw_resonance_hz : ndarray, optional
+        f4 [Hz] found otherwise (the quasi-linear per-frequency peak); None: the exact peak of
+        ``tf`` (:func:`yaw_resonance`).
     """
     n_steps = 8  # phase followed in 8 steps to f (refined where a step exceeds π/2)
+    out = _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz)
+    if out is not None:
+        return _metrics_result(out, frequency_hz, model, stable, extra)
     sg = 1j * _TWO_PI * np.linspace(0.0, frequency_hz, n_steps + 1)
     d = polyval(tf.den, sg)
     h_r = polyval(tf.yaw_rate, sg) / d
@@ -193,7 +201,10 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
     ph_ay = _follow_phase(h_ay, tf.lateral_acceleration, tf.den, frequency_hz, n_steps)
     ph_r = _follow_phase(h_r, tf.yaw_rate, tf.den, frequency_hz, n_steps)
     ph_ay_r = ph_ay - ph_r
-    f4 = yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max)
+    if yaw_resonance_hz is None:
+        f4 = yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max)
+    else:
+        f4 = np.broadcast_to(np.asarray(yaw_resonance_hz, dtype=float), yaw.shape)
     out = {
         "yaw_rate_gain": yaw,
         "roll_gain": roll,
@@ -202,15 +213,48 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
         "ay_delay_s": -ph_ay / w,
         "yaw_ay_delay_s": -ph_ay_r / w,
     }
+    return _metrics_result(out, frequency_hz, model, stable, extra)
+
+
+def _metrics_result(out, frequency_hz, model, stable, extra):
+    f4 = out["yaw_resonance_hz"]
     status = np.where(np.isnan(f4), "no-peak", "ok")
     if stable is not None:
-        st = np.broadcast_to(stable, yaw.shape)
+        st = np.broadcast_to(stable, f4.shape)
         status = np.where(st, status, "unstable")
         for k in out:
             out[k] = np.where(st, out[k], np.nan)
     return Metrics(
         **out, status=status, model=model, frequency_hz=float(frequency_hz), extra=extra or {}
     )
+
+
+#: designs per call from which the compiled metrics are used (when numba is installed)
+METRICS_NUMBA_MIN = 2048
+
+
+def _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz):
+    """The six metrics through :mod:`rollmatch._metrics_numba` for a large batch of real
+    transfer functions, or None (then the numpy path runs)."""
+    polys = (tf.den, tf.yaw_rate, tf.lateral_acceleration, tf.roll, tf.sideslip)
+    batch = np.broadcast_shapes(*(np.shape(p)[:-1] for p in polys))
+    n = int(np.prod(batch)) if batch else 1
+    if len(batch) != 1 or n < METRICS_NUMBA_MIN or any(np.iscomplexobj(p) for p in polys):
+        return None
+    kernel = compiled("_metrics_numba", "metrics")
+    if kernel is None:
+        return None
+    rows = [np.ascontiguousarray(np.broadcast_to(p, batch + np.shape(p)[-1:]), dtype=float)
+            for p in polys]  # fmt: skip
+    width = max(rows[0].shape[-1], rows[1].shape[-1])
+    scale = _TWO_PI ** np.arange(width)
+    x = np.geomspace(0.02, f_max, 24) ** 2  # yaw_resonance's bracketing grid
+    res = kernel(rows[0], rows[1], rows[2], rows[3], rows[4], float(frequency_hz), x, scale,
+                 n_steps, 40, yaw_resonance_hz is None)  # fmt: skip
+    f4 = res[3] if yaw_resonance_hz is None else np.broadcast_to(
+        np.asarray(yaw_resonance_hz, dtype=float), batch)  # fmt: skip
+    return {"yaw_rate_gain": res[0], "roll_gain": res[1], "sideslip_gain": res[2],
+            "yaw_resonance_hz": f4, "ay_delay_s": res[4], "yaw_ay_delay_s": res[5]}  # fmt: skip
 
 
 #: the companion metrics of every fidelity (beside the six), with their units

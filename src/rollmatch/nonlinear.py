@@ -43,6 +43,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ._compiled import compiled
 from .errors import InputError
 from .linear import linear_model
 from .results import SimulationResult
@@ -289,7 +290,7 @@ class NonlinearVehicle:
 
 
 def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
-             progress=None):  # fmt: skip
+                  progress=None, backend="auto"):  # fmt: skip
     """Integrate the nonlinear model for a steering input, batched over designs.
 
     Fixed-step classical RK4 with internal step ``step_s``, independent of the output samples:
@@ -315,11 +316,19 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
         the GIL, two threads on two cores ran slower than one). Scale out with Dask instead.
     progress : callable, optional
         Called with the fraction done (0–1) now and then.
+    backend : {"auto", "numpy", "numba"}, optional
+        The compiled integration (:mod:`rollmatch._nonlinear_numba`: the same equations and
+        steps, designs in parallel on all cores) or the numpy reference it is tested against.
+        "auto" (default) takes the compiled one when numba is installed and the model is one
+        it covers (scalar Magic Formula tyres; aligning-torque steer only through a pneumatic
+        trail), else numpy.
 
     Returns
     -------
     SimulationResult
     """
+    if backend not in ("auto", "numpy", "numba"):
+        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
     if not (isinstance(step_s, float | int) and 1e-5 <= step_s <= 0.1):
         raise InputError("step_s", step_s, "must be in [1e-5, 0.1] s")
     if not (isinstance(relaxation_length, float | int) and 0 <= relaxation_length <= 5):
@@ -339,9 +348,17 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
     if t.size > 2 and not np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9):
         raise InputError("steer.time()", "non-uniform", "output times must be uniformly spaced")
     n = shape[0] if shape else 1
+    kernel = None
+    if backend != "numpy":
+        kernel = _compiled_integration(nv, steer, t)
+        if kernel is None and backend == "numba":
+            raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres and "
+                             "no Mz-based compliance steer")  # fmt: skip
     if workers is None:
         workers = 1
-    if workers > 1 and n >= 2 * workers:
+    if kernel is not None:
+        out = kernel(float(step_s), progress)
+    elif workers > 1 and n >= 2 * workers:
         from concurrent.futures import ThreadPoolExecutor
 
         bounds = np.linspace(0, n, workers + 1).astype(int)
@@ -361,12 +378,13 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
                       "lateral_acceleration", "sideslip")
         }  # fmt: skip
         return SimulationResult(time=t, steer=res[0].steer, **cat)
-    out = _integrate(nv, steer, t, float(step_s), progress)
+    else:  # (T, 5, N...) → (5, N..., T)
+        out = np.moveaxis(_integrate(nv, steer, t, float(step_s), progress), 0, -1)
     u = nv.lm.speed
     if not np.all(np.isfinite(out)):
-        bad = ~np.all(np.isfinite(out), axis=(0, 1))
+        bad = ~np.all(np.isfinite(out), axis=(0, -1))
         raise InputError("simulation", f"{int(np.sum(bad))} design(s)", "diverged (non-finite)")
-    v, r, phi, p, ay = (np.moveaxis(out[:, i], 0, -1) for i in range(5))
+    v, r, phi, p, ay = out
     return SimulationResult(
         time=t, steer=steer(t), lateral_velocity=v, yaw_rate=r, roll=phi, roll_rate=p,
         lateral_acceleration=ay, sideslip=v / u,
@@ -396,6 +414,84 @@ def _slice_vehicle_index(vehicle, index, n):
         return dataclasses.replace(obj, **changes)
 
     return cut(vehicle)
+
+
+def _compiled_integration(nv, steer, t):
+    """``run(h, progress) -> (5, N..., T)`` through the compiled kernel, or None where numba
+    is missing or the model is one it does not cover (then the numpy path runs)."""
+    from .tires import MagicFormulaTire, _tire_param_ndim
+
+    if nv.COMPLIANCE_LAG or np.ndim(nv.lm.speed):
+        return None
+    tires = (nv.tire_front, nv.tire_rear)
+    if not all(isinstance(tr, MagicFormulaTire) and _tire_param_ndim(tr) == 0 for tr in tires):
+        return None
+    w = nv.wheel
+    for rows, ax, tr in ((slice(0, 2), nv.front, tires[0]), (slice(2, 4), nv.rear, tires[1])):
+        if np.any(w["st"][rows] != 0) and ax.pneumatic_trail is None and tr.mz_given:
+            return None  # aligning torque from the tyre file's Mz: numpy only
+    lm = nv.lm
+    shape = lm.shape
+    n = int(np.prod(shape)) if shape else 1
+    probe = np.shape(steer(t[:2]))
+    if probe not in ((2,), (n, 2)):
+        return None  # neither one steer for all designs nor one per design
+    funcs = compiled("_nonlinear_numba", "integrate", "WHEEL_FIELDS", "BODY_FIELDS")
+    if funcs is None:
+        return None
+    integrate, wheel_fields, body_fields = funcs
+    pack = compiled("_tires_numba", "pack")
+    from .tires import _EPS_K
+
+    one = np.ones(shape)
+    trail = np.stack([np.broadcast_to((ax.pneumatic_trail if ax.pneumatic_trail is not None
+                                       else 0.0) * one, shape) for ax in (nv.front, nv.rear)])  # fmt: skip
+    cols = dict(w, trail=trail[[0, 0, 1, 1]], roll_steer=w["roll_steer"][[0, 0, 1, 1]])
+    W = np.stack([np.broadcast_to(np.asarray(cols[k], dtype=float).reshape((4,) + shape),
+                                  (4,) + shape).reshape(4, n) for k in wheel_fields])  # fmt: skip
+    W = np.ascontiguousarray(np.moveaxis(W, -1, 0))  # (N, fields, 4)
+    B = np.ascontiguousarray(np.stack(
+        [np.broadcast_to(np.asarray(getattr(lm, k), dtype=float), shape).reshape(n)
+         for k in body_fields], axis=-1))  # fmt: skip
+    packed = [pack(tr, _EPS_K) for tr in tires]
+    P = np.stack([pk[0] for pk in packed])
+    v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
+    u = float(lm.speed)
+    relax = nv.relaxation_length
+    ns = 8 if relax > 0 else 4
+
+    def run(h, progress):
+        # the numpy path's step times and sample placement, exactly
+        T = t.size
+        n_steps = int(np.ceil((t[-1] - t[0]) / h - 1e-9))
+        half = np.empty(2 * n_steps + 1)
+        step_of = np.full(T, -1, dtype=np.int64)
+        theta = np.zeros(T)
+        tk, j = t[0], 1
+        half[0] = tk
+        for k in range(n_steps):
+            half[2 * k + 1], half[2 * k + 2] = tk + 0.5 * h, tk + h
+            j1 = j
+            while j1 < T and t[j1] <= tk + h + 1e-12:
+                j1 += 1
+            step_of[j:j1] = k
+            theta[j:j1] = (t[j:j1] - tk) / h
+            j = j1
+            tk = tk + h
+        delta = np.ascontiguousarray(np.asarray(steer(half), dtype=float).reshape(-1, half.size))
+        out = np.empty((5, n, T))
+        chunk = n if progress is None else max(64, -(-n // 20))
+        for i0 in range(0, n, chunk):
+            i1 = min(n, i0 + chunk)
+            integrate(W[i0:i1], B[i0:i1], P, v61, u, GRAVITY, bool(nv.compliance),
+                      abs(u) / relax if relax > 0 else 0.0, ns, h,
+                      delta if delta.shape[0] == 1 else delta[i0:i1], step_of, theta,
+                      out[:, i0:i1])  # fmt: skip
+            if progress is not None:
+                progress(i1 / n)
+        return out.reshape((5,) + shape + (T,))
+
+    return run
 
 
 def _integrate(nv, steer, t, h, progress):

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._compiled import compiled
+from .errors import InputError
 from .linear import LinearModel, linear_model
 from .polynomials import polyval
 from .suspension import GRAVITY, axle_parameters
@@ -412,6 +413,8 @@ class QuasiLinearAnalysis:
     steady : dict
         The same responses as ``response`` in the steady state (f → 0) at the manoeuvre's
         amplitude.
+    transfer_functions : TransferFunctions, optional
+        Those of ``in_phase_model`` (computed on the way to f4; None: compute them).
     """
 
     model: LinearModel
@@ -421,6 +424,7 @@ class QuasiLinearAnalysis:
     yaw_resonance_hz: np.ndarray
     peak_gain: np.ndarray
     steady: dict
+    transfer_functions: object = None
 
 
 def _outputs(ph, u):
@@ -502,7 +506,7 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
 
 
 def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=4.0, tol=1e-9,
-                          relaxation_length=0.0):  # fmt: skip
+                          relaxation_length=0.0, backend="auto"):  # fmt: skip
     """The quasi-linear model's pieces of the metrics (what :func:`rollmatch.handling_metrics`
     uses).
 
@@ -532,15 +536,30 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     relaxation_length : float
         Tyre relaxation length σ [m]: each tyre's force lags its slip by 1/(1 + jω σ/u) (the
         first-order lag of the nonlinear model's option); 0 for none.
+    backend : {"auto", "numpy", "numba"}, optional
+        The compiled analysis (:mod:`rollmatch._quasilinear_numba`: the same algorithm, one
+        design per iteration, designs in parallel) or this module's numpy path, its reference
+        (the six metrics agree to 1e-9, tests). "auto" (default) takes the compiled one for a
+        one-dimensional batch of at least :data:`ANALYSIS_NUMBA_MIN` designs on scalar Magic
+        Formula tyres when numba is installed.
 
     Returns
     -------
     QuasiLinearAnalysis
     """
+    if backend not in ("auto", "numpy", "numba"):
+        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+
     from .linear import transfer_functions
     from .metrics import yaw_resonance
 
     pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
+    kernel = _analysis_kernel(pb, frequency_hz) if backend != "numpy" else None
+    if kernel is None and backend == "numba":
+        raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres and a "
+                         "one-dimensional batch of designs")  # fmt: skip
+    if kernel is not None:
+        return _compiled_analysis(pb, kernel, float(frequency_hz), float(f_max), float(tol))
     cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
     model, op = _model_and_point(pb, cf, cr, ph, it, conv)
     in_phase = _in_phase(pb, cf, cr)
@@ -564,7 +583,77 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     u = pb.lm.speed
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
                                response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
-                               steady=_outputs(ph0, u))  # fmt: skip
+                               steady=_outputs(ph0, u), transfer_functions=tf)  # fmt: skip
+
+
+#: designs per call from which the compiled analysis is used ("auto"; below, numpy, whose
+#: first call needs no compilation: a single design, the calibration's small batches)
+ANALYSIS_NUMBA_MIN = 64
+
+
+def _analysis_kernel(pb, frequency_hz, minimum=None):
+    """The compiled analysis's functions for this problem, or None where it does not apply."""
+    from .tires import MagicFormulaTire, _tire_param_ndim
+
+    minimum = ANALYSIS_NUMBA_MIN if minimum is None else minimum
+    if len(pb.shape) != 1 or pb.shape[0] < minimum or np.ndim(frequency_hz) or pb.amp.ndim:
+        return None
+    if np.ndim(pb.lm.speed) or not all(isinstance(ax.tire, MagicFormulaTire)
+                                       and _tire_param_ndim(ax.tire) == 0
+                                       for ax in (pb.front, pb.rear)):  # fmt: skip
+        return None
+    return compiled("_quasilinear_numba", "metric_point", "peak_and_steady", "AXLE_FIELDS")
+
+
+def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
+    """:func:`quasi_linear_analysis` through the compiled kernels (same result object)."""
+    from ._linear_numba import FIELDS
+    from .linear import transfer_functions
+    from .metrics import yaw_resonance
+    from .tires import _EPS_K
+
+    metric_point, peak_and_steady, axle_fields = kernel
+    pack = compiled("_tires_numba", "pack")
+    n = pb.shape[0]
+    lm = pb.lm
+
+    def flat(x):
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
+
+    real = np.stack([flat(getattr(lm, k)) for k in FIELDS])
+    cols = []
+    for ax in (pb.front, pb.rear):
+        vals = {
+            "sd": ax.steer_sign * ax.lateral_force_steer,
+            "st": ax.steer_sign * ax.aligning_torque_steer,
+            "trail": ax.aligning_stiffness / np.maximum(ax.cornering_stiffness, 1e-300),
+            "ms_hrc": ax.sprung_mass * ax.roll_center_height,
+            "mu_hu": ax.unsprung_mass * ax.unsprung_cg_height,
+            "c0": 2.0 * ax.cornering_stiffness,
+        }
+        cols.append(np.stack([flat(vals[k] if k in vals else getattr(ax, k))
+                              for k in axle_fields], axis=-1))  # fmt: skip
+    A = np.ascontiguousarray(np.stack(cols, axis=1))  # (N, 2, fields)
+    packed = [pack(ax.tire, _EPS_K) for ax in (pb.front, pb.rear)]
+    P = np.stack([p[0] for p in packed])
+    v61 = np.array([p[1] for p in packed], dtype=np.int64)
+    amp, tau = float(pb.amp), float(pb.relaxation_time)
+    stiff, resp, amps, iters, conv = metric_point(real, A, P, v61, amp, tau, frequency_hz, tol,
+                                                  60, DF_NODES, GRAVITY)  # fmt: skip
+    cf, cr = stiff
+    ph = dict(V=resp[0], R=resp[1], P=resp[2], ay=resp[3], alpha_f=amps[0], alpha_r=amps[1],
+              dfz_f=amps[2], dfz_r=amps[3])  # fmt: skip
+    model, op = _model_and_point(pb, cf, cr, ph, int(iters.max()), conv)
+    in_phase = _in_phase(pb, cf, cr)
+    tf = transfer_functions(in_phase)
+    f_start = np.ascontiguousarray(yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max), dtype=float)
+    f4, g4, steady = peak_and_steady(real, A, P, v61, amp, tau, frequency_hz, f_start, stiff, tol,
+                                     f_max, DF_NODES, GRAVITY, 12)  # fmt: skip
+    u = lm.speed
+    ph0 = dict(V=steady[0], R=steady[1], P=steady[2], ay=steady[3])
+    return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
+                               response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
+                               steady=_outputs(ph0, u), transfer_functions=tf)  # fmt: skip
 
 
 def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9,

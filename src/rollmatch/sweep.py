@@ -107,8 +107,10 @@ def sine_sweep(
         "sideslip": sim.sideslip,
         "lateral_acceleration": sim.lateral_acceleration,
     }
+    # the metrics need only the excited band: for them alone, the estimate ends there
+    f_top = min(10.0, 0.5 / (sim.time[1] - sim.time[0]))
     est = estimate_frf(sim.time, sim.steer, outputs, coherence=coherence,
-                       f_max=min(10.0, 0.5 / (sim.time[1] - sim.time[0])))  # fmt: skip
+                       f_max=min(f_top, base.f_end_hz + 0.05) if metrics_only else f_top)  # fmt: skip
     met = metrics_from_frf(est, frequency_hz, f_low=base.f0_hz, f_high=base.f_end_hz)
     outside = time_outside_slip_range(veh, sim, speed_kmh / 3.6)
     if outside is not None:

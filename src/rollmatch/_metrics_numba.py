@@ -1,0 +1,195 @@
+"""The compiled six metrics of :func:`rollmatch.metrics.metrics_from_tf` (numba), one design
+per iteration, designs in parallel: the gains at the metric frequency, the phases followed
+from f = 0 (refined where a step turns by more than π/2) and the exact yaw-rate peak (the sign
+change of d|H|²/dx bracketed on the log grid, then safeguarded Newton) — the numpy path's
+algorithm without its temporaries. The numpy path is the reference it is tested against."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+__all__ = ["metrics"]
+
+
+@nb.njit(cache=True, inline="always")
+def _cval(p, i, s):
+    """Polynomial row ``i`` of ``p`` (increasing powers) at complex ``s`` (Horner)."""
+    n = p.shape[1]
+    out = complex(p[i, n - 1], 0.0)
+    for k in range(n - 2, -1, -1):
+        out = out * s + p[i, k]
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _rval(p, n, x):
+    """Polynomial ``p[:n]`` at real ``x`` (Horner)."""
+    out = p[n - 1]
+    for k in range(n - 2, -1, -1):
+        out = out * x + p[k]
+    return out
+
+
+@nb.njit(cache=True)
+def _phase(num, den, i, f, n):
+    """Phase of num/den at j2πf followed from 0 in ``n`` steps; also whether a step turned by
+    more than π/2."""
+    step = f / n
+    s0 = 0.0j
+    h0 = _cval(num, i, s0) / _cval(den, i, s0)
+    ph = math.atan2(h0.imag, h0.real)
+    steep = False
+    prev = h0
+    for k in range(1, n + 1):
+        t = step * k if k < n else f
+        s = complex(0.0, 2.0 * math.pi * t)
+        h = _cval(num, i, s) / _cval(den, i, s)
+        z = h * prev.conjugate()
+        inc = math.atan2(z.imag, z.real)
+        if abs(inc) > 0.5 * math.pi:
+            steep = True
+        ph += inc
+        prev = h
+    return ph, steep
+
+
+@nb.njit(cache=True)
+def _followed_phase(num, den, i, f, n_steps):
+    ph, steep = _phase(num, den, i, f, n_steps)
+    n = n_steps
+    while steep and n < 1024:
+        n *= 8
+        ph, steep = _phase(num, den, i, f, n)
+    return ph
+
+
+@nb.njit(cache=True)
+def _gain_squared(c, i, scale, out):
+    """|C(jω)|² as a polynomial in x = ω² (row ``i`` of ``c`` scaled by ``scale``), into
+    ``out``; returns its length."""
+    n = c.shape[1]
+    ne = (n + 1) // 2
+    no = n // 2
+    e = np.zeros(ne)
+    o = np.zeros(max(no, 1))
+    for k in range(n):
+        sign = 1.0 if (k // 2) % 2 == 0 else -1.0
+        v = c[i, k] * scale[k] * sign
+        if k % 2 == 0:
+            e[k // 2] = v
+        else:
+            o[k // 2] = v
+    m = 2 * ne - 1
+    if no > 0:
+        m = max(m, 2 * no)
+    for k in range(m):
+        out[k] = 0.0
+    for a in range(ne):
+        for b in range(ne):
+            out[a + b] += e[a] * e[b]
+    if no > 0:
+        oo = np.zeros(2 * no - 1)
+        for a in range(no):
+            for b in range(no):
+                oo[a + b] += o[a] * o[b]
+        for k in range(2 * no - 1):
+            out[k + 1] += oo[k]
+    return m
+
+
+@nb.njit(cache=True)
+def _yaw_peak(num, den, i, x, scale, iterations):
+    """The exact peak of |num/den|(j2πf) on the grid's range [Hz] (metrics.yaw_resonance for
+    one design), NaN without an interior maximum."""
+    p = np.zeros(2 * max(num.shape[1], den.shape[1]))
+    q = np.zeros_like(p)
+    n_p = _gain_squared(num, i, scale, p)
+    n_q = _gain_squared(den, i, scale, q)
+    mp = 0.0
+    for k in range(n_p):
+        mp = max(mp, abs(p[k]))
+    mq = 0.0
+    for k in range(n_q):
+        mq = max(mq, abs(q[k]))
+    for k in range(n_p):
+        p[k] /= mp
+    for k in range(n_q):
+        q[k] /= mq
+    # g = p'q − pq', dg = g'
+    n_g = n_p + n_q - 2
+    g = np.zeros(max(n_g, 1))
+    for a in range(1, n_p):
+        for b in range(n_q):
+            g[a - 1 + b] += a * p[a] * q[b]
+    for a in range(n_p):
+        for b in range(1, n_q):
+            g[a + b - 1] -= p[a] * b * q[b]
+    dg = np.zeros(max(n_g - 1, 1))
+    for k in range(1, n_g):
+        dg[k - 1] = k * g[k]
+    n_x = x.size
+    n_cross = 0
+    idx = 0
+    best = -math.inf
+    g_prev = _rval(g, n_g, x[0])
+    for j in range(n_x - 1):
+        g_next = _rval(g, n_g, x[j + 1])
+        if g_prev > 0 and g_next <= 0:
+            n_cross += 1
+            if n_cross == 1:
+                idx = j
+            # among several maxima the highest (the numpy path's score); ties: the first
+            r0 = _rval(p, n_p, x[j]) / _rval(q, n_q, x[j])
+            r1 = _rval(p, n_p, x[j + 1]) / _rval(q, n_q, x[j + 1])
+            score = max(r0, r1)
+            if n_cross == 1 or score > best:
+                best = score
+                idx = j
+        g_prev = g_next
+    if n_cross == 0:
+        return math.nan
+    lo = x[idx]
+    hi = x[min(idx + 1, n_x - 1)]
+    xr = 0.5 * (lo + hi)
+    for _ in range(iterations):
+        gm = _rval(g, n_g, xr)
+        if gm > 0:
+            lo = xr
+        else:
+            hi = xr
+        dgm = _rval(dg, n_g - 1, xr) if n_g > 1 else 0.0
+        xn = xr - gm / dgm if dgm != 0.0 else math.nan
+        if xn >= lo and xn <= hi:
+            xnew = xn
+        else:
+            xnew = 0.5 * (lo + hi)
+        converged = abs(xnew - xr) <= 1e-14 * abs(xr) or gm == 0
+        xr = xnew
+        if converged:
+            break
+    return math.sqrt(xr)
+
+
+@nb.njit(parallel=True, cache=True)
+def metrics(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, iterations,
+            with_peak):  # fmt: skip
+    """yaw-rate, roll and sideslip gains, f4, a_y delay and yaw-a_y delay (6, N) of the
+    transfer functions (rows: designs, columns: increasing powers of s in rad/s)."""
+    N = den.shape[0]
+    out = np.empty((6, N))
+    w = 2.0 * math.pi * frequency_hz
+    s = complex(0.0, w)
+    for i in nb.prange(N):
+        d = _cval(den, i, s)
+        out[0, i] = abs(_cval(n_r, i, s) / d)
+        out[1, i] = abs(_cval(n_phi, i, s) / d)
+        out[2, i] = abs(_cval(n_beta, i, s) / d)
+        out[3, i] = _yaw_peak(n_r, den, i, x_grid, scale, iterations) if with_peak else math.nan
+        ph_ay = _followed_phase(n_ay, den, i, frequency_hz, n_steps)
+        ph_r = _followed_phase(n_r, den, i, frequency_hz, n_steps)
+        out[4, i] = -ph_ay / w
+        out[5, i] = -(ph_ay - ph_r) / w
+    return out
