@@ -34,47 +34,68 @@ def _rval(p, n, x):
 
 
 @nb.njit(cache=True)
-def _phase(num, den, i, f, n):
-    """Phase of num/den at j2πf followed from 0 in ``n`` steps; also whether a step turned by
-    more than π/2."""
+def _phases(num_a, num_b, den, i, f, n, which):
+    """Phases of num_a/den and num_b/den at j2πf followed from 0 in ``n`` steps (``which``:
+    1 the first only, 2 the second only, 3 both), and whether a step of each turned by more
+    than π/2. A step's turn is angle(h_k+1 conj h_k) = angle(N_k+1 conj N_k conj D_k+1 D_k):
+    no division, the denominator evaluated once for both."""
     step = f / n
     s0 = 0.0j
-    h0 = _cval(num, i, s0) / _cval(den, i, s0)
-    ph = math.atan2(h0.imag, h0.real)
-    steep = False
-    prev = h0
+    d_prev = _cval(den, i, s0)
+    a_prev = _cval(num_a, i, s0)
+    b_prev = _cval(num_b, i, s0)
+    ha = a_prev / d_prev
+    hb = b_prev / d_prev
+    ph_a = math.atan2(ha.imag, ha.real)
+    ph_b = math.atan2(hb.imag, hb.real)
+    steep_a = False
+    steep_b = False
     for k in range(1, n + 1):
         t = step * k if k < n else f
         s = complex(0.0, 2.0 * math.pi * t)
-        h = _cval(num, i, s) / _cval(den, i, s)
-        z = h * prev.conjugate()
-        inc = math.atan2(z.imag, z.real)
-        if abs(inc) > 0.5 * math.pi:
-            steep = True
-        ph += inc
-        prev = h
-    return ph, steep
+        d = _cval(den, i, s)
+        dd = d.conjugate() * d_prev
+        if which & 1:
+            a = _cval(num_a, i, s)
+            z = a * a_prev.conjugate() * dd
+            inc = math.atan2(z.imag, z.real)
+            steep_a = steep_a or abs(inc) > 0.5 * math.pi
+            ph_a += inc
+            a_prev = a
+        if which & 2:
+            b = _cval(num_b, i, s)
+            z = b * b_prev.conjugate() * dd
+            inc = math.atan2(z.imag, z.real)
+            steep_b = steep_b or abs(inc) > 0.5 * math.pi
+            ph_b += inc
+            b_prev = b
+        d_prev = d
+    return ph_a, ph_b, steep_a, steep_b
 
 
 @nb.njit(cache=True)
-def _followed_phase(num, den, i, f, n_steps):
-    ph, steep = _phase(num, den, i, f, n_steps)
+def _followed_phases(num_a, num_b, den, i, f, n_steps):
+    """Both phases followed from 0, each refined 8× (up to 4096 steps) while a step of it
+    turns by more than π/2 (metrics._follow_phase)."""
+    ph_a, ph_b, steep_a, steep_b = _phases(num_a, num_b, den, i, f, n_steps, 3)
     n = n_steps
-    while steep and n < 1024:
+    while steep_a and n < 1024:
         n *= 8
-        ph, steep = _phase(num, den, i, f, n)
-    return ph
+        ph_a, _, steep_a, _ = _phases(num_a, num_b, den, i, f, n, 1)
+    n = n_steps
+    while steep_b and n < 1024:
+        n *= 8
+        _, ph_b, _, steep_b = _phases(num_a, num_b, den, i, f, n, 2)
+    return ph_a, ph_b
 
 
 @nb.njit(cache=True)
-def _gain_squared(c, i, scale, out):
+def _gain_squared(c, i, scale, out, e, o, oo):
     """|C(jω)|² as a polynomial in x = ω² (row ``i`` of ``c`` scaled by ``scale``), into
-    ``out``; returns its length."""
+    ``out`` (``e``, ``o``, ``oo`` scratch); returns its length."""
     n = c.shape[1]
     ne = (n + 1) // 2
     no = n // 2
-    e = np.zeros(ne)
-    o = np.zeros(max(no, 1))
     for k in range(n):
         sign = 1.0 if (k // 2) % 2 == 0 else -1.0
         v = c[i, k] * scale[k] * sign
@@ -91,7 +112,8 @@ def _gain_squared(c, i, scale, out):
         for b in range(ne):
             out[a + b] += e[a] * e[b]
     if no > 0:
-        oo = np.zeros(2 * no - 1)
+        for k in range(2 * no - 1):
+            oo[k] = 0.0
         for a in range(no):
             for b in range(no):
                 oo[a + b] += o[a] * o[b]
@@ -101,13 +123,13 @@ def _gain_squared(c, i, scale, out):
 
 
 @nb.njit(cache=True)
-def _yaw_peak(num, den, i, x, scale, iterations):
+def _yaw_peak(num, den, i, x, scale, iterations, work):
     """The exact peak of |num/den|(j2πf) on the grid's range [Hz] (metrics.yaw_resonance for
-    one design), NaN without an interior maximum."""
-    p = np.zeros(2 * max(num.shape[1], den.shape[1]))
-    q = np.zeros_like(p)
-    n_p = _gain_squared(num, i, scale, p)
-    n_q = _gain_squared(den, i, scale, q)
+    one design), NaN without an interior maximum; ``work`` (7, 4 L) scratch, L the longest
+    polynomial's length."""
+    p, q, g, dg = work[0], work[1], work[2], work[3]
+    n_p = _gain_squared(num, i, scale, p, work[4], work[5], work[6])
+    n_q = _gain_squared(den, i, scale, q, work[4], work[5], work[6])
     mp = 0.0
     for k in range(n_p):
         mp = max(mp, abs(p[k]))
@@ -120,14 +142,15 @@ def _yaw_peak(num, den, i, x, scale, iterations):
         q[k] /= mq
     # g = p'q − pq', dg = g'
     n_g = n_p + n_q - 2
-    g = np.zeros(max(n_g, 1))
+    for k in range(max(n_g, 1)):
+        g[k] = 0.0
     for a in range(1, n_p):
         for b in range(n_q):
             g[a - 1 + b] += a * p[a] * q[b]
     for a in range(n_p):
         for b in range(1, n_q):
             g[a + b - 1] -= p[a] * b * q[b]
-    dg = np.zeros(max(n_g - 1, 1))
+    dg[0] = 0.0
     for k in range(1, n_g):
         dg[k - 1] = k * g[k]
     n_x = x.size
@@ -182,14 +205,26 @@ def metrics(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps,
     out = np.empty((6, N))
     w = 2.0 * math.pi * frequency_hz
     s = complex(0.0, w)
-    for i in nb.prange(N):
-        d = _cval(den, i, s)
-        out[0, i] = abs(_cval(n_r, i, s) / d)
-        out[1, i] = abs(_cval(n_phi, i, s) / d)
-        out[2, i] = abs(_cval(n_beta, i, s) / d)
-        out[3, i] = _yaw_peak(n_r, den, i, x_grid, scale, iterations) if with_peak else math.nan
-        ph_ay = _followed_phase(n_ay, den, i, frequency_hz, n_steps)
-        ph_r = _followed_phase(n_r, den, i, frequency_hz, n_steps)
-        out[4, i] = -ph_ay / w
-        out[5, i] = -(ph_ay - ph_r) / w
+    width = 4 * max(den.shape[1], n_r.shape[1])
+    n_chunks = min(N, 64)
+    for c in nb.prange(n_chunks):  # one scratch block per chunk of designs
+        work = np.empty((7, width))
+        for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
+            _one(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps,
+                 iterations, with_peak, i, s, w, work, out)
     return out
+
+
+@nb.njit(cache=True, inline="always")
+def _one(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, iterations,
+         with_peak, i, s, w, work, out):  # fmt: skip
+    """The six metrics of design ``i`` into ``out[:, i]``."""
+    d = _cval(den, i, s)
+    out[0, i] = abs(_cval(n_r, i, s) / d)
+    out[1, i] = abs(_cval(n_phi, i, s) / d)
+    out[2, i] = abs(_cval(n_beta, i, s) / d)
+    out[3, i] = (_yaw_peak(n_r, den, i, x_grid, scale, iterations, work) if with_peak
+                 else math.nan)
+    ph_ay, ph_r = _followed_phases(n_ay, n_r, den, i, frequency_hz, n_steps)
+    out[4, i] = -ph_ay / w
+    out[5, i] = -(ph_ay - ph_r) / w

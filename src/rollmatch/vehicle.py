@@ -148,6 +148,14 @@ def _check(where: str, value, rule: Range):
     array."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.ndarray | np.number):
         raise InputError(where, value, "must be a number")
+    if isinstance(value, int | float | np.floating) and not isinstance(value, np.ndarray):
+        x = float(value)  # a scalar (most keys): the same checks without array machinery
+        if not math.isfinite(x):
+            raise InputError(where, value, "must be finite (no NaN or inf)")
+        low, high, _, open_low = rule
+        if not ((x > low if open_low else x >= low) and x <= high):
+            raise InputError(where, value, rule.text)
+        return x
     arr = np.asarray(value, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise InputError(where, value, "must be finite (no NaN or inf)")
