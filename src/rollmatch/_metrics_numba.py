@@ -15,13 +15,23 @@ __all__ = ["metrics"]
 
 
 @nb.njit(cache=True, inline="always")
-def _cval(p, i, s):
-    """Polynomial row ``i`` of ``p`` (increasing powers) at complex ``s`` (Horner)."""
+def _jval(p, i, w):
+    """Polynomial row ``i`` of ``p`` at s = jω: the even and odd powers by two real Horner
+    sums in y = −ω² (a quarter of the complex Horner's work)."""
     n = p.shape[1]
-    out = complex(p[i, n - 1], 0.0)
-    for k in range(n - 2, -1, -1):
-        out = out * s + p[i, k]
-    return out
+    y = -w * w
+    top_e = n - 1 if (n - 1) % 2 == 0 else n - 2
+    re = p[i, top_e]
+    for k in range(top_e - 2, -1, -2):
+        re = re * y + p[i, k]
+    im = 0.0
+    if n > 1:
+        top_o = n - 1 if (n - 1) % 2 == 1 else n - 2
+        im = p[i, top_o]
+        for k in range(top_o - 2, 0, -2):
+            im = im * y + p[i, k]
+        im *= w
+    return complex(re, im)
 
 
 @nb.njit(cache=True, inline="always")
@@ -40,10 +50,9 @@ def _phases(num_a, num_b, den, i, f, n, which):
     than π/2. A step's turn is angle(h_k+1 conj h_k) = angle(N_k+1 conj N_k conj D_k+1 D_k):
     no division, the denominator evaluated once for both."""
     step = f / n
-    s0 = 0.0j
-    d_prev = _cval(den, i, s0)
-    a_prev = _cval(num_a, i, s0)
-    b_prev = _cval(num_b, i, s0)
+    d_prev = complex(den[i, 0], 0.0)
+    a_prev = complex(num_a[i, 0], 0.0)
+    b_prev = complex(num_b[i, 0], 0.0)
     ha = a_prev / d_prev
     hb = b_prev / d_prev
     ph_a = math.atan2(ha.imag, ha.real)
@@ -52,18 +61,18 @@ def _phases(num_a, num_b, den, i, f, n, which):
     steep_b = False
     for k in range(1, n + 1):
         t = step * k if k < n else f
-        s = complex(0.0, 2.0 * math.pi * t)
-        d = _cval(den, i, s)
+        w = 2.0 * math.pi * t
+        d = _jval(den, i, w)
         dd = d.conjugate() * d_prev
         if which & 1:
-            a = _cval(num_a, i, s)
+            a = _jval(num_a, i, w)
             z = a * a_prev.conjugate() * dd
             inc = math.atan2(z.imag, z.real)
             steep_a = steep_a or abs(inc) > 0.5 * math.pi
             ph_a += inc
             a_prev = a
         if which & 2:
-            b = _cval(num_b, i, s)
+            b = _jval(num_b, i, w)
             z = b * b_prev.conjugate() * dd
             inc = math.atan2(z.imag, z.real)
             steep_b = steep_b or abs(inc) > 0.5 * math.pi
@@ -204,25 +213,24 @@ def metrics(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps,
     N = den.shape[0]
     out = np.empty((6, N))
     w = 2.0 * math.pi * frequency_hz
-    s = complex(0.0, w)
     width = 4 * max(den.shape[1], n_r.shape[1])
     n_chunks = min(N, 64)
     for c in nb.prange(n_chunks):  # one scratch block per chunk of designs
         work = np.empty((7, width))
         for i in range(c * N // n_chunks, (c + 1) * N // n_chunks):
             _one(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps,
-                 iterations, with_peak, i, s, w, work, out)
+                 iterations, with_peak, i, w, work, out)
     return out
 
 
 @nb.njit(cache=True, inline="always")
 def _one(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, iterations,
-         with_peak, i, s, w, work, out):  # fmt: skip
+         with_peak, i, w, work, out):  # fmt: skip
     """The six metrics of design ``i`` into ``out[:, i]``."""
-    d = _cval(den, i, s)
-    out[0, i] = abs(_cval(n_r, i, s) / d)
-    out[1, i] = abs(_cval(n_phi, i, s) / d)
-    out[2, i] = abs(_cval(n_beta, i, s) / d)
+    d = abs(_jval(den, i, w))
+    out[0, i] = abs(_jval(n_r, i, w)) / d
+    out[1, i] = abs(_jval(n_phi, i, w)) / d
+    out[2, i] = abs(_jval(n_beta, i, w)) / d
     out[3, i] = (_yaw_peak(n_r, den, i, x_grid, scale, iterations, work) if with_peak
                  else math.nan)
     ph_ay, ph_r = _followed_phases(n_ay, n_r, den, i, frequency_hz, n_steps)
