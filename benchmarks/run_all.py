@@ -188,14 +188,20 @@ def bench_optimize(veh, quick):
 def bench_explore(quick):
     n = 200_000 if quick else 1_000_000
     with tempfile.TemporaryDirectory() as d:
+        # the peak resident set of this process's own memory (VmHWM; getrusage's maxrss is
+        # inherited across exec from this large parent)
         code = (
-            "import resource, time, rollmatch as rm\n"
+            "import rollmatch as rm\n"
             "from rollmatch.exploration import explore\n"
+            "def hwm():\n"
+            "    for line in open('/proc/self/status'):\n"
+            "        if line.startswith('VmHWM'):\n"
+            "            return float(line.split()[1]) * 1024\n"
             "v = rm.load_vehicle()\n"
-            "r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+            "r0 = hwm()\n"
             f"res = explore(v, n={n}, model='quasi-linear', out=r'{d}/x.parquet')\n"
-            "r1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
-            "print(res.designs_per_second, r1 / 1024, r0 / 1024)\n"
+            "r1 = hwm()\n"
+            "print(res.designs_per_second, r1 / 2**20, r0 / 2**20)\n"
         )
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                              check=True).stdout.split()  # fmt: skip
@@ -254,6 +260,27 @@ def bench_kinematics(quick):
     return rows
 
 
+def bench_memory(quick):
+    """Peak resident memory of a fresh process computing 1,000,000 designs' linear metrics."""
+    n = 200_000 if quick else 1_000_000
+    code = ("import numpy as np, rollmatch as rm\n"
+            "def hwm():\n"
+            "    for line in open('/proc/self/status'):\n"
+            "        if line.startswith('VmHWM'):\n"
+            "            return float(line.split()[1]) / 1024\n"
+            "v = rm.load_vehicle()\n"
+            f"X = v.design() * np.random.default_rng(1).uniform(0.5, 2.0, ({n}, 4))\n"
+            "rm.handling_metrics(v, X[:4096], model='linear')\n"
+            "r0 = hwm()\n"
+            "m = rm.handling_metrics(v, X, model='linear')\n"
+            "print(hwm(), r0)\n")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()  # fmt: skip
+    peak, base = map(float, out)
+    return [(f"handling_metrics(model='linear'), {n:,} designs: peak RSS of a fresh process",
+             f"{peak:,.0f} MiB ({base:,.0f} MiB before the call, the designs included)")]  # fmt: skip
+
+
 def bench_cold():
     """A fresh process: `rollmatch metrics`, and the first large default-fidelity call with the
     kernels' cache empty and then filled (NUMBA_CACHE_DIR in a temporary folder)."""
@@ -292,6 +319,7 @@ def main(argv=None):
     for fn in (bench_metrics, bench_sweep, bench_optimize):
         rows += fn(veh, args.quick)
         print(f"  done {fn.__name__}", file=sys.stderr)
+    rows += bench_memory(args.quick)
     rows += bench_explore(args.quick)
     rows += bench_dask(veh, args.quick)
     rows.append(("load at the end", f"{os.getloadavg()[0]:.2f}"))

@@ -216,3 +216,34 @@ def test_study_calls_twice_in_one_interpreter(name, tmp_path):
             res = func(v, targets={"yaw_rate_gain": 0.47},
                        parameters={"vehicle.steering_ratio": (14.0, 20.0)}, model="linear")  # fmt: skip
             assert abs(res.achieved["yaw_rate_gain"] - 0.47) < 1e-3
+
+
+def test_chunked_metrics_stream_into_the_result():
+    """concat_stream equals concat of the same parts, also when a later chunk has a wider
+    status string than the first ("ok" then "unstable"), and refuses a wrong total; a batch
+    larger than the chunk gives what its designs give alone."""
+    import numpy as np
+
+    from rollmatch import analysis
+    from rollmatch.results import Metrics, concat, concat_stream
+
+    def part(n, status, offset):
+        vals = np.arange(n, dtype=float) + offset
+        return Metrics(*(vals + k for k in range(6)), status=np.array([status] * n),
+                       model="linear", frequency_hz=0.5, extra={"x": 2 * vals})  # fmt: skip
+
+    parts = [part(3, "ok", 0), part(2, "unstable", 3), part(4, "no-peak", 5)]
+    a, b = concat(parts), concat_stream(iter(parts), 9)
+    for k in ("yaw_rate_gain", "yaw_ay_delay_s", "status"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
+    assert list(b.status) == ["ok"] * 3 + ["unstable"] * 2 + ["no-peak"] * 4
+    assert np.array_equal(a.extra["x"], b.extra["x"]) and b.model == "linear"
+    with pytest.raises(ValueError, match="9"):
+        concat_stream(iter(parts[:2]), 9)
+    veh = rm.load_vehicle("paper-sedan")
+    X = veh.design() * 2.0 ** np.random.default_rng(2).uniform(-1, 1, (2 * analysis.CHUNK + 5, 4))
+    whole = rm.handling_metrics(veh, X, model="linear")
+    one = rm.handling_metrics(veh, X[analysis.CHUNK : analysis.CHUNK + 7], model="linear")
+    # (the chunk runs the compiled kernels, the seven designs numpy: rounding apart)
+    assert np.allclose(whole.yaw_rate_gain[analysis.CHUNK : analysis.CHUNK + 7],
+                       one.yaw_rate_gain, rtol=1e-12, atol=0)  # fmt: skip

@@ -801,3 +801,20 @@ def test_calibrate_magic_formula_vehicle_copies_tir(tmp_path):
     assert fitted.tire.scaling()["LKY"] == pytest.approx(lky, rel=1e-5)
     m = rm.handling_metrics(fitted, model="linear").to_dict()
     assert m["sideslip_gain"] == pytest.approx(0.07, rel=1e-3)
+
+
+def test_a_kernel_missing_from_the_compile_cache_is_detected(tmp_path):
+    """not_cached: True for a kernel whose machine code is not in numba's disk cache (an
+    empty NUMBA_CACHE_DIR: the first call will compile), False with ROLLMATCH_NUMBA=0."""
+    pytest.importorskip("numba")
+    import os
+    import subprocess
+    import sys
+
+    code = ("from rollmatch._compiled import not_cached; "
+            "print(not_cached('_quasilinear_numba', 'metric_point', 'peak_and_steady'))")  # fmt: skip
+    for env, want in (({"NUMBA_CACHE_DIR": str(tmp_path)}, "True"),
+                      ({"ROLLMATCH_NUMBA": "0"}, "False")):  # fmt: skip
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, env={**os.environ, **env}).stdout.strip()  # fmt: skip
+        assert out == want, env

@@ -498,3 +498,23 @@ def test_quasi_linear_doc_f4_claim_is_its_table():
     assert_quoted(m.group(2), -min(f4))
     assert max(abs(x) for x in f4) < 2.0
     assert_quoted(m.group(3), frozen)
+
+
+# -- docs/performance.md ---------------------------------------------------------------------
+def test_performance_doc_names_every_kernel_and_its_threshold():
+    """The kernel table lists every compiled module of the package, and the batch sizes it
+    quotes for them are the thresholds in the code."""
+    from rollmatch import kinematics, linear, metrics, quasilinear, tires
+
+    rows = table(ROOT / "docs" / "performance.md", "kernel | what it computes")
+    named = {re.match(r"`(_\w+_numba)", r[0]).group(1) for r in rows}
+    modules = {p.stem for p in (ROOT / "src" / "rollmatch").glob("_*_numba.py")}
+    assert named == modules
+    used = {re.match(r"`(_\w+_numba)", r[0]).group(1): r[2] for r in rows}
+    for module, value in (("_quasilinear_numba", quasilinear.ANALYSIS_NUMBA_MIN),
+                          ("_metrics_numba", metrics.METRICS_NUMBA_MIN),
+                          ("_linear_numba", linear.COEFFICIENTS_NUMBA_MIN),
+                          ("_tires_numba", tires.HARMONIC_NUMBA_MIN),
+                          ("_kinematics_numba", kinematics.NUMBA_MIN_POINTS)):  # fmt: skip
+        assert f"≥ {value}" in used[module], (module, used[module], value)
+    assert quasilinear.RESPONSE_NUMBA_MIN == linear.COEFFICIENTS_NUMBA_MIN

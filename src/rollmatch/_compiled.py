@@ -10,7 +10,7 @@ from __future__ import annotations
 import importlib
 import os
 
-__all__ = ["compiled"]
+__all__ = ["compiled", "not_cached"]
 
 _LOADED: dict = {}
 
@@ -38,3 +38,26 @@ def compiled(module: str, *names: str):
                 found = tuple(getattr(mod, n) for n in names)
                 _LOADED[key] = found[0] if len(found) == 1 else found
     return _LOADED[key]
+
+
+def not_cached(module: str, *names: str) -> bool:
+    """Whether one of the kernels ``names`` of ``rollmatch.<module>`` has no machine code in
+    numba's on-disk cache yet, so that its first call will compile it (seconds to tens of
+    seconds). False without numba, with ``ROLLMATCH_NUMBA=0`` or where the cache cannot be
+    inspected.
+
+    Parameters
+    ----------
+    module : str
+        Kernel module inside the package, e.g. ``"_quasilinear_numba"``.
+    *names : str
+        Its kernels.
+    """
+    funcs = compiled(module, *names)
+    if funcs is None:
+        return False
+    funcs = funcs if isinstance(funcs, tuple) else (funcs,)
+    try:  # numba's cache index file of each kernel (not a public API: any failure = unknown)
+        return any(not os.path.exists(f._cache._cache_file._index_path) for f in funcs)
+    except Exception:  # noqa: BLE001
+        return False

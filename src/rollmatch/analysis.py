@@ -14,7 +14,7 @@ from .errors import InputError
 from .linear import is_stable, linear_model, transfer_functions
 from .metrics import companion_metrics, metrics_from_tf
 from .quasilinear import in_phase_model, quasi_linear_analysis, quasi_linear_response
-from .results import FrequencyResponse, Metrics, concat
+from .results import FrequencyResponse, Metrics, concat_stream
 from .suspension import GRAVITY, roll_stiffness
 
 __all__ = [
@@ -181,12 +181,13 @@ def handling_metrics(
     if designs is not None:
         x = np.asarray(designs, dtype=float)
         if x.ndim == 2 and x.shape[0] > CHUNK:
-            parts = [
+            # chunk by chunk into the final arrays: memory is the result plus one chunk
+            parts = (
                 handling_metrics(vehicle, x[i : i + CHUNK], model, speed_kmh, frequency_hz,
                                  amplitude_deg, relaxation_length_mm=relaxation_length_mm)
                 for i in range(0, x.shape[0], CHUNK)
-            ]  # fmt: skip
-            return concat(parts)
+            )  # fmt: skip
+            return concat_stream(parts, x.shape[0])
     veh = _apply(vehicle, designs)
     ql = None
     if model == "linear":

@@ -50,6 +50,24 @@ def _out_dir(out) -> Path:
     return p
 
 
+#: the compiled kernels each long command uses (a first run compiles the missing ones)
+_KERNELS = {
+    "study": (("_quasilinear_numba", "metric_point", "peak_and_steady"),
+              ("_nonlinear_numba", "integrate")),
+    "explore": (("_quasilinear_numba", "metric_point", "peak_and_steady"),
+                ("_metrics_numba", "metrics"), ("_linear_numba", "coefficients")),
+}  # fmt: skip
+
+
+def _note_compile(what: str, quiet: bool = False) -> None:
+    """Say so when this run will compile kernels that numba's disk cache does not hold yet."""
+    from ._compiled import not_cached
+
+    if not quiet and any(not_cached(mod, *names) for mod, *names in _KERNELS[what]):
+        click.echo("note: compiling rollmatch's kernels for this machine (once, kept in numba's "
+                   "cache; up to a minute)", err=True)  # fmt: skip
+
+
 def _common(f):
     f = click.option("--speed-kmh", type=float, default=100.0, show_default=True,
                      help="Forward speed [km/h].")(f)  # fmt: skip
@@ -417,6 +435,8 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
 
     from .io import output_lock
 
+    if model != "nonlinear":
+        _note_compile("explore", quiet)
     with output_lock(outdir, "explore"), get_backend("local", workers, scheduler) as backend:
         prog = Progress(TextColumn("[bold]exploring"), BarColumn(),
                         TextColumn("{task.completed:,.0f}/{task.total:,.0f} designs"),
@@ -602,6 +622,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
     from .io import output_lock
 
     checkpoint = outdir / "checkpoint.npz"
+    _note_compile("study", quiet)
     if resume and not checkpoint.is_file():
         click.echo(f"note: no checkpoint in {outdir}: starting from generation 1", err=True)
     t0 = time.perf_counter()

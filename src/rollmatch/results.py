@@ -35,6 +35,7 @@ __all__ = [
     "ExploreResult",
     "StudyResult",
     "concat",
+    "concat_stream",
 ]
 
 #: the design variables, file units (``pareto.csv`` columns, ``designs`` rows)
@@ -706,4 +707,60 @@ def concat(parts):
             values[f.name] = concat(vals)
         else:
             values[f.name] = np.concatenate(vals)
+    return kind(**values)
+
+
+def concat_stream(parts, n):
+    """:func:`concat` of Metrics computed chunk by chunk from an iterator, into arrays of the
+    final length ``n`` allocated on the first chunk: each chunk is copied in and released
+    before the next is computed, so the peak memory is the result plus one chunk (not twice
+    the result, as joining a list of parts needs).
+
+    Parameters
+    ----------
+    parts : iterable of Metrics
+        Results of consecutive chunks of a one-dimensional batch of ``n`` designs.
+    n : int
+        Total number of designs.
+
+    Returns
+    -------
+    Metrics
+    """
+    kind = Metrics
+    shared = kind._SHARED
+    store, first, i0 = {}, None, 0
+
+    def put(key, v, table):
+        a = table.get(key)
+        if a is None:
+            a = table[key] = np.empty((n,) + np.shape(v)[1:], dtype=np.asarray(v).dtype)
+        elif not np.can_cast(np.asarray(v).dtype, a.dtype, casting="safe"):
+            a = table[key] = a.astype(np.result_type(a, v))  # e.g. a wider status string
+        a[i0 : i0 + len(v)] = v
+
+    for p in parts:
+        if type(p) is not kind:
+            raise TypeError(f"concat_stream: all parts must be {kind.__name__}")
+        first = p if first is None else first
+        m = None
+        for f in dataclasses.fields(kind):
+            v = getattr(p, f.name)
+            if f.name in shared or v is None:
+                continue
+            if isinstance(v, dict):
+                sub = store.setdefault(f.name, {})
+                for k, vk in v.items():
+                    put(k, vk, sub)
+                    m = len(vk)
+            else:
+                put(f.name, v, store)
+                m = len(v)
+        i0 += m
+    if first is None:
+        raise ValueError("concat_stream needs at least one result")
+    if i0 != n:
+        raise ValueError(f"concat_stream: the parts hold {i0} designs, not {n}")
+    values = {f.name: getattr(first, f.name) if f.name in shared or getattr(first, f.name) is None
+              else store[f.name] for f in dataclasses.fields(kind)}  # fmt: skip
     return kind(**values)
