@@ -305,3 +305,32 @@ def test_compiled_integration_with_a_steer_per_design(veh):
     for k in ("yaw_rate", "roll", "lateral_acceleration"):
         a, b = getattr(ref, k), getattr(fast, k)
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k
+
+
+def test_kernels_called_from_several_threads_under_the_workqueue_layer(tmp_path):
+    """Four threads computing metrics through the parallel kernels at once, with numba's
+    workqueue threading layer (which aborts the process on concurrent launches): the kernels'
+    lock serialises them, and every thread gets the single-threaded answer."""
+    pytest.importorskip("numba")
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import threading, numpy as np, rollmatch as rm\n"
+        "v = rm.load_vehicle()\n"
+        "X = v.design() * np.random.default_rng(0).uniform(0.7, 1.4, (80, 4))\n"
+        "ref = rm.handling_metrics(v, X)\n"
+        "out = [None] * 4\n"
+        "def work(k):\n"
+        "    out[k] = rm.handling_metrics(v, X) if k % 2 else "
+        "rm.handling_metrics(v, X[:3], model='nonlinear')\n"
+        "ts = [threading.Thread(target=work, args=(k,)) for k in range(4)]\n"
+        "[t.start() for t in ts]; [t.join() for t in ts]\n"
+        "print(all(np.array_equal(o.yaw_rate_gain, ref.yaw_rate_gain) for o in out[1::2]),\n"
+        "      all(o is not None for o in out))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}, timeout=600)  # fmt: skip
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split() == ["True", "True"]

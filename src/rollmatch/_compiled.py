@@ -3,16 +3,39 @@
 The kernels are optional accelerations of numpy reference paths: :func:`compiled` returns
 ``None`` (the caller keeps its numpy path) when numba cannot be imported or when the
 environment sets ``ROLLMATCH_NUMBA=0``.
+
+Every kernel call holds one process-wide lock: a kernel already runs on all cores, and
+numba's ``workqueue`` threading layer (the only one where neither TBB nor OpenMP is available)
+aborts the process when two threads launch parallel kernels at once (the decision page's
+verification thread beside its server, a user's own threads).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 import os
+import threading
 
 __all__ = ["compiled", "not_cached"]
 
 _LOADED: dict = {}
+_LOCK = threading.RLock()
+
+
+def _serialised(func):
+    """``func`` (a numba dispatcher) called under the kernels' lock; other objects as they
+    are."""
+    if not hasattr(func, "py_func"):
+        return func
+
+    @functools.wraps(func)
+    def call(*args, **kwargs):
+        with _LOCK:
+            return func(*args, **kwargs)
+
+    call.dispatcher = func
+    return call
 
 
 def compiled(module: str, *names: str):
@@ -35,7 +58,7 @@ def compiled(module: str, *names: str):
             except ImportError:
                 pass
             else:
-                found = tuple(getattr(mod, n) for n in names)
+                found = tuple(_serialised(getattr(mod, n)) for n in names)
                 _LOADED[key] = found[0] if len(found) == 1 else found
     return _LOADED[key]
 
@@ -58,6 +81,7 @@ def not_cached(module: str, *names: str) -> bool:
         return False
     funcs = funcs if isinstance(funcs, tuple) else (funcs,)
     try:  # numba's cache index file of each kernel (not a public API: any failure = unknown)
-        return any(not os.path.exists(f._cache._cache_file._index_path) for f in funcs)
+        return any(not os.path.exists(getattr(f, "dispatcher", f)._cache._cache_file._index_path)
+                   for f in funcs)  # fmt: skip
     except Exception:  # noqa: BLE001
         return False
