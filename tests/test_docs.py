@@ -504,7 +504,7 @@ def test_quasi_linear_doc_f4_claim_is_its_table():
 def test_performance_doc_names_every_kernel_and_its_threshold():
     """The kernel table lists every compiled module of the package, and the batch sizes it
     quotes for them are the thresholds in the code."""
-    from rollmatch import kinematics, linear, metrics, quasilinear, tires
+    from rollmatch import kinematics, linear, metrics, quasilinear, spectral, tires
 
     rows = table(ROOT / "docs" / "performance.md", "kernel | what it computes")
     named = {re.match(r"`(_\w+_numba)", r[0]).group(1) for r in rows}
@@ -515,6 +515,7 @@ def test_performance_doc_names_every_kernel_and_its_threshold():
                           ("_metrics_numba", metrics.METRICS_NUMBA_MIN),
                           ("_linear_numba", linear.COEFFICIENTS_NUMBA_MIN),
                           ("_tires_numba", tires.HARMONIC_NUMBA_MIN),
+                          ("_spectral_numba", spectral.FIT_NUMBA_MIN),
                           ("_kinematics_numba", kinematics.NUMBA_MIN_POINTS)):  # fmt: skip
         assert f"≥ {value}" in used[module], (module, used[module], value)
     assert quasilinear.RESPONSE_NUMBA_MIN == linear.COEFFICIENTS_NUMBA_MIN

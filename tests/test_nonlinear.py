@@ -182,6 +182,42 @@ def test_yaw_peak_fit_recovers_a_known_rational_peak():
     assert ripple[0] < 1e-8 and lo[0] <= f4[0] <= hi[0]
 
 
+def test_compiled_peak_fit_equals_the_numpy_path(monkeypatch):
+    """The numba rational fit against the numpy path on 100 FRFs with rippled gains and
+    phases (the swept sine's estimate), peaked and monotonic: f4, its band, the ripple and the
+    peak ratio to 1e-9; the same NaNs. It also recovers the known peak of a clean one."""
+    pytest.importorskip("numba")
+    from rollmatch import spectral
+    from rollmatch.metrics import yaw_resonance
+
+    rng = np.random.default_rng(6)
+    f = np.linspace(0.2, 3.8, 350)
+    s = 2j * np.pi * f
+    n = 100
+    num = np.column_stack([rng.uniform(15, 25, n), rng.uniform(2, 4, n), rng.uniform(0.1, 0.3, n),
+                           np.full(n, 0.001)])  # fmt: skip
+    den = np.column_stack([rng.uniform(30, 50, n), rng.uniform(6, 12, n), rng.uniform(1.5, 3.5, n),
+                           rng.uniform(0.08, 0.16, n), np.full(n, 0.004)])  # fmt: skip
+    den[-10:, 1] *= 6.0  # heavily damped: no interior peak for some
+    h = (np.stack([np.polyval(a[::-1], s) / np.polyval(b[::-1], s)
+                   for a, b in zip(num, den, strict=True)])
+         * (1 + 0.01 * rng.standard_normal((n, f.size)))
+         * np.exp(0.01j * rng.standard_normal((n, f.size))))  # fmt: skip
+    monkeypatch.setattr(spectral, "FIT_NUMBA_MIN", 10**12)
+    ref = spectral.yaw_peak_fit(f, h)
+    monkeypatch.setattr(spectral, "FIT_NUMBA_MIN", 1)
+    fast = spectral.yaw_peak_fit(f, h)
+    for name, a, b in zip(("f4", "low", "high", "ripple", "ratio"), fast, ref, strict=True):
+        assert a.shape == b.shape == (n,), name
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        assert np.allclose(a, b, rtol=1e-9, atol=0, equal_nan=True), name
+    assert np.isnan(ref[0]).any() and not np.isnan(ref[0]).all()
+    num1, den1 = np.array([[20.0, 3.0, 0.2, 0.001]]), np.array([[40.0, 9.0, 2.5, 0.12, 0.004]])
+    clean = np.polyval(num1[0][::-1], s) / np.polyval(den1[0][::-1], s)
+    f4 = spectral.yaw_peak_fit(f, np.tile(clean, (2, 1)))[0]
+    assert f4 == pytest.approx(float(yaw_resonance(num1, den1)[0]), rel=1e-6)
+
+
 def test_swept_f4_at_small_amplitude_is_the_linear_peak(veh):
     m = sine_sweep(veh, amplitude_deg=1.0).metrics
     lin = rm.handling_metrics(veh, model="linear").yaw_resonance_hz

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compiled import compiled
 from .errors import InputError
 from .results import OUTPUTS, FRFEstimate, Metrics
 
@@ -102,14 +103,11 @@ def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4,
             return out.reshape(a.shape[:-1] + (top,))
 
         X = dft(x)
-        xx = (X * np.conj(X)).real
-        # the four outputs of every design in one transform
-        ys = np.stack(np.broadcast_arrays(*(np.asarray(outputs[k], dtype=float)
-                                            for k in OUTPUTS)))  # fmt: skip
-        Ys = dft(ys)
-        for i, k in enumerate(OUTPUTS):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gain = np.conj(X) / (X * np.conj(X)).real  # H = Y·conj(X)/|X|²
+        for k in OUTPUTS:
             with np.errstate(divide="ignore", invalid="ignore"):
-                res[k] = Ys[i] * np.conj(X) / xx
+                res[k] = dft(outputs[k]) * gain
             if coherence:
                 flat = np.atleast_2d(coh[k]).reshape(-1, fw.size)
                 coh[k] = np.stack([np.interp(f, fw, c) for c in flat]).reshape(
@@ -192,6 +190,10 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     )
 
 
+#: designs per call from which the compiled fit is used (when numba is installed)
+FIT_NUMBA_MIN = 64
+
+
 def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
     r"""Peak of a rational fit to an estimated yaw-rate FRF, with its uncertainty band.
 
@@ -227,6 +229,16 @@ def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
     shape = np.shape(h)[:-1]
     hh = hh.reshape(-1, hh.shape[-1])
     n = hh.shape[0]
+    kernel = compiled("_spectral_numba", "peak_fit") if n >= FIT_NUMBA_MIN else None
+    if kernel is not None:
+        f_min = max(float(f[0]), 0.02)
+        grid = np.linspace(f[0], f_max, 1201)
+        res = kernel(np.ascontiguousarray(hh, dtype=complex), np.ascontiguousarray(s.imag),
+                     n_num, n_den, iterations, np.geomspace(f_min, f_max, 24) ** 2, w0, grid,
+                     np.ascontiguousarray((1j * 2 * np.pi * grid / w0).imag),
+                     (2 * np.pi) ** np.arange(max(n_num + 1, n_den + 1)))  # fmt: skip
+        f4, low, high, ripple, ratio = (r.reshape(shape) for r in res)
+        return f4, low, high, ripple, ratio
     weight = np.ones_like(hh)
     powers_b = np.stack([s**k for k in range(n_num + 1)], -1)  # (F, nb)
     powers_a = np.stack([s**k for k in range(1, n_den + 1)], -1)  # (F, na)
