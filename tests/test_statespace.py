@@ -271,7 +271,7 @@ def test_compiled_metrics_equal_the_numpy_path(veh, monkeypatch):
     """The numba six metrics (gains, phases followed from 0, the exact yaw peak) against
     metrics_from_tf's numpy path to 1e-12 on random designs over a wide box: designs with and
     without an interior peak (NaN where numpy has NaN), the lagged sextic denominators of tyre
-    relaxation, and a given f4 carried through unchanged."""
+    relaxation, and a given f4 carried through unchanged; the yaw mode's Bairstow split too."""
     pytest.importorskip("numba")
     from rollmatch import metrics
 
@@ -286,6 +286,10 @@ def test_compiled_metrics_equal_the_numpy_path(veh, monkeypatch):
             a, b = getattr(fast, k), getattr(ref, k)
             assert np.array_equal(np.isnan(a), np.isnan(b)), k
             assert np.allclose(a, b, rtol=1e-12, atol=0, equal_nan=True), k
+        for k in ("yaw_mode_hz", "yaw_mode_damping", "yaw_peak_ratio"):  # the yaw mode's split
+            a, b = fast.extra[k], ref.extra[k]
+            assert np.array_equal(np.isnan(a), np.isnan(b)), k
+            assert np.allclose(a, b, rtol=1e-11, atol=0, equal_nan=True), k
     lm = linear_model(veh.with_designs(X[:50]), 100 / 3.6)
     tf = transfer_functions(lm)
     # two interior maxima of |r/δ| (4 and 20 rad/s, the first higher): the higher one is taken

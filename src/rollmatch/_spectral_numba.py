@@ -111,7 +111,7 @@ def peak_fit(hh, fs, n_num, n_den, iterations, x_grid, w0, grid, grid_s, scale):
             num[0, q] = bc[q] * w0 ** (-q)
         for q in range(n_den + 1):
             den[0, q] = ac[q] * w0 ** (-q)
-        work = np.empty((7, 4 * max(nb_, n_den + 1)))
+        work = np.empty((8, max(4 * max(nb_, n_den + 1), x_grid.size)))
         f4 = _yaw_peak(num, den, 0, x_grid, scale, 40, work)
         # the band where the fitted gain is within the ripple of its peak (on the grid)
         peak = -math.inf

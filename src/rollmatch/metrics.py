@@ -359,7 +359,17 @@ def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode
 def _yaw_mode_bairstow(d, w_roll, zeta_roll):
     """Yaw-mode frequency [rad/s] and damping of a quartic denominator: split it into the
     roll-mode quadratic s² + p s + q (Bairstow's Newton iteration from the uncoupled roll
-    mode) and the other factor, the yaw mode."""
+    mode) and the other factor, the yaw mode (compiled for >= :data:`METRICS_NUMBA_MIN` designs,
+    :func:`rollmatch._metrics_numba.yaw_mode`)."""
+    if d.ndim == 2 and d.shape[0] >= METRICS_NUMBA_MIN:
+        kernel = compiled("_metrics_numba", "yaw_mode")
+        if kernel is not None:
+            n = d.shape[0]
+            wn, zeta = kernel(np.ascontiguousarray(d, dtype=float),
+                              np.ascontiguousarray(np.broadcast_to(w_roll, (n,)), dtype=float),
+                              np.ascontiguousarray(np.broadcast_to(zeta_roll, (n,)),
+                                                   dtype=float))  # fmt: skip
+            return wn, zeta
     a3, a2, a1, a0 = (d[..., k] / d[..., 4] for k in (3, 2, 1, 0))
     p = np.broadcast_to(2.0 * zeta_roll * w_roll, a0.shape).copy()
     q = np.broadcast_to(w_roll**2, a0.shape).copy()
