@@ -81,11 +81,13 @@ def test_no_exception_no_nan_and_batched_equals_single(v, scale):
         assert set(st_) <= {"ok", "no-peak", "unstable"}
         i = len(X) - 1  # the last design alone gives the same numbers as inside the batch
         one = rm.handling_metrics(v, designs=X[i : i + 1], model=model).as_array()[0]
-        # (f4 of the quasi-linear model is a maximum found from central differences, which
-        # amplify rounding: 1e-10)
+        # (f4 of the quasi-linear model is a maximum found by Newton steps on central
+        # differences, which amplify rounding, and stopped after a step below 1e-5 f4 — the
+        # next would be about 1e-10 f4 — so it is settled to a few 1e-10: 1e-9; hypothesis
+        # found 1.35e-10 at f4 = 0.1999 Hz, on the code of 9815d2f too)
         np.testing.assert_allclose(np.delete(one, 3), np.delete(A[i], 3), rtol=1e-12,
                                    equal_nan=True)  # fmt: skip
-        np.testing.assert_allclose(one[3], A[i, 3], rtol=1e-12 if model == "linear" else 1e-10,
+        np.testing.assert_allclose(one[3], A[i, 3], rtol=1e-12 if model == "linear" else 1e-9,
                                    equal_nan=True)  # fmt: skip
 
 

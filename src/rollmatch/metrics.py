@@ -230,7 +230,7 @@ def _metrics_result(out, frequency_hz, model, stable, extra):
 
 
 #: designs per call from which the compiled metrics are used (when numba is installed)
-METRICS_NUMBA_MIN = 2048
+METRICS_NUMBA_MIN = 64
 
 
 def _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz):

@@ -605,11 +605,21 @@ def _analysis_kernel(pb, frequency_hz, minimum=None):
     return compiled("_quasilinear_numba", "metric_point", "peak_and_steady", "AXLE_FIELDS")
 
 
+def _exact_peak(tf, f_max):
+    """The in-phase model's exact yaw-rate peak (the search's start), through the compiled
+    six metrics where they apply."""
+    from .metrics import _compiled_metrics, yaw_resonance
+
+    out = _compiled_metrics(tf, 0.5, f_max, 8, None)
+    f = out["yaw_resonance_hz"] if out is not None else yaw_resonance(tf.yaw_rate, tf.den,
+                                                                       f_max=f_max)  # fmt: skip
+    return np.ascontiguousarray(f, dtype=float)
+
+
 def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     """:func:`quasi_linear_analysis` through the compiled kernels (same result object)."""
     from ._linear_numba import FIELDS
     from .linear import transfer_functions
-    from .metrics import yaw_resonance
     from .tires import _EPS_K
 
     metric_point, peak_and_steady, axle_fields = kernel
@@ -646,7 +656,7 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     model, op = _model_and_point(pb, cf, cr, ph, int(iters.max()), conv)
     in_phase = _in_phase(pb, cf, cr)
     tf = transfer_functions(in_phase)
-    f_start = np.ascontiguousarray(yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max), dtype=float)
+    f_start = _exact_peak(tf, f_max)
     f4, g4, steady = peak_and_steady(real, A, P, v61, amp, tau, frequency_hz, f_start, stiff, tol,
                                      f_max, DF_NODES, GRAVITY, 12)  # fmt: skip
     u = lm.speed
