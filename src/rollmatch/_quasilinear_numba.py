@@ -26,54 +26,55 @@ AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffne
 H_PEAK = 1e-3  # the numpy path's quasilinear.H_PEAK (checked by the tests)
 
 
+@nb.njit(cache=True, inline="always")
+def _through_compliance(A, i, ax, c):
+    """One tyre of axle ``ax`` seen through its compliance steer (suspension.
+    compliance_stiffness): the axle's (cornering, camber) stiffness, two tyres."""
+    sd, st, trail = A[i, ax, 0], A[i, ax, 1], A[i, ax, 2]
+    g, mg = A[i, ax, 3], A[i, ax, 4]
+    if sd != 0.0 or st != 0.0:
+        c_m = trail * c
+        den = 1.0 - (sd * c + st * c_m)
+        return 2.0 * (c / den), 2.0 * ((g + st * (c * mg - g * c_m)) / den)
+    return 2.0 * c, 2.0 * (g + 0.0j)
+
+
+@nb.njit(cache=True, inline="always")
+def _axle_pass(A, i, ax, P, v61, amp, c, theta, Ph, ay, s, lag, co, si):
+    """Axle ``ax``'s new stiffness from the first harmonic of its force at the slip (through
+    the compliance steer), inclination and load transfer of the response; and the slip's and
+    load transfer's amplitudes."""
+    sd, st, trail = A[i, ax, 0], A[i, ax, 1], A[i, ax, 2]
+    g, mg = A[i, ax, 3], A[i, ax, 4]
+    gam = -A[i, ax, 12] * Ph
+    den = 1.0 - (sd * c + st * trail * c)
+    alpha = (theta + (sd * g + st * mg) * gam) / den * lag
+    moment = A[i, ax, 7] * (s * Ph) + A[i, ax, 6] * Ph + A[i, ax, 8] * ay + A[i, ax, 9] * ay
+    dfz = moment / A[i, ax, 10]
+    f1 = harmonic1(P[ax], v61[ax], A[i, ax, 5], dfz * amp, alpha * amp, gam * amp, co, si)
+    return (f1 / amp - 2.0 * g * gam) / alpha, abs(alpha) * amp, abs(dfz) * amp
+
+
 @nb.njit(cache=True)
 def _evaluate(real, A, i, P, v61, amp, tau, freq, cf, cr, co, si, gravity):
-    """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones."""
+    """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
+    with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
+    transfer). Scalars only: no allocation in the pass."""
     s = 2j * math.pi * freq
     lag = 1.0 / (1.0 + s * tau) if tau != 0.0 else 1.0 + 0.0j
     cf = cf * lag
     cr = cr * lag
-    gm = np.empty(2, dtype=np.complex128)
-    cm = np.empty(2, dtype=np.complex128)
-    cc = (cf, cr)
-    for ax in range(2):
-        c = 0.5 * cc[ax]
-        sd, st, trail = A[i, ax, 0], A[i, ax, 1], A[i, ax, 2]
-        g, mg = A[i, ax, 3], A[i, ax, 4]
-        # the tyre seen through its compliance steer (suspension.compliance_stiffness)
-        if sd != 0.0 or st != 0.0:
-            c_m = trail * c
-            den = 1.0 - (sd * c + st * c_m)
-            cm[ax] = 2.0 * (c / den)
-            gm[ax] = 2.0 * ((g + st * (c * mg - g * c_m)) / den)
-        else:
-            cm[ax] = 2.0 * c
-            gm[ax] = 2.0 * (g + 0.0j)
-    V, R, Ph = response1(real, i, cm[0], cm[1], gm[0], gm[1], freq, gravity)
+    c_f, g_f = _through_compliance(A, i, 0, 0.5 * cf)
+    c_r, g_r = _through_compliance(A, i, 1, 0.5 * cr)
+    V, R, Ph = response1(real, i, c_f, c_r, g_f, g_r, freq, gravity)
     u = real[15, i]
     a, b = real[3, i], real[4, i]
     ay = s * V + u * R
     theta_f = 1.0 / real[14, i] - (V + a * R) / u - A[i, 0, 11] * Ph
     theta_r = A[i, 1, 11] * Ph - (V - b * R) / u
-    thetas = (theta_f, theta_r)
-    new = np.empty(2, dtype=np.complex128)
-    out_alpha = np.empty(2)
-    out_dfz = np.empty(2)
-    for ax in range(2):
-        sd, st, trail = A[i, ax, 0], A[i, ax, 1], A[i, ax, 2]
-        g, mg = A[i, ax, 3], A[i, ax, 4]
-        gam = -A[i, ax, 12] * Ph
-        c = 0.5 * cc[ax]
-        den = 1.0 - (sd * c + st * trail * c)
-        alpha = (thetas[ax] + (sd * g + st * mg) * gam) / den * lag
-        moment = (A[i, ax, 7] * (s * Ph) + A[i, ax, 6] * Ph + A[i, ax, 8] * ay
-                  + A[i, ax, 9] * ay)  # fmt: skip
-        dfz = moment / A[i, ax, 10]
-        f1 = harmonic1(P[ax], v61[ax], A[i, ax, 5], dfz * amp, alpha * amp, gam * amp, co, si)
-        new[ax] = (f1 / amp - 2.0 * g * gam) / alpha
-        out_alpha[ax] = abs(alpha) * amp
-        out_dfz[ax] = abs(dfz) * amp
-    return new[0], new[1], V, R, Ph, ay, out_alpha, out_dfz
+    nf, af, df = _axle_pass(A, i, 0, P, v61, amp, 0.5 * cf, theta_f, Ph, ay, s, lag, co, si)
+    nr, ar, dr = _axle_pass(A, i, 1, P, v61, amp, 0.5 * cr, theta_r, Ph, ay, s, lag, co, si)
+    return nf, nr, V, R, Ph, ay, (af, ar, df, dr)
 
 
 @nb.njit(cache=True)
@@ -92,13 +93,12 @@ def _solve(real, A, i, P, v61, amp, tau, freq, sf, sr, tol, max_iter, co, si, gr
     converged = False
     it = 0
     V = R = Ph = ay = 0.0j
-    alpha = np.zeros(2)
-    dfz = np.zeros(2)
+    amps = (0.0, 0.0, 0.0, 0.0)
     for it in range(1, max_iter + 1):  # noqa: B007
         xf = complex(x[0], x[1])
         xr = complex(x[2], x[3])
-        nf, nr, V, R, Ph, ay, alpha, dfz = _evaluate(real, A, i, P, v61, amp, tau, freq,
-                                                     xf * c0f, xr * c0r, co, si, gravity)  # fmt: skip
+        nf, nr, V, R, Ph, ay, amps = _evaluate(real, A, i, P, v61, amp, tau, freq,
+                                               xf * c0f, xr * c0r, co, si, gravity)  # fmt: skip
         qf, qr = nf / c0f, nr / c0r
         g[0], g[1], g[2], g[3] = qf.real, qf.imag, qr.real, qr.imag
         rmax = 0.0
@@ -133,7 +133,7 @@ def _solve(real, A, i, P, v61, amp, tau, freq, sf, sr, tol, max_iter, co, si, gr
         x[0], x[1], x[2], x[3] = step0, step1, step2, step3
     cf = complex(x[0], x[1]) * c0f
     cr = complex(x[2], x[3]) * c0r
-    return cf, cr, V, R, Ph, ay, alpha, dfz, it, converged
+    return cf, cr, V, R, Ph, ay, amps, it, converged
 
 
 @nb.njit(parallel=True, cache=True)
@@ -149,12 +149,12 @@ def metric_point(real, A, P, v61, amp, tau, freq, tol, max_iter, n_nodes, gravit
     iters = np.empty(N, dtype=np.int64)
     conv = np.empty(N, dtype=np.bool_)
     for i in nb.prange(N):
-        cf, cr, V, R, Ph, ay, alpha, dfz, it, ok = _solve(
+        cf, cr, V, R, Ph, ay, a4, it, ok = _solve(
             real, A, i, P, v61, amp, tau, freq, A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j, tol,
             max_iter, co, si, gravity)  # fmt: skip
         stiff[0, i], stiff[1, i] = cf, cr
         resp[0, i], resp[1, i], resp[2, i], resp[3, i] = V, R, Ph, ay
-        amps[0, i], amps[1, i], amps[2, i], amps[3, i] = alpha[0], alpha[1], dfz[0], dfz[1]
+        amps[0, i], amps[1, i], amps[2, i], amps[3, i] = a4
         iters[i] = it
         conv[i] = ok
     return stiff, resp, amps, iters, conv
@@ -194,7 +194,7 @@ def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max,
             all_conv = True
             for o in range(3):
                 off = o - 1.0
-                cfo, cro, V, R, Ph, ay, al, dz, it, ok = _solve(
+                cfo, cro, V, R, Ph, ay, _, it, ok = _solve(
                     real, A, i, P, v61, amp, tau, f + off * h, cf + off * h * sf,
                     cr + off * h * sr, tol_k, 60, co, si, gravity)  # fmt: skip
                 gs[o] = abs(R)
@@ -235,7 +235,7 @@ def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max,
                 gf = cf_m
             if not gr.real > 0:
                 gr = cr_m
-        c0f, c0r, V, R, Ph, ay, al, dz, it, ok = _solve(
+        c0f, c0r, V, R, Ph, ay, _, it, ok = _solve(
             real, A, i, P, v61, amp, tau, 0.0, gf, gr, max(tol, 1e-8), 60, co, si, gravity)  # fmt: skip
         steady[0, i], steady[1, i], steady[2, i], steady[3, i] = V, R, Ph, ay
     return f4o, g4o, steady
