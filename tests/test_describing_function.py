@@ -241,13 +241,16 @@ def test_the_default_step_follows_the_tyre_lag():
 @pytest.mark.parametrize("tir", ["pacejka2006_205_60R15.tir", "rollmatch-example-mf61.tir"])
 def test_compiled_harmonic_equals_the_numpy_reference(tir):
     """The numba kernel against the numpy path: MF 5.2 and 6.1, loads that lift a wheel,
-    camber, phases all round; and the same kernel from a pressure-shifted MF 6.1 tyre."""
+    camber, phases all round; the same kernel from a pressure-shifted MF 6.1 tyre; and the
+    kernel's other variant, p_Ky4 != 2 (the sine of an arctangent, not its rational form)."""
     pytest.importorskip("numba")
+    import dataclasses
     from importlib import resources
 
     tire = rm.read_tir(resources.files("rollmatch.presets") / tir)
-    tires = [tire] + ([tire.with_pressure(1.15 * tire.nompres)] if tire.mf_version != "5.2"
-                      else [])  # fmt: skip
+    tires = [tire, dataclasses.replace(tire, pky4=1.8)]
+    if tire.mf_version != "5.2":
+        tires.append(tire.with_pressure(1.15 * tire.nompres))
     rng = np.random.default_rng(11)
     n = 500
     fz = rng.uniform(1500, 6000, n)

@@ -22,7 +22,8 @@ LAYERS = {
     # leaf: data, no physics
     "results": 0, "polynomials": 0, "errors": 0, "presets": 0, "_compiled": 0,
     # physics: pure batched functions
-    "tires": 1, "suspension": 1, "kinematics": 1, "_kinematics_numba": 1, "_tires_numba": 1, "_linear_numba": 1,
+    "_vmath": 1, "tires": 1, "suspension": 1, "kinematics": 1, "_kinematics_numba": 1, "_tires_numba": 1,
+    "_linear_numba": 1,
     "_nonlinear_numba": 1, "_quasilinear_numba": 1, "_metrics_numba": 1, "_spectral_numba": 1,
     # inputs: files, the vehicle dataclass, provenance
     "io": 2, "vehicle": 2,

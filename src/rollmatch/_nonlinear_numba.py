@@ -60,7 +60,8 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
         gam = W[3, j] * phi
         sd, st, tr = W[8, j], W[9, j], W[13, j]
         # the tyre's load terms once per wheel and stage, then the force at each slip
-        d, c, b, e, shy, svy = _load_terms(P[axle], v61[axle], fz, sg_f if j < 2 else sg_r)
+        d, c, b, e, shy, svy = _load_terms(P[axle], v61[axle], fz, sg_f if j < 2 else sg_r,
+                                           P[axle, 13] == 2.0)
         if ns == 8:
             a_t = x[4 + j]
             fy = _fy_at(math.tan(a_t), d, c, b, e, shy, svy)

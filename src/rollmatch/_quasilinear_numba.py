@@ -26,7 +26,7 @@ AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffne
 H_PEAK = 1e-3  # the numpy path's quasilinear.H_PEAK (checked by the tests)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _through_compliance(A, i, ax, c):
     """One tyre of axle ``ax`` seen through its compliance steer (suspension.
     compliance_stiffness): the axle's (cornering, camber) stiffness, two tyres."""
@@ -39,8 +39,8 @@ def _through_compliance(A, i, ax, c):
     return 2.0 * c, 2.0 * (g + 0.0j)
 
 
-@nb.njit(cache=True, inline="always")
-def _axle_pass(A, i, ax, P, v61, amp, c, theta, Ph, ay, s, lag, co, si):
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _axle_pass(A, i, ax, P, var, amp, c, theta, Ph, ay, s, lag, nn, co, si, gb):
     """Axle ``ax``'s new stiffness from the first harmonic of its force at the slip (through
     the compliance steer), inclination and load transfer of the response; and the slip's and
     load transfer's amplitudes."""
@@ -51,12 +51,14 @@ def _axle_pass(A, i, ax, P, v61, amp, c, theta, Ph, ay, s, lag, co, si):
     alpha = (theta + (sd * g + st * mg) * gam) / den * lag
     moment = A[i, ax, 7] * (s * Ph) + A[i, ax, 6] * Ph + A[i, ax, 8] * ay + A[i, ax, 9] * ay
     dfz = moment / A[i, ax, 10]
-    f1 = harmonic1(P[ax], v61[ax], A[i, ax, 5], dfz * amp, alpha * amp, gam * amp, co, si)
+    va = ((len(var) - 1) >> (2 * ax)) & 3  # the axle's tyre variant: a constant
+    f1 = harmonic1(P[ax], va, A[i, ax, 5], dfz * amp, alpha * amp, gam * amp, nn, co,
+                   si, gb)  # fmt: skip
     return (f1 / amp - 2.0 * g * gam) / alpha, abs(alpha) * amp, abs(dfz) * amp
 
 
-@nb.njit(cache=True)
-def _evaluate(real, A, i, P, v61, amp, tau, freq, cf, cr, co, si, gravity):
+@nb.njit(cache=True, error_model="numpy")
+def _evaluate(real, A, i, P, var, amp, tau, freq, cf, cr, nn, co, si, gb, gravity):
     """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
     with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
     transfer). Scalars only: no allocation in the pass."""
@@ -72,13 +74,15 @@ def _evaluate(real, A, i, P, v61, amp, tau, freq, cf, cr, co, si, gravity):
     ay = s * V + u * R
     theta_f = 1.0 / real[14, i] - (V + a * R) / u - A[i, 0, 11] * Ph
     theta_r = A[i, 1, 11] * Ph - (V - b * R) / u
-    nf, af, df = _axle_pass(A, i, 0, P, v61, amp, 0.5 * cf, theta_f, Ph, ay, s, lag, co, si)
-    nr, ar, dr = _axle_pass(A, i, 1, P, v61, amp, 0.5 * cr, theta_r, Ph, ay, s, lag, co, si)
+    nf, af, df = _axle_pass(A, i, 0, P, var, amp, 0.5 * cf, theta_f, Ph, ay, s, lag, nn, co, si,
+                            gb)
+    nr, ar, dr = _axle_pass(A, i, 1, P, var, amp, 0.5 * cr, theta_r, Ph, ay, s, lag, nn, co, si,
+                            gb)
     return nf, nr, V, R, Ph, ay, (af, ar, df, dr)
 
 
-@nb.njit(cache=True)
-def _solve(real, A, i, P, v61, amp, tau, freq, sf, sr, tol, max_iter, co, si, gravity):
+@nb.njit(cache=True, error_model="numpy")
+def _solve(real, A, i, P, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co, si, gravity):
     """The fixed point C = DF(C) at ``freq`` from (sf, sr), Anderson(1) in stiffnesses over
     the static ones (quasilinear._Problem.solve for one design)."""
     c0f, c0r = A[i, 0, 13], A[i, 1, 13]
@@ -89,6 +93,7 @@ def _solve(real, A, i, P, v61, amp, tau, freq, sf, sr, tol, max_iter, co, si, gr
     r = np.empty(4)
     g1 = np.empty(4)
     r1 = np.empty(4)
+    gb = np.empty(co.size)  # the describing function's node forces
     have_last = False
     converged = False
     it = 0
@@ -97,8 +102,8 @@ def _solve(real, A, i, P, v61, amp, tau, freq, sf, sr, tol, max_iter, co, si, gr
     for it in range(1, max_iter + 1):  # noqa: B007
         xf = complex(x[0], x[1])
         xr = complex(x[2], x[3])
-        nf, nr, V, R, Ph, ay, amps = _evaluate(real, A, i, P, v61, amp, tau, freq,
-                                               xf * c0f, xr * c0r, co, si, gravity)  # fmt: skip
+        nf, nr, V, R, Ph, ay, amps = _evaluate(real, A, i, P, var, amp, tau, freq,
+                                               xf * c0f, xr * c0r, nn, co, si, gb, gravity)  # fmt: skip
         qf, qr = nf / c0f, nr / c0r
         g[0], g[1], g[2], g[3] = qf.real, qf.imag, qr.real, qr.imag
         rmax = 0.0
@@ -136,11 +141,12 @@ def _solve(real, A, i, P, v61, amp, tau, freq, sf, sr, tol, max_iter, co, si, gr
     return cf, cr, V, R, Ph, ay, amps, it, converged
 
 
-@nb.njit(parallel=True, cache=True)
-def metric_point(real, A, P, v61, amp, tau, freq, tol, max_iter, n_nodes, gravity):
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravity):
     """The fixed point at the metric frequency of every design: stiffnesses (2, N) complex,
     response (4, N) complex (V, R, Φ, a_y), amplitudes (4, N) (slips, load transfers),
-    iterations (N,), converged (N,)."""
+    iterations (N,), converged (N,). ``var`` is both tyres' :func:`rollmatch._tires_numba.
+    variant` (one compilation per variant)."""
     N = real.shape[1]
     co, si = nodes(n_nodes)
     stiff = np.empty((2, N), dtype=np.complex128)
@@ -150,8 +156,8 @@ def metric_point(real, A, P, v61, amp, tau, freq, tol, max_iter, n_nodes, gravit
     conv = np.empty(N, dtype=np.bool_)
     for i in nb.prange(N):
         cf, cr, V, R, Ph, ay, a4, it, ok = _solve(
-            real, A, i, P, v61, amp, tau, freq, A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j, tol,
-            max_iter, co, si, gravity)  # fmt: skip
+            real, A, i, P, var, amp, tau, freq, A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j, tol,
+            max_iter, n_nodes, co, si, gravity)  # fmt: skip
         stiff[0, i], stiff[1, i] = cf, cr
         resp[0, i], resp[1, i], resp[2, i], resp[3, i] = V, R, Ph, ay
         amps[0, i], amps[1, i], amps[2, i], amps[3, i] = a4
@@ -160,8 +166,8 @@ def metric_point(real, A, P, v61, amp, tau, freq, tol, max_iter, n_nodes, gravit
     return stiff, resp, amps, iters, conv
 
 
-@nb.njit(parallel=True, cache=True)
-def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max, n_nodes,
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max, n_nodes,
                     gravity, max_steps):  # fmt: skip
     """f4 and the gain there (quasilinear._yaw_peak for one design: Newton on central
     differences of the per-frequency gain), then the quasi-static end warm-started on the line
@@ -182,6 +188,7 @@ def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max,
         sf = 0.0j
         sr = 0.0j
         done = not good
+        lost = False
         gain = math.nan
         for k in range(max_steps):
             if done:
@@ -195,11 +202,14 @@ def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max,
             for o in range(3):
                 off = o - 1.0
                 cfo, cro, V, R, Ph, ay, _, it, ok = _solve(
-                    real, A, i, P, v61, amp, tau, f + off * h, cf + off * h * sf,
-                    cr + off * h * sr, tol_k, 60, co, si, gravity)  # fmt: skip
+                    real, A, i, P, var, amp, tau, f + off * h, cf + off * h * sf,
+                    cr + off * h * sr, tol_k, 60, n_nodes, co, si, gravity)  # fmt: skip
                 gs[o] = abs(R)
                 c3f[o], c3r[o] = cfo, cro
                 all_conv = all_conv and ok
+            if not all_conv:  # a jump of the describing function: no smooth peak (NaN)
+                lost = True
+                break
             g0, g1, g2 = gs[0], gs[1], gs[2]
             den = g0 - 2 * g1 + g2
             if den < 0:
@@ -219,7 +229,7 @@ def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max,
             cr = c3r[1] + step * sr
             f = f + step
             done = settled
-        ok4 = good and done
+        ok4 = good and done and not lost
         f4 = f if ok4 else math.nan
         g4o[i] = gain if ok4 else math.nan
         if not f4 <= f_max:
@@ -236,6 +246,7 @@ def peak_and_steady(real, A, P, v61, amp, tau, freq, f_start, stiff, tol, f_max,
             if not gr.real > 0:
                 gr = cr_m
         c0f, c0r, V, R, Ph, ay, _, it, ok = _solve(
-            real, A, i, P, v61, amp, tau, 0.0, gf, gr, max(tol, 1e-8), 60, co, si, gravity)  # fmt: skip
+            real, A, i, P, var, amp, tau, 0.0, gf, gr, max(tol, 1e-8), 60, n_nodes, co, si,
+            gravity)  # fmt: skip
         steady[0, i], steady[1, i], steady[2, i], steady[3, i] = V, R, Ph, ay
     return f4o, g4o, steady

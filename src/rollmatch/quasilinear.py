@@ -155,6 +155,9 @@ DF_NODES = 6
 #: 2e-7 f; the noise from the fixed points' tolerance 1e-10 is below 1e-7 f)
 H_PEAK = 1e-3
 
+#: most Newton steps of the yaw-peak search before a design's f4 is NaN (:func:`_yaw_peak`)
+PEAK_MAX_STEPS = 20
+
 
 class _Problem:
     """What the describing-function map needs, computed once per batch of designs."""
@@ -432,7 +435,7 @@ def _outputs(ph, u):
             "lateral_acceleration": ph["ay"]}  # fmt: skip
 
 
-def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
+def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=PEAK_MAX_STEPS):
     """Maximum of g(f) = |R(f, C(f))| near ``f_start``, C(f) the fixed point at each f.
 
     Newton's method on g' = 0 by central differences: every step solves the describing
@@ -443,7 +446,11 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
     A design stops after a step below 10⁻⁵ f (Newton converges quadratically: its next step
     would be about 10⁻¹⁰ f, so f4 is smooth in the design to that level, which its
     finite-difference elasticities need); typically after three steps from the start's
-    3–8 %. The differences' truncation is about (h/f)²/6 relative (tests compare f4 with a
+    3–8 %. A design whose fixed point does not converge at one of a step's frequencies stops
+    there with f4 = NaN: the describing function jumps near the peak (the tyres saturate; two
+    fixed points at one frequency), so the gain has no smooth maximum to report, and where a
+    non-converged iteration ends depends on rounding (hypothesis found a car whose search then
+    wandered to different ends alone and inside a batch). The differences' truncation is about (h/f)²/6 relative (tests compare f4 with a
     golden-section search).
 
     Returns
@@ -463,6 +470,7 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
     sr = np.zeros(f.shape, complex)
     offsets = np.array([-1.0, 0.0, 1.0]).reshape((3,) + (1,) * f.ndim)
     done = np.array(~good)
+    lost = np.zeros(f.shape, dtype=bool)
     gain = np.full(f.shape, np.nan)
     # the designs still searching; a one-dimensional batch is compacted to them (each design's
     # search is its own: the result does not depend on the rest of the batch)
@@ -483,9 +491,10 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
         step = np.where(done[idx], 0.0, np.maximum(fa + step, 0.02) - fa)
         # a design stops after a step below 1e-5 f from fixed points solved to tol_final: the
         # next (Newton, quadratic) step would be of the order of 1e-10 f
-        settled = ~done[idx] & (k > 0) & (np.abs(step) <= 1e-5 * fa) \
-            & np.all(conv3, axis=0) & (den < 0)  # fmt: skip
+        converged = np.all(conv3, axis=0)
+        settled = ~done[idx] & (k > 0) & (np.abs(step) <= 1e-5 * fa) & converged & (den < 0)
         live = ~done[idx]
+        lost[idx] |= live & ~converged  # a jump of the describing function: no smooth peak
         gain[idx] = np.where(live, g1 - 0.25 * (g0 - g2) * step / h, gain[idx])
         sfa = np.where(live, (c3f[2] - c3f[0]) / (2 * h), sfa)
         sra = np.where(live, (c3r[2] - c3r[0]) / (2 * h), sra)
@@ -493,7 +502,7 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
         cr[idx] = np.where(live, c3r[1] + step * sra, cra)
         sf[idx], sr[idx] = sfa, sra
         f[idx] = fa + step
-        d = done[idx] | settled
+        d = done[idx] | settled | lost[idx]
         done[idx] = d
         if np.all(done):
             break
@@ -501,7 +510,7 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=12):
             keep = ~d
             sub = sub.take(np.flatnonzero(keep))
             idx = idx[keep] if isinstance(idx, np.ndarray) else np.flatnonzero(keep)
-    ok = good & done
+    ok = good & done & ~lost
     return np.where(ok, f, np.nan), np.where(ok, gain, np.nan), (cf, cr)
 
 
@@ -623,7 +632,7 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     from .tires import _EPS_K
 
     metric_point, peak_and_steady, axle_fields = kernel
-    pack = compiled("_tires_numba", "pack")
+    pack, variant = compiled("_tires_numba", "pack", "variant")
     n = pb.shape[0]
     lm = pb.lm
 
@@ -646,9 +655,9 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     A = np.ascontiguousarray(np.stack(cols, axis=1))  # (N, 2, fields)
     packed = [pack(ax.tire, _EPS_K) for ax in (pb.front, pb.rear)]
     P = np.stack([p[0] for p in packed])
-    v61 = np.array([p[1] for p in packed], dtype=np.int64)
+    var = variant(*packed)
     amp, tau = float(pb.amp), float(pb.relaxation_time)
-    stiff, resp, amps, iters, conv = metric_point(real, A, P, v61, amp, tau, frequency_hz, tol,
+    stiff, resp, amps, iters, conv = metric_point(real, A, P, var, amp, tau, frequency_hz, tol,
                                                   60, DF_NODES, GRAVITY)  # fmt: skip
     cf, cr = stiff
     ph = dict(V=resp[0], R=resp[1], P=resp[2], ay=resp[3], alpha_f=amps[0], alpha_r=amps[1],
@@ -657,8 +666,8 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     in_phase = _in_phase(pb, cf, cr)
     tf = transfer_functions(in_phase)
     f_start = _exact_peak(tf, f_max)
-    f4, g4, steady = peak_and_steady(real, A, P, v61, amp, tau, frequency_hz, f_start, stiff, tol,
-                                     f_max, DF_NODES, GRAVITY, 12)  # fmt: skip
+    f4, g4, steady = peak_and_steady(real, A, P, var, amp, tau, frequency_hz, f_start, stiff, tol,
+                                     f_max, DF_NODES, GRAVITY, PEAK_MAX_STEPS)  # fmt: skip
     u = lm.speed
     ph0 = dict(V=steady[0], R=steady[1], P=steady[2], ay=steady[3])
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,

@@ -1266,14 +1266,15 @@ def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n
     kernel = None
     if (backend == "numba" or (backend == "auto" and size >= HARMONIC_NUMBA_MIN)) and (
             isinstance(tire, MagicFormulaTire) and _tire_param_ndim(tire) == 0):  # fmt: skip
-        kernel = compiled("_tires_numba", "harmonic", "pack")
+        kernel = compiled("_tires_numba", "harmonic", "pack", "variant")
     if kernel is None and backend == "numba":
         raise InputError("backend", backend, "needs numba and a scalar Magic Formula tyre")
     if kernel is not None:
         params, v61 = kernel[1](tire, _EPS_K)
+        var = kernel[2]((params, v61))
         flat = [np.ascontiguousarray(np.broadcast_to(x, shape)).reshape(-1)
                 for x in (fz_static, *args)]  # fmt: skip
-        return kernel[0](params, v61, *flat, int(n)).reshape(shape)
+        return kernel[0](params, var, *flat, int(n)).reshape(shape)
     k = max(fz_static.ndim, *(x.ndim for x in args), _tire_param_ndim(tire))
     theta = (np.pi * (np.arange(n) + 0.5) / n).reshape((-1,) + (1,) * k)
     e = np.exp(1j * theta)

@@ -1,0 +1,60 @@
+"""The kernels' vectorisable transcendentals (:mod:`rollmatch._vmath`) against numpy's libm
+over the whole line: a few ulp, NaN where numpy gives NaN, libm's quadrants for atan2."""
+
+import numpy as np
+import pytest
+
+nb = pytest.importorskip("numba")
+
+
+def _looped(func, n_args):
+    """``func`` over arrays in a compiled loop (the way the kernels call it)."""
+    if n_args == 1:
+        @nb.njit(error_model="numpy")
+        def run(a, out):
+            for i in range(a.size):
+                out[i] = func(a[i])
+    else:
+        @nb.njit(error_model="numpy")
+        def run(a, b, out):
+            for i in range(a.size):
+                out[i] = func(a[i], b[i])
+    return run
+
+
+def _arguments():
+    rng = np.random.default_rng(3)
+    return np.concatenate([rng.uniform(-1e5, 1e5, 20000), rng.uniform(-10, 10, 20000),
+                           rng.normal(0, 1e-3, 2000), np.linspace(-7, 7, 20001),
+                           [0.0, -0.0, 1e-300, 0.66, 2.414213562373095, np.pi / 4, np.pi / 2,
+                            np.inf, -np.inf, np.nan]])  # fmt: skip
+
+
+@pytest.mark.parametrize("name, ref, ulps", [("vatan", np.arctan, 1), ("vsin", np.sin, 2),
+                                             ("vcos", np.cos, 2), ("vtan", np.tan, 4)])
+def test_against_numpy(name, ref, ulps):
+    from rollmatch import _vmath
+
+    x = _arguments()
+    got = np.empty_like(x)
+    _looped(getattr(_vmath, name), 1)(x, got)
+    with np.errstate(invalid="ignore"):
+        want = ref(x)
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    ok = np.isfinite(want)
+    err = np.abs(got[ok] - want[ok]) / np.spacing(np.maximum(np.abs(want[ok]), 1e-300))
+    assert err.max() <= ulps
+
+
+def test_atan2_quadrants_and_signed_zeros():
+    from rollmatch._vmath import vatan2
+
+    rng = np.random.default_rng(4)
+    y = np.concatenate([rng.normal(size=20000) * 10, [0.0, -0.0, 0.0, -0.0, 1, -1, 1, -1, np.inf]])
+    x = np.concatenate([rng.normal(size=20000) * 10, [0.0, 0.0, -0.0, -0.0, 0.0, 0.0, -0.0, -0.0,
+                                                      1]])  # fmt: skip
+    got = np.empty_like(y)
+    _looped(vatan2, 2)(y, x, got)
+    want = np.arctan2(y, x)
+    assert np.max(np.abs(got - want)) <= 4 * np.spacing(np.pi)
+    assert np.array_equal(np.signbit(got[-9:]), np.signbit(want[-9:]))
