@@ -374,3 +374,37 @@ def test_compiled_analysis_is_refused_where_it_does_not_apply(veh):
         ql.quasi_linear_analysis(lin.with_designs(X), 100 / 3.6, 0.4, backend="numba")
     with pytest.raises(InputError, match="backend"):
         ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="gpu")
+
+
+def test_a_jump_of_the_describing_function_gives_no_f4_alone_and_in_a_batch():
+    """A car (found by hypothesis) whose describing function jumps just below its yaw peak:
+    the fixed point does not converge at a frequency of the search (two fixed points), so the
+    gain has no smooth maximum and f4 is NaN with status "no-peak" — alone, inside a batch and
+    through the compiled kernels alike. The search used to step on from the non-converged
+    point: where it went depended on the batch's rounding (f4 NaN in a batch, 0.2446 Hz alone,
+    for a design like the second), and the third ended on 0.2534 Hz past the jump. The first
+    design, clear of the jump, keeps its f4."""
+    veh = rm.load_vehicle("paper-sedan").with_params({
+        "vehicle.mass_kg": 1723.8030792599266, "vehicle.sprung_mass_kg": 1385.1029721407424,
+        "vehicle.wheelbase_mm": 2414.213562373095, "vehicle.cg_to_front_axle_mm":
+        1207.1067811865476, "vehicle.sprung_cg_above_roll_axis_mm": 300.0,
+        "vehicle.yaw_inertia_kgm2": 2007.8892967398924, "vehicle.roll_inertia_kgm2": 217.0,
+        "vehicle.roll_yaw_product_kgm2": 0.0, "vehicle.steering_ratio": 12.0,
+        "front.track_mm": 1424.0, "front.spring_motion_ratio": 0.5,
+        "front.damper_rate_ns_per_m": 1000.0, "front.roll_center_height_mm": 0.0,
+        "front.roll_camber": 0.625, "rear.track_mm": 1318.0, "rear.spring_motion_ratio": 0.5,
+        "rear.damper_rate_ns_per_m": 3238.0, "rear.roll_center_height_mm": 118.0,
+        "rear.roll_steer": 0.0625, "rear.roll_camber": 0.0})  # fmt: skip
+    X = np.array([[95.0, 79.0, 19158.0, 55771.0], [154.375, 79.0, 19158.0, 104570.625],
+                  [100.0, 79.0, 19158.0, 92000.0]])  # fmt: skip
+    batch = rm.handling_metrics(veh, X)
+    for i in (1, 2):
+        alone = rm.handling_metrics(veh, X[i : i + 1])
+        assert np.isnan(alone.yaw_resonance_hz[0]) and np.isnan(batch.yaw_resonance_hz[i])
+        assert alone.status[0] == batch.status[i] == "no-peak"
+    assert np.isfinite(batch.yaw_resonance_hz[0])
+    compiled = rm.handling_metrics(veh, np.tile(X, (30, 1)))  # 90 designs: the kernels
+    assert np.isnan(compiled.yaw_resonance_hz[1::3]).all()
+    assert np.isnan(compiled.yaw_resonance_hz[2::3]).all()
+    np.testing.assert_allclose(compiled.yaw_resonance_hz[0::3], batch.yaw_resonance_hz[0],
+                               rtol=1e-9)  # fmt: skip

@@ -100,8 +100,10 @@ class Metrics:
     yaw_rate_gain, roll_gain, sideslip_gain, yaw_resonance_hz, ay_delay_s, yaw_ay_delay_s
         See :mod:`rollmatch.metrics` (units in :data:`METRIC_UNITS`).
     status : ndarray of str
-        ``"ok"``, ``"no-peak"`` (no interior yaw-rate peak: f4 NaN) or ``"unstable"``
-        (a pole in the right half-plane: all metrics NaN).
+        ``"ok"``, ``"no-peak"`` (no interior yaw-rate peak: f4 NaN; at the default
+        fidelity also where the describing function jumps near the peak — its fixed point
+        does not converge there, so the gain has no smooth maximum) or ``"unstable"`` (a pole
+        in the right half-plane: all metrics NaN).
     model : str
         Fidelity that produced them.
     frequency_hz : float
