@@ -44,14 +44,24 @@ def variant(*packed):
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _fy(P, v61, fz, ta, gs, pk2):
-    """rollmatch-signed lateral force of the symmetric tyre at load fz [N], tan α, sin γ."""
+    """rollmatch-signed lateral force of the symmetric tyre at load fz [N], tan α, sin γ (in
+    SIMD lanes: the describing function's nodes)."""
     d, c, b, e, shy, svy = _load_terms(P, v61, fz, gs, pk2)
-    return _fy_at(ta, d, c, b, e, shy, svy)
+    return _fy_at_lanes(ta, d, c, b, e, shy, svy)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _fy_at(ta, d, c, b, e, shy, svy):
-    """The force at tan α of a tyre whose load terms :func:`_load_terms` gave."""
+    """The force at tan α of a tyre whose load terms :func:`_load_terms` gave (libm's atan and
+    sin: the faster ones for a scalar caller)."""
+    x = b * (ta + shy)
+    fy = d * math.sin(c * math.atan(x - e * (x - math.atan(x)))) + svy
+    return 0.0 - fy
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _fy_at_lanes(ta, d, c, b, e, shy, svy):
+    """:func:`_fy_at` with :mod:`rollmatch._vmath`'s atan and sin, for a loop in SIMD lanes."""
     x = b * (ta + shy)
     fy = d * vsin(c * vatan(x - e * (x - vatan(x)))) + svy
     return 0.0 - fy
