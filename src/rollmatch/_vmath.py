@@ -39,7 +39,7 @@ _PIO2_3 = 2.02226624879595063154e-21
 _ROUND = 6755399441055744.0  # 1.5 · 2^52: x + _ROUND - _ROUND rounds x to an integer
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def vatan(x):
     """atan x [rad] (Cephes atan: three ranges, a rational of degree 4/5 in x²)."""
     ax = abs(x)
@@ -59,7 +59,7 @@ def vatan(x):
     return math.copysign(r, x)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def vatan2(y, x):
     """atan2(y, x) [rad] in [-π, π], libm's quadrants and signed zeros."""
     neg_x = x < 0.0 or (x == 0.0 and math.copysign(1.0, x) < 0.0)
@@ -68,7 +68,7 @@ def vatan2(y, x):
     return r + math.copysign(math.pi, y) if neg_x else r
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _reduce(x):
     """(odd, negative, sin r, cos r) with x = r + j π/2, |r| <= π/4, j = 4k + q: the quadrant q
     odd, q >= 2. Floating point only (no integer conversion keeps the lanes in SIMD)."""
@@ -81,7 +81,7 @@ def _reduce(x):
     return q == 1.0 or q == 3.0, q >= 2.0, s, c
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def vsin(x):
     """sin x for |x| < 1e5 [rad]."""
     odd, neg, s, c = _reduce(x)
@@ -89,7 +89,7 @@ def vsin(x):
     return -v if neg else v
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def vcos(x):
     """cos x for |x| < 1e5 [rad]."""
     odd, neg, s, c = _reduce(x)
@@ -97,7 +97,7 @@ def vcos(x):
     return -v if neg else v
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def vtan(x):
     """tan x for |x| < 1e5 [rad]."""
     odd, neg, s, c = _reduce(x)
