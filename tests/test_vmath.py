@@ -31,7 +31,7 @@ def _arguments():
 
 
 @pytest.mark.parametrize("name, ref, ulps", [("vatan", np.arctan, 1), ("vsin", np.sin, 2),
-                                             ("vcos", np.cos, 2), ("vtan", np.tan, 4)])
+                                             ("vtan", np.tan, 4)])
 def test_against_numpy(name, ref, ulps):
     from rollmatch import _vmath
 
@@ -58,3 +58,13 @@ def test_atan2_quadrants_and_signed_zeros():
     want = np.arctan2(y, x)
     assert np.max(np.abs(got - want)) <= 4 * np.spacing(np.pi)
     assert np.array_equal(np.signbit(got[-9:]), np.signbit(want[-9:]))
+
+
+def test_the_kernels_tuple_of_tyre_coefficients_holds_every_one():
+    """_tires_numba._constants copies the packed array element by element: it must cover
+    PARAMS, in order (a coefficient added to PARAMS and not to the copy would read as 0 or
+    out of range)."""
+    from rollmatch._tires_numba import PARAMS, _constants
+
+    P = np.arange(len(PARAMS), dtype=float) + 1.0
+    assert _constants.py_func(P) == tuple(P)

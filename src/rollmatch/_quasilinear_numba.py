@@ -102,8 +102,8 @@ def _solve(real, A, i, P, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co, si
     for it in range(1, max_iter + 1):  # noqa: B007
         xf = complex(x[0], x[1])
         xr = complex(x[2], x[3])
-        nf, nr, V, R, Ph, ay, amps = _evaluate(real, A, i, P, var, amp, tau, freq,
-                                               xf * c0f, xr * c0r, nn, co, si, gb, gravity)  # fmt: skip
+        nf, nr, V, R, Ph, ay, amps = _evaluate(real, A, i, P, var, amp, tau, freq, xf * c0f,
+                                               xr * c0r, nn, co, si, gb, gravity)  # fmt: skip
         qf, qr = nf / c0f, nr / c0r
         g[0], g[1], g[2], g[3] = qf.real, qf.imag, qr.real, qr.imag
         rmax = 0.0

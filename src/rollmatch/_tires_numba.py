@@ -115,7 +115,8 @@ def _load_terms(P, v61, fz, gs, pk2):
 
 @nb.njit(cache=True, inline="always")
 def _constants(P):
-    """:func:`pack`'s array as a tuple: a loop over nodes reads it from registers."""
+    """:func:`pack`'s array (all of :data:`PARAMS`, tested) as a tuple: a loop over nodes reads
+    it from registers."""
     return (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12],
             P[13], P[14], P[15], P[16], P[17], P[18], P[19], P[20], P[21], P[22], P[23], P[24],
             P[25], P[26], P[27], P[28])  # fmt: skip
@@ -135,9 +136,9 @@ def _node_forces(Pt, v61, pk2, f0, dr, di, ar, ai, gr, gi, co, si, g):
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def harmonic1(P, var, f0, dfz, alpha, gamma, n, co, si, g):
     """First harmonic of one axle's force (complex) at complex amplitudes of the load
-    transfer, slip and inclination; ``co``, ``si`` the cosines and sines of the nodes, ``g`` a
-    scratch array of their length (:func:`nodes`: ``n`` nodes, padded); ``var`` the tyre's :func:`variant` bits (a constant
-    where the caller took it from the tuple's length)."""
+    transfer, slip and inclination; ``co``, ``si`` the cosines and sines of the ``n`` nodes
+    (:func:`nodes`, padded), ``g`` a scratch array of their length; ``var`` the tyre's
+    :func:`variant` bits (a constant where the caller took it from the tuple's length)."""
     dr, di = dfz.real, dfz.imag
     ar, ai = alpha.real, alpha.imag
     gr, gi = gamma.real, gamma.imag

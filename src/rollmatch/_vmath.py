@@ -1,11 +1,11 @@
-"""Vectorisable transcendentals for the compiled kernels (numba): atan, atan2, sin, cos and tan
+"""Vectorisable transcendentals for the compiled kernels (numba): atan, atan2, sin and tan
 as branch-free polynomials (Cephes' coefficients, Moshier 1984-1992, reduced by Cody–Waite), so
 that LLVM can run the kernels' inner loops (the describing function's nodes, the designs of a
 nonlinear block) in SIMD lanes. libm's ``math.atan``/``math.sin`` are opaque calls that keep a
 loop scalar; this LLVM has no vector maths library (SVML).
 
-Each function is within 2 ulp of libm on its range (tan: 4) (tested against numpy over the whole line,
-including ±0, ±inf and NaN); sin, cos and tan reduce by π/2 in three parts, exact for
+Each function is within 2 ulp of libm on its range (tan: 4; tested against numpy over the
+whole line, including ±0, ±inf and NaN); sin and tan reduce by π/2 in three parts, exact for
 |x| < 1e5 — the kernels' arguments are angles of a few radians. The kernels that use them must
 be compiled with ``error_model="numpy"`` (a division by zero gives inf, not an exception) and
 without fast-math reassociation, which would fold the rounding constant away.
@@ -17,7 +17,7 @@ import math
 
 import numba as nb
 
-__all__ = ["vatan", "vatan2", "vcos", "vsin", "vtan"]
+__all__ = ["vatan", "vatan2", "vsin", "vtan"]
 
 _T3P8 = 2.41421356237309504880  # tan(3π/8)
 _MOREBITS = 6.123233995736765886130e-17  # π/2 - fl(π/2)
@@ -86,14 +86,6 @@ def vsin(x):
     """sin x for |x| < 1e5 [rad]."""
     odd, neg, s, c = _reduce(x)
     v = c if odd else s
-    return -v if neg else v
-
-
-@nb.njit(cache=True, error_model="numpy")
-def vcos(x):
-    """cos x for |x| < 1e5 [rad]."""
-    odd, neg, s, c = _reduce(x)
-    v = -s if odd else c
     return -v if neg else v
 
 

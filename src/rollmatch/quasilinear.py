@@ -450,8 +450,8 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=PEAK_MAX_STEPS):
     there with f4 = NaN: the describing function jumps near the peak (the tyres saturate; two
     fixed points at one frequency), so the gain has no smooth maximum to report, and where a
     non-converged iteration ends depends on rounding (hypothesis found a car whose search then
-    wandered to different ends alone and inside a batch). The differences' truncation is about (h/f)²/6 relative (tests compare f4 with a
-    golden-section search).
+    wandered to different ends alone and inside a batch). The differences' truncation is
+    about (h/f)²/6 relative (tests compare f4 with a golden-section search).
 
     Returns
     -------
