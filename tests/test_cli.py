@@ -803,18 +803,90 @@ def test_calibrate_magic_formula_vehicle_copies_tir(tmp_path):
     assert m["sideslip_gain"] == pytest.approx(0.07, rel=1e-3)
 
 
-def test_a_kernel_missing_from_the_compile_cache_is_detected(tmp_path):
-    """not_cached: True for a kernel whose machine code is not in numba's disk cache (an
-    empty NUMBA_CACHE_DIR: the first call will compile), False with ROLLMATCH_NUMBA=0."""
+def test_a_compilation_is_reported_and_a_cache_hit_is_not(tmp_path):
+    """compile_notice: in a fresh process with an empty NUMBA_CACHE_DIR a kernel's first call
+    compiles and is reported (name, seconds, the start callback once); in the next process
+    the same call loads it from the disk cache and nothing is reported. The rollmatch logger
+    says the same at INFO."""
     pytest.importorskip("numba")
     import os
     import subprocess
     import sys
 
-    code = ("from rollmatch._compiled import not_cached; "
-            "print(not_cached('_quasilinear_numba', 'metric_point', 'peak_and_steady'))")  # fmt: skip
-    for env, want in (({"NUMBA_CACHE_DIR": str(tmp_path)}, "True"),
-                      ({"ROLLMATCH_NUMBA": "0"}, "False")):  # fmt: skip
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True, env={**os.environ, **env}).stdout.strip()  # fmt: skip
-        assert out == want, env
+    code = ("import logging, sys; logging.basicConfig(level=logging.INFO, stream=sys.stdout)\n"
+            "from rollmatch._compiled import compile_notice, compiled\n"
+            "v = compiled('_vmath', 'vatan')\n"
+            "with compile_notice(lambda name: print('start', name)) as rep:\n"
+            "    v(0.25); v(0.5)\n"
+            "print('report', rep.kernels, rep.seconds > 0)")  # fmt: skip
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, env=env).stdout for _ in range(2)]  # fmt: skip
+    assert runs[0].count("start rollmatch._vmath.vatan") == 1, runs[0]
+    assert "report ['rollmatch._vmath.vatan'] True" in runs[0]
+    assert "INFO:rollmatch:compiled rollmatch._vmath.vatan in" in runs[0]
+    assert "start" not in runs[1] and "report [] False" in runs[1], runs[1]
+    assert "INFO:rollmatch" not in runs[1]
+
+
+def test_the_cli_notes_a_compilation_once_with_its_time(capsys):
+    """The CLI's compile notes (installed for every command): one 'compiling' note however
+    many kernels compile, the count and time at the end; nothing for code already compiled,
+    nothing under --quiet, nothing for a function outside rollmatch."""
+    numba = pytest.importorskip("numba")
+    from rollmatch import cli
+
+    def kernel(x, k):
+        return k * x
+
+    kernel.__module__ = "rollmatch._a_test_kernel"
+    f = numba.njit(kernel)
+    with cli._compile_notes():
+        f(1.0, 2.0)
+        f(1, 2)  # a second signature: a second compilation
+    err = capsys.readouterr().err
+    assert err.count("note: compiling rollmatch's kernels") == 1, err
+    assert "note: compiled 2 kernel(s) in" in err
+    with cli._compile_notes():
+        f(3.0, 2.0)
+    assert capsys.readouterr().err == ""
+    cli._quiet(True)
+    try:
+        with cli._compile_notes():
+            f(1j, 2j)
+    finally:
+        cli._quiet(False)
+    assert capsys.readouterr().err == ""
+    other = numba.njit(lambda x: x + 1)  # this test module's: not a rollmatch kernel
+    with cli._compile_notes():
+        other(1.0)
+    assert capsys.readouterr().err == ""
+
+
+def test_a_kernel_cache_older_than_a_kernel_source_is_dropped(tmp_path):
+    """numba keys a kernel's cache on its own file only: an index older than any kernel source
+    (an edited _vmath.py or _tires_numba.py in a checkout) is removed before the kernels load,
+    so the kernel compiles again; an index newer than every source is kept and loaded."""
+    pytest.importorskip("numba")
+    import os
+    import subprocess
+    import sys
+
+    code = ("from rollmatch._compiled import compile_notice, compiled\n"
+            "v = compiled('_vmath', 'vatan')\n"
+            "with compile_notice() as rep:\n"
+            "    v(0.25)\n"
+            "print(rep.kernels)")  # fmt: skip
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run():
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True, env=env).stdout.strip()  # fmt: skip
+
+    assert run() == "['rollmatch._vmath.vatan']"
+    index = list(tmp_path.rglob("_vmath.vatan-*.nbi"))
+    assert len(index) == 1
+    assert run() == "[]"  # newer than the sources: loaded
+    os.utime(index[0], (1e9, 1e9))  # 2001: older than every source
+    assert run() == "['rollmatch._vmath.vatan']"
+    assert run() == "[]"

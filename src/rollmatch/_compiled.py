@@ -8,19 +8,176 @@ Every kernel call holds one process-wide lock: a kernel already runs on all core
 numba's ``workqueue`` threading layer (the only one where neither TBB nor OpenMP is available)
 aborts the process when two threads launch parallel kernels at once (the decision page's
 verification thread beside its server, a user's own threads).
+
+A kernel compiles on its first call with argument types that numba's on-disk cache does not
+hold yet (a fresh install; a tyre formula variant not used before: MF 6.x, p_Ky4 != 2), which
+takes seconds to a minute. :func:`compile_notice` reports it (the CLI says so on stderr) and
+every such compilation is logged on the ``rollmatch`` logger (INFO) with its duration.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import functools
 import importlib
+import logging
 import os
 import threading
+import time
 
-__all__ = ["compiled", "not_cached"]
+__all__ = ["CompileReport", "compile_notice", "compiled"]
 
 _LOADED: dict = {}
 _LOCK = threading.RLock()
+_LOG = logging.getLogger("rollmatch")
+
+
+@dataclasses.dataclass
+class CompileReport:
+    """What :func:`compile_notice` saw compiled (not loaded from numba's disk cache).
+
+    Attributes
+    ----------
+    kernels : list of str
+        The rollmatch kernels compiled, outermost calls only (``module.function``).
+    seconds : float
+        Wall time spent compiling them [s].
+    """
+
+    kernels: list = dataclasses.field(default_factory=list)
+    seconds: float = 0.0
+
+
+def _kernel_name(event):
+    """``module.function`` of a numba compile event's function if it is one of rollmatch's,
+    else None."""
+    func = getattr(event.data.get("dispatcher"), "py_func", None)
+    mod = getattr(func, "__module__", "") or ""
+    return f"{mod}.{func.__name__}" if mod.startswith("rollmatch.") else None
+
+
+def _listener(report, on_start=None, on_done=None):
+    """A numba event listener that fills ``report`` with the outermost compilations of
+    rollmatch kernels, calling ``on_start(name)`` as one begins and ``on_done(name, seconds)``
+    as it ends (numba fires ``numba:compile`` only for a real compilation: a cache hit returns
+    before it; compilations run one at a time under numba's compiler lock)."""
+    from numba.core import event
+
+    class Watch(event.Listener):
+        def __init__(self):
+            self.depth = 0
+            self.t0 = 0.0
+
+        def on_start(self, ev):
+            name = _kernel_name(ev)
+            if name is None:
+                return
+            if self.depth == 0:
+                self.t0 = time.perf_counter()
+                if on_start is not None:
+                    on_start(name)
+            self.depth += 1
+
+        def on_end(self, ev):
+            if _kernel_name(ev) is None or self.depth == 0:
+                return
+            self.depth -= 1
+            if self.depth == 0:
+                dt = time.perf_counter() - self.t0
+                report.kernels.append(_kernel_name(ev))
+                report.seconds += dt
+                if on_done is not None:
+                    on_done(_kernel_name(ev), dt)
+
+    return Watch()
+
+
+@contextlib.contextmanager
+def compile_notice(on_start=None):
+    """Watch the block for compilations of rollmatch's kernels.
+
+    Parameters
+    ----------
+    on_start : callable, optional
+        Called with the kernel's name when the block's first compilation begins (to tell the
+        user why the next seconds are slow).
+
+    Yields
+    ------
+    CompileReport
+        Filled in as kernels compile; complete when the block ends. Empty without numba or
+        when everything came from the disk cache.
+    """
+    report = CompileReport()
+    try:
+        from numba.core import event
+    except ImportError:
+        yield report
+        return
+
+    def first(name):
+        if on_start is not None and not report.kernels:
+            on_start(name)
+
+    listener = _listener(report, first)
+    event.register("numba:compile", listener)
+    try:
+        yield report
+    finally:
+        event.unregister("numba:compile", listener)
+
+
+_LOGGING: list = []
+_CHECKED: list = []
+
+
+def _drop_stale_caches():
+    """Remove numba's cache index of every rollmatch kernel module that is older than one of
+    the kernel sources (once per process).
+
+    numba keys a kernel's disk cache on its own module's file only: after an edit of
+    ``_tires_numba.py`` or ``_vmath.py`` in a source checkout, the quasi-linear and nonlinear
+    kernels that inline them would load their old machine code silently. An install writes
+    all sources at once, before any index, so there this removes nothing. A removed index
+    makes numba compile that kernel again on its next call (and say so: :func:`compile_notice`).
+    """
+    if _CHECKED:
+        return
+    _CHECKED.append(True)
+    from pathlib import Path
+
+    try:
+        pkg = Path(__file__).parent
+        sources = [pkg / "_vmath.py", *pkg.glob("_*_numba.py")]
+        newest = max(p.stat().st_mtime for p in sources)
+        dirs = [pkg / "__pycache__"]
+        if os.environ.get("NUMBA_CACHE_DIR"):  # recent numba: rollmatch_<hash>; older:
+            user = Path(os.environ["NUMBA_CACHE_DIR"])  # the source path mirrored
+            dirs += [*user.glob("rollmatch_*"), user / pkg.relative_to(pkg.anchor)]
+        names = tuple(p.stem + "." for p in sources)
+        for d in dirs:
+            for index in d.glob("*.nbi") if d.is_dir() else ():
+                if index.name.startswith(names) and index.stat().st_mtime < newest:
+                    index.unlink(missing_ok=True)
+    except OSError:  # a read-only or vanished cache: numba copes on its own
+        pass
+
+
+def _log_compilations():
+    """Log every compilation of a rollmatch kernel in this process (installed once)."""
+    if _LOGGING:
+        return
+    from numba.core import event
+
+    def start(name):
+        _LOG.info("compiling %s for this machine (once: numba keeps it in its disk cache)", name)
+
+    def done(name, seconds):
+        _LOG.info("compiled %s in %.1f s", name, seconds)
+
+    _LOGGING.append(_listener(CompileReport(), start, done))
+    event.register("numba:compile", _LOGGING[0])
 
 
 def _serialised(func):
@@ -53,35 +210,13 @@ def compiled(module: str, *names: str):
     if key not in _LOADED:
         _LOADED[key] = None
         if os.environ.get("ROLLMATCH_NUMBA", "1") != "0":
+            _drop_stale_caches()
             try:
                 mod = importlib.import_module(f"rollmatch.{module}")
             except ImportError:
                 pass
             else:
+                _log_compilations()
                 found = tuple(_serialised(getattr(mod, n)) for n in names)
                 _LOADED[key] = found[0] if len(found) == 1 else found
     return _LOADED[key]
-
-
-def not_cached(module: str, *names: str) -> bool:
-    """Whether one of the kernels ``names`` of ``rollmatch.<module>`` has no machine code in
-    numba's on-disk cache yet, so that its first call will compile it (seconds to tens of
-    seconds). False without numba, with ``ROLLMATCH_NUMBA=0`` or where the cache cannot be
-    inspected.
-
-    Parameters
-    ----------
-    module : str
-        Kernel module inside the package, e.g. ``"_quasilinear_numba"``.
-    *names : str
-        Its kernels.
-    """
-    funcs = compiled(module, *names)
-    if funcs is None:
-        return False
-    funcs = funcs if isinstance(funcs, tuple) else (funcs,)
-    try:  # numba's cache index file of each kernel (not a public API: any failure = unknown)
-        return any(not os.path.exists(getattr(f, "dispatcher", f)._cache._cache_file._index_path)
-                   for f in funcs)  # fmt: skip
-    except Exception:  # noqa: BLE001
-        return False

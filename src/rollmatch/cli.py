@@ -7,6 +7,7 @@ stderr, ``error: <where>: <what is wrong> (got <value>)``, before any output fil
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -50,22 +51,31 @@ def _out_dir(out) -> Path:
     return p
 
 
-#: the compiled kernels each long command uses (a first run compiles the missing ones)
-_KERNELS = {
-    "study": (("_quasilinear_numba", "metric_point", "peak_and_steady"),
-              ("_nonlinear_numba", "integrate")),
-    "explore": (("_quasilinear_numba", "metric_point", "peak_and_steady"),
-                ("_metrics_numba", "metrics"), ("_linear_numba", "coefficients")),
-}  # fmt: skip
+#: whether the running command was asked for --quiet (the compile notes then stay silent)
+_QUIET = [False]
 
 
-def _note_compile(what: str, quiet: bool = False) -> None:
-    """Say so when this run will compile kernels that numba's disk cache does not hold yet."""
-    from ._compiled import not_cached
+def _quiet(quiet: bool) -> None:
+    """A command's --quiet also silences the compile notes."""
+    _QUIET[0] = bool(quiet)
 
-    if not quiet and any(not_cached(mod, *names) for mod, *names in _KERNELS[what]):
-        click.echo("note: compiling rollmatch's kernels for this machine (once, kept in numba's "
-                   "cache; up to a minute)", err=True)  # fmt: skip
+
+@contextlib.contextmanager
+def _compile_notes():
+    """Say on stderr when the command compiles kernels (numba's disk cache did not hold them:
+    a first run, a tyre variant not used before) and, at the end, how long that took."""
+    from ._compiled import compile_notice
+
+    def start(name):
+        if not _QUIET[0]:
+            click.echo("note: compiling rollmatch's kernels for this machine (once, kept in "
+                       "numba's cache; up to a minute)", err=True)  # fmt: skip
+
+    with compile_notice(start) as report:
+        yield report
+    if report.kernels and not _QUIET[0]:
+        click.echo(f"note: compiled {len(report.kernels)} kernel(s) in {report.seconds:.1f} s; "
+                   "later runs load them from the cache", err=True)  # fmt: skip
 
 
 def _common(f):
@@ -83,6 +93,7 @@ def _common(f):
 def cli():
     """rollmatch: match spring rates and anti-roll bars to handling targets under a swept-sine
     steer (100 km/h, 24.5 deg, 0.2-3.8 Hz), with the paper's six handling metrics at 0.5 Hz."""
+    click.get_current_context().with_resource(_compile_notes())
 
 
 @cli.command()
@@ -435,8 +446,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
 
     from .io import output_lock
 
-    if model != "nonlinear":
-        _note_compile("explore", quiet)
+    _quiet(quiet)
     with output_lock(outdir, "explore"), get_backend("local", workers, scheduler) as backend:
         prog = Progress(TextColumn("[bold]exploring"), BarColumn(),
                         TextColumn("{task.completed:,.0f}/{task.total:,.0f} designs"),
@@ -622,7 +632,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
     from .io import output_lock
 
     checkpoint = outdir / "checkpoint.npz"
-    _note_compile("study", quiet)
+    _quiet(quiet)
     if resume and not checkpoint.is_file():
         click.echo(f"note: no checkpoint in {outdir}: starting from generation 1", err=True)
     t0 = time.perf_counter()
