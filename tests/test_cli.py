@@ -890,3 +890,22 @@ def test_a_kernel_cache_older_than_a_kernel_source_is_dropped(tmp_path):
     os.utime(index[0], (1e9, 1e9))  # 2001: older than every source
     assert run() == "['rollmatch._vmath.vatan']"
     assert run() == "[]"
+
+
+def test_a_kernel_cache_is_stale_only_after_a_source_it_imports(tmp_path):
+    """_kernel_sources: a kernel module's newest source is itself or one it imports, directly
+    or through another kernel module; an unrelated kernel's edit does not count."""
+    import os
+
+    from rollmatch._compiled import _kernel_sources
+
+    files = {"_vmath.py": "", "_tires_numba.py": "from ._vmath import vatan\n",
+             "_quasilinear_numba.py": "from ._tires_numba import harmonic1\n",
+             "_kinematics_numba.py": "import numpy\n"}  # fmt: skip
+    for k, (name, text) in enumerate(files.items()):
+        (tmp_path / name).write_text(text)
+        os.utime(tmp_path / name, (1e9 + k, 1e9 + k))
+    os.utime(tmp_path / "_vmath.py", (2e9, 2e9))  # the edit
+    newest = _kernel_sources(tmp_path)
+    assert newest == {"_vmath": 2e9, "_tires_numba": 2e9, "_quasilinear_numba": 2e9,
+                      "_kinematics_numba": 1e9 + 3}  # fmt: skip

@@ -132,9 +132,29 @@ _LOGGING: list = []
 _CHECKED: list = []
 
 
+def _kernel_sources(pkg):
+    """{kernel module: the mtime of the newest kernel source it depends on (itself and, through
+    its ``from ._x import`` lines, transitively the others)}."""
+    import re
+
+    files = {p.stem: p for p in [pkg / "_vmath.py", *pkg.glob("_*_numba.py")]}
+    deps = {m: set(re.findall(r"^from \.(\w+) import", f.read_text(), re.M)) & files.keys()
+            for m, f in files.items()}  # fmt: skip
+    newest = {}
+    for m in files:
+        seen, todo = set(), [m]
+        while todo:
+            d = todo.pop()
+            if d not in seen:
+                seen.add(d)
+                todo += deps[d]
+        newest[m] = max(files[d].stat().st_mtime for d in seen)
+    return newest
+
+
 def _drop_stale_caches():
-    """Remove numba's cache index of every rollmatch kernel module that is older than one of
-    the kernel sources (once per process).
+    """Remove numba's cache index of every rollmatch kernel that is older than a kernel source
+    its module imports (once per process).
 
     numba keys a kernel's disk cache on its own module's file only: after an edit of
     ``_tires_numba.py`` or ``_vmath.py`` in a source checkout, the quasi-linear and nonlinear
@@ -149,16 +169,15 @@ def _drop_stale_caches():
 
     try:
         pkg = Path(__file__).parent
-        sources = [pkg / "_vmath.py", *pkg.glob("_*_numba.py")]
-        newest = max(p.stat().st_mtime for p in sources)
+        newest = _kernel_sources(pkg)
         dirs = [pkg / "__pycache__"]
         if os.environ.get("NUMBA_CACHE_DIR"):  # recent numba: rollmatch_<hash>; older:
             user = Path(os.environ["NUMBA_CACHE_DIR"])  # the source path mirrored
             dirs += [*user.glob("rollmatch_*"), user / pkg.relative_to(pkg.anchor)]
-        names = tuple(p.stem + "." for p in sources)
         for d in dirs:
             for index in d.glob("*.nbi") if d.is_dir() else ():
-                if index.name.startswith(names) and index.stat().st_mtime < newest:
+                module = index.name.split(".", 1)[0]
+                if module in newest and index.stat().st_mtime < newest[module]:
                     index.unlink(missing_ok=True)
     except OSError:  # a read-only or vanished cache: numba copes on its own
         pass
