@@ -257,13 +257,20 @@ def _trail_vehicle(veh):
     return dataclasses.replace(veh, front=front)
 
 
-@pytest.mark.parametrize("case", ["compliance", "relaxation", "no-compliance", "mf61", "trail"])
-def test_compiled_integration_equals_the_numpy_reference(veh, case):
+@pytest.mark.parametrize("case", ["compliance", "compliance-wheel-by-wheel", "relaxation",
+                                  "no-compliance", "mf61", "trail"])  # fmt: skip
+def test_compiled_integration_equals_the_numpy_reference(veh, case, monkeypatch):
     """The numba RK4 against the numpy path, time series of random designs to 1e-11 of each
-    signal's peak: the compliance steer's secant steps, the relaxation states, the plain tyre,
-    MF 6.1 tyres differing front/rear, and aligning-torque steer through a trail."""
+    signal's peak: the compliance steer's secant steps (the four wheels in SIMD lanes, and one
+    at a time), the relaxation states, the plain tyre, MF 6.1 tyres differing front/rear, and
+    aligning-torque steer through a trail."""
     pytest.importorskip("numba")
+    from rollmatch import nonlinear
+    from rollmatch.nonlinear import NonlinearVehicle, _compiled_integration
+
     v, relax = veh, 0.0
+    if case == "compliance-wheel-by-wheel":
+        monkeypatch.setattr(nonlinear, "WHEEL_LANES", False)
     if case == "relaxation":
         relax = 0.5
     elif case == "no-compliance":
@@ -276,6 +283,9 @@ def test_compiled_integration_equals_the_numpy_reference(veh, case):
     X = v.design() * 2.0 ** rng.uniform(-1, 1, (6, 4))
     batch = v.with_designs(X)
     steer = SineSweep(duration_s=10.0, samples=1024, tail_s=1.0)
+    run = _compiled_integration(NonlinearVehicle.from_vehicle(batch, U, relax), steer,
+                                steer.time())  # fmt: skip
+    assert run.lanes == (case in ("compliance", "mf61", "trail", "no-compliance"))
     ref = simulate(batch, steer, U, relaxation_length=relax, backend="numpy")
     fast = simulate(batch, steer, U, relaxation_length=relax, backend="numba")
     for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration"):

@@ -12,7 +12,8 @@ import math
 import numba as nb
 import numpy as np
 
-from ._tires_numba import _fy_at, _load_terms
+from ._tires_numba import _fy_at, _fy_at_lanes, _load_terms
+from ._vmath import vatan, vtan
 
 __all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "integrate"]
 
@@ -36,6 +37,31 @@ def _tan_sum(ta, a_k, e):
     te = e * (1.0 + e2 * (1.0 / 3.0 + e2 * (2.0 / 15.0 + e2 * (17.0 / 315.0
                                                              + e2 * (62.0 / 2835.0)))))
     return (ta + te) / (1.0 - ta * te)
+
+
+@nb.njit(cache=True, inline="always")
+def _body(x, dx, fy_tot, yaw, B, u, grav):
+    """The lateral, yaw and roll equations with the tyres' total force and yaw moment: dx and
+    a_y = v' + u r."""
+    r, phi, p = x[1], x[2], x[3]
+    ms, hs = B[2], B[3]
+    c = ms * hs * math.cos(phi)
+    sn = math.sin(phi)
+    r1 = fy_tot - B[1] * u * r - ms * hs * p * p * sn
+    r2 = yaw
+    r3 = c * u * r + ms * grav * hs * sn - B[7] * phi - B[8] * p
+    m11, m13 = B[1], -c
+    m22, m23 = B[4], -B[5]
+    m33 = B[6]
+    det = m11 * (m22 * m33 - m23 * m23) - m13 * m13 * m22
+    vd = ((m22 * m33 - m23 * m23) * r1 + m13 * m23 * r2 - m13 * m22 * r3) / det
+    rd = (m13 * m23 * r1 + (m11 * m33 - m13 * m13) * r2 - m11 * m23 * r3) / det
+    pd = (-m13 * m22 * r1 - m11 * m23 * r2 + m11 * m22 * r3) / det
+    dx[0] = vd
+    dx[1] = rd
+    dx[2] = p
+    dx[3] = pd
+    return vd + u * r
 
 
 @nb.njit(cache=True)
@@ -90,35 +116,105 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
         fyx = fy * (1.0 / math.sqrt(1.0 + td * td))
         fy_tot += fyx
         yaw += xw * fyx + yw * fyx * td
-    ms, hs = B[2], B[3]
-    c = ms * hs * math.cos(phi)
-    sn = math.sin(phi)
-    r1 = fy_tot - B[1] * u * r - ms * hs * p * p * sn
-    r2 = yaw
-    r3 = c * u * r + ms * grav * hs * sn - B[7] * phi - B[8] * p
-    m11, m13 = B[1], -c
-    m22, m23 = B[4], -B[5]
-    m33 = B[6]
-    det = m11 * (m22 * m33 - m23 * m23) - m13 * m13 * m22
-    vd = ((m22 * m33 - m23 * m23) * r1 + m13 * m23 * r2 - m13 * m22 * r3) / det
-    rd = (m13 * m23 * r1 + (m11 * m33 - m13 * m13) * r2 - m11 * m23 * r3) / det
-    pd = (-m13 * m22 * r1 - m11 * m23 * r2 + m11 * m22 * r3) / det
-    dx[0] = vd
-    dx[1] = rd
-    dx[2] = p
-    dx[3] = pd
-    return vd + u * r
+    return _body(x, dx, fy_tot, yaw, B, u, grav)
+
+
+@nb.njit(cache=True, inline="always")
+def _lane_constants(PW, j):
+    """The tyre coefficients of wheel ``j`` (column of ``PW``, all of :data:`rollmatch.
+    _tires_numba.PARAMS`, tested) as a tuple: one vector load each in the wheels' lanes."""
+    return (PW[0, j], PW[1, j], PW[2, j], PW[3, j], PW[4, j], PW[5, j], PW[6, j], PW[7, j],
+            PW[8, j], PW[9, j], PW[10, j], PW[11, j], PW[12, j], PW[13, j], PW[14, j],
+            PW[15, j], PW[16, j], PW[17, j], PW[18, j], PW[19, j], PW[20, j], PW[21, j],
+            PW[22, j], PW[23, j], PW[24, j], PW[25, j], PW[26, j], PW[27, j],
+            PW[28, j])  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _lane_wheel(x, j, ay_prev, W, PW, v61, pk2, u, t_f, t_r, sg_f, sg_r):
+    """Wheel ``j``'s tan δ, tan of the kinematic slip, inclination and load terms (the same
+    equations as :func:`_derivatives`'), branch-free."""
+    v, r, phi, p = x[0], x[1], x[2], x[3]
+    front = j < 2
+    td = t_f if front else t_r
+    gs = sg_f if front else sg_r
+    q = (v + W[0, j] * r) / (u - W[1, j] * r)
+    ta = (td - q) / (1.0 + q * td)
+    fz = W[4, j] + W[5, j] * phi + W[6, j] * p + W[7, j] * ay_prev
+    return td, ta, W[3, j] * phi, _load_terms(_lane_constants(PW, j), v61, fz, gs, pk2)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _derivatives_lanes(x, dx, dsw, ay_prev, W, B, PW, var, u, grav, comp, fy4, yaw4):
+    """:func:`_derivatives` without relaxation, the four wheels in SIMD lanes: the same
+    equations, :mod:`rollmatch._vmath`'s atan and tan (with compliance steer: tan α from the
+    slip itself, not from the kinematic one's tangent), branch-free selects; both tyres of
+    one formula variant ``var`` (a compile-time constant, :func:`rollmatch._tires_numba.
+    variant` of one tyre)."""
+    phi = x[2]
+    t_f = math.tan(dsw / B[0] + W[2, 0] * phi)
+    t_r = math.tan(W[2, 2] * phi)
+    sg_f = math.sin(W[3, 0] * phi)  # sin γ, the same for both wheels of an axle
+    sg_r = math.sin(W[3, 2] * phi)
+    bits = (len(var) - 1) & 3
+    v61 = bits & 1
+    pk2 = (bits >> 1) & 1
+    nw = W.shape[1]  # the wheels (4; a runtime count: one vector iteration)
+    if comp:
+        for j in range(nw):
+            td, ta, gam, (d, c, b, e, shy, svy) = _lane_wheel(x, j, ay_prev, W, PW, v61, pk2,
+                                                              u, t_f, t_r, sg_f, sg_r)  # fmt: skip
+            sd, st, tr = W[8, j], W[9, j], W[13, j]
+            g0, mg0, den0 = W[11, j], W[12, j], W[10, j]
+            a_k = vatan(ta)
+            a1 = (a_k + (sd * g0 + st * mg0) * gam) / den0
+            for _ in range(2):
+                a0 = a1
+                f0 = _fy_at_lanes(vtan(a0), d, c, b, e, shy, svy)
+                ma0 = tr * f0
+                dc0 = sd * f0 + st * ma0
+                small = abs(a0) < _SMALL
+                a0s = 1.0 if small else a0
+                den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
+                den = den0 if small | (den < 0.2) else den
+                a1 = a0 - (a0 - a_k - dc0) / den
+            fyx = _fy_at_lanes(vtan(a1), d, c, b, e, shy, svy) / math.sqrt(1.0 + td * td)
+            fy4[j] = fyx
+            yaw4[j] = W[0, j] * fyx + W[1, j] * fyx * td
+    else:
+        for j in range(nw):
+            td, ta, gam, (d, c, b, e, shy, svy) = _lane_wheel(x, j, ay_prev, W, PW, v61, pk2,
+                                                              u, t_f, t_r, sg_f, sg_r)  # fmt: skip
+            fyx = _fy_at_lanes(ta, d, c, b, e, shy, svy) / math.sqrt(1.0 + td * td)
+            fy4[j] = fyx
+            yaw4[j] = W[0, j] * fyx + W[1, j] * fyx * td
+    fy_tot = ((fy4[0] + fy4[1]) + fy4[2]) + fy4[3]
+    yaw = ((yaw4[0] + yaw4[1]) + yaw4[2]) + yaw4[3]
+    return _body(x, dx, fy_tot, yaw, B, u, grav)
+
+
+
+@nb.njit(cache=True, inline="always")
+def _rhs(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, ns, PW, var, lanes, fy4,
+         yaw4):  # fmt: skip
+    """The wheels in lanes where ``lanes`` (no relaxation, one tyre variant), else one at a
+    time."""
+    if lanes:
+        return _derivatives_lanes(x, dx, dsw, ay_prev, W, B, PW, var, u, grav, comp, fy4, yaw4)
+    return _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, ns)
 
 
 @nb.njit(parallel=True, cache=True)
 def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step, sample_theta,
-              out):  # fmt: skip
+              out, PW, var, lanes):  # fmt: skip
     """RK4 of every design (rows of ``W``, ``B``) from rest.
 
     ``steer`` (1 or N, 2 n_steps + 1) holds the steering-wheel angle at the half steps
     t0 + k h/2 (one row for all designs, or one per design);
     output sample j >= 1 lies in step ``sample_step[j]`` at fraction ``sample_theta[j]``;
-    ``out`` (5, N, T) receives v, r, φ, p, a_y."""
+    ``out`` (5, N, T) receives v, r, φ, p, a_y; ``PW`` (29, 4) holds each wheel's tyre
+    coefficients, ``var`` their formula variant (:func:`rollmatch._tires_numba.variant` of
+    one tyre) and ``lanes`` whether :func:`_derivatives_lanes` applies."""
     N = W.shape[0]
     T = out.shape[2]
     n_steps = (steer.shape[1] - 1) // 2
@@ -135,7 +231,10 @@ def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step
         k2 = np.zeros(ns)
         k3 = np.zeros(ns)
         k4 = np.zeros(ns)
-        ay = _derivatives(x, f0, sw[0], 0.0, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+        fy4 = np.zeros(4)
+        yaw4 = np.zeros(4)
+        ay = _rhs(x, f0, sw[0], 0.0, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns,
+                       PW, var, lanes, fy4, yaw4)
         for q in range(4):
             out[q, i, 0] = 0.0
         out[4, i, 0] = ay
@@ -145,16 +244,20 @@ def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step
             d1 = sw[2 * k + 2]
             for s in range(ns):
                 xs[s] = x[s] + 0.5 * h * f0[s]
-            ay2 = _derivatives(xs, k2, dm, ay, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            ay2 = _rhs(xs, k2, dm, ay, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns,
+                       PW, var, lanes, fy4, yaw4)
             for s in range(ns):
                 xs[s] = x[s] + 0.5 * h * k2[s]
-            ay3 = _derivatives(xs, k3, dm, ay2, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            ay3 = _rhs(xs, k3, dm, ay2, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns,
+                       PW, var, lanes, fy4, yaw4)
             for s in range(ns):
                 xs[s] = x[s] + h * k3[s]
-            ay4 = _derivatives(xs, k4, d1, ay3, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            ay4 = _rhs(xs, k4, d1, ay3, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns,
+                       PW, var, lanes, fy4, yaw4)
             for s in range(ns):
                 x1[s] = x[s] + (h / 6.0) * (f0[s] + 2 * k2[s] + 2 * k3[s] + k4[s])
-            ay = _derivatives(x1, f1, d1, ay4, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            ay = _rhs(x1, f1, d1, ay4, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns,
+                       PW, var, lanes, fy4, yaw4)
             while j < T and sample_step[j] == k:
                 th = sample_theta[j]
                 th2 = th * th

@@ -289,6 +289,12 @@ class NonlinearVehicle:
         return np.stack(out), vd + u * r, dc
 
 
+#: the compiled integration takes the four wheels' forces in SIMD lanes where it can (no
+#: relaxation, both tyres of one formula variant: :func:`rollmatch._nonlinear_numba.
+#: _derivatives_lanes`); False: one wheel at a time (the benchmarks compare both)
+WHEEL_LANES = True
+
+
 def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
                   progress=None, backend="auto"):  # fmt: skip
     """Integrate the nonlinear model for a steering input, batched over designs.
@@ -456,9 +462,15 @@ def _compiled_integration(nv, steer, t):
     packed = [pack(tr, _EPS_K) for tr in tires]
     P = np.stack([pk[0] for pk in packed])
     v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
+    variant = compiled("_tires_numba", "variant")
+    bits = [len(variant(pk)) - 1 for pk in packed]
+    var = variant(packed[0])
+    PW = np.ascontiguousarray(P[[0, 0, 1, 1]].T)  # (coefficients, wheels)
     u = float(lm.speed)
     relax = nv.relaxation_length
     ns = 8 if relax > 0 else 4
+    # the four wheels in SIMD lanes: without relaxation, both tyres of one formula variant
+    lanes = ns == 4 and bits[0] == bits[-1] and WHEEL_LANES
 
     def run(h, progress):
         # the numpy path's step times and sample placement, exactly
@@ -486,11 +498,12 @@ def _compiled_integration(nv, steer, t):
             integrate(W[i0:i1], B[i0:i1], P, v61, u, GRAVITY, bool(nv.compliance),
                       abs(u) / relax if relax > 0 else 0.0, ns, h,
                       delta if delta.shape[0] == 1 else delta[i0:i1], step_of, theta,
-                      out[:, i0:i1])  # fmt: skip
+                      out[:, i0:i1], PW, var, lanes)  # fmt: skip
             if progress is not None:
                 progress(i1 / n)
         return out.reshape((5,) + shape + (T,))
 
+    run.lanes = lanes
     return run
 
 
