@@ -380,3 +380,19 @@ def test_kernels_called_from_several_threads_under_the_workqueue_layer(tmp_path)
                          env={**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}, timeout=600)  # fmt: skip
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["True", "True"]
+
+
+def test_compiled_integration_past_the_series_range_of_the_compliance_steer(veh):
+    """The lanes kernel takes the compliance-steered slip's tangent by a series valid to
+    0.05 rad of compliance steer and repeats a stage with the full tangent where a wheel
+    exceeds it: the file's largest lateral-force steer (2 deg/kN) at 90 deg of steering
+    exceeds it, and the kernel still equals the numpy path to 1e-11."""
+    pytest.importorskip("numba")
+    v = dataclasses.replace(veh, front=dataclasses.replace(veh.front, lateral_force_steer=3.4e-5))
+    X = v.design() * 2.0 ** np.random.default_rng(3).uniform(-1, 1, (6, 4))
+    steer = SineSweep(duration_s=10.0, samples=1024, tail_s=1.0, amplitude_deg=90.0)
+    ref = simulate(v.with_designs(X), steer, U, backend="numpy")
+    fast = simulate(v.with_designs(X), steer, U, backend="numba")
+    for k in ("yaw_rate", "roll", "lateral_acceleration"):
+        a, b = getattr(ref, k), getattr(fast, k)
+        assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k

@@ -291,7 +291,7 @@ class NonlinearVehicle:
 
 #: the compiled integration takes the four wheels' forces in SIMD lanes where it can (no
 #: relaxation, both tyres of one formula variant: :func:`rollmatch._nonlinear_numba.
-#: _derivatives_lanes`); False: one wheel at a time (the benchmarks compare both)
+#: integrate_lanes`); False: one wheel at a time (the benchmarks compare both)
 WHEEL_LANES = True
 
 
@@ -442,10 +442,11 @@ def _compiled_integration(nv, steer, t):
     probe = np.shape(steer(t[:2]))
     if probe not in ((2,), (n, 2)):
         return None  # neither one steer for all designs nor one per design
-    funcs = compiled("_nonlinear_numba", "integrate", "WHEEL_FIELDS", "BODY_FIELDS")
+    funcs = compiled("_nonlinear_numba", "integrate", "integrate_lanes", "WHEEL_FIELDS",
+                     "BODY_FIELDS")  # fmt: skip
     if funcs is None:
         return None
-    integrate, wheel_fields, body_fields = funcs
+    integrate, integrate_lanes, wheel_fields, body_fields = funcs
     pack = compiled("_tires_numba", "pack")
     from .tires import _EPS_K
 
@@ -495,10 +496,14 @@ def _compiled_integration(nv, steer, t):
         chunk = n if progress is None else max(64, -(-n // 20))
         for i0 in range(0, n, chunk):
             i1 = min(n, i0 + chunk)
-            integrate(W[i0:i1], B[i0:i1], P, v61, u, GRAVITY, bool(nv.compliance),
-                      abs(u) / relax if relax > 0 else 0.0, ns, h,
-                      delta if delta.shape[0] == 1 else delta[i0:i1], step_of, theta,
-                      out[:, i0:i1], PW, var, lanes)  # fmt: skip
+            d = delta if delta.shape[0] == 1 else delta[i0:i1]
+            if lanes:
+                integrate_lanes(W[i0:i1], B[i0:i1], PW, var, u, GRAVITY, bool(nv.compliance), h,
+                                d, step_of, theta, out[:, i0:i1])  # fmt: skip
+            else:
+                integrate(W[i0:i1], B[i0:i1], P, v61, u, GRAVITY, bool(nv.compliance),
+                          abs(u) / relax if relax > 0 else 0.0, ns, h, d, step_of, theta,
+                          out[:, i0:i1])  # fmt: skip
             if progress is not None:
                 progress(i1 / n)
         return out.reshape((5,) + shape + (T,))
