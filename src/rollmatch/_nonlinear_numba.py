@@ -225,6 +225,27 @@ LANES = 4
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
+def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, den0, series):
+    """One secant-Newton step of the compliance-steered slip (:func:`_derivatives`' step) in
+    SIMD lanes, and 1 where ``series`` (a constant) was used out of its range, else 0."""
+    de = a0 - a_k
+    if series:
+        big = 1 if abs(de) > 0.05 else 0
+        t0 = _tan_series(ta, de)
+    else:
+        big = 0
+        t0 = vtan(a0)
+    f0 = _fy_at_lanes(t0, d, c, b, e, shy, svy)
+    ma0 = tr * f0
+    dc0 = sd * f0 + st * ma0
+    small = abs(a0) < _SMALL
+    a0s = 1.0 if small else a0
+    den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
+    den = den0 if small | (den < 0.2) else den
+    return a0 - (a0 - a_k - dc0) / den, big
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
     """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6);
     with ``series`` (a constant) the compliance-steered slips' tangents come from the
@@ -244,22 +265,12 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
             g0, mg0, den0 = W8[11, lane], W8[12, lane], W8[10, lane]
             a_k = vatan(ta)
             a1 = (a_k + (sd * g0 + st * mg0) * gam) / den0
-            for _ in range(2):
-                a0 = a1
-                de = a0 - a_k
-                if series:
-                    n_big += 1 if abs(de) > 0.05 else 0
-                    t0 = _tan_series(ta, de)
-                else:
-                    t0 = vtan(a0)
-                f0 = _fy_at_lanes(t0, d, c, b, e, shy, svy)
-                ma0 = tr * f0
-                dc0 = sd * f0 + st * ma0
-                small = abs(a0) < _SMALL
-                a0s = 1.0 if small else a0
-                den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
-                den = den0 if small | (den < 0.2) else den
-                a1 = a0 - (a0 - a_k - dc0) / den
+            # the two secant-Newton steps written out (no inner loop in the vector loop)
+            a1, big1 = _secant_lanes(a1, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0,
+                                     gam, den0, series)  # fmt: skip
+            a1, big2 = _secant_lanes(a1, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0,
+                                     gam, den0, series)  # fmt: skip
+            n_big += big1 + big2
             de = a1 - a_k
             if series:
                 n_big += 1 if abs(de) > 0.05 else 0
