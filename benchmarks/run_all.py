@@ -131,8 +131,16 @@ def bench_sweep(veh, quick):
     X = designs(veh, n)
     sw = SineSweep(tail_s=4.0)
     rm.handling_metrics(veh, X[:8], model="nonlinear")  # load the kernel
-    t_m, _ = best_of(lambda: rm.handling_metrics(veh, X, model="nonlinear"), 3)
+    t_m, _ = best_of(lambda: rm.handling_metrics(veh, X, model="nonlinear"), 5)
     t_b, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 3)
+    from rollmatch import nonlinear
+
+    nonlinear.WHEEL_LANES = False  # the compiled RK4 one design and one wheel at a time
+    try:
+        simulate(veh.with_designs(X[:8]), sw, 100 / 3.6)
+        t_w, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 3)
+    finally:
+        nonlinear.WHEEL_LANES = True
     nr = n // 5
     with numpy_reference():
         t_r, _ = best_of(lambda: rm.handling_metrics(veh, X[:nr], model="nonlinear"), 1)
@@ -159,7 +167,10 @@ def bench_sweep(veh, quick):
              f"{rm_:,.1f} sweeps/s"),
             (f"  the same, numpy reference path ({nr} designs)",
              f"{nr / t_r:,.1f} sweeps/s (compiled {rm_ / (nr / t_r):.1f} x)"),
-            ("  its simulation alone (compiled RK4)", f"{rb:,.1f} sweeps/s"),
+            ("  its simulation alone (compiled RK4, 4 designs' wheels in SIMD lanes)",
+             f"{rb:,.1f} sweeps/s"),
+            ("  the same, one design and one wheel at a time",
+             f"{n / t_w:,.1f} sweeps/s (lanes {rb / (n / t_w):.2f} x)"),
             ("  per-design solve_ivp RK45 loop (simulation)", f"{rl:,.2f} sweeps/s"),
             ("  ratio public call / loop", f"{rm_ / rl:,.0f} x")]  # fmt: skip
 
