@@ -71,11 +71,10 @@ def test_the_kernels_tuple_of_tyre_coefficients_holds_every_one():
 
 
 def test_the_wheel_lanes_tuple_of_tyre_coefficients_holds_every_one():
-    """_nonlinear_numba._lane_constants reads wheel j's column of the (PARAMS, wheels) array
-    element by element: every coefficient, in order, of that column only."""
-    from rollmatch._nonlinear_numba import _lane_constants
-    from rollmatch._tires_numba import PARAMS
+    """_tires_numba.lane_constants reads lane j's column of the (PARAMS, lanes) array element
+    by element: every coefficient, in order, of that column only."""
+    from rollmatch._tires_numba import PARAMS, lane_constants
 
     PW = np.arange(len(PARAMS) * 8, dtype=float).reshape(len(PARAMS), 8)
     for j in range(8):
-        assert _lane_constants.py_func(PW, j) == tuple(PW[:, j])
+        assert lane_constants.py_func(PW, j) == tuple(PW[:, j])

@@ -16,7 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ._tires_numba import _fy_at, _fy_at_lanes, _load_terms
+from ._tires_numba import _fy_at, _fy_at_lanes, _load_terms, lane_constants
 from ._vmath import vatan, vtan
 
 __all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes"]
@@ -135,17 +135,6 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
     return _body(x, dx, fy_tot, yaw, B, u, grav)
 
 
-@nb.njit(cache=True, inline="always")
-def _lane_constants(PW, j):
-    """The tyre coefficients of wheel ``j`` (column of ``PW``, all of :data:`rollmatch.
-    _tires_numba.PARAMS`, tested) as a tuple: one vector load each in the wheels' lanes."""
-    return (PW[0, j], PW[1, j], PW[2, j], PW[3, j], PW[4, j], PW[5, j], PW[6, j], PW[7, j],
-            PW[8, j], PW[9, j], PW[10, j], PW[11, j], PW[12, j], PW[13, j], PW[14, j],
-            PW[15, j], PW[16, j], PW[17, j], PW[18, j], PW[19, j], PW[20, j], PW[21, j],
-            PW[22, j], PW[23, j], PW[24, j], PW[25, j], PW[26, j], PW[27, j],
-            PW[28, j])  # fmt: skip
-
-
 @nb.njit(parallel=True, cache=True)
 def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step, sample_theta,
               out):  # fmt: skip
@@ -259,7 +248,7 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
         ta = (td - q) / (1.0 + q * td)
         fz = W8[4, lane] + W8[5, lane] * phi + W8[6, lane] * p + W8[7, lane] * L[6, lane]
         gam = W8[3, lane] * phi
-        d, c, b, e, shy, svy = _load_terms(_lane_constants(PW8, lane), v61, fz, gs, pk2)
+        d, c, b, e, shy, svy = _load_terms(lane_constants(PW8, lane), v61, fz, gs, pk2)
         if comp:  # uniform: a select LLVM hoists (unswitches) out of the loop
             sd, st, tr = W8[8, lane], W8[9, lane], W8[13, lane]
             g0, mg0, den0 = W8[11, lane], W8[12, lane], W8[10, lane]

@@ -13,7 +13,7 @@ import numpy as np
 
 from ._vmath import vatan, vatan2, vsin, vtan
 
-__all__ = ["PARAMS", "harmonic", "harmonic1", "nodes", "pack", "variant"]
+__all__ = ["PARAMS", "harmonic", "harmonic1", "lane_constants", "nodes", "pack", "variant"]
 
 #: the tyre's coefficients in the kernel's order
 PARAMS = ("fz0", "c", "pdy1", "pdy2", "pdy3", "lmuy", "dpi", "ppy2", "ppy3", "ppy4", "k1",
@@ -150,6 +150,18 @@ def harmonic1(P, var, f0, dfz, alpha, gamma, n, co, si, g):
         acc_re += g[k] * co[k]
         acc_im -= g[k] * si[k]
     return complex(2.0 / n * acc_re, 2.0 / n * acc_im)
+
+
+@nb.njit(cache=True, inline="always")
+def lane_constants(PW, j):
+    """The tyre coefficients of lane ``j`` (column of ``PW``, all of :data:`PARAMS`, tested)
+    as a tuple: one vector load each where the lanes' tyres differ (the nonlinear kernel's
+    front and rear wheels)."""
+    return (PW[0, j], PW[1, j], PW[2, j], PW[3, j], PW[4, j], PW[5, j], PW[6, j], PW[7, j],
+            PW[8, j], PW[9, j], PW[10, j], PW[11, j], PW[12, j], PW[13, j], PW[14, j],
+            PW[15, j], PW[16, j], PW[17, j], PW[18, j], PW[19, j], PW[20, j], PW[21, j],
+            PW[22, j], PW[23, j], PW[24, j], PW[25, j], PW[26, j], PW[27, j],
+            PW[28, j])  # fmt: skip
 
 
 @nb.njit(cache=True)
