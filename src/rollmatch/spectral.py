@@ -116,6 +116,8 @@ def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4,
             else:
                 coh[k] = np.full(res[k].shape, np.nan)
     keep = (f > 0) if f_max is None else (f > 0) & (f <= f_max)
+    on = np.flatnonzero(keep)  # f ascends: one slice (views, no copies)
+    keep = slice(on[0], on[-1] + 1) if on.size else slice(0, 0)
     return FRFEstimate(
         frequency_hz=f[keep],
         coherence={k: v[..., keep] for k, v in coh.items()},
@@ -163,11 +165,13 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     def interp(a):  # linear interpolation on the common grid, all designs at once
         return (1.0 - wgt) * a[..., j] + wgt * a[..., j + 1]
 
-    h = {k: getattr(est, k)[..., band] for k in OUTPUTS}
-    gains = {k: interp(np.abs(v)) for k, v in h.items()}
-    ph = {k: np.unwrap(np.angle(v), axis=-1) for k, v in h.items()}
-    ph_ay = interp(ph["lateral_acceleration"])
-    ph_r = interp(ph["yaw_rate"])
+    on = np.flatnonzero(band)  # f ascends: the band is one slice (views, no copies)
+    h = {k: getattr(est, k)[..., on[0]:on[-1] + 1] for k in OUTPUTS}
+    gains = {k: interp(np.abs(v[..., : j + 2])) for k, v in h.items()}
+    # phases unwrapped from f_low up to the metric frequency's bins (the rest of the band
+    # would not change them)
+    ph_ay = interp(np.unwrap(np.angle(h["lateral_acceleration"][..., : j + 2]), axis=-1))
+    ph_r = interp(np.unwrap(np.angle(h["yaw_rate"][..., : j + 2]), axis=-1))
     # f4: peak of a rational fit (the linear model's structure: 3 zeros, 4 poles) to r/δ over
     # f_low..2 Hz; its uncertainty: where the fitted gain is within the fit's relative RMS
     # residual (the estimate's ripple) of its peak
