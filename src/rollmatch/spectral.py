@@ -94,12 +94,17 @@ def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4,
         f = f[:top]
         def dft(a):
             # the zero-padded transform, rows in cache-sized chunks on all cores, only the
-            # bins up to f_max kept (measured 3x faster than one call on all rows)
+            # bins up to f_max kept (measured 3x faster than one call on all rows); the chunks
+            # are copied into one buffer whose padding stays zero (scipy's n= would allocate
+            # and zero a padded copy of every chunk)
             a = np.asarray(a, dtype=float)
             rows = a.reshape(-1, a.shape[-1])
             out = np.empty((rows.shape[0], top), dtype=complex)
+            buf = np.zeros((min(256, rows.shape[0]), nfft))
             for i in range(0, rows.shape[0], 256):
-                out[i:i + 256] = rfft(rows[i:i + 256], n=nfft, axis=-1, workers=-1)[:, :top]
+                b = buf[: min(256, rows.shape[0] - i)]
+                b[:, : rows.shape[1]] = rows[i:i + 256]
+                out[i:i + 256] = rfft(b, axis=-1, workers=-1)[:, :top]
             return out.reshape(a.shape[:-1] + (top,))
 
         X = dft(x)
