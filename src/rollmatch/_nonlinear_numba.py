@@ -278,21 +278,21 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
 @nb.njit(cache=True, error_model="numpy")
 def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, L):
     """:func:`_derivatives` of the designs of a block without relaxation, their wheels in SIMD
-    lanes (lane 4 d + j: design d, wheel j): the same equations, :mod:`rollmatch._vmath`'s atan
-    and tan (with compliance steer: tan α from the slip itself, not from the kinematic one's
-    tangent), branch-free selects; both tyres of one formula variant ``var`` (a compile-time
-    constant, :func:`rollmatch._tires_numba.variant` of one tyre). ``x``, ``dx`` (D, 4),
+    lanes (lane 4 d + j: design d, wheel j, :func:`_lane_forces`): the same equations,
+    :mod:`rollmatch._vmath`'s atan and sin, branch-free selects; both tyres of one formula
+    variant ``var`` (a compile-time constant, :func:`rollmatch._tires_numba.variant` of one
+    tyre). ``x``, ``dx`` (D, 4),
     ``dsw``, ``ay_prev`` (D,), ``B`` the body rows from ``b0``; ``L`` (15, 4 D) lane scratch.
     Fills ``ay_prev`` with the new a_y."""
     nd = x.shape[0]
-    for dd in range(nd):  # the designs' steer, inclinations and roll angle, in lanes too
+    for dd in range(nd):  # the designs' steer, inclinations and roll angle (libm, scalar)
         phi = x[dd, 2]
         L[9, dd] = math.tan(dsw[dd] / B[b0 + dd, 0] + W8[2, 4 * dd] * phi)
         L[10, dd] = math.tan(W8[2, 4 * dd + 2] * phi)
         L[11, dd] = math.sin(W8[3, 4 * dd] * phi)  # sin γ, the same for both wheels of an axle
         L[12, dd] = math.sin(W8[3, 4 * dd + 2] * phi)
         L[13, dd] = math.sin(phi)
-        L[14, dd] = math.cos(phi)  # cos φ
+        L[14, dd] = math.cos(phi)
     for dd in range(nd):
         for j in range(4):
             lane = 4 * dd + j
@@ -319,8 +319,10 @@ def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def integrate_lanes(W, B, PW, var, u, grav, comp, h, steer, sample_step, sample_theta, out):
     """:func:`integrate` without relaxation, :data:`LANES` designs at a time with their wheels
-    in SIMD lanes (:func:`_derivatives_lanes`); a last block short of designs repeats its
-    last one. ``PW`` (29, 4) holds each wheel's tyre coefficients, ``var`` their formula
+    in SIMD lanes (:func:`_derivatives_lanes`); the last block overlaps the one before it
+    where ``N`` is not a multiple (those designs are computed twice, equally: lanes do not
+    mix, except that a block repeats a stage with vtan for all its designs where one of them
+    leaves the tangent series' range, a change of an ulp or so). ``PW`` (29, 4) holds each wheel's tyre coefficients, ``var`` their formula
     variant (:func:`rollmatch._tires_numba.variant` of one tyre)."""
     N = W.shape[0]
     T = out.shape[2]
