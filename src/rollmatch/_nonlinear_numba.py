@@ -5,8 +5,9 @@ steer's two secant-Newton steps or the relaxation states) and the same Hermite d
 designs in parallel, no temporaries. :func:`integrate` takes one design and one wheel at a
 time (libm's transcendentals); :func:`integrate_lanes` (no relaxation, one tyre variant) takes
 :data:`LANES` designs at a time, their 16 wheels in SIMD lanes with :mod:`rollmatch._vmath`'s
-polynomials: the wheel forces are chains of dependent transcendentals, and four designs' chains
-side by side keep the vector units busy (measured 2x the one-wheel-at-a-time kernel). The numpy
+polynomials, its arithmetic with fused multiply-adds (``fastmath={"contract"}``, no
+reassociation): the wheel forces are chains of dependent transcendentals, and four designs'
+chains side by side keep the vector units busy (measured 2.4x the one-wheel-at-a-time kernel). The numpy
 path (:func:`rollmatch.nonlinear._integrate`) is the reference both are tested against."""
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ BODY_FIELDS = ("steering_ratio", "mass", "sprung_mass", "h_s", "yaw_inertia",
 _SMALL = 1e-7  # |slip| below which the secant slope falls back to the linear one
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _tan_series(ta, de):
     """tan(a + de) for tan a = ta and |de| <= 0.05 [rad] (the next term is below 1e-16 de;
     :func:`_tan_sum` falls back to math.tan beyond, SIMD lanes repeat the stage with vtan)."""
@@ -213,7 +214,7 @@ LANES = 4
 
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, den0, series):
     """One secant-Newton step of the compliance-steered slip (:func:`_derivatives`' step) in
     SIMD lanes, and 1 where ``series`` (a constant) was used out of its range, else 0."""
@@ -234,7 +235,7 @@ def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, d
     return a0 - (a0 - a_k - dc0) / den, big
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
     """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6);
     with ``series`` (a constant) the compliance-steered slips' tangents come from the
@@ -275,7 +276,7 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
     return n_big
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, L):
     """:func:`_derivatives` of the designs of a block without relaxation, their wheels in SIMD
     lanes (lane 4 d + j: design d, wheel j, :func:`_lane_forces`): the same equations,
@@ -316,7 +317,7 @@ def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, 
                                L[14, dd])  # fmt: skip
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def integrate_lanes(W, B, PW, var, u, grav, comp, h, steer, sample_step, sample_theta, out):
     """:func:`integrate` without relaxation, :data:`LANES` designs at a time with their wheels
     in SIMD lanes (:func:`_derivatives_lanes`); the last block overlaps the one before it

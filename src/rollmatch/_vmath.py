@@ -6,9 +6,12 @@ loop scalar; this LLVM has no vector maths library (SVML).
 
 Each function is within 2 ulp of libm on its range (tan: 4; tested against numpy over the
 whole line, including ±0, ±inf and NaN); sin and tan reduce by π/2 in three parts, exact for
-|x| < 1e5 — the kernels' arguments are angles of a few radians. The kernels that use them must
-be compiled with ``error_model="numpy"`` (a division by zero gives inf, not an exception) and
-without fast-math reassociation, which would fold the rounding constant away.
+|x| < 1e5 — the kernels' arguments are angles of a few radians. They are compiled with
+``error_model="numpy"`` (a division by zero gives inf, not an exception) and with fused
+multiply-adds allowed (``fastmath={"contract"}``: each Horner step one FMA, half the latency of
+the dependent chains the kernels are bound by; measured +15 % on the nonlinear lanes kernel,
++19 % on the default fidelity), but without fast-math reassociation, which would fold the
+rounding constant away.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ _PIO2_3 = 2.02226624879595063154e-21
 _ROUND = 6755399441055744.0  # 1.5 · 2^52: x + _ROUND - _ROUND rounds x to an integer
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def vatan(x):
     """atan x [rad] (Cephes atan: three ranges, a rational of degree 4/5 in x²)."""
     ax = abs(x)
@@ -59,7 +62,7 @@ def vatan(x):
     return math.copysign(r, x)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def vatan2(y, x):
     """atan2(y, x) [rad] in [-π, π], libm's quadrants and signed zeros."""
     neg_x = x < 0.0 or (x == 0.0 and math.copysign(1.0, x) < 0.0)
@@ -68,7 +71,7 @@ def vatan2(y, x):
     return r + math.copysign(math.pi, y) if neg_x else r
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _reduce(x):
     """(odd, negative, sin r, cos r) with x = r + j π/2, |r| <= π/4, j = 4k + q: the quadrant q
     odd, q >= 2. Floating point only (no integer conversion keeps the lanes in SIMD)."""
@@ -81,7 +84,7 @@ def _reduce(x):
     return q == 1.0 or q == 3.0, q >= 2.0, s, c
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def vsin(x):
     """sin x for |x| < 1e5 [rad]."""
     odd, neg, s, c = _reduce(x)
@@ -89,7 +92,7 @@ def vsin(x):
     return -v if neg else v
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def vtan(x):
     """tan x for |x| < 1e5 [rad]."""
     odd, neg, s, c = _reduce(x)
