@@ -80,15 +80,16 @@ def _listener(report, on_start=None, on_done=None):
             self.depth += 1
 
         def on_end(self, ev):
-            if _kernel_name(ev) is None or self.depth == 0:
+            name = _kernel_name(ev)
+            if name is None or self.depth == 0:
                 return
             self.depth -= 1
             if self.depth == 0:
                 dt = time.perf_counter() - self.t0
-                report.kernels.append(_kernel_name(ev))
+                report.kernels.append(name)
                 report.seconds += dt
                 if on_done is not None:
-                    on_done(_kernel_name(ev), dt)
+                    on_done(name, dt)
 
     return Watch()
 
@@ -128,10 +129,6 @@ def compile_notice(on_start=None):
         event.unregister("numba:compile", listener)
 
 
-_LOGGING: list = []
-_CHECKED: list = []
-
-
 def _kernel_sources(pkg):
     """{kernel module: the mtime of the newest kernel source it depends on (itself and, through
     its ``from ._x import`` lines, transitively the others)}."""
@@ -152,6 +149,7 @@ def _kernel_sources(pkg):
     return newest
 
 
+@functools.cache
 def _drop_stale_caches():
     """Remove numba's cache index of every rollmatch kernel that is older than a kernel source
     its module imports (once per process).
@@ -162,9 +160,6 @@ def _drop_stale_caches():
     all sources at once, before any index, so there this removes nothing. A removed index
     makes numba compile that kernel again on its next call (and say so: :func:`compile_notice`).
     """
-    if _CHECKED:
-        return
-    _CHECKED.append(True)
     from pathlib import Path
 
     try:
@@ -183,10 +178,9 @@ def _drop_stale_caches():
         pass
 
 
+@functools.cache
 def _log_compilations():
     """Log every compilation of a rollmatch kernel in this process (installed once)."""
-    if _LOGGING:
-        return
     from numba.core import event
 
     def start(name):
@@ -195,8 +189,7 @@ def _log_compilations():
     def done(name, seconds):
         _LOG.info("compiled %s in %.1f s", name, seconds)
 
-    _LOGGING.append(_listener(CompileReport(), start, done))
-    event.register("numba:compile", _LOGGING[0])
+    event.register("numba:compile", _listener(CompileReport(), start, done))
 
 
 def _serialised(func):

@@ -81,6 +81,31 @@ def _body_sc(x, dx, fy_tot, yaw, B, u, grav, sn, cs):
     return vd + u * r
 
 
+@nb.njit(cache=True, inline="always")
+def _wheel_inputs(W, j, v, r, phi, p, ay_prev, td, u):
+    """Wheel ``j``'s tan of the kinematic slip (from tan δ ``td`` and the wheel's velocity),
+    load (with the lagged a_y) and inclination: one wheel of :func:`_derivatives` or one lane
+    of :func:`_lane_forces` (``W`` has the same rows in both)."""
+    q = (v + W[0, j] * r) / (u - W[1, j] * r)
+    ta = (td - q) / (1.0 + q * td)
+    fz = W[4, j] + W[5, j] * phi + W[6, j] * p + W[7, j] * ay_prev
+    return ta, fz, W[3, j] * phi
+
+
+@nb.njit(cache=True, inline="always")
+def _secant_update(a0, a_k, f0, sd, st, tr, g0, mg0, gam, den0):
+    """The compliance-steered slip after one secant-Newton step from ``a0`` with the force
+    ``f0`` there: the slopes of F and M_a from the origin, the linear one ``den0`` near zero
+    slip or where the secant turns too flat."""
+    ma0 = tr * f0
+    dc0 = sd * f0 + st * ma0
+    small = abs(a0) < _SMALL
+    a0s = 1.0 if small else a0
+    den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
+    den = den0 if small | (den < 0.2) else den
+    return a0 - (a0 - a_k - dc0) / den
+
+
 @nb.njit(cache=True)
 def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, ns):
     """dx = f(x) for one design; returns a_y = v' + u r."""
@@ -97,10 +122,7 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
         axle = 0 if j < 2 else 1
         td = t_f if j < 2 else t_r
         xw, yw = W[0, j], W[1, j]
-        q = (v + xw * r) / (u - yw * r)
-        ta = (td - q) / (1.0 + q * td)
-        fz = W[4, j] + W[5, j] * phi + W[6, j] * p + W[7, j] * ay_prev
-        gam = W[3, j] * phi
+        ta, fz, gam = _wheel_inputs(W, j, v, r, phi, p, ay_prev, td, u)
         sd, st, tr = W[8, j], W[9, j], W[13, j]
         # the tyre's load terms once per wheel and stage, then the force at each slip
         d, c, b, e, shy, svy = _load_terms(P[axle], v61[axle], fz, sg_f if j < 2 else sg_r,
@@ -117,16 +139,8 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
             g0, mg0, den0 = W[11, j], W[12, j], W[10, j]
             a1 = (a_k + (sd * g0 + st * mg0) * gam) / den0
             for _ in range(2):
-                a0 = a1
-                f0 = _fy_at(_tan_sum(ta, a_k, a0 - a_k), d, c, b, e, shy, svy)
-                ma0 = tr * f0
-                dc0 = sd * f0 + st * ma0
-                small = abs(a0) < _SMALL
-                a0s = 1.0 if small else a0
-                den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
-                if small or den < 0.2:
-                    den = den0
-                a1 = a0 - (a0 - a_k - dc0) / den
+                f0 = _fy_at(_tan_sum(ta, a_k, a1 - a_k), d, c, b, e, shy, svy)
+                a1 = _secant_update(a1, a_k, f0, sd, st, tr, g0, mg0, gam, den0)
             fy = _fy_at(_tan_sum(ta, a_k, a1 - a_k), d, c, b, e, shy, svy)
         else:
             fy = _fy_at(ta, d, c, b, e, shy, svy)
@@ -212,8 +226,6 @@ def _dense(out, i, j, x, x1, f0, f1, h, th, u):
 LANES = 4
 
 
-
-
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, den0, series):
     """One secant-Newton step of the compliance-steered slip (:func:`_derivatives`' step) in
@@ -226,13 +238,7 @@ def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, d
         big = 0
         t0 = vtan(a0)
     f0 = _fy_at_lanes(t0, d, c, b, e, shy, svy)
-    ma0 = tr * f0
-    dc0 = sd * f0 + st * ma0
-    small = abs(a0) < _SMALL
-    a0s = 1.0 if small else a0
-    den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
-    den = den0 if small | (den < 0.2) else den
-    return a0 - (a0 - a_k - dc0) / den, big
+    return _secant_update(a0, a_k, f0, sd, st, tr, g0, mg0, gam, den0), big
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -243,12 +249,9 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
     exceeds its range (0.05 rad) is returned (the caller then repeats with ``vtan``)."""
     n_big = 0
     for lane in range(nl):  # a runtime count: whole vector iterations, no remainder
-        v, r, phi, p, td, gs = L[0, lane], L[1, lane], L[2, lane], L[3, lane], L[4, lane], \
-            L[5, lane]
-        q = (v + W8[0, lane] * r) / (u - W8[1, lane] * r)
-        ta = (td - q) / (1.0 + q * td)
-        fz = W8[4, lane] + W8[5, lane] * phi + W8[6, lane] * p + W8[7, lane] * L[6, lane]
-        gam = W8[3, lane] * phi
+        td, gs = L[4, lane], L[5, lane]
+        ta, fz, gam = _wheel_inputs(W8, lane, L[0, lane], L[1, lane], L[2, lane], L[3, lane],
+                                    L[6, lane], td, u)  # fmt: skip
         d, c, b, e, shy, svy = _load_terms(lane_constants(PW8, lane), v61, fz, gs, pk2)
         if comp:  # uniform: a select LLVM hoists (unswitches) out of the loop
             sd, st, tr = W8[8, lane], W8[9, lane], W8[13, lane]
@@ -282,9 +285,8 @@ def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, 
     lanes (lane 4 d + j: design d, wheel j, :func:`_lane_forces`): the same equations,
     :mod:`rollmatch._vmath`'s atan and sin, branch-free selects; both tyres of one formula
     variant ``var`` (a compile-time constant, :func:`rollmatch._tires_numba.variant` of one
-    tyre). ``x``, ``dx`` (D, 4),
-    ``dsw``, ``ay_prev`` (D,), ``B`` the body rows from ``b0``; ``L`` (15, 4 D) lane scratch.
-    Fills ``ay_prev`` with the new a_y."""
+    tyre). ``x``, ``dx`` (D, 4), ``dsw``, ``ay_prev`` (D,), ``B`` the body rows from ``b0``;
+    ``L`` (15, 4 D) lane scratch. Fills ``ay_prev`` with the new a_y."""
     nd = x.shape[0]
     for dd in range(nd):  # the designs' steer, inclinations and roll angle (libm, scalar)
         phi = x[dd, 2]

@@ -464,14 +464,13 @@ def _compiled_integration(nv, steer, t):
     P = np.stack([pk[0] for pk in packed])
     v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
     variant = compiled("_tires_numba", "variant")
-    bits = [len(variant(pk)) - 1 for pk in packed]
-    var = variant(packed[0])
+    var, var_rear = (variant(pk) for pk in packed)  # each tyre's formula variant
     PW = np.ascontiguousarray(P[[0, 0, 1, 1]].T)  # (coefficients, wheels)
     u = float(lm.speed)
     relax = nv.relaxation_length
     ns = 8 if relax > 0 else 4
     # the four wheels in SIMD lanes: without relaxation, both tyres of one formula variant
-    lanes = ns == 4 and bits[0] == bits[-1] and WHEEL_LANES
+    lanes = ns == 4 and var == var_rear and WHEEL_LANES
 
     def run(h, progress):
         # the numpy path's step times and sample placement, exactly
