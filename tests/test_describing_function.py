@@ -374,6 +374,11 @@ def test_compiled_analysis_is_refused_where_it_does_not_apply(veh):
         ql.quasi_linear_analysis(lin.with_designs(X), 100 / 3.6, 0.4, backend="numba")
     with pytest.raises(InputError, match="backend"):
         ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="gpu")
+    # the kernel runs both axles' nodes in one loop: tyres of two formula variants go to numpy
+    pb = ql._Problem(veh.with_designs(X), 100 / 3.6, 0.4)
+    assert ql._analysis_kernel(pb, 0.5) is not None
+    pb.rear = dataclasses.replace(pb.rear, tire=dataclasses.replace(pb.rear.tire, pky4=1.8))
+    assert ql._analysis_kernel(pb, 0.5) is None
 
 
 def test_a_jump_of_the_describing_function_gives_no_f4_alone_and_in_a_batch():

@@ -409,9 +409,9 @@ def test_optimization_doc_paper_study(tmp_path):
     assert run["study"] == "paper" and run["settings"]["constraints"] == ["stable"]
     text = _text(ROOT / "docs" / "optimization.md")
     m = re.search(r"earlier kind of answer: front\s+spring (\S+) N/mm \((\S+) %\), rear spring "
-                  r"(\S+) N/mm \(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %, "
-                  r"at its bound\), rear bar (\d+) N·m/rad \((\S+) %, at its bound\), f2 (\S+) % "
-                  r"for f4\s+(\S+) % — a rear ride frequency of (\S+) Hz", text)  # fmt: skip
+                  r"(\S+) N/mm \(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %\), "
+                  r"rear bar (\d+) N·m/rad \((\S+) %\), f2 (\S+) % for f4 (\S+) % — a\s+rear ride "
+                  r"frequency of (\S+) Hz", text)  # fmt: skip
     assert m, "optimization.md states the paper study's compromise"
     d, pc = sel["design"], sel["percent_change"]
     assert_quoted(m.group(1), d["front_spring_n_per_mm"])
@@ -423,8 +423,7 @@ def test_optimization_doc_paper_study(tmp_path):
     assert_quoted(m.group(7), pc["rear_bar_nm_per_rad"])
     assert_quoted(m.group(8), pc["roll_gain"])
     assert_quoted(m.group(9), pc["yaw_resonance_hz"])
-    assert set(sel["at_bounds"]) == {"rear_spring_n_per_mm", "front_bar_nm_per_rad",
-                                     "rear_bar_nm_per_rad"}  # fmt: skip
+    assert set(sel["at_bounds"]) == {"rear_spring_n_per_mm"}
     from rollmatch.calibration import vehicle_checks
 
     car = rm.load_vehicle("paper-sedan").with_designs([d[k] for k in rm.DESIGN_KEYS])

@@ -50,9 +50,13 @@ def response1(real, i, f, r, g_f, g_r, freq, gravity):
     a22 = k_eff + cphi * s + ixo * s * s
     b0, b1 = f / i_s, a * f / i_s
     d = _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22)
-    return (_det3(b0, a01, a02, b1, a11, a12, 0.0, a21, a22) / d,
-            _det3(a00, b0, a02, a10, b1, a12, a20, 0.0, a22) / d,
-            _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) / d)  # fmt: skip
+    # 1/d by one real division (numba's complex division scales and branches on the parts;
+    # |d| is far from under- and overflow: products of three of the matrix's entries)
+    q = 1.0 / (d.real * d.real + d.imag * d.imag)
+    rd = complex(d.real * q, -d.imag * q)
+    return (_det3(b0, a01, a02, b1, a11, a12, 0.0, a21, a22) * rd,
+            _det3(a00, b0, a02, a10, b1, a12, a20, 0.0, a22) * rd,
+            _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) * rd)  # fmt: skip
 
 
 @nb.njit(parallel=True, cache=True)

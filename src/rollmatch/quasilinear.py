@@ -565,8 +565,8 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
     kernel = _analysis_kernel(pb, frequency_hz) if backend != "numpy" else None
     if kernel is None and backend == "numba":
-        raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres and a "
-                         "one-dimensional batch of designs")  # fmt: skip
+        raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres (both "
+                         "of one formula variant) and a one-dimensional batch of designs")  # fmt: skip
     if kernel is not None:
         return _compiled_analysis(pb, kernel, float(frequency_hz), float(f_max), float(tol))
     cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
@@ -611,6 +611,9 @@ def _analysis_kernel(pb, frequency_hz, minimum=None):
                                        and _tire_param_ndim(ax.tire) == 0
                                        for ax in (pb.front, pb.rear)):  # fmt: skip
         return None
+    ft, rt = pb.front.tire, pb.rear.tire
+    if (ft.mf_version == "5.2") != (rt.mf_version == "5.2") or (ft.pky4 == 2) != (rt.pky4 == 2):
+        return None  # the kernel runs both axles' nodes in one loop: one formula variant
     return compiled("_quasilinear_numba", "metric_point", "peak_and_steady", "AXLE_FIELDS")
 
 
