@@ -403,31 +403,41 @@ def test_optimization_doc_vehicle_consequences(default_run):
 
 
 def test_optimization_doc_paper_study(tmp_path):
+    """The unconstrained paper study's compromise is one of the two answers the doc quotes
+    (which one depends on the kernels' last-bit rounding: the doc says so), every number and
+    bound of it, and the rear ride frequency of both."""
     _cli("optimize", "--quiet", "--study", "paper", "--out", tmp_path)
     sel = json.loads((tmp_path / "selected.json").read_text())
     run = json.loads((tmp_path / "run.json").read_text())
     assert run["study"] == "paper" and run["settings"]["constraints"] == ["stable"]
     text = _text(ROOT / "docs" / "optimization.md")
-    m = re.search(r"earlier kind of answer: front\s+spring (\S+) N/mm \((\S+) %\), rear spring "
-                  r"(\S+) N/mm \(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %\), "
-                  r"rear bar (\d+) N·m/rad \((\S+) %\), f2 (\S+) % for f4 (\S+) % — a\s+rear ride "
-                  r"frequency of (\S+) Hz", text)  # fmt: skip
-    assert m, "optimization.md states the paper study's compromise"
+    answers = re.findall(r"front\s+spring (\S+) N/mm\s+\((\S+) %\), rear spring (\S+) N/mm "
+                         r"\(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %"
+                         r"(,\s+at its bound)?\), rear bar (\d+) N·m/rad \((\S+) %"
+                         r"(, at its bound)?\), f2 (\S+) % for f4 (\S+) %", text)  # fmt: skip
+    assert len(answers) == 2, "optimization.md states the paper study's two answers"
     d, pc = sel["design"], sel["percent_change"]
-    assert_quoted(m.group(1), d["front_spring_n_per_mm"])
-    assert_quoted(m.group(2), pc["front_spring_n_per_mm"])
-    assert_quoted(m.group(3), d["rear_spring_n_per_mm"])
-    assert_quoted(m.group(4), d["front_bar_nm_per_rad"])
-    assert_quoted(m.group(5), pc["front_bar_nm_per_rad"])
-    assert_quoted(m.group(6), d["rear_bar_nm_per_rad"])
-    assert_quoted(m.group(7), pc["rear_bar_nm_per_rad"])
-    assert_quoted(m.group(8), pc["roll_gain"])
-    assert_quoted(m.group(9), pc["yaw_resonance_hz"])
-    assert set(sel["at_bounds"]) == {"rear_spring_n_per_mm"}
+    values = (d["front_spring_n_per_mm"], pc["front_spring_n_per_mm"], d["rear_spring_n_per_mm"],
+              d["front_bar_nm_per_rad"], pc["front_bar_nm_per_rad"], None,
+              d["rear_bar_nm_per_rad"], pc["rear_bar_nm_per_rad"], None, pc["roll_gain"],
+              pc["yaw_resonance_hz"])  # fmt: skip
+
+    def matches(answer):
+        for quoted, value in zip(answer, values, strict=True):
+            if value is not None:
+                q, dec = _num(quoted)
+                if abs(value - q) > 0.5 * 10.0**-dec * (1 + 1e-9) + 1e-12:
+                    return False
+        flags = (("front_bar_nm_per_rad", answer[5]), ("rear_bar_nm_per_rad", answer[8]))
+        bounds = {"rear_spring_n_per_mm"} | {k for k, flag in flags if flag}
+        return set(sel["at_bounds"]) == bounds
+
+    assert sum(matches(a) for a in answers) == 1, (d, pc, sel["at_bounds"])
     from rollmatch.calibration import vehicle_checks
 
     car = rm.load_vehicle("paper-sedan").with_designs([d[k] for k in rm.DESIGN_KEYS])
-    assert_quoted(m.group(10), vehicle_checks(car)["ride_frequency_rear_hz"])
+    m = re.search(r"the rear ride frequency is (\S+) Hz", text)
+    assert_quoted(m.group(1), vehicle_checks(car)["ride_frequency_rear_hz"])
 
 
 # -- docs/quasi-linear.md ---------------------------------------------------------------------

@@ -227,6 +227,9 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
         cf, cr = cf_m, cr_m
         sf = 0.0j
         sr = 0.0j
+        qf = 0.0j  # the stiffnesses' curvature from the last step's three fixed points
+        qr = 0.0j
+        last = 0.0  # the last step [Hz]
         done = not good
         lost = False
         gain = math.nan
@@ -235,14 +238,18 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
                 break
             h = H_PEAK * f
             tol_k = 1e-6 if k == 0 else 1e-12
-            gs0, cf0, cr0, ok0 = _gain_at(real, A, i, PW, var, amp, tau, f - h, cf - h * sf,
-                                          cr - h * sr, tol_k, n_nodes, co2, si2, gb,
+            e0 = 0.5 * (last + -1.0 * h) ** 2
+            e1 = 0.5 * (last + 0.0 * h) ** 2
+            e2 = 0.5 * (last + 1.0 * h) ** 2
+            gs0, cf0, cr0, ok0 = _gain_at(real, A, i, PW, var, amp, tau, f - h,
+                                          cf - h * sf + e0 * qf, cr - h * sr + e0 * qr, tol_k,
+                                          n_nodes, co2, si2, gb, gravity)  # fmt: skip
+            gs1, cf1, cr1, ok1 = _gain_at(real, A, i, PW, var, amp, tau, f, cf + e1 * qf,
+                                          cr + e1 * qr, tol_k, n_nodes, co2, si2, gb,
                                           gravity)  # fmt: skip
-            gs1, cf1, cr1, ok1 = _gain_at(real, A, i, PW, var, amp, tau, f, cf, cr, tol_k, n_nodes,
-                                          co2, si2, gb, gravity)  # fmt: skip
-            gs2, cf2, cr2, ok2 = _gain_at(real, A, i, PW, var, amp, tau, f + h, cf + h * sf,
-                                          cr + h * sr, tol_k, n_nodes, co2, si2, gb,
-                                          gravity)  # fmt: skip
+            gs2, cf2, cr2, ok2 = _gain_at(real, A, i, PW, var, amp, tau, f + h,
+                                          cf + h * sf + e2 * qf, cr + h * sr + e2 * qr, tol_k,
+                                          n_nodes, co2, si2, gb, gravity)  # fmt: skip
             all_conv = ok0 and ok1 and ok2
             if not all_conv:  # a jump of the describing function: no smooth peak (NaN)
                 lost = True
@@ -262,8 +269,11 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
             gain = g1 - 0.25 * (g0 - g2) * step / h
             sf = (cf2 - cf0) / (2 * h)
             sr = (cr2 - cr0) / (2 * h)
+            qf = (cf0 - 2 * cf1 + cf2) / (h * h)
+            qr = (cr0 - 2 * cr1 + cr2) / (h * h)
             cf = cf1 + step * sf
             cr = cr1 + step * sr
+            last = step
             f = f + step
             done = settled
         ok4 = good and done and not lost
