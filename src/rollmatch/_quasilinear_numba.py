@@ -52,25 +52,29 @@ def _cabs(z):
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _through_compliance(A, i, ax, c):
     """One tyre of axle ``ax`` seen through its compliance steer (suspension.
-    compliance_stiffness): the axle's (cornering, camber) stiffness, two tyres."""
+    compliance_stiffness): the axle's (cornering, camber) stiffness, two tyres, and the
+    compliance steer's factor 1/(1 − (s_d + s_t t) C) that also turns the slip into the
+    tyre's own (:func:`_axle_inputs`)."""
     sd, st, trail = A[i, ax, 0], A[i, ax, 1], A[i, ax, 2]
     g, mg = A[i, ax, 3], A[i, ax, 4]
     if sd != 0.0 or st != 0.0:
         c_m = trail * c
         rden = _recip(1.0 - (sd * c + st * c_m))
-        return 2.0 * (c * rden), 2.0 * ((g + st * (c * mg - g * c_m)) * rden)
-    return 2.0 * c, 2.0 * (g + 0.0j)
+        return 2.0 * (c * rden), 2.0 * ((g + st * (c * mg - g * c_m)) * rden), rden
+    return 2.0 * c, 2.0 * (g + 0.0j), 1.0 + 0.0j
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
-def _axle_inputs(A, i, ax, c, theta, Ph, ay, s, lag):
-    """Axle ``ax``'s slip (through the compliance steer), inclination and load transfer
-    phasors per rad of steering-wheel angle from the response."""
-    sd, st, trail = A[i, ax, 0], A[i, ax, 1], A[i, ax, 2]
+def _axle_inputs(A, i, ax, rden, theta, Ph, ay, s, lag, tau):
+    """Axle ``ax``'s slip (through the compliance steer, ``rden`` of
+    :func:`_through_compliance`), inclination and load transfer phasors per rad of
+    steering-wheel angle from the response."""
+    sd, st = A[i, ax, 0], A[i, ax, 1]
     g, mg = A[i, ax, 3], A[i, ax, 4]
     gam = -A[i, ax, 12] * Ph
-    rden = _recip(1.0 - (sd * c + st * trail * c))
-    alpha = (theta + (sd * g + st * mg) * gam) * rden * lag
+    alpha = (theta + (sd * g + st * mg) * gam) * rden
+    if tau != 0.0:
+        alpha = alpha * lag
     moment = A[i, ax, 7] * (s * Ph) + A[i, ax, 6] * Ph + A[i, ax, 8] * ay + A[i, ax, 9] * ay
     dfz = moment * (1.0 / A[i, ax, 10])
     return alpha, gam, dfz
@@ -83,7 +87,7 @@ def _axle_stiffness(A, i, ax, f1, amp, alpha, gam):
     return (f1 * (1.0 / amp) - 2.0 * A[i, ax, 3] * gam) * _recip(alpha)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gravity):  # fmt: skip
     """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
     with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
@@ -91,11 +95,13 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
     (:func:`rollmatch._tires_numba.harmonic_pair`; their tyres of one formula variant, a
     constant of ``var``)."""
     s = 2j * math.pi * freq
-    lag = _recip(1.0 + s * tau) if tau != 0.0 else 1.0 + 0.0j
-    cf = cf * lag
-    cr = cr * lag
-    c_f, g_f = _through_compliance(A, i, 0, 0.5 * cf)
-    c_r, g_r = _through_compliance(A, i, 1, 0.5 * cr)
+    lag = 1.0 + 0.0j
+    if tau != 0.0:  # tyre relaxation (no multiplications by 1 on the chain without)
+        lag = _recip(1.0 + s * tau)
+        cf = cf * lag
+        cr = cr * lag
+    c_f, g_f, rd_f = _through_compliance(A, i, 0, 0.5 * cf)
+    c_r, g_r, rd_r = _through_compliance(A, i, 1, 0.5 * cr)
     V, R, Ph = response1(real, i, c_f, c_r, g_f, g_r, freq, gravity)
     u = real[15, i]
     a, b = real[3, i], real[4, i]
@@ -103,8 +109,8 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
     ru = 1.0 / u
     theta_f = 1.0 / real[14, i] - (V + a * R) * ru - A[i, 0, 11] * Ph
     theta_r = A[i, 1, 11] * Ph - (V - b * R) * ru
-    al_f, gam_f, dfz_f = _axle_inputs(A, i, 0, 0.5 * cf, theta_f, Ph, ay, s, lag)
-    al_r, gam_r, dfz_r = _axle_inputs(A, i, 1, 0.5 * cr, theta_r, Ph, ay, s, lag)
+    al_f, gam_f, dfz_f = _axle_inputs(A, i, 0, rd_f, theta_f, Ph, ay, s, lag, tau)
+    al_r, gam_r, dfz_r = _axle_inputs(A, i, 1, rd_r, theta_r, Ph, ay, s, lag, tau)
     va = (len(var) - 1) & 3  # both axles' tyre variant (one: quasilinear._analysis_kernel)
     h_f, h_r = harmonic_pair(PW, va & 1, (va >> 1) & 1, nn, A[i, 0, 5], dfz_f * amp, al_f * amp,
                              gam_f * amp, A[i, 1, 5], dfz_r * amp, al_r * amp, gam_r * amp, co2,
