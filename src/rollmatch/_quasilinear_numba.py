@@ -87,7 +87,7 @@ def _axle_stiffness(A, i, ax, f1, amp, alpha, gam):
     return (f1 * (1.0 / amp) - 2.0 * A[i, ax, 3] * gam) * _recip(alpha)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gravity):  # fmt: skip
     """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
     with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
