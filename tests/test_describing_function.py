@@ -106,6 +106,24 @@ def test_fixed_point_reproduces_its_own_tyre_forces(veh):
             float(op.front_load_transfer if ax is veh.front else op.rear_load_transfer), rel=1e-9)
 
 
+def test_the_fixed_point_stops_well_within_its_tolerance(veh):
+    """The stopping rule (the accelerated step after a pass converging fast below 10·tol) is
+    within half of tol of the fixed point solved to 1e-13, on random designs at the metric
+    frequency, near the yaw peak and at the quasi-static end (measured 3.6e-11, 5.5e-11 and
+    3.4e-10 at tol 1e-9; the pass's own point, the rule before, was 1.2-1.6e-9 off); so is the
+    response returned with it, the linear response there."""
+    rng = np.random.default_rng(3)
+    X = veh.design() * 2.0 ** rng.uniform(-1, 1, (200, 4))
+    pb = ql._Problem(veh.with_designs(X), U, AMP)
+    for f in (0.5, 0.6, 0.0):
+        cf, cr, ph, _, conv = pb.solve(f, tol=1e-9)
+        tf, tr, pt, _, conv_t = pb.solve(f, tol=1e-13)
+        assert np.all(conv) and np.all(conv_t)
+        for a, b in ((cf, tf), (cr, tr), (ph["R"], pt["R"]), (ph["P"], pt["P"])):
+            assert np.max(np.abs(a - b) / np.abs(b)) < 5e-10, f
+        assert np.array_equal(ph["R"], pb.response(f, cf, cr)["R"])
+
+
 def golden_max(fun, lo, hi, n=60):
     g = (np.sqrt(5) - 1) / 2
     c, d = hi - g * (hi - lo), lo + g * (hi - lo)

@@ -31,6 +31,8 @@ AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffne
                "roll_steer", "roll_camber", "c0")  # fmt: skip
 
 H_PEAK = 1e-3  # the numpy path's quasilinear.H_PEAK (checked by the tests)
+STOP_FACTOR = 10.0  # quasilinear.STOP_FACTOR, STOP_RATE (the fixed point's stopping rule)
+STOP_RATE = 0.1
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -121,12 +123,28 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
     return nf, nr, V, R, Ph, ay, amps
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _response_at(real, A, i, tau, freq, cf, cr, gravity):
+    """(V, R, Φ, a_y) at stiffnesses (cf, cr): the linear response of :func:`_evaluate`'s pass
+    without its tyre evaluation."""
+    s = 2j * math.pi * freq
+    if tau != 0.0:
+        lag = _recip(1.0 + s * tau)
+        cf = cf * lag
+        cr = cr * lag
+    c_f, g_f, _ = _through_compliance(A, i, 0, 0.5 * cf)
+    c_r, g_r, _ = _through_compliance(A, i, 1, 0.5 * cr)
+    V, R, Ph = response1(real, i, c_f, c_r, g_f, g_r, freq, gravity)
+    return V, R, Ph, s * V + real[15, i] * R
+
+
 @nb.njit(cache=True, error_model="numpy")
 def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, si2, gb,
            gravity):  # fmt: skip
     """The fixed point C = DF(C) at ``freq`` from (sf, sr), Anderson(1) in stiffnesses over
-    the static ones (quasilinear._Problem.solve for one design); ``gb`` the node forces'
-    scratch (the caller's: no allocation here)."""
+    the static ones, stopped by quasilinear._Problem.solve's rule (for one design: the
+    accelerated step taken after the stopping pass, the response there); ``gb`` the node
+    forces' scratch (the caller's: no allocation here)."""
     c0f, c0r = A[i, 0, 13], A[i, 1, 13]
     rf, rr = 1.0 / c0f, 1.0 / c0r
     zf, zr = sf * rf, sr * rr
@@ -135,6 +153,7 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
     g10 = g11 = g12 = g13 = 0.0
     have_last = False
     converged = False
+    last_change = math.inf
     it = 0
     V = R = Ph = ay = 0.0j
     amps = (0.0, 0.0, 0.0, 0.0)
@@ -148,9 +167,8 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
         r0, r1, r2, r3 = g0 - x0, g1 - x1, g2 - x2, g3 - x3
         rmax = max(max(abs(r0), abs(r1)), max(abs(r2), abs(r3)))
         change = rmax / min(_cabs(xf), _cabs(xr))
-        if change < tol:
-            converged = True
-            break
+        stop = change < tol or (change < STOP_FACTOR * tol and change < STOP_RATE * last_change)
+        last_change = change
         step0, step1, step2, step3 = g0, g1, g2, g3
         if have_last:  # Anderson(1) (quasilinear._anderson)
             d0, d1, d2, d3 = r0 - r10, r1 - r11, r2 - r12, r3 - r13
@@ -168,6 +186,11 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
         g10, g11, g12, g13 = g0, g1, g2, g3
         have_last = True
         x0, x1, x2, x3 = step0, step1, step2, step3
+        if stop:
+            V, R, Ph, ay = _response_at(real, A, i, tau, freq, complex(x0, x1) * c0f,
+                                        complex(x2, x3) * c0r, gravity)  # fmt: skip
+            converged = True
+            break
     cf = complex(x0, x1) * c0f
     cr = complex(x2, x3) * c0r
     return cf, cr, V, R, Ph, ay, amps, it, converged

@@ -158,6 +158,14 @@ H_PEAK = 1e-3
 #: most Newton steps of the yaw-peak search before a design's f4 is NaN (:func:`_yaw_peak`)
 PEAK_MAX_STEPS = 20
 
+#: the fixed point's stopping rule (:meth:`_Problem.solve`): a pass whose change is below the
+#: tolerance, or below STOP_FACTOR times it while converging at least 1/STOP_RATE times faster
+#: than the pass before, is the last; the accelerated step after it is the result (its error
+#: about STOP_RATE times that pass's change: measured against a 1e-14 solve on 4000 designs at
+#: tol 1e-9, 3.5e-11 at most, against 1.2e-9 for the pass's own point, with 19 % fewer passes)
+STOP_FACTOR = 10.0
+STOP_RATE = 0.1
+
 
 class _Problem:
     """What the describing-function map needs, computed once per batch of designs."""
@@ -233,8 +241,12 @@ class _Problem:
         """The fixed point C = DF(C) at ``frequency_hz`` (broadcast against the batch).
 
         Anderson-accelerated (:func:`_anderson`, in stiffnesses relative to the static ones,
-        real and imaginary parts). A design that has converged is frozen at the stiffnesses of
-        its last pass, so its result does not depend on the rest of the batch.
+        real and imaginary parts). A design stops after a pass whose change (the largest part
+        of the residual over the smaller stiffness) is below ``tol``, or below
+        :data:`STOP_FACTOR`·``tol`` at a rate of convergence of :data:`STOP_RATE` or better
+        (the change over the pass before's); its result is the accelerated step after that pass
+        and the linear response there, and it is frozen, so that its result does not depend on
+        the rest of the batch. The slip and load-transfer amplitudes are the stopping pass's.
 
         Returns
         -------
@@ -250,7 +262,9 @@ class _Problem:
         x = np.stack([np.broadcast_to(c, shape) for c in (start or self.c0)]) / c0
         x = _real_rows(x.astype(complex))
         converged = np.zeros(shape, dtype=bool)
+        last_change = np.full(shape, np.inf)
         hist = []  # (r, g) of the last pass
+        amps = {}
         it = 0
         for it in range(1, max_iter + 1):  # noqa: B007
             xc = x[0::2] + 1j * x[1::2]
@@ -258,17 +272,30 @@ class _Problem:
             g = _real_rows(np.stack([cf_new, cr_new]) / c0)
             r = g - x
             change = np.max(np.abs(r), axis=0) / np.min(np.abs(xc), axis=0)
-            done = converged | (change < tol)
+            stop = (change < tol) | ((change < STOP_FACTOR * tol)
+                                     & (change < STOP_RATE * last_change))  # fmt: skip
+            last_change = change
             step = _anderson(r, g, hist[0]) if hist else g
             hist = [(r, g)]
-            # a converged design keeps the x its last pass was made at, so that the phasors
-            # returned belong to the stiffnesses returned, whatever the rest of the batch does
-            x = np.where(done, x, step)
-            converged = done
+            # a design that stops takes the step after its last pass and keeps it, and the
+            # amplitudes of that pass, whatever the rest of the batch does
+            amps = {k: np.where(converged, amps[k], ph[k]) if amps else ph[k] for k in _AMPS}
+            x = np.where(converged, x, step)
+            converged = converged | stop
             if np.all(converged):
                 break
         x = x[0::2] + 1j * x[1::2]
-        return x[0] * c0[0], x[1] * c0[1], ph, it, converged
+        cf, cr = x[0] * c0[0], x[1] * c0[1]
+        # the response at the stiffnesses returned (a design that did not converge: its last
+        # pass's, made before its last step)
+        at = self.response(frequency_hz, cf, cr)
+        at["ay"] = 2j * np.pi * np.asarray(frequency_hz, dtype=float) * at["V"] + self.lm.speed * at["R"]
+        out = {k: np.where(converged, at[k], ph[k]) for k in ("V", "R", "P", "ay")}
+        return cf, cr, {**out, **amps}, it, converged
+
+
+#: the phasors of :meth:`_Problem.evaluate` that are amplitudes of the pass's own point
+_AMPS = ("alpha_f", "alpha_r", "dfz_f", "dfz_r")
 
 
 def _take(x, idx, n):
