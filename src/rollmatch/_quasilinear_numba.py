@@ -266,7 +266,7 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
             if done:
                 break
             h = H_PEAK * f
-            tol_k = 1e-6 if k == 0 else 1e-12
+            tol_k = 1e-6 if k == 0 else 1e-11
             e0 = 0.5 * (last + -1.0 * h) ** 2
             e1 = 0.5 * (last + 0.0 * h) ** 2
             e2 = 0.5 * (last + 1.0 * h) ** 2

@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import InputError
 from .linear import is_stable, linear_model, transfer_functions
-from .metrics import companion_metrics, metrics_from_tf
+from .metrics import _metrics_result, companion_metrics, metrics_from_tf
 from .quasilinear import in_phase_model, quasi_linear_analysis, quasi_linear_response
 from .results import FrequencyResponse, Metrics, concat_stream
 from .suspension import GRAVITY, roll_stiffness
@@ -209,8 +209,15 @@ def handling_metrics(
             f"{vehicle.source}: vehicle", vehicle.name,
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
-    m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable, extra=extra,
-                        yaw_resonance_hz=None if ql is None else ql.yaw_resonance_hz)  # fmt: skip
+    if ql is not None and ql.in_phase_metrics is not None and ql.frequency_hz == frequency_hz:
+        # the compiled analysis computed them on the way to f4 (the same kernel, the same
+        # transfer functions and frequency: what metrics_from_tf would give)
+        m = _metrics_result({**ql.in_phase_metrics, "yaw_resonance_hz": ql.yaw_resonance_hz},
+                            frequency_hz, model, stable, extra)  # fmt: skip
+    else:
+        m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable,
+                            extra=extra,
+                            yaw_resonance_hz=None if ql is None else ql.yaw_resonance_hz)  # fmt: skip
     if ql is not None:
         m = _describing_function_metrics(m, ql, tf, frequency_hz, stable)
     from .suspension import roll_damping

@@ -445,6 +445,12 @@ class QuasiLinearAnalysis:
         amplitude.
     transfer_functions : TransferFunctions, optional
         Those of ``in_phase_model`` (computed on the way to f4; None: compute them).
+    in_phase_metrics : dict, optional
+        The six metrics of ``transfer_functions`` at ``frequency_hz`` (f4 their exact peak,
+        the search's start), where the compiled analysis computed them on the way (None:
+        compute them).
+    frequency_hz : float, optional
+        The metric frequency [Hz] of ``in_phase_metrics``.
     """
 
     model: LinearModel
@@ -455,6 +461,8 @@ class QuasiLinearAnalysis:
     peak_gain: np.ndarray
     steady: dict
     transfer_functions: object = None
+    in_phase_metrics: dict | None = None
+    frequency_hz: float | None = None
 
 
 def _outputs(ph, u):
@@ -462,7 +470,7 @@ def _outputs(ph, u):
             "lateral_acceleration": ph["ay"]}  # fmt: skip
 
 
-def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=PEAK_MAX_STEPS):
+def _yaw_peak(pb, f_start, start, tol_final=1e-11, max_iter=PEAK_MAX_STEPS):
     """Maximum of g(f) = |R(f, C(f))| near ``f_start``, C(f) the fixed point at each f.
 
     Newton's method on g' = 0 by central differences: every step solves the describing
@@ -471,11 +479,15 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-12, max_iter=PEAK_MAX_STEPS):
     previous step's three fixed points: 20 % fewer passes than the slope alone) and moves to
     the vertex of the parabola through the three gains (at most 8 % of f; uphill by 4 % where
     they are not concave). The first step solves the fixed points to 10⁻⁶, the others to
-    ``tol_final``. A design stops after a step below 10⁻⁵ f (Newton converges quadratically:
-    its next step would be of the order of 10⁻¹⁰ f, so f4 is smooth in the design to about
-    that level, which its finite-difference elasticities need; the two warm starts, slope
-    alone and slope with curvature, gave f4 within 3e-9 of each other on 4000 random designs);
-    typically after three steps from the start's 3–8 %. A design whose fixed point does not converge at one of a step's frequencies stops
+    ``tol_final`` (10⁻¹¹: with :meth:`_Problem.solve`'s stopping rule within about 2e-12 of
+    a 1e-14 solve near the peak, the fixed points' noise floor, as at 10⁻¹²). A design stops
+    after a step below 10⁻⁵ f (Newton converges quadratically: its next step would be of the
+    order of 10⁻¹⁰ f). What f4 cannot resolve is the fixed points' noise through the central
+    differences, h·δg/(g0 − 2g1 + g2): about 1e-8 f on a flat peak. Measured on 3000–4000
+    random designs, changes of the search alone moved f4 by at most 2.9e-9 (the curvature in
+    the warm start), 5e-9 (the stopping rule) and 1.2e-8 (``tol_final`` 10⁻¹² → 10⁻¹¹); f4 is
+    smooth in the design to that level (tests: fourth differences at steps of 1e-3).
+    Typically three steps from the start's 3–8 %. A design whose fixed point does not converge at one of a step's frequencies stops
     there with f4 = NaN: the describing function jumps near the peak (the tyres saturate; two
     fixed points at one frequency), so the gain has no smooth maximum to report, and where a
     non-converged iteration ends depends on rounding (hypothesis found a car whose search then
@@ -655,15 +667,16 @@ def _analysis_kernel(pb, frequency_hz, minimum=None):
     return compiled("_quasilinear_numba", "metric_point", "peak_and_steady", "AXLE_FIELDS")
 
 
-def _exact_peak(tf, f_max):
-    """The in-phase model's exact yaw-rate peak (the search's start), through the compiled
-    six metrics where they apply."""
+def _exact_peak(tf, f_max, frequency_hz):
+    """The in-phase model's exact yaw-rate peak (the search's start) and its six metrics at
+    ``frequency_hz`` (None without the compiled ones), through the compiled six metrics where
+    they apply."""
     from .metrics import _compiled_metrics, yaw_resonance
 
-    out = _compiled_metrics(tf, 0.5, f_max, 8, None)
+    out = _compiled_metrics(tf, frequency_hz, f_max, 8, None)
     f = out["yaw_resonance_hz"] if out is not None else yaw_resonance(tf.yaw_rate, tf.den,
                                                                        f_max=f_max)  # fmt: skip
-    return np.ascontiguousarray(f, dtype=float)
+    return np.ascontiguousarray(f, dtype=float), out
 
 
 def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
@@ -677,12 +690,11 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     n = pb.shape[0]
     lm = pb.lm
 
-    def flat(x):
-        return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
-
-    real = np.stack([flat(getattr(lm, k)) for k in FIELDS])
-    cols = []
-    for ax in (pb.front, pb.rear):
+    real = np.empty((len(FIELDS), n))  # filled in place (stacking copies twice)
+    for j, k in enumerate(FIELDS):
+        real[j] = getattr(lm, k)
+    A = np.empty((n, 2, len(axle_fields)))  # (N, 2, fields)
+    for a, ax in enumerate((pb.front, pb.rear)):
         vals = {
             "sd": ax.steer_sign * ax.lateral_force_steer,
             "st": ax.steer_sign * ax.aligning_torque_steer,
@@ -691,9 +703,8 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
             "mu_hu": ax.unsprung_mass * ax.unsprung_cg_height,
             "c0": 2.0 * ax.cornering_stiffness,
         }
-        cols.append(np.stack([flat(vals[k] if k in vals else getattr(ax, k))
-                              for k in axle_fields], axis=-1))  # fmt: skip
-    A = np.ascontiguousarray(np.stack(cols, axis=1))  # (N, 2, fields)
+        for j, k in enumerate(axle_fields):
+            A[:, a, j] = vals[k] if k in vals else getattr(ax, k)
     packed = [pack(ax.tire, _EPS_K) for ax in (pb.front, pb.rear)]
     P = np.stack([p[0] for p in packed])
     var = variant(*packed)
@@ -706,14 +717,16 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     model, op = _model_and_point(pb, cf, cr, ph, int(iters.max()), conv)
     in_phase = _in_phase(pb, cf, cr)
     tf = transfer_functions(in_phase)
-    f_start = _exact_peak(tf, f_max)
+    f_start, tf_metrics = _exact_peak(tf, f_max, frequency_hz)
     f4, g4, steady = peak_and_steady(real, A, P, var, amp, tau, frequency_hz, f_start, stiff, tol,
                                      f_max, DF_NODES, GRAVITY, PEAK_MAX_STEPS)  # fmt: skip
     u = lm.speed
     ph0 = dict(V=steady[0], R=steady[1], P=steady[2], ay=steady[3])
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
                                response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
-                               steady=_outputs(ph0, u), transfer_functions=tf)  # fmt: skip
+                               steady=_outputs(ph0, u), transfer_functions=tf,
+                               in_phase_metrics=tf_metrics,
+                               frequency_hz=frequency_hz)  # fmt: skip
 
 
 def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9,
