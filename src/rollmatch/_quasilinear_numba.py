@@ -89,13 +89,11 @@ def _axle_stiffness(A, i, ax, f1, amp, alpha, gam):
     return (f1 * (1.0 / amp) - 2.0 * A[i, ax, 3] * gam) * _recip(alpha)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gravity):  # fmt: skip
-    """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
-    with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
-    transfer). Scalars only: no allocation in the pass. Both axles' nodes run in one loop
-    (:func:`rollmatch._tires_numba.harmonic_pair`; their tyres of one formula variant, a
-    constant of ``var``)."""
+@nb.njit(cache=True, inline="always", error_model="numpy")
+def _response_at(real, A, i, tau, freq, cf, cr, gravity):
+    """(V, R, Φ, a_y) at stiffnesses (cf, cr), the linear part of :func:`_evaluate`'s pass
+    (alone: the response at a fixed point's last step), and what the pass goes on with: the
+    tyre lag, the lagged stiffnesses and the axles' compliance-steer factors."""
     s = 2j * math.pi * freq
     lag = 1.0 + 0.0j
     if tau != 0.0:  # tyre relaxation (no multiplications by 1 on the chain without)
@@ -105,9 +103,20 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
     c_f, g_f, rd_f = _through_compliance(A, i, 0, 0.5 * cf)
     c_r, g_r, rd_r = _through_compliance(A, i, 1, 0.5 * cr)
     V, R, Ph = response1(real, i, c_f, c_r, g_f, g_r, freq, gravity)
+    return V, R, Ph, s * V + real[15, i] * R, lag, cf, cr, rd_f, rd_r
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gravity):  # fmt: skip
+    """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
+    with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
+    transfer). Scalars only: no allocation in the pass. Both axles' nodes run in one loop
+    (:func:`rollmatch._tires_numba.harmonic_pair`; their tyres of one formula variant, a
+    constant of ``var``)."""
+    V, R, Ph, ay, lag, cf, cr, rd_f, rd_r = _response_at(real, A, i, tau, freq, cf, cr, gravity)
+    s = 2j * math.pi * freq
     u = real[15, i]
     a, b = real[3, i], real[4, i]
-    ay = s * V + u * R
     ru = 1.0 / u
     theta_f = 1.0 / real[14, i] - (V + a * R) * ru - A[i, 0, 11] * Ph
     theta_r = A[i, 1, 11] * Ph - (V - b * R) * ru
@@ -121,21 +130,6 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
     nr = _axle_stiffness(A, i, 1, h_r, amp, al_r, gam_r)
     amps = (_cabs(al_f) * amp, _cabs(al_r) * amp, _cabs(dfz_f) * amp, _cabs(dfz_r) * amp)
     return nf, nr, V, R, Ph, ay, amps
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy")
-def _response_at(real, A, i, tau, freq, cf, cr, gravity):
-    """(V, R, Φ, a_y) at stiffnesses (cf, cr): the linear response of :func:`_evaluate`'s pass
-    without its tyre evaluation."""
-    s = 2j * math.pi * freq
-    if tau != 0.0:
-        lag = _recip(1.0 + s * tau)
-        cf = cf * lag
-        cr = cr * lag
-    c_f, g_f, _ = _through_compliance(A, i, 0, 0.5 * cf)
-    c_r, g_r, _ = _through_compliance(A, i, 1, 0.5 * cr)
-    V, R, Ph = response1(real, i, c_f, c_r, g_f, g_r, freq, gravity)
-    return V, R, Ph, s * V + real[15, i] * R
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -187,8 +181,9 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
         have_last = True
         x0, x1, x2, x3 = step0, step1, step2, step3
         if stop:
-            V, R, Ph, ay = _response_at(real, A, i, tau, freq, complex(x0, x1) * c0f,
-                                        complex(x2, x3) * c0r, gravity)  # fmt: skip
+            V, R, Ph, ay, _, _, _, _, _ = _response_at(real, A, i, tau, freq,
+                                                       complex(x0, x1) * c0f,
+                                                       complex(x2, x3) * c0r, gravity)  # fmt: skip
             converged = True
             break
     cf = complex(x0, x1) * c0f
