@@ -343,10 +343,11 @@ def test_compiled_analysis_equals_the_numpy_reference(veh, case, monkeypatch):
     companions from the steady state to 1e-9, the operating point to 1e-12; MF 5.2 and 6.1
     tyres (two per car), compliance steer of both kinds, tyre relaxation."""
     pytest.importorskip("numba")
+    from rollmatch import _quasilinear_numba as kernel
     from rollmatch import tires
-    from rollmatch._quasilinear_numba import H_PEAK
 
-    assert H_PEAK == ql.H_PEAK
+    for name in ("H_PEAK", "STOP_FACTOR", "STOP_RATE", "PEAK_TOL_FIRST", "PEAK_TOL"):
+        assert getattr(kernel, name) == getattr(ql, name), name
     v = _mf61_sedan(veh) if case == "mf61" else veh
     relax = 400.0 if case == "relaxation" else 0.0
     rng = np.random.default_rng(21)

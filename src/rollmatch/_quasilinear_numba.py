@@ -33,6 +33,8 @@ AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffne
 H_PEAK = 1e-3  # the numpy path's quasilinear.H_PEAK (checked by the tests)
 STOP_FACTOR = 10.0  # quasilinear.STOP_FACTOR, STOP_RATE (the fixed point's stopping rule)
 STOP_RATE = 0.1
+PEAK_TOL_FIRST = 1e-6  # quasilinear.PEAK_TOL_FIRST, PEAK_TOL (the search's fixed points)
+PEAK_TOL = 1e-11
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -261,24 +263,23 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
             if done:
                 break
             h = H_PEAK * f
-            tol_k = 1e-6 if k == 0 else 1e-11
-            e0 = 0.5 * (last + -1.0 * h) ** 2
-            e1 = 0.5 * (last + 0.0 * h) ** 2
-            e2 = 0.5 * (last + 1.0 * h) ** 2
-            gs0, cf0, cr0, ok0 = _gain_at(real, A, i, PW, var, amp, tau, f - h,
-                                          cf - h * sf + e0 * qf, cr - h * sr + e0 * qr, tol_k,
-                                          n_nodes, co2, si2, gb, gravity)  # fmt: skip
-            gs1, cf1, cr1, ok1 = _gain_at(real, A, i, PW, var, amp, tau, f, cf + e1 * qf,
-                                          cr + e1 * qr, tol_k, n_nodes, co2, si2, gb,
-                                          gravity)  # fmt: skip
-            gs2, cf2, cr2, ok2 = _gain_at(real, A, i, PW, var, amp, tau, f + h,
-                                          cf + h * sf + e2 * qf, cr + h * sr + e2 * qr, tol_k,
-                                          n_nodes, co2, si2, gb, gravity)  # fmt: skip
+            tol_k = PEAK_TOL_FIRST if k == 0 else PEAK_TOL
+            e0 = 0.5 * (last - h) ** 2  # Taylor's second-order term from the last centre
+            e1 = 0.5 * last**2
+            e2 = 0.5 * (last + h) ** 2
+            g0, cf0, cr0, ok0 = _gain_at(real, A, i, PW, var, amp, tau, f - h,
+                                         cf - h * sf + e0 * qf, cr - h * sr + e0 * qr, tol_k,
+                                         n_nodes, co2, si2, gb, gravity)  # fmt: skip
+            g1, cf1, cr1, ok1 = _gain_at(real, A, i, PW, var, amp, tau, f, cf + e1 * qf,
+                                         cr + e1 * qr, tol_k, n_nodes, co2, si2, gb,
+                                         gravity)  # fmt: skip
+            g2, cf2, cr2, ok2 = _gain_at(real, A, i, PW, var, amp, tau, f + h,
+                                         cf + h * sf + e2 * qf, cr + h * sr + e2 * qr, tol_k,
+                                         n_nodes, co2, si2, gb, gravity)  # fmt: skip
             all_conv = ok0 and ok1 and ok2
             if not all_conv:  # a jump of the describing function: no smooth peak (NaN)
                 lost = True
                 break
-            g0, g1, g2 = gs0, gs1, gs2
             den = g0 - 2 * g1 + g2
             if den < 0:
                 vertex = 0.5 * (g0 - g2) / den

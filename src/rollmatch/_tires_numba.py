@@ -159,7 +159,7 @@ def harmonic_pair(PW, v61, pk2, n, f0f, dfz_f, alpha_f, gamma_f, f0r, dfz_r, alp
     """:func:`harmonic1` of both axles in one loop: the front's ``n`` nodes in lanes 0 … n−1,
     the rear's in n … 2n−1 (``co``, ``si`` of :func:`pair_nodes`, ``PW`` each lane's tyre
     coefficients, :func:`pair_constants`), so that 2n nodes fill whole SIMD registers (six
-    nodes a side: three registers of four instead of two half-empty pairs; measured 1.4× on
+    nodes a side: three registers of four instead of two half-empty pairs; measured 1.34× on
     the nodes). Both tyres of one formula variant (``v61``, ``pk2`` constants). Each lane's
     force and both sums are :func:`harmonic1`'s, term for term."""
     fr, fi = dfz_f.real, dfz_f.imag

@@ -209,7 +209,7 @@ def handling_metrics(
             f"{vehicle.source}: vehicle", vehicle.name,
             _instability_reason(veh, speed_kmh, model, extra, amplitude_deg),
         )
-    if ql is not None and ql.in_phase_metrics is not None and ql.frequency_hz == frequency_hz:
+    if ql is not None and ql.in_phase_metrics is not None:
         # the compiled analysis computed them on the way to f4 (the same kernel, the same
         # transfer functions and frequency: what metrics_from_tf would give)
         m = _metrics_result({**ql.in_phase_metrics, "yaw_resonance_hz": ql.yaw_resonance_hz},

@@ -166,6 +166,12 @@ PEAK_MAX_STEPS = 20
 STOP_FACTOR = 10.0
 STOP_RATE = 0.1
 
+#: tolerances of the yaw-peak search's fixed points: its first step (a coarse move), the others
+#: (with the stopping rule within about 2e-12 of a 1e-14 solve near the peak, the fixed points'
+#: noise floor, as at 1e-12)
+PEAK_TOL_FIRST = 1e-6
+PEAK_TOL = 1e-11
+
 
 class _Problem:
     """What the describing-function map needs, computed once per batch of designs."""
@@ -289,7 +295,8 @@ class _Problem:
         # the response at the stiffnesses returned (a design that did not converge: its last
         # pass's, made before its last step)
         at = self.response(frequency_hz, cf, cr)
-        at["ay"] = 2j * np.pi * np.asarray(frequency_hz, dtype=float) * at["V"] + self.lm.speed * at["R"]
+        s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
+        at["ay"] = s * at["V"] + self.lm.speed * at["R"]
         out = {k: np.where(converged, at[k], ph[k]) for k in ("V", "R", "P", "ay")}
         return cf, cr, {**out, **amps}, it, converged
 
@@ -446,11 +453,9 @@ class QuasiLinearAnalysis:
     transfer_functions : TransferFunctions, optional
         Those of ``in_phase_model`` (computed on the way to f4; None: compute them).
     in_phase_metrics : dict, optional
-        The six metrics of ``transfer_functions`` at ``frequency_hz`` (f4 their exact peak,
-        the search's start), where the compiled analysis computed them on the way (None:
+        The six metrics of ``transfer_functions`` at the metric frequency (f4 their exact
+        peak, the search's start), where the compiled analysis computed them on the way (None:
         compute them).
-    frequency_hz : float, optional
-        The metric frequency [Hz] of ``in_phase_metrics``.
     """
 
     model: LinearModel
@@ -462,7 +467,6 @@ class QuasiLinearAnalysis:
     steady: dict
     transfer_functions: object = None
     in_phase_metrics: dict | None = None
-    frequency_hz: float | None = None
 
 
 def _outputs(ph, u):
@@ -470,29 +474,28 @@ def _outputs(ph, u):
             "lateral_acceleration": ph["ay"]}  # fmt: skip
 
 
-def _yaw_peak(pb, f_start, start, tol_final=1e-11, max_iter=PEAK_MAX_STEPS):
+def _yaw_peak(pb, f_start, start, tol_final=PEAK_TOL, max_iter=PEAK_MAX_STEPS):
     """Maximum of g(f) = |R(f, C(f))| near ``f_start``, C(f) the fixed point at each f.
 
-    Newton's method on g' = 0 by central differences: every step solves the describing
-    function at f − h, f, f + h (h = :data:`H_PEAK`·f; one batched solve, warm-started on the
-    Taylor parabola of the stiffnesses, their slope dC/df and curvature d²C/df² from the
-    previous step's three fixed points: 20 % fewer passes than the slope alone) and moves to
-    the vertex of the parabola through the three gains (at most 8 % of f; uphill by 4 % where
-    they are not concave). The first step solves the fixed points to 10⁻⁶, the others to
-    ``tol_final`` (10⁻¹¹: with :meth:`_Problem.solve`'s stopping rule within about 2e-12 of
-    a 1e-14 solve near the peak, the fixed points' noise floor, as at 10⁻¹²). A design stops
-    after a step below 10⁻⁵ f (Newton converges quadratically: its next step would be of the
-    order of 10⁻¹⁰ f). What f4 cannot resolve is the fixed points' noise through the central
-    differences, h·δg/(g0 − 2g1 + g2): about 1e-8 f on a flat peak. Measured on 3000–4000
-    random designs, changes of the search alone moved f4 by at most 2.9e-9 (the curvature in
-    the warm start), 5e-9 (the stopping rule) and 1.2e-8 (``tol_final`` 10⁻¹² → 10⁻¹¹); f4 is
-    smooth in the design to that level (tests: fourth differences at steps of 1e-3).
-    Typically three steps from the start's 3–8 %. A design whose fixed point does not converge at one of a step's frequencies stops
-    there with f4 = NaN: the describing function jumps near the peak (the tyres saturate; two
-    fixed points at one frequency), so the gain has no smooth maximum to report, and where a
+    Newton's method on g' = 0 by central differences: every step solves the describing function
+    at f − h, f, f + h (h = :data:`H_PEAK`·f; one batched solve, warm-started on the Taylor
+    parabola of the stiffnesses, their slope dC/df and curvature d²C/df² from the previous
+    step's three fixed points: 20 % fewer passes than the slope alone) and moves to the vertex
+    of the parabola through the three gains (at most 8 % of f; uphill by 4 % where they are not
+    concave). The first step solves the fixed points to :data:`PEAK_TOL_FIRST`, the others to
+    ``tol_final`` (:data:`PEAK_TOL`). A design stops after a step below 10⁻⁵ f (Newton
+    converges quadratically: its next step would be of the order of 10⁻¹⁰ f). What f4 cannot
+    resolve is the fixed points' noise through the central differences, h·δg/(g0 − 2g1 + g2):
+    about 1e-8 f on a flat peak. Measured on 3000–4000 random designs, changes of the search
+    alone moved f4 by at most 2.9e-9 (the curvature in the warm start), 5e-9 (the stopping
+    rule) and 1.2e-8 (``tol_final`` 10⁻¹² → 10⁻¹¹); f4 is smooth in the design to that level
+    (tests: fourth differences at steps of 1e-3). Typically three steps from the start's 3–8 %.
+    A design whose fixed point does not converge at one of a step's frequencies stops there
+    with f4 = NaN: the describing function jumps near the peak (the tyres saturate; two fixed
+    points at one frequency), so the gain has no smooth maximum to report, and where a
     non-converged iteration ends depends on rounding (hypothesis found a car whose search then
-    wandered to different ends alone and inside a batch). The differences' truncation is
-    about (h/f)²/6 relative (tests compare f4 with a golden-section search).
+    wandered to different ends alone and inside a batch). The differences' truncation is about
+    (h/f)²/6 relative (tests compare f4 with a golden-section search).
 
     Returns
     -------
@@ -529,7 +532,7 @@ def _yaw_peak(pb, f_start, start, tol_final=1e-11, max_iter=PEAK_MAX_STEPS):
         c3f, c3r, ph, _, conv3 = sub.solve(fa + offsets * h,
                                            start=(cfa + offsets * h * sfa + e * qfa,
                                                   cra + offsets * h * sra + e * qra),
-                                           tol=1e-6 if k == 0 else tol_final)  # fmt: skip
+                                           tol=PEAK_TOL_FIRST if k == 0 else tol_final)  # fmt: skip
         g0, g1, g2 = np.abs(ph["R"])
         den = g0 - 2 * g1 + g2
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -725,8 +728,7 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
                                response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
                                steady=_outputs(ph0, u), transfer_functions=tf,
-                               in_phase_metrics=tf_metrics,
-                               frequency_hz=frequency_hz)  # fmt: skip
+                               in_phase_metrics=tf_metrics)  # fmt: skip
 
 
 def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9,
