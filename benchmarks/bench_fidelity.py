@@ -25,9 +25,9 @@ import numpy as np
 from scipy.stats import qmc
 
 import rollmatch as rm
-from rollmatch.linear import transfer_functions
-from rollmatch.metrics import yaw_resonance
-from rollmatch.quasilinear import in_phase_model
+from rollmatch.metrics.handling import yaw_resonance
+from rollmatch.models.linear import transfer_functions
+from rollmatch.models.quasilinear import in_phase_model
 
 SEED = 12345
 N_SOBOL = 32

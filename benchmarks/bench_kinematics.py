@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from test_kinematics import corner, multilink  # noqa: E402
 
-from rollmatch.kinematics import _frame_coefficients, solve_kinematics  # noqa: E402
+from rollmatch.physics.kinematics import _frame_coefficients, solve_kinematics  # noqa: E402
 
 SEED = 12345
 TRAVEL = np.linspace(-0.08, 0.08, 41)

@@ -46,8 +46,8 @@ import _statespace as ss  # noqa: E402
 from _common import best_of, random_designs  # noqa: E402
 
 import rollmatch as rm  # noqa: E402
-from rollmatch.linear import linear_model  # noqa: E402
-from rollmatch.metrics import METRIC_KEYS  # noqa: E402
+from rollmatch.metrics.handling import METRIC_KEYS  # noqa: E402
+from rollmatch.models.linear import linear_model  # noqa: E402
 
 SPEED_KMH = 100.0
 SEED = 12345
@@ -58,9 +58,9 @@ TARGET_RATE = 300_000.0  # designs/s below which the batched path is profiled
 def single_operating_point(veh, X):
     """The quasi-linear model with one operating point (0.5 Hz) for the whole curve: the
     fixed point and the six metrics of its transfer functions (what the default was)."""
-    from rollmatch.linear import transfer_functions
-    from rollmatch.metrics import metrics_from_tf
-    from rollmatch.quasilinear import in_phase_model
+    from rollmatch.metrics.handling import metrics_from_tf
+    from rollmatch.models.linear import transfer_functions
+    from rollmatch.models.quasilinear import in_phase_model
 
     model, _ = in_phase_model(veh.with_designs(X), SPEED_KMH / 3.6, np.deg2rad(24.5), 0.5)
     return metrics_from_tf(transfer_functions(model), 0.5)
@@ -162,8 +162,8 @@ def chunk_sweep(veh, X, sizes=(65536, 16384, 8192, 4096, 2048, 1024), repeats=3)
 
 def stage_timing(veh, X, repeats=5):
     """Wall time of each stage of the batched linear pipeline (one chunk-sized call)."""
-    from rollmatch.linear import is_stable, transfer_functions
-    from rollmatch.metrics import metrics_from_tf, unwrapped_phase, yaw_resonance
+    from rollmatch.metrics.handling import metrics_from_tf, unwrapped_phase, yaw_resonance
+    from rollmatch.models.linear import is_stable, transfer_functions
 
     u = SPEED_KMH / 3.6
     veh_x = veh.with_designs(X)

@@ -7,9 +7,9 @@ Run from the repository root::
 Prints, in one run (paper sedan, 100 km/h, the paper's sweep of Table 2 with a 4 s ring-down
 tail, ``SineSweep(tail_s=4.0)``: 2048 + 409 output samples, 0–24 s):
 
-(a) sweeps/s of :func:`rollmatch.nonlinear.simulate` (fixed-step RK4, ``--step``, default
+(a) sweeps/s of :func:`rollmatch.models.nonlinear.simulate` (fixed-step RK4, ``--step``, default
     0.02 s) for ``--n`` designs uniform in 0.5×–2× of the baseline (seeded), best of
-    ``--repeats``; also the full :func:`rollmatch.sweep.sine_sweep` (simulation + FRF estimate +
+    ``--repeats``; also the full :func:`rollmatch.manoeuvres.sweep.sine_sweep` (simulation + FRF estimate +
     metrics) and ``simulate(..., workers=2)``;
 (b) sweeps/s of the obvious alternative: a Python loop over ``--loop-n`` of those designs, each
     integrated by ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6, atol 1e-9, ``max_step``
@@ -20,7 +20,7 @@ tail, ``SineSweep(tail_s=4.0)``: 2048 + 409 output samples, 0–24 s):
     signal's max |value|, and the relative error of the six metrics estimated from each
     (``estimate_frf`` + ``metrics_from_frf`` on the record plus tail, as ``sweep.py`` does);
 (d) a step convergence table on the baseline design at 24.5°: the six metrics for step_s in
-    (0.04, 0.02, 0.01, 0.005) plus the package default ``rollmatch.sweep.DEFAULT_STEP_S`` and
+    (0.04, 0.02, 0.01, 0.005) plus the package default ``rollmatch.manoeuvres.sweep.DEFAULT_STEP_S`` and
     its half, the relative change against the next-finer step, and the error against the DOP853
     reference of the baseline. Where the package default differs from ``--step``, (a) and (c)
     also show it.
@@ -66,12 +66,12 @@ from _common import best_of, random_designs  # noqa: E402
 
 import rollmatch as rm  # noqa: E402
 from rollmatch.analysis import MODELS
-from rollmatch.maneuvers import SineSweep
-from rollmatch.metrics import METRIC_KEYS
-from rollmatch.nonlinear import NonlinearVehicle
-from rollmatch.nonlinear import time_response as simulate
-from rollmatch.spectral import estimate_frf, metrics_from_frf
-from rollmatch.sweep import DEFAULT_STEP_S, sine_sweep
+from rollmatch.manoeuvres.inputs import SineSweep
+from rollmatch.manoeuvres.spectral import estimate_frf, metrics_from_frf
+from rollmatch.manoeuvres.sweep import DEFAULT_STEP_S, sine_sweep
+from rollmatch.metrics.handling import METRIC_KEYS
+from rollmatch.models.nonlinear import NonlinearVehicle
+from rollmatch.models.nonlinear import time_response as simulate
 
 #: the car of docs/nonlinear.md (the preset as first calibrated, kept so its numbers reproduce)
 VEHICLE = str(Path(__file__).resolve().parents[1] / "docs" / "reference-sedan.toml")

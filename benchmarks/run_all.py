@@ -51,35 +51,31 @@ class numpy_reference:
     """Within: every compiled kernel off (their thresholds out of reach, the nonlinear
     integration's dispatch returning None), so the public calls run their numpy references."""
 
-    THRESHOLDS = (("rollmatch.metrics", "METRICS_NUMBA_MIN"),
-                  ("rollmatch.linear", "COEFFICIENTS_NUMBA_MIN"),
-                  ("rollmatch.quasilinear", "ANALYSIS_NUMBA_MIN"),
-                  ("rollmatch.quasilinear", "RESPONSE_NUMBA_MIN"),
-                  ("rollmatch.tires", "HARMONIC_NUMBA_MIN"))  # fmt: skip
+    #: the kernels of the public calls measured here (the swept sine's fit stays compiled)
+    KERNELS = ("metrics.metrics", "linear.coefficients", "quasilinear.metric_point",
+               "linear.response", "tires.harmonic")
 
     def __enter__(self):
-        import importlib
+        from rollmatch._kernels.policy import NUMBA_MIN
+        from rollmatch.models import nonlinear
 
-        from rollmatch import nonlinear
-
-        self.saved = []
-        for mod, name in self.THRESHOLDS:
-            m = importlib.import_module(mod)
-            self.saved.append((m, name, getattr(m, name)))
-            setattr(m, name, 10**15)
-        self.saved.append((nonlinear, "_compiled_integration", nonlinear._compiled_integration))
+        self.thresholds = dict(NUMBA_MIN)
+        NUMBA_MIN.update(dict.fromkeys(self.KERNELS, 10**15))
+        self.saved = (nonlinear, nonlinear._compiled_integration)
         nonlinear._compiled_integration = lambda *a: None
         return self
 
     def __exit__(self, *exc):
-        for m, name, v in self.saved:
-            setattr(m, name, v)
+        from rollmatch._kernels.policy import NUMBA_MIN
+
+        NUMBA_MIN.update(self.thresholds)
+        self.saved[0]._compiled_integration = self.saved[1]
 
 
 def bench_metrics(veh, quick):
     import _statespace as ss
 
-    from rollmatch.linear import linear_model
+    from rollmatch.models.linear import linear_model
 
     n = 50_000 if quick else 200_000
     X = designs(veh, n)
@@ -123,9 +119,9 @@ def bench_metrics(veh, quick):
 
 
 def bench_sweep(veh, quick):
-    from rollmatch.maneuvers import SineSweep
-    from rollmatch.nonlinear import NonlinearVehicle
-    from rollmatch.nonlinear import time_response as simulate
+    from rollmatch.manoeuvres.inputs import SineSweep
+    from rollmatch.models.nonlinear import NonlinearVehicle
+    from rollmatch.models.nonlinear import time_response as simulate
 
     n = 200 if quick else 1000
     X = designs(veh, n)
@@ -133,8 +129,7 @@ def bench_sweep(veh, quick):
     rm.handling_metrics(veh, X[:8], model="nonlinear")  # load the kernel
     t_m, _ = best_of(lambda: rm.handling_metrics(veh, X, model="nonlinear"), 5)
     t_b, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 3)
-    from rollmatch import nonlinear
-
+    from rollmatch.models import nonlinear
     nonlinear.WHEEL_LANES = False  # the compiled RK4 one design and one wheel at a time
     try:
         simulate(veh.with_designs(X[:8]), sw, 100 / 3.6)
@@ -188,7 +183,7 @@ def bench_run():
 
 
 def bench_optimize(veh, quick):
-    from rollmatch.optimization import optimize
+    from rollmatch.studies.optimization import optimize
 
     pop, gen = (100, 50) if quick else (100, 200)
     t, res = best_of(lambda: optimize(veh, pop=pop, gen=gen, seed=1), 1)
@@ -203,7 +198,7 @@ def bench_explore(quick):
         # inherited across exec from this large parent)
         code = (
             "import rollmatch as rm\n"
-            "from rollmatch.exploration import explore\n"
+            "from rollmatch.studies.exploration import explore\n"
             "def hwm():\n"
             "    for line in open('/proc/self/status'):\n"
             "        if line.startswith('VmHWM'):\n"
@@ -223,10 +218,10 @@ def bench_explore(quick):
 
 def bench_dask(veh, quick):
     try:
-        from rollmatch.backends import DaskBackend
+        from rollmatch.studies.backends import DaskBackend
     except ImportError:
         return [("dask", "not installed (pip install -e '.[dask]')")]
-    from rollmatch.sweep import sine_sweep
+    from rollmatch.manoeuvres.sweep import sine_sweep
 
     n = 400 if quick else 2000
     X = designs(veh, n)
@@ -251,7 +246,7 @@ def bench_dask(veh, quick):
 def bench_kinematics(quick):
     import bench_kinematics as bk
 
-    from rollmatch.kinematics import solve_kinematics
+    from rollmatch.physics.kinematics import solve_kinematics
 
     n = 2000 if quick else 10_000
     rows = []

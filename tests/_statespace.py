@@ -1,6 +1,6 @@
 """Independent state-space form of the linear 3-DOF lateral / yaw / roll model.
 
-Written from the equations of motion in the docstring of :mod:`rollmatch.linear` (not from its
+Written from the equations of motion in the docstring of :mod:`rollmatch.models.linear` (not from its
 code), as a cross-check of the batched polynomial (Cramer's rule) implementation there and as
 the "one design at a time" baseline of ``bench_metrics.py``.
 
@@ -26,7 +26,7 @@ the stiffnesses through the compliance steer, G = ``camber_lag``/``lag`` the tyr
 stiffness, τ_e = ``lag``), the state form of F = [C_e θ + (G_e + s τ_e G) γ]/(1 + s τ_e).
 
 Metrics from frequency responses sampled on a grid (:func:`metrics_from_grid`) follow the
-definitions of :mod:`rollmatch.metrics`, but numerically (grid search, unwrapped phase), not
+definitions of :mod:`rollmatch.metrics.handling`, but numerically (grid search, unwrapped phase), not
 from the transfer-function polynomials.
 """
 
@@ -68,7 +68,7 @@ def matrices(model):
 
     Parameters
     ----------
-    model : rollmatch.linear.LinearModel
+    model : rollmatch.models.linear.LinearModel
         Lumped parameters of a single design (every field a scalar or size-1 array).
 
     Returns
@@ -216,7 +216,7 @@ def _peak(freqs, gain, f_max):
 
 
 def metrics_from_grid(freqs_hz, H, frequency_hz=0.5, f_max=4.0):
-    """The six metrics of :mod:`rollmatch.metrics` from complex FRFs sampled on a grid.
+    """The six metrics of :mod:`rollmatch.metrics.handling` from complex FRFs sampled on a grid.
 
     Parameters
     ----------
@@ -234,7 +234,7 @@ def metrics_from_grid(freqs_hz, H, frequency_hz=0.5, f_max=4.0):
     Returns
     -------
     dict
-        The six keys of :data:`rollmatch.metrics.METRIC_KEYS` → float.
+        The six keys of :data:`rollmatch.metrics.handling.METRIC_KEYS` → float.
     """
     f = np.asarray(freqs_hz, dtype=float)
     h_r = np.asarray(H["yaw_rate"])

@@ -105,8 +105,10 @@ def test_every_name_in_all_exists_and_is_stable():
     for name in rm.__all__:
         first = getattr(rm, name)
         # import every submodule: a submodule must never shadow a public name
-        for mod in ("analysis", "calibration", "exploration", "optimization", "study", "report",
-                    "sweep", "decision", "results", "vehicle", "suspension", "tires"):  # fmt: skip
+        for mod in ("analysis", "studies.calibration", "studies.exploration",
+                    "studies.optimization", "studies.study", "output.report", "manoeuvres.sweep",
+                    "studies.decision", "core.results", "inputs.vehicle", "physics.suspension",
+                    "physics.tires"):  # fmt: skip
             importlib.import_module(f"rollmatch.{mod}")
         assert getattr(rm, name) is first, name
         assert not inspect.ismodule(first), f"rollmatch.{name} is a module"
@@ -118,7 +120,7 @@ def test_lazy_names_are_stable_in_a_fresh_interpreter():
         "import rollmatch as rm\n"
         "names = ['optimize', 'explore', 'calibrate', 'run_study', 'sine_sweep', 'Constraints']\n"
         "a = [getattr(rm, n) for n in names]\n"
-        "import rollmatch.optimization, rollmatch.exploration, rollmatch.calibration\n"
+        "import rollmatch.studies.optimization, rollmatch.studies.exploration, rollmatch.studies.calibration\n"
         "b = [getattr(rm, n) for n in names]\n"
         "assert all(x is y and callable(x) for x, y in zip(a, b)), names\n"
     )
@@ -183,7 +185,7 @@ def test_simulate_is_public_in_file_units():
     X = np.array([v.design(), 1.2 * v.design()])
     step = rm.StepSteer(amplitude_deg=2.0, duration_s=3.0, samples=121)
     a = rm.simulate(v, step, designs=X, speed_kmh=80.0)
-    from rollmatch.nonlinear import time_response
+    from rollmatch.models.nonlinear import time_response
 
     b = time_response(v.with_designs(X), step, 80.0 / 3.6)
     assert a.yaw_rate.shape == (2, 121)
@@ -193,9 +195,9 @@ def test_simulate_is_public_in_file_units():
 
 
 def test_moved_model_names_warn_and_still_work():
-    with pytest.warns(FutureWarning, match="rollmatch.linear.linear_model"):
+    with pytest.warns(FutureWarning, match="rollmatch.models.linear.linear_model"):
         f = rm.linear_model
-    from rollmatch.linear import linear_model
+    from rollmatch.models.linear import linear_model
 
     assert f is linear_model
 
@@ -225,7 +227,7 @@ def test_chunked_metrics_stream_into_the_result():
     import numpy as np
 
     from rollmatch import analysis
-    from rollmatch.results import Metrics, concat, concat_stream
+    from rollmatch.core.results import Metrics, concat, concat_stream
 
     def part(n, status, offset):
         vals = np.arange(n, dtype=float) + offset

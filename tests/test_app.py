@@ -12,7 +12,7 @@ import pytest
 
 import rollmatch as rm
 from rollmatch.app import core
-from rollmatch.results import DESIGN_KEYS, METRIC_KEYS
+from rollmatch.core.results import DESIGN_KEYS, METRIC_KEYS
 
 pytest.importorskip("dash")
 
@@ -43,7 +43,7 @@ def test_load_study_dir_reads_the_front_and_the_compromise(data, study_dir):
     assert np.allclose(data.baseline, BASE)
     assert set(data.marked) == {"baseline", "compromise", "paper solution 1", "paper x1.2",
                                 "paper x0.8"}  # fmt: skip
-    # the paper's x1.2 design is the baseline times 1.2 (NOTES item 2)
+    # the paper's x1.2 design is the baseline times 1.2 (paper-notes item 2)
     assert np.allclose(data.marked["paper x1.2"], 1.2 * BASE)
 
 

@@ -814,17 +814,17 @@ def test_a_compilation_is_reported_and_a_cache_hit_is_not(tmp_path):
     import sys
 
     code = ("import logging, sys; logging.basicConfig(level=logging.INFO, stream=sys.stdout)\n"
-            "from rollmatch._compiled import compile_notice, compiled\n"
-            "v = compiled('_vmath', 'vatan')\n"
+            "from rollmatch._kernels.loader import compile_notice, compiled\n"
+            "v = compiled('vmath', 'vatan')\n"
             "with compile_notice(lambda name: print('start', name)) as rep:\n"
             "    v(0.25); v(0.5)\n"
             "print('report', rep.kernels, rep.seconds > 0)")  # fmt: skip
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True, env=env).stdout for _ in range(2)]  # fmt: skip
-    assert runs[0].count("start rollmatch._vmath.vatan") == 1, runs[0]
-    assert "report ['rollmatch._vmath.vatan'] True" in runs[0]
-    assert "INFO:rollmatch:compiled rollmatch._vmath.vatan in" in runs[0]
+    assert runs[0].count("start rollmatch._kernels.vmath.vatan") == 1, runs[0]
+    assert "report ['rollmatch._kernels.vmath.vatan'] True" in runs[0]
+    assert "INFO:rollmatch:compiled rollmatch._kernels.vmath.vatan in" in runs[0]
     assert "start" not in runs[1] and "report [] False" in runs[1], runs[1]
     assert "INFO:rollmatch" not in runs[1]
 
@@ -865,15 +865,15 @@ def test_the_cli_notes_a_compilation_once_with_its_time(capsys):
 
 def test_a_kernel_cache_older_than_a_kernel_source_is_dropped(tmp_path):
     """numba keys a kernel's cache on its own file only: an index older than any kernel source
-    (an edited _vmath.py or _tires_numba.py in a checkout) is removed before the kernels load,
+    (an edited vmath.py or tires.py of rollmatch._kernels in a checkout) is removed before the kernels load,
     so the kernel compiles again; an index newer than every source is kept and loaded."""
     pytest.importorskip("numba")
     import os
     import subprocess
     import sys
 
-    code = ("from rollmatch._compiled import compile_notice, compiled\n"
-            "v = compiled('_vmath', 'vatan')\n"
+    code = ("from rollmatch._kernels.loader import compile_notice, compiled\n"
+            "v = compiled('vmath', 'vatan')\n"
             "with compile_notice() as rep:\n"
             "    v(0.25)\n"
             "print(rep.kernels)")  # fmt: skip
@@ -883,12 +883,12 @@ def test_a_kernel_cache_older_than_a_kernel_source_is_dropped(tmp_path):
         return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                               check=True, env=env).stdout.strip()  # fmt: skip
 
-    assert run() == "['rollmatch._vmath.vatan']"
-    index = list(tmp_path.rglob("_vmath.vatan-*.nbi"))
+    assert run() == "['rollmatch._kernels.vmath.vatan']"
+    index = list(tmp_path.rglob("vmath.vatan-*.nbi"))
     assert len(index) == 1
     assert run() == "[]"  # newer than the sources: loaded
     os.utime(index[0], (1e9, 1e9))  # 2001: older than every source
-    assert run() == "['rollmatch._vmath.vatan']"
+    assert run() == "['rollmatch._kernels.vmath.vatan']"
     assert run() == "[]"
 
 
@@ -897,15 +897,15 @@ def test_a_kernel_cache_is_stale_only_after_a_source_it_imports(tmp_path):
     or through another kernel module; an unrelated kernel's edit does not count."""
     import os
 
-    from rollmatch._compiled import _kernel_sources
+    from rollmatch._kernels.loader import _kernel_sources
 
-    files = {"_vmath.py": "", "_tires_numba.py": "from ._vmath import vatan\n",
-             "_quasilinear_numba.py": "from ._tires_numba import harmonic1\n",
-             "_kinematics_numba.py": "import numpy\n"}  # fmt: skip
+    files = {"vmath.py": "", "tires.py": "from .vmath import vatan\n",
+             "quasilinear.py": "from .tires import harmonic1\n",
+             "kinematics.py": "import numpy\n", "loader.py": "from .tires import x\n"}  # fmt: skip
     for k, (name, text) in enumerate(files.items()):
         (tmp_path / name).write_text(text)
         os.utime(tmp_path / name, (1e9 + k, 1e9 + k))
-    os.utime(tmp_path / "_vmath.py", (2e9, 2e9))  # the edit
+    os.utime(tmp_path / "vmath.py", (2e9, 2e9))  # the edit
     newest = _kernel_sources(tmp_path)
-    assert newest == {"_vmath": 2e9, "_tires_numba": 2e9, "_quasilinear_numba": 2e9,
-                      "_kinematics_numba": 1e9 + 3}  # fmt: skip
+    assert newest == {"vmath": 2e9, "tires": 2e9, "quasilinear": 2e9,
+                      "kinematics": 1e9 + 3}  # fmt: skip

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.errors import InputError
+from rollmatch.core.errors import InputError
 
 PRESETS = Path(str(resources.files("rollmatch.presets")))
 MF61 = "rollmatch-example-mf61.tir"
@@ -41,7 +41,7 @@ def closed_form_understeer_deg_per_g(veh, trail_f=None, trail_r=None):
     """K of the road-wheel angle from the bicycle model with steer compliance, written out here
     (Gillespie 1992 eq. 6-43 with compliance steer; Milliken & Milliken 1995 ch. 7): per axle
     the slip F/C and the steer D·F_w + T·C_M·α that the wheel makes, + understeer."""
-    from rollmatch.suspension import GRAVITY, static_wheel_loads
+    from rollmatch.physics.suspension import GRAVITY, static_wheel_loads
 
     fzf, fzr = static_wheel_loads(veh)
     m, l_ = veh.mass, veh.wheelbase
@@ -179,7 +179,7 @@ def test_compliance_keys_round_trip_through_dump(tmp_path):
 def test_warm_started_compliance_agrees_with_the_solved_one(monkeypatch):
     """The optional stage-lagged warm start (NonlinearVehicle.COMPLIANCE_LAG) against the
     default two secant-Newton steps, on the calibrated preset (which has compliance steer)."""
-    from rollmatch.nonlinear import NonlinearVehicle
+    from rollmatch.models.nonlinear import NonlinearVehicle
 
     v = rm.load_vehicle("paper-sedan")
     X = v.design() * np.array([[1.0] * 4, [1.5, 0.7, 1.2, 0.6]])

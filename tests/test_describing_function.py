@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _describing_reference import effective_axle_cornering_stiffness
 
 import rollmatch as rm
-from rollmatch import quasilinear as ql
-from rollmatch.suspension import axle_parameters
-from rollmatch.tires import axle_force_harmonic, effective_axle_cornering_stiffness
+from rollmatch._kernels.policy import NUMBA_MIN
+from rollmatch.models import quasilinear as ql
+from rollmatch.physics.suspension import axle_parameters
+from rollmatch.physics.tires import axle_force_harmonic
 
 U = 100 / 3.6
 AMP = np.deg2rad(24.5)
@@ -192,8 +194,8 @@ def test_quasi_linear_is_the_stepped_sine(veh):
     assert np.all(err[:, 3] < 0.05), err
     # and the metric-frequency model alone (one operating point for the whole curve) is
     # worse on f4: the per-frequency operating point is what makes it
-    from rollmatch.linear import transfer_functions
-    from rollmatch.metrics import yaw_resonance
+    from rollmatch.metrics.handling import yaw_resonance
+    from rollmatch.models.linear import transfer_functions
 
     one = ql.quasi_linear_analysis(veh.with_designs(X), U, AMP, 0.5).in_phase_model
     tf = transfer_functions(one)
@@ -220,7 +222,7 @@ def test_relaxation_keeps_the_steady_state_and_adds_the_lag_of_the_nonlinear_mod
     """Tyre relaxation σ in the quasi-linear model: the steady state is unchanged, and at 1°
     its FRF is the nonlinear model's swept sine with the same relaxation (its lag state),
     within the estimator's accuracy; without relaxation the two differ by far more."""
-    from rollmatch.sweep import sine_sweep
+    from rollmatch.manoeuvres.sweep import sine_sweep
 
     sigma = 500.0
     a = rm.handling_metrics(veh)
@@ -249,7 +251,7 @@ def test_relaxation_is_refused_by_the_stepped_sine_frf(veh):
 
 
 def test_the_default_step_follows_the_tyre_lag():
-    from rollmatch.sweep import DEFAULT_STEP_S, default_step
+    from rollmatch.manoeuvres.sweep import DEFAULT_STEP_S, default_step
 
     assert default_step() == DEFAULT_STEP_S
     assert default_step(500.0, 100.0) == pytest.approx(0.25 * 0.5 / (100 / 3.6))
@@ -287,7 +289,7 @@ def test_compiled_single_frequency_response_equals_the_numpy_reference(veh, monk
     pytest.importorskip("numba")
     import dataclasses
 
-    from rollmatch.linear import linear_model
+    from rollmatch.models.linear import linear_model
 
     rng = np.random.default_rng(9)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (300, 4))
@@ -295,9 +297,9 @@ def test_compiled_single_frequency_response_equals_the_numpy_reference(veh, monk
     lm = dataclasses.replace(lm, cf=lm.cf * (1 - 0.2j * rng.random(300)),
                              cr=lm.cr * (0.9 - 0.1j * rng.random(300)))  # fmt: skip
     f = rng.uniform(0.01, 4.0, 300)
-    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "linear.response", 10**12)
     ref = ql.single_frequency_response(lm, f)
-    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 0)
+    monkeypatch.setitem(NUMBA_MIN, "linear.response", 0)
     fast = ql.single_frequency_response(lm, f)
     for a, b in zip(ref, fast, strict=True):
         assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12
@@ -306,16 +308,14 @@ def test_compiled_single_frequency_response_equals_the_numpy_reference(veh, monk
 def test_quasi_linear_metrics_with_and_without_the_compiled_kernels(veh, monkeypatch):
     """The default fidelity's six metrics through the kernels and through numpy: 1e-9."""
     pytest.importorskip("numba")
-    from rollmatch import tires
-
     rng = np.random.default_rng(5)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (24, 4))
-    monkeypatch.setattr(ql, "ANALYSIS_NUMBA_MIN", 10**12)  # the per-pass kernels only
-    monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 10**12)
-    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "quasilinear.metric_point", 10**12)  # the per-pass kernels only
+    monkeypatch.setitem(NUMBA_MIN, "tires.harmonic", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "linear.response", 10**12)
     ref = rm.handling_metrics(veh, X)
-    monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 0)
-    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 0)
+    monkeypatch.setitem(NUMBA_MIN, "tires.harmonic", 0)
+    monkeypatch.setitem(NUMBA_MIN, "linear.response", 0)
     fast = rm.handling_metrics(veh, X)
     for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
               "yaw_ay_delay_s"):
@@ -343,22 +343,20 @@ def test_compiled_analysis_equals_the_numpy_reference(veh, case, monkeypatch):
     companions from the steady state to 1e-9, the operating point to 1e-12; MF 5.2 and 6.1
     tyres (two per car), compliance steer of both kinds, tyre relaxation."""
     pytest.importorskip("numba")
-    from rollmatch import _quasilinear_numba as kernel
-    from rollmatch import tires
-
+    from rollmatch._kernels import quasilinear as kernel
     for name in ("H_PEAK", "STOP_FACTOR", "STOP_RATE", "PEAK_TOL_FIRST", "PEAK_TOL"):
         assert getattr(kernel, name) == getattr(ql, name), name
     v = _mf61_sedan(veh) if case == "mf61" else veh
     relax = 400.0 if case == "relaxation" else 0.0
     rng = np.random.default_rng(21)
     X = v.design() * 2.0 ** rng.uniform(-1, 1, (40, 4))
-    monkeypatch.setattr(ql, "ANALYSIS_NUMBA_MIN", 10**12)
-    monkeypatch.setattr(tires, "HARMONIC_NUMBA_MIN", 10**12)
-    monkeypatch.setattr(ql, "RESPONSE_NUMBA_MIN", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "quasilinear.metric_point", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "tires.harmonic", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "linear.response", 10**12)
     ref = rm.handling_metrics(v, X, relaxation_length_mm=relax)
     ref_ql = ql.quasi_linear_analysis(v.with_designs(X), 100 / 3.6, np.radians(24.5),
                                       relaxation_length=relax * 1e-3)  # fmt: skip
-    monkeypatch.setattr(ql, "ANALYSIS_NUMBA_MIN", 1)
+    monkeypatch.setitem(NUMBA_MIN, "quasilinear.metric_point", 1)
     fast = rm.handling_metrics(v, X, relaxation_length_mm=relax)
     fast_ql = ql.quasi_linear_analysis(v.with_designs(X), 100 / 3.6, np.radians(24.5),
                                        relaxation_length=relax * 1e-3, backend="numba")  # fmt: skip
@@ -381,7 +379,7 @@ def test_compiled_analysis_is_refused_where_it_does_not_apply(veh):
     pytest.importorskip("numba")
     import dataclasses
 
-    from rollmatch.errors import InputError
+    from rollmatch.core.errors import InputError
 
     with pytest.raises(InputError, match="backend"):
         ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="numba")

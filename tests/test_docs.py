@@ -148,7 +148,11 @@ def test_the_preset_carries_the_calibrated_values(calibration):
 
 def test_the_calibrated_preset_is_a_plausible_car(calibration):
     """Every limit of the issue, computed here from the preset's own values."""
-    from rollmatch.suspension import ride_damping_ratios, ride_frequencies, static_wheel_loads
+    from rollmatch.physics.suspension import (
+        ride_damping_ratios,
+        ride_frequencies,
+        static_wheel_loads,
+    )
 
     v = rm.load_vehicle("paper-sedan")
     assert 0.85 - 1e-4 <= v.yaw_inertia / (v.mass * v.cg_to_front_axle * v.cg_to_rear_axle) <= 1.1
@@ -310,7 +314,7 @@ def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
 
 def test_nonlinear_doc_estimator_row():
     """The default estimator's errors at 1° against the linear analytic FRF (0.3–2 Hz)."""
-    from rollmatch.spectral import estimate_frf
+    from rollmatch.manoeuvres.spectral import estimate_frf
 
     row = next(r for r in table(ROOT / "docs" / "nonlinear.md", "estimator | r gain")
                if "(default)" in r[0])  # fmt: skip
@@ -330,8 +334,8 @@ def test_nonlinear_doc_estimator_row():
 
 
 def test_vehicle_file_doc_is_the_schema():
-    from rollmatch.study import study_schema_markdown
-    from rollmatch.vehicle import schema_markdown
+    from rollmatch.inputs.vehicle import schema_markdown
+    from rollmatch.studies.study import study_schema_markdown
 
     text = (ROOT / "docs" / "vehicle-file.md").read_text(encoding="utf-8")
     blocks = re.findall(r"<!-- generated: ([\w ]+) -->\n(.*?)<!-- end generated -->", text, re.S)
@@ -386,8 +390,8 @@ def test_nonlinear_doc_f4_table():
 
 
 def test_optimization_doc_vehicle_consequences(default_run):
-    from rollmatch.calibration import vehicle_checks
-    from rollmatch.suspension import roll_stiffness
+    from rollmatch.physics.suspension import roll_stiffness
+    from rollmatch.studies.calibration import vehicle_checks
 
     sel, _ = default_run
     text = _text(ROOT / "docs" / "optimization.md")
@@ -433,7 +437,7 @@ def test_optimization_doc_paper_study(tmp_path):
         return set(sel["at_bounds"]) == bounds
 
     assert sum(matches(a) for a in answers) == 1, (d, pc, sel["at_bounds"])
-    from rollmatch.calibration import vehicle_checks
+    from rollmatch.studies.calibration import vehicle_checks
 
     car = rm.load_vehicle("paper-sedan").with_designs([d[k] for k in rm.DESIGN_KEYS])
     m = re.search(r"the rear ride frequency is (\S+) Hz", text)
@@ -484,7 +488,8 @@ def test_the_calibration_does_not_move_with_the_models_rounding(calibration, tmp
     block = code_blocks(ROOT / "docs" / "calibration.md", "")[0]
     args = [str(ROOT / a) if a.startswith("docs/") else a
             for a in block.replace("\\\n", " ").split()[1:]]  # fmt: skip
-    code = ("import sys; from rollmatch import tires; tires.HARMONIC_NUMBA_MIN = 0; "
+    code = ("import sys; from rollmatch._kernels.policy import NUMBA_MIN; "
+            "NUMBA_MIN['tires.harmonic'] = 0; "
             "from rollmatch.cli import main; sys.exit(main(sys.argv[1:]))")  # fmt: skip
     proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                           cwd=tmp_path)  # fmt: skip
@@ -513,19 +518,14 @@ def test_quasi_linear_doc_f4_claim_is_its_table():
 # -- docs/performance.md ---------------------------------------------------------------------
 def test_performance_doc_names_every_kernel_and_its_threshold():
     """The kernel table lists every compiled module of the package, and the batch sizes it
-    quotes for them are the thresholds in the code."""
-    from rollmatch import kinematics, linear, metrics, quasilinear, spectral, tires
+    quotes for them are those of the one policy table."""
+    from rollmatch._kernels.loader import NOT_KERNELS
+    from rollmatch._kernels.policy import NUMBA_MIN
 
     rows = table(ROOT / "docs" / "performance.md", "kernel | what it computes")
-    named = {re.match(r"`(_\w+_numba)", r[0]).group(1) for r in rows}
-    modules = {p.stem for p in (ROOT / "src" / "rollmatch").glob("_*_numba.py")}
-    assert named == modules
-    used = {re.match(r"`(_\w+_numba)", r[0]).group(1): r[2] for r in rows}
-    for module, value in (("_quasilinear_numba", quasilinear.ANALYSIS_NUMBA_MIN),
-                          ("_metrics_numba", metrics.METRICS_NUMBA_MIN),
-                          ("_linear_numba", linear.COEFFICIENTS_NUMBA_MIN),
-                          ("_tires_numba", tires.HARMONIC_NUMBA_MIN),
-                          ("_spectral_numba", spectral.FIT_NUMBA_MIN),
-                          ("_kinematics_numba", kinematics.NUMBA_MIN_POINTS)):  # fmt: skip
-        assert f"≥ {value}" in used[module], (module, used[module], value)
-    assert quasilinear.RESPONSE_NUMBA_MIN == linear.COEFFICIENTS_NUMBA_MIN
+    named = {re.match(r"`(\w+)\.", r[0]).group(1) for r in rows}
+    modules = {p.stem for p in (ROOT / "src" / "rollmatch" / "_kernels").glob("*.py")}
+    assert named == modules - set(NOT_KERNELS) - {"vmath"}
+    used = {re.match(r"`(\w+)\.", r[0]).group(1): r[2] for r in rows}
+    for key, value in NUMBA_MIN.items():
+        assert f"≥ {value}" in used[key.split(".")[0]], (key, used[key.split(".")[0]], value)

@@ -11,10 +11,10 @@ import pandas as pd
 import pytest
 
 import rollmatch as rm
-from rollmatch.backends import DaskBackend, LocalBackend, get_backend
-from rollmatch.exploration import elasticities, explore, sample_designs, sobol_indices
-from rollmatch.optimization import optimize
-from rollmatch.sweep import sine_sweep
+from rollmatch.manoeuvres.sweep import sine_sweep
+from rollmatch.studies.backends import DaskBackend, LocalBackend, get_backend
+from rollmatch.studies.exploration import elasticities, explore, sample_designs, sobol_indices
+from rollmatch.studies.optimization import optimize
 
 KEYS = list(rm.METRIC_KEYS)
 
@@ -172,7 +172,7 @@ def test_dask_optimize_same_front(veh, dask_backend):
 
 
 def test_dask_sweep_equals_local(veh, dask_backend):
-    from rollmatch.maneuvers import SineSweep
+    from rollmatch.manoeuvres.inputs import SineSweep
 
     sw = SineSweep(duration_s=6.0, samples=615)
     X = veh.design() * np.array([[1.0] * 4, [1.2] * 4, [0.8] * 4, [1.5, 0.7, 1.1, 0.9]])

@@ -1,15 +1,16 @@
 """The package's import graph, built from the source (ast), has no cycle and no upward edge.
 
 Every ``import``/``from … import`` counts, including those inside functions (lazy imports
-are still dependencies). Layers follow ``LAYOUT.md``: a module may import only modules of its
-own layer or of lower layers. One deliberate difference: the vehicle dataclass (inputs) sits
-above the physics, because it holds its tyre objects and checks the roll-over limit of a
-loaded car at the boundary.
+are still dependencies). The layers are the subpackages of ``docs/architecture.md``: a module
+may import only modules of its own subpackage or of lower layers. The vehicle dataclass
+(``inputs``) sits above the physics, because it holds its tyre objects and checks the
+roll-over limit of a loaded car at the boundary.
 """
 
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -17,29 +18,27 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "rollmatch"
 PKG = "rollmatch"
 
-#: lower number = lower layer; a module imports only from its layer or lower ones
+#: the layers, lowest first (docs/architecture.md): a module imports only from its own layer or
+#: lower ones; a module's layer is that of its subpackage (its first name component)
 LAYERS = {
-    # leaf: data, no physics
-    "results": 0, "polynomials": 0, "errors": 0, "presets": 0, "_compiled": 0,
-    # physics: pure batched functions
-    "_vmath": 1, "tires": 1, "suspension": 1, "kinematics": 1, "_kinematics_numba": 1, "_tires_numba": 1,
-    "_linear_numba": 1,
-    "_nonlinear_numba": 1, "_quasilinear_numba": 1, "_metrics_numba": 1, "_spectral_numba": 1,
-    # inputs: files, the vehicle dataclass, provenance
-    "io": 2, "vehicle": 2,
-    # models
-    "linear": 3, "quasilinear": 3, "nonlinear": 3, "maneuvers": 3, "spectral": 3, "metrics": 3,
-    "sweep": 3.5,
-    # entry points
-    "analysis": 4,
-    # studies
-    "optimization": 5, "decision": 5, "exploration": 5, "calibration": 5, "backends": 5,
-    "study": 5.5,
-    # presentation
-    "plots": 6, "report": 6,
-    # interfaces
-    "cli": 7, "app": 7, "app.core": 7, "app.page": 7, "__init__": 8,
+    "core": 0, "presets": 0,  # data, errors, file I/O; packaged cars and tyres
+    "_kernels": 1,  # compiled twins of numpy paths
+    "physics": 2,  # suspension, kinematics, tyres
+    "inputs": 3,  # the vehicle dataclasses and file schema
+    "metrics": 4,  # the six metrics from a response
+    "models": 5,  # linear, quasi-linear, nonlinear
+    "manoeuvres": 6,  # steering inputs, swept/stepped sine, FRF estimation
+    "analysis": 7,  # the public calls in file units
+    "studies": 8,  # optimisation, decision, DOE, calibration, the study
+    "output": 9,  # figures, files, the report
+    "app": 10, "cli": 10,  # interfaces
+    "__init__": 11,  # the public namespace
 }  # fmt: skip
+
+
+def layer(module: str) -> int:
+    """The layer of a module named relative to the package (``physics.tires`` -> physics)."""
+    return LAYERS[module.split(".")[0]]
 
 
 def _module_name(path: Path) -> str:
@@ -49,6 +48,7 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
+@functools.cache
 def import_graph() -> dict[str, set[str]]:
     """{module: modules of the package it imports}, module names relative to the package."""
     modules = {_module_name(p): p for p in SRC.rglob("*.py")}
@@ -130,18 +130,25 @@ def test_no_import_cycle():
 
 
 def test_every_module_has_a_layer():
-    missing = sorted(set(import_graph()) - set(LAYERS))
-    assert not missing, f"modules without a layer in LAYERS: {missing}"
+    missing = sorted(m for m in import_graph() if m.split(".")[0] not in LAYERS)
+    assert not missing, f"modules outside the layers of LAYERS: {missing}"
 
 
-@pytest.mark.parametrize("mod", sorted(LAYERS))
+def test_the_package_is_layered_in_subpackages():
+    top = sorted(m for m in import_graph() if "." not in m)
+    assert set(top) <= {"__init__", "analysis", "cli", "app"} | {"core", "_kernels", "physics",
+        "inputs", "metrics", "models", "manoeuvres", "studies", "output", "presets"}, top
+
+
+@pytest.mark.parametrize("mod", sorted(import_graph()))
 def test_no_upward_import(mod):
-    graph = import_graph()
-    if mod not in graph:
-        pytest.skip(f"{mod} does not exist")
-    up = sorted(m for m in graph[mod] if LAYERS.get(m, 99) > LAYERS[mod])
-    assert not up, f"{mod} (layer {LAYERS[mod]}) imports higher layers: {up}"
+    up = sorted(m for m in import_graph()[mod] if layer(m) > layer(mod))
+    assert not up, f"{mod} (layer {layer(mod)}) imports higher layers: {up}"
+
+
+def test_the_layer_check_sees_an_upward_edge():
+    assert layer("physics.tires") < layer("models.linear") < layer("studies.study")
 
 
 def test_report_does_not_import_cli():
-    assert "cli" not in import_graph()["report"]
+    assert "cli" not in import_graph()["output.report"]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.kinematics import (
+from rollmatch.physics.kinematics import (
     DoubleWishbone,
     Multilink,
     eq5_motion_ratio,
@@ -331,7 +331,7 @@ def test_a_typical_geometry_gives_typical_lumped_values():
 
 
 def test_dumped_vehicle_keeps_its_hardpoints(tmp_path):
-    from rollmatch.vehicle import dump_vehicle
+    from rollmatch.inputs.vehicle import dump_vehicle
 
     veh = rm.load_vehicle("paper-sedan-hardpoints")
     path = tmp_path / "rt.toml"

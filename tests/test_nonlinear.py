@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.linear import linear_model, transfer_functions
-from rollmatch.maneuvers import ConstantSteer, SineSweep
-from rollmatch.nonlinear import steady_state
-from rollmatch.nonlinear import time_response as simulate
-from rollmatch.sweep import sine_sweep
+from rollmatch._kernels.policy import NUMBA_MIN
+from rollmatch.manoeuvres.inputs import ConstantSteer, SineSweep
+from rollmatch.manoeuvres.sweep import sine_sweep
+from rollmatch.models.linear import linear_model, transfer_functions
+from rollmatch.models.nonlinear import steady_state
+from rollmatch.models.nonlinear import time_response as simulate
 
 U = 100 / 3.6
 KEYS = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
@@ -166,8 +167,8 @@ def test_relaxation_length(veh):
 
 # -- the swept-sine f4: a rational fit that follows the design ---------------------------------
 def test_yaw_peak_fit_recovers_a_known_rational_peak():
-    from rollmatch.metrics import yaw_resonance
-    from rollmatch.spectral import yaw_peak_fit
+    from rollmatch.manoeuvres.spectral import yaw_peak_fit
+    from rollmatch.metrics.handling import yaw_resonance
 
     num = np.array([[20.0, 3.0, 0.2, 0.001]])
     den = np.array([[40.0, 9.0, 2.5, 0.12, 0.004]])
@@ -187,8 +188,8 @@ def test_compiled_peak_fit_equals_the_numpy_path(monkeypatch):
     phases (the swept sine's estimate), peaked and monotonic: f4, its band, the ripple and the
     peak ratio to 1e-9; the same NaNs. It also recovers the known peak of a clean one."""
     pytest.importorskip("numba")
-    from rollmatch import spectral
-    from rollmatch.metrics import yaw_resonance
+    from rollmatch.manoeuvres import spectral
+    from rollmatch.metrics.handling import yaw_resonance
 
     rng = np.random.default_rng(6)
     f = np.linspace(0.2, 3.8, 350)
@@ -203,9 +204,9 @@ def test_compiled_peak_fit_equals_the_numpy_path(monkeypatch):
                    for a, b in zip(num, den, strict=True)])
          * (1 + 0.01 * rng.standard_normal((n, f.size)))
          * np.exp(0.01j * rng.standard_normal((n, f.size))))  # fmt: skip
-    monkeypatch.setattr(spectral, "FIT_NUMBA_MIN", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "spectral.peak_fit", 10**12)
     ref = spectral.yaw_peak_fit(f, h)
-    monkeypatch.setattr(spectral, "FIT_NUMBA_MIN", 1)
+    monkeypatch.setitem(NUMBA_MIN, "spectral.peak_fit", 1)
     fast = spectral.yaw_peak_fit(f, h)
     for name, a, b in zip(("f4", "low", "high", "ripple", "ratio"), fast, ref, strict=True):
         assert a.shape == b.shape == (n,), name
@@ -265,8 +266,8 @@ def test_compiled_integration_equals_the_numpy_reference(veh, case, monkeypatch)
     at a time), the relaxation states, the plain tyre, MF 6.1 tyres differing front/rear, and
     aligning-torque steer through a trail."""
     pytest.importorskip("numba")
-    from rollmatch import nonlinear
-    from rollmatch.nonlinear import NonlinearVehicle, _compiled_integration
+    from rollmatch.models import nonlinear
+    from rollmatch.models.nonlinear import NonlinearVehicle, _compiled_integration
 
     v, relax = veh, 0.0
     if case == "compliance-wheel-by-wheel":
@@ -301,8 +302,7 @@ def test_nonlinear_metrics_with_and_without_the_compiled_integration(veh, monkey
     """The six swept-sine metrics of random designs through the kernel and through numpy
     agree to 1e-9 (the issue's bar for fused paths)."""
     pytest.importorskip("numba")
-    from rollmatch import nonlinear
-
+    from rollmatch.models import nonlinear
     rng = np.random.default_rng(8)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (8, 4))
     fast = rm.handling_metrics(veh, X, model="nonlinear")
@@ -317,8 +317,8 @@ def test_compiled_integration_falls_back_where_it_does_not_cover_the_model(veh, 
     """A linear tyre, or aligning-torque steer from the tyre file's Mz, runs the numpy path
     under "auto" and is refused under "numba"."""
     pytest.importorskip("numba")
-    from rollmatch.errors import InputError
-    from rollmatch.nonlinear import NonlinearVehicle, _compiled_integration
+    from rollmatch.core.errors import InputError
+    from rollmatch.models.nonlinear import NonlinearVehicle, _compiled_integration
 
     steer = SineSweep(duration_s=4.0, samples=400)
     assert _compiled_integration(NonlinearVehicle.from_vehicle(lin_veh, U), steer,
@@ -341,7 +341,7 @@ def test_compiled_integration_with_a_steer_per_design(veh):
     """The stepped sine's input (one sine per batch element): the kernel takes one steering
     row per design and matches the numpy path."""
     pytest.importorskip("numba")
-    from rollmatch.sweep import _SteppedSteer
+    from rollmatch.manoeuvres.sweep import _SteppedSteer
 
     X = np.tile(veh.design(), (3, 1)) * np.array([[1.0], [1.3], [0.7]])
     batch = veh.with_designs(X)

@@ -13,9 +13,9 @@ import sys
 
 import pytest
 
-import rollmatch.io as rio
+import rollmatch.core.io as rio
 from rollmatch.cli import main
-from rollmatch.errors import InputError
+from rollmatch.core.errors import InputError
 
 OPTIMIZE = ["optimize", "--pop", "8", "--gen", "2", "--model", "linear", "--quiet"]
 

@@ -8,9 +8,14 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch import suspension as susp
-from rollmatch.linear import linear_model, transfer_functions, understeer_gradient
-from rollmatch.metrics import unwrapped_phase, yaw_resonance
+from rollmatch.metrics.handling import unwrapped_phase, yaw_resonance
+from rollmatch.models.linear import (
+    is_stable,
+    linear_model,
+    transfer_functions,
+    understeer_gradient,
+)
+from rollmatch.physics import suspension as susp
 
 G = 9.80665
 U = 100 / 3.6
@@ -109,7 +114,7 @@ def test_steady_state_yaw_gain_closed_form(veh, eps, camber):
     )  # fmt: skip
     lm = linear_model(v, U)
     ss = transfer_functions(lm).steady_state()
-    # understeer gradient written out independently of rollmatch.linear.understeer_gradient
+    # understeer gradient written out independently of rollmatch.models.linear.understeer_gradient
     m, a, b = v.mass, v.cg_to_front_axle, v.cg_to_rear_axle
     wb = a + b
     CF, CR = 2 * 55000.0, 2 * 50000.0
@@ -141,7 +146,7 @@ def test_stability_routh_matches_roots(veh):
     cr = rng.uniform(5e3, 80e3, 40)
     v2 = v.with_params({"rear.tire_cornering_stiffness_n_per_rad": cr})
     tf = transfer_functions(linear_model(v2, 45.0))
-    st = rm.linear.is_stable(tf.den)
+    st = is_stable(tf.den)
     roots_ok = np.array([np.all(np.roots(d[::-1]).real < 0) for d in tf.den])
     assert st.any() and (~st).any()
     assert np.array_equal(st, roots_ok)
@@ -201,7 +206,7 @@ def test_metrics_definitions_by_hand(veh):
     w = 2 * np.pi * 0.5
     assert m.ay_delay_s == pytest.approx(-ph_ay / w, rel=1e-8)
     assert m.yaw_ay_delay_s == pytest.approx((ph_r - ph_ay) / w, rel=1e-8)
-    assert m.yaw_ay_delay_s > 0  # a_y after r at 0.5 Hz (NOTES item 9)
+    assert m.yaw_ay_delay_s > 0  # a_y after r at 0.5 Hz (paper-notes item 9)
 
 
 def test_batched_equals_one_at_a_time(veh):
@@ -324,7 +329,7 @@ def test_roll_divergent_design_in_a_batch_is_flagged(veh):
 
 def test_calibrate_to_a_measured_frf(veh, tmp_path):
     """An FRF 'measured' on the same car with other inertia/steering ratio is fitted back."""
-    from rollmatch.calibration import calibrate, load_targets
+    from rollmatch.studies.calibration import calibrate, load_targets
 
     v = linear_vehicle(veh)
     truth = v.with_params({"vehicle.yaw_inertia_kgm2": 2400.0, "vehicle.steering_ratio": 15.0})

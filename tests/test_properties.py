@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rollmatch as rm
-from rollmatch.nonlinear import time_response as simulate
+from rollmatch.models.nonlinear import time_response as simulate
 
 BASE = rm.load_vehicle("paper-sedan")
 N_EXAMPLES = 200
@@ -94,7 +94,7 @@ def test_no_exception_no_nan_and_batched_equals_single(v, scale):
 @PROFILE
 @given(v=vehicles(), scale=designs)
 def test_optimizer_objectives_never_nan(v, scale):
-    from rollmatch.optimization import evaluate_objectives
+    from rollmatch.studies.optimization import evaluate_objectives
 
     F, G, _ = evaluate_objectives(v, v.design() * scale, model="quasi-linear")
     assert np.all(np.isfinite(F)) and np.all(np.isfinite(G))
@@ -150,11 +150,11 @@ OPTIMIZE_ARGS = ["optimize", "--pop", "40", "--gen", "120", "--model", "linear",
 #: report is written (after pareto.csv and selected.json). Deterministic: no timing involved.
 _CHILD = """
 import os, signal, sys
-import rollmatch.report, rollmatch.study
+import rollmatch.output.report, rollmatch.studies.study
 from rollmatch.cli import main
 
 sig, where = int(sys.argv[1]), sys.argv[2]
-optimize = rollmatch.study.optimize
+optimize = rollmatch.studies.study.optimize
 
 def at_generation(*args, progress=None, **kw):
     def prog(g, n, hv):
@@ -163,15 +163,15 @@ def at_generation(*args, progress=None, **kw):
             os.kill(os.getpid(), sig)
     return optimize(*args, progress=prog, **{**kw, "checkpoint_interval_s": 0.0})
 
-rollmatch.study.optimize = at_generation
-html = rollmatch.report._html_report
+rollmatch.studies.study.optimize = at_generation
+html = rollmatch.output.report._html_report
 
 def in_report(*args, **kw):
     if where == "report":
         os.kill(os.getpid(), sig)
     return html(*args, **kw)
 
-rollmatch.report._html_report = in_report
+rollmatch.output.report._html_report = in_report
 main(sys.argv[3:])
 """
 
@@ -221,7 +221,7 @@ def test_killed_optimization_resumes_to_the_identical_front(tmp_path, sig, where
 
 def test_interrupted_outputs_are_never_partial(tmp_path, monkeypatch):
     """write_atomic: a failure while writing leaves the old file intact and no temp file."""
-    from rollmatch.io import write_atomic
+    from rollmatch.core.io import write_atomic
 
     target = tmp_path / "x.csv"
     write_atomic(target, "old\n")

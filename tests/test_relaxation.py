@@ -9,7 +9,7 @@ import pytest
 from _statespace import OUTPUTS, matrices
 
 import rollmatch as rm
-from rollmatch.linear import _routh_stable, linear_model, transfer_functions
+from rollmatch.models.linear import _routh_stable, linear_model, transfer_functions
 
 U = 100 / 3.6
 SIGMA = 0.45  # relaxation length [m]
@@ -37,8 +37,8 @@ def test_the_lag_is_the_quasi_linear_models_complex_stiffness(veh):
     """The same response from the unlagged model whose tyres' own stiffness is C/(1 + jωσ/u),
     seen through the compliance steer, at each frequency (how the quasi-linear model applies
     the lag): the tyre lags inside the compliance-steer loop."""
-    from rollmatch.quasilinear import _with_tires, single_frequency_response
-    from rollmatch.suspension import axle_parameters
+    from rollmatch.models.quasilinear import _with_tires, single_frequency_response
+    from rollmatch.physics.suspension import axle_parameters
 
     front, rear = axle_parameters(veh)
     assert front.has_compliance  # the paper-sedan's front compliance steer is in the loop

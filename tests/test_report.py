@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 import rollmatch as rm
-from rollmatch.study import load_study
+from rollmatch.studies.study import load_study
 
 GOOD_HEADERS = {"quantity", "baseline", "compromise", "variable", "flag", "metric", "pick",
                 "paper design", "feasible here", "front designs dominating it", "source",

@@ -1,7 +1,7 @@
 """Cross-checks of the batched linear 3-DOF model against an independent state-space form.
 
 The state-space model (``tests/_statespace.py``) is written from the equations of motion
-in the docstring of :mod:`rollmatch.linear`, not from its code. The closed forms below
+in the docstring of :mod:`rollmatch.models.linear`, not from its code. The closed forms below
 (understeer gradient, steady roll gain, 2-DOF bicycle model) are written out here from the
 same equations and the classic textbook results, never taken from the code under test.
 """
@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.linear import linear_model, transfer_functions, understeer_gradient
-from rollmatch.metrics import METRIC_KEYS
+from rollmatch._kernels.policy import NUMBA_MIN
+from rollmatch.metrics.handling import METRIC_KEYS
+from rollmatch.models.linear import linear_model, transfer_functions, understeer_gradient
 
 SPEED_KMH = 100.0
 U = SPEED_KMH / 3.6
@@ -248,15 +249,13 @@ def test_compiled_coefficients_equal_the_polynomial_algebra(veh, monkeypatch):
     """The numba kernel of the transfer functions' coefficients against the numpy Cramer's
     rule on the polynomial matrix, and the six linear metrics through both (1e-12)."""
     pytest.importorskip("numba")
-    from rollmatch import linear
-
     rng = np.random.default_rng(21)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (500, 4))
     lm = linear_model(veh.with_designs(X), 100 / 3.6)
-    monkeypatch.setattr(linear, "COEFFICIENTS_NUMBA_MIN", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "linear.coefficients", 10**12)
     ref = transfer_functions(lm)
     m_ref = rm.handling_metrics(veh, X, model="linear")
-    monkeypatch.setattr(linear, "COEFFICIENTS_NUMBA_MIN", 0)
+    monkeypatch.setitem(NUMBA_MIN, "linear.coefficients", 0)
     fast = transfer_functions(lm)
     m_fast = rm.handling_metrics(veh, X, model="linear")
     for k in ("den", *ref.OUTPUTS):
@@ -273,14 +272,13 @@ def test_compiled_metrics_equal_the_numpy_path(veh, monkeypatch):
     without an interior peak (NaN where numpy has NaN), the lagged sextic denominators of tyre
     relaxation, and a given f4 carried through unchanged; the yaw mode's Bairstow split too."""
     pytest.importorskip("numba")
-    from rollmatch import metrics
-
+    from rollmatch.metrics import handling as metrics
     rng = np.random.default_rng(4)
     X = veh.design() * 4.0 ** rng.uniform(-1, 1, (3000, 4))
     for kw in ({}, {"relaxation_length_mm": 500.0}):
-        monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 10**12)
+        monkeypatch.setitem(NUMBA_MIN, "metrics.metrics", 10**12)
         ref = rm.handling_metrics(veh, X, model="linear", **kw)
-        monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 1)
+        monkeypatch.setitem(NUMBA_MIN, "metrics.metrics", 1)
         fast = rm.handling_metrics(veh, X, model="linear", **kw)
         for k in METRIC_KEYS:
             a, b = getattr(fast, k), getattr(ref, k)
@@ -296,9 +294,9 @@ def test_compiled_metrics_equal_the_numpy_path(veh, monkeypatch):
     two = dataclasses.replace(tf, yaw_rate=np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)),
                               den=np.tile(np.polymul(np.polymul([1, 0.2, 16.0], [1, 0.1, 400.0]),
                                                      [1.0])[::-1], (50, 1)))  # fmt: skip
-    monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 10**12)
+    monkeypatch.setitem(NUMBA_MIN, "metrics.metrics", 10**12)
     a = metrics.metrics_from_tf(two)
-    monkeypatch.setattr(metrics, "METRICS_NUMBA_MIN", 1)
+    monkeypatch.setitem(NUMBA_MIN, "metrics.metrics", 1)
     b = metrics.metrics_from_tf(two)
     assert np.allclose(b.yaw_resonance_hz, a.yaw_resonance_hz, rtol=1e-12)
     assert np.allclose(a.yaw_resonance_hz, np.sqrt(16.0 - 0.5 * 0.2**2) / (2 * np.pi), rtol=1e-3)

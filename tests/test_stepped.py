@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.sweep import _harmonics, stepped_sine_response
+from rollmatch.manoeuvres.sweep import _harmonics, stepped_sine_response
 
 F = np.array([0.1, 0.3, 0.5, 0.8, 1.2, 2.0, 3.0])
 

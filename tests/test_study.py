@@ -13,10 +13,15 @@ import pandas as pd
 import pytest
 
 import rollmatch as rm
-from rollmatch.decision import knee, minmax, select, topsis
-from rollmatch.optimization import UNSTABLE_PENALTY, Constraints, evaluate_objectives, optimize
-from rollmatch.report import PAIRS, write_study
-from rollmatch.study import run_study
+from rollmatch.output.report import PAIRS, write_study
+from rollmatch.studies.decision import knee, minmax, select, topsis
+from rollmatch.studies.optimization import (
+    UNSTABLE_PENALTY,
+    Constraints,
+    evaluate_objectives,
+    optimize,
+)
+from rollmatch.studies.study import run_study
 
 KEYS = list(rm.METRIC_KEYS)
 
@@ -206,7 +211,7 @@ def test_constraints_hold_on_the_front(veh):
     v = veh.with_designs(res.designs)
     share = rm.roll_stiffness(v).front_share
     assert np.all((share >= 0.55 - 1e-9) & (share <= 0.65 + 1e-9))
-    from rollmatch.suspension import GRAVITY, roll_gradient
+    from rollmatch.physics.suspension import GRAVITY, roll_gradient
 
     k = rm.roll_stiffness(v).total
     g = np.rad2deg(roll_gradient(v.sprung_mass, v.sprung_cg_above_roll_axis, k)) * GRAVITY
@@ -297,7 +302,7 @@ def test_tables_have_the_papers_structure(study, veh):
     pct = 100 * (t3q.loc["compromise", KEYS] / t3q.loc["baseline", KEYS] - 1)
     assert t4.loc["compromise", KEYS].to_numpy(float) == pytest.approx(pct.to_numpy(float))
     paper = t[(t.table == 3) & (t.source == "paper")].set_index("design")
-    assert paper.loc["baseline", "rear_spring_n_per_mm"] == 32.0  # NOTES item 2
+    assert paper.loc["baseline", "rear_spring_n_per_mm"] == 32.0  # paper-notes item 2
 
 
 def test_report_is_self_contained_and_complete(study):
@@ -337,7 +342,7 @@ def test_optimize_cli_same_seed_same_files(tmp_path):
 def test_band_study_compares_the_baseline_like_with_like(veh):
     """With band objectives the baseline in selected.json is band-averaged too (it was once
     taken at 0.5 Hz, a false 7–9 % change)."""
-    from rollmatch.report import selected_summary
+    from rollmatch.output.report import selected_summary
 
     band = (0.2, 1.0)
     res = run_study(veh, pop=8, gen=2, seed=2, model="linear", band_hz=band, full=False)
@@ -385,7 +390,7 @@ def test_compromise_weak_points_are_flagged(veh):
     selected.json (and the report), never hidden."""
     import dataclasses as dc
 
-    from rollmatch.study import _weak_points
+    from rollmatch.studies.study import _weak_points
 
     res = optimize(veh, pop=8, gen=2, seed=1, model="linear")
     lo, hi = np.array(res.settings["lower_bounds"]), np.array(res.settings["upper_bounds"])
@@ -436,7 +441,7 @@ def test_band_study_tables_compare_like_with_like(veh):
 def test_a_reference_point_picks_the_front_design_at_it(veh):
     """With the reference point at a front design's own metrics, the minmax pick is that
     design (its achievement is 0, every other non-dominated design is worse somewhere)."""
-    from rollmatch.decision import select
+    from rollmatch.studies.decision import select
 
     res = run_study(veh, pop=12, gen=3, seed=3, model="linear", full=False)
     F = res.optimization.objectives
@@ -450,7 +455,7 @@ def test_a_reference_point_picks_the_front_design_at_it(veh):
 
 
 def test_study_file_reference_is_checked(tmp_path):
-    from rollmatch.study import load_study
+    from rollmatch.studies.study import load_study
 
     p = tmp_path / "s.toml"
     p.write_text("reference = [0.45, 0.07, 0.06, 0.7, 0.2]\n")

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 import rollmatch as rm
-from rollmatch.errors import InputError
-from rollmatch.tires import read_tir
+from rollmatch.core.errors import InputError
+from rollmatch.physics.tires import read_tir
 
 PRESETS = resources.files("rollmatch.presets")
 MF52 = "pacejka2006_205_60R15.tir"
@@ -180,8 +180,8 @@ def car(tmp_path, tire_lines: str, axle_lines: str = "", tir_text: str = TEXT61)
 
 
 def test_mf61_example_loads_and_linear_stiffness_is_its_slope(tmp_path):
-    from rollmatch.linear import linear_model
-    from rollmatch.suspension import static_wheel_loads
+    from rollmatch.models.linear import linear_model
+    from rollmatch.physics.suspension import static_wheel_loads
 
     veh = rm.load_vehicle(car(tmp_path, ""))
     assert veh.tire.mf_version == "6.1" and veh.tire.inflation_pressure == 250e3
@@ -195,7 +195,7 @@ def test_mf61_example_loads_and_linear_stiffness_is_its_slope(tmp_path):
 
 
 def test_pressure_from_the_vehicle_file(tmp_path):
-    from rollmatch.linear import linear_model
+    from rollmatch.models.linear import linear_model
 
     p = coefficients(TEXT61)
     veh = rm.load_vehicle(car(tmp_path, "inflation_pressure_kpa = 200.0",
@@ -203,7 +203,7 @@ def test_pressure_from_the_vehicle_file(tmp_path):
     front, rear = veh.axle_tires()
     assert front.inflation_pressure == 200e3 and rear.inflation_pressure == 280e3
     lm = linear_model(veh, 100 / 3.6)
-    from rollmatch.suspension import static_wheel_loads
+    from rollmatch.physics.suspension import static_wheel_loads
 
     fzf, fzr = static_wheel_loads(veh)
     kf = ref.lateral(p, fzf, 0.0, 0.0, "6.1", 200e3)["kya"]

@@ -1,4 +1,4 @@
-"""Tests of rollmatch.tires.
+"""Tests of rollmatch.physics.tires.
 
 Expected values are written out here from the numbers printed in the reference file
 (Pacejka 2006, Table A3.1, 205/60R15) and from the book's equations, never taken from the code
@@ -13,24 +13,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _describing_reference import effective_axle_cornering_stiffness
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate, optimize
 
-from rollmatch.errors import InputError
-from rollmatch.tires import (
+from rollmatch.core.errors import InputError
+from rollmatch.physics.tires import (
     LinearTire,
     MagicFormulaTire,
-    effective_axle_cornering_stiffness,
     read_tir,
 )
 
 _TIR_NAME = "pacejka2006_205_60R15.tir"
-_CANDIDATES = (
-    Path(__file__).resolve().parents[1] / "src" / "rollmatch" / "presets" / _TIR_NAME,
-    Path("/work/shared/reference") / _TIR_NAME,
-)
-REFERENCE_TIR = next((p for p in _CANDIDATES if p.is_file()), _CANDIDATES[0])
+REFERENCE_TIR = Path(__file__).resolve().parents[1] / "src" / "rollmatch" / "presets" / _TIR_NAME
 
 # The numbers printed in the reference file (book signs).
 P = {

@@ -17,7 +17,7 @@ from _toml import to_toml
 
 import rollmatch as rm
 from rollmatch import InputError
-from rollmatch.vehicle import _AXLE_KEYS, _VEHICLE_KEYS
+from rollmatch.inputs.vehicle import _AXLE_KEYS, _VEHICLE_KEYS
 
 TIR_NAME = "pacejka2006_205_60R15.tir"
 PRESET_TEXT = (resources.files("rollmatch.presets") / "paper-sedan.toml").read_text("utf-8")

@@ -1,4 +1,4 @@
-"""The kernels' vectorisable transcendentals (:mod:`rollmatch._vmath`) against numpy's libm
+"""The kernels' vectorisable transcendentals (:mod:`rollmatch._kernels.vmath`) against numpy's libm
 over the whole line: a few ulp, NaN where numpy gives NaN, libm's quadrants for atan2."""
 
 import numpy as np
@@ -33,8 +33,7 @@ def _arguments():
 @pytest.mark.parametrize("name, ref, ulps", [("vatan", np.arctan, 1), ("vsin", np.sin, 2),
                                              ("vtan", np.tan, 4)])
 def test_against_numpy(name, ref, ulps):
-    from rollmatch import _vmath
-
+    from rollmatch._kernels import vmath as _vmath
     x = _arguments()
     got = np.empty_like(x)
     _looped(getattr(_vmath, name), 1)(x, got)
@@ -47,7 +46,7 @@ def test_against_numpy(name, ref, ulps):
 
 
 def test_atan2_quadrants_and_signed_zeros():
-    from rollmatch._vmath import vatan2
+    from rollmatch._kernels.vmath import vatan2
 
     rng = np.random.default_rng(4)
     y = np.concatenate([rng.normal(size=20000) * 10, [0.0, -0.0, 0.0, -0.0, 1, -1, 1, -1, np.inf]])
@@ -64,7 +63,7 @@ def test_the_kernels_tuple_of_tyre_coefficients_holds_every_one():
     """_tires_numba._constants copies the packed array element by element: it must cover
     PARAMS, in order (a coefficient added to PARAMS and not to the copy would read as 0 or
     out of range)."""
-    from rollmatch._tires_numba import PARAMS, _constants
+    from rollmatch._kernels.tires import PARAMS, _constants
 
     P = np.arange(len(PARAMS), dtype=float) + 1.0
     assert _constants.py_func(P) == tuple(P)
@@ -73,7 +72,7 @@ def test_the_kernels_tuple_of_tyre_coefficients_holds_every_one():
 def test_the_wheel_lanes_tuple_of_tyre_coefficients_holds_every_one():
     """_tires_numba.lane_constants reads lane j's column of the (PARAMS, lanes) array element
     by element: every coefficient, in order, of that column only."""
-    from rollmatch._tires_numba import PARAMS, lane_constants
+    from rollmatch._kernels.tires import PARAMS, lane_constants
 
     PW = np.arange(len(PARAMS) * 8, dtype=float).reshape(len(PARAMS), 8)
     for j in range(8):

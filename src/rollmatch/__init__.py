@@ -8,19 +8,18 @@ True
 
 The public API uses file units: designs as (front spring [N/mm], rear spring [N/mm], front bar
 [N·m/rad], rear bar [N·m/rad]) rows, ``speed_kmh``, ``amplitude_deg``. The model layer below
-(:mod:`rollmatch.linear`, :mod:`rollmatch.quasilinear`, :mod:`rollmatch.nonlinear`) works in SI.
+(:mod:`rollmatch.models.linear`, :mod:`rollmatch.models.quasilinear`, :mod:`rollmatch.models.nonlinear`) works in SI.
 """
 
-from .analysis import (
+from rollmatch.analysis import (
     frequency_response,
     handling_metrics,
     simulate,
     stepped_sine,
     suspension_kinematics,
 )
-from .errors import InputError
-from .maneuvers import ConstantSteer, SineSweep, StepSteer
-from .results import (
+from rollmatch.core.errors import InputError
+from rollmatch.core.results import (
     DESIGN_KEYS,
     METRIC_KEYS,
     METRIC_UNITS,
@@ -35,35 +34,43 @@ from .results import (
     SuspensionKinematics,
     SweepResult,
 )
-from .suspension import roll_stiffness
-from .tires import LinearTire, MagicFormulaTire, read_tir
-from .vehicle import Axle, Vehicle, design_bounds, dump_vehicle, load_vehicle, preset_names
+from rollmatch.inputs.vehicle import (
+    Axle,
+    Vehicle,
+    design_bounds,
+    dump_vehicle,
+    load_vehicle,
+    preset_names,
+)
+from rollmatch.manoeuvres.inputs import ConstantSteer, SineSweep, StepSteer
+from rollmatch.physics.suspension import roll_stiffness
+from rollmatch.physics.tires import LinearTire, MagicFormulaTire, read_tir
 
 __version__ = "0.1.0"
 
 # heavier parts (pymoo, SALib, pyarrow, scipy.optimize, scipy.signal) load on first use;
 # no submodule has the name of a public function, so every access gives the same object
 _LAZY = {
-    "calibrate": ("calibration", "calibrate"),
-    "select_compromise": ("decision", "select"),
-    "elasticities": ("exploration", "elasticities"),
-    "explore": ("exploration", "explore"),
-    "sobol_indices": ("exploration", "sobol_indices"),
-    "Constraints": ("optimization", "Constraints"),
-    "optimize": ("optimization", "optimize"),
-    "run_study": ("study", "run_study"),
-    "load_study": ("study", "load_study"),
-    "write_study": ("report", "write_study"),
-    "sine_sweep": ("sweep", "sine_sweep"),
+    "calibrate": ("studies.calibration", "calibrate"),
+    "select_compromise": ("studies.decision", "select"),
+    "elasticities": ("studies.exploration", "elasticities"),
+    "explore": ("studies.exploration", "explore"),
+    "sobol_indices": ("studies.exploration", "sobol_indices"),
+    "Constraints": ("studies.optimization", "Constraints"),
+    "optimize": ("studies.optimization", "optimize"),
+    "run_study": ("studies.study", "run_study"),
+    "load_study": ("studies.study", "load_study"),
+    "write_study": ("output.report", "write_study"),
+    "sine_sweep": ("manoeuvres.sweep", "sine_sweep"),
 }
 # model-layer names that were exported here before (SI signatures); still reachable, with a
 # FutureWarning, from their modules
 _MOVED = {
-    "LinearModel": "linear",
-    "linear_model": "linear",
-    "transfer_functions": "linear",
-    "understeer_gradient": "linear",
-    "quasi_linear_model": "quasilinear",
+    "LinearModel": "models.linear",
+    "linear_model": "models.linear",
+    "transfer_functions": "models.linear",
+    "understeer_gradient": "models.linear",
+    "quasi_linear_model": "models.quasilinear",
 }
 
 

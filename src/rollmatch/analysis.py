@@ -1,7 +1,7 @@
 """The public analysis entry points: handling metrics and frequency responses at any fidelity.
 
 These are thin: they turn file-unit options into SI, apply designs, and call the physics of
-:mod:`rollmatch.linear`, :mod:`rollmatch.quasilinear` and :mod:`rollmatch.metrics`.
+:mod:`rollmatch.models.linear`, :mod:`rollmatch.models.quasilinear` and :mod:`rollmatch.metrics.handling`.
 """
 
 from __future__ import annotations
@@ -10,12 +10,16 @@ import dataclasses
 
 import numpy as np
 
-from .errors import InputError
-from .linear import is_stable, linear_model, transfer_functions
-from .metrics import _metrics_result, companion_metrics, metrics_from_tf
-from .quasilinear import in_phase_model, quasi_linear_analysis, quasi_linear_response
-from .results import FrequencyResponse, Metrics, concat_stream
-from .suspension import GRAVITY, roll_stiffness
+from rollmatch.core.errors import InputError
+from rollmatch.core.results import FrequencyResponse, Metrics, concat_stream
+from rollmatch.metrics.handling import _metrics_result, companion_metrics, metrics_from_tf
+from rollmatch.models.linear import is_stable, linear_model, transfer_functions
+from rollmatch.models.quasilinear import (
+    in_phase_model,
+    quasi_linear_analysis,
+    quasi_linear_response,
+)
+from rollmatch.physics.suspension import GRAVITY, roll_stiffness
 
 __all__ = [
     "MODELS",
@@ -172,7 +176,7 @@ def handling_metrics(
                                 nonlinear_options.get("step_s", 0.025))  # fmt: skip
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
     if model == "nonlinear":
-        from .sweep import sine_sweep
+        from rollmatch.manoeuvres.sweep import sine_sweep
 
         return sine_sweep(
             vehicle, designs, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
@@ -220,7 +224,7 @@ def handling_metrics(
                             yaw_resonance_hz=None if ql is None else ql.yaw_resonance_hz)  # fmt: skip
     if ql is not None:
         m = _describing_function_metrics(m, ql, tf, frequency_hz, stable)
-    from .suspension import roll_damping
+    from rollmatch.physics.suspension import roll_damping
 
     ixo = veh.roll_inertia + veh.sprung_mass * veh.sprung_cg_above_roll_axis**2
     k_eff = np.maximum(k_phi - veh.sprung_mass * GRAVITY * veh.sprung_cg_above_roll_axis, 1e-9)
@@ -345,7 +349,7 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
 
 def _instability_reason(vehicle, speed_kmh, model="linear", extra=None, amplitude_deg=None):
     """Explain why a single vehicle is unstable at ``speed_kmh`` in ``model``."""
-    from .linear import understeer_gradient
+    from rollmatch.models.linear import understeer_gradient
 
     lm = linear_model(vehicle, speed_kmh / 3.6)
     where = ""
@@ -444,7 +448,7 @@ def _stepped_pairs(vehicle, X, f, amplitude_deg, speed_kmh, step_s, tol):
     groups of frequencies within a factor 2 of each other (each group's record length and
     sampling follow its own lowest and highest frequency), at most STEPPED_CHUNK pairs per
     integration. Returns flat arrays in the order of the pairs."""
-    from .sweep import stepped_sine_response
+    from rollmatch.manoeuvres.sweep import stepped_sine_response
 
     e = f.size
     H = {k: np.zeros(e, complex) for k in FrequencyResponse.OUTPUTS}
@@ -481,10 +485,10 @@ def stepped_sine(
     steady sine at each frequency, first harmonic of the response; the reference the other
     fidelities are checked against.
 
-    All designs × frequencies run in one batched integration (:mod:`rollmatch.nonlinear`);
+    All designs × frequencies run in one batched integration (:mod:`rollmatch.models.nonlinear`);
     each response is measured once it has settled — its first harmonic over the last two
     periods differs from that of the two periods before by less than ``tol`` — with the
-    harmonic distortion (2nd, 3rd harmonics) reported (:func:`rollmatch.sweep.stepped_sine_response`).
+    harmonic distortion (2nd, 3rd harmonics) reported (:func:`rollmatch.manoeuvres.sweep.stepped_sine_response`).
 
     Parameters
     ----------
@@ -545,7 +549,7 @@ def simulate(
     """Time response of the nonlinear vehicle to a steering input, batched over designs.
 
     Fixed-step RK4 with Magic Formula (or linear) tyres and per-wheel loads
-    (:mod:`rollmatch.nonlinear`), states at the steer's output times from Hermite
+    (:mod:`rollmatch.models.nonlinear`), states at the steer's output times from Hermite
     interpolation between steps.
 
     Parameters
@@ -572,7 +576,7 @@ def simulate(
     SimulationResult
         Time series, arrays (N, T) (or (T,) without ``designs``).
     """
-    from .nonlinear import time_response
+    from rollmatch.models.nonlinear import time_response
 
     _check_number("speed_kmh", speed_kmh, 1.0, 400.0)
     _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
@@ -611,14 +615,14 @@ def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
     """
     import pandas as pd
 
-    from .kinematics import (
+    from rollmatch.core.results import SuspensionKinematics
+    from rollmatch.physics.kinematics import (
         DoubleWishbone,
         eq5_motion_ratio,
         lumped_kinematics,
         roll_kinematics,
         solve_kinematics,
     )
-    from .results import SuspensionKinematics
 
     if not getattr(vehicle, "hardpoints", None):
         raise InputError("vehicle", getattr(vehicle, "source", vehicle),

@@ -16,14 +16,14 @@ from pathlib import Path
 import click
 import numpy as np
 
-from .errors import InputError
+from rollmatch.core.errors import InputError
 
 VEHICLE_HELP = "Preset name (paper-sedan) or path to a vehicle TOML file."
 MODEL_CHOICE = click.Choice(["linear", "quasi-linear", "nonlinear"])
 
 
 def _vehicle(spec):
-    from .vehicle import load_vehicle
+    from rollmatch.inputs.vehicle import load_vehicle
 
     veh = load_vehicle(spec)
     for w in veh.warnings:  # what the user allowed, said on every command
@@ -64,7 +64,7 @@ def _quiet(quiet: bool) -> None:
 def _compile_notes():
     """Say on stderr when the command compiles kernels (numba's disk cache did not hold them:
     a first run, a tyre variant not used before) and, at the end, how long that took."""
-    from ._compiled import compile_notice
+    from rollmatch._kernels.loader import compile_notice
 
     def start(name):
         if not _QUIET[0]:
@@ -104,8 +104,8 @@ def cli():
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
     """The six handling metrics of VEHICLE (eq 61 of the paper), at any fidelity."""
-    from .analysis import handling_metrics
-    from .metrics import METRIC_KEYS, METRIC_UNITS
+    from rollmatch.analysis import handling_metrics
+    from rollmatch.metrics.handling import METRIC_KEYS, METRIC_UNITS
 
     veh = _vehicle(vehicle)
     m = handling_metrics(
@@ -143,9 +143,9 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
 @click.option("--points", type=int, default=400, show_default=True, help="Number of frequencies.")
 def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_max, points):
     """FRF of r, phi, beta, a_y per steering-wheel degree: frf.csv and frf.png in --out."""
-    from .analysis import frequency_response
-    from .io import save_figure, write_csv
-    from .plots import close, frf_figure
+    from rollmatch.analysis import frequency_response
+    from rollmatch.core.io import save_figure, write_csv
+    from rollmatch.output.plots import close, frf_figure
 
     if not 0 < f_min < f_max <= 50:
         raise InputError("--f-min/--f-max", (f_min, f_max), "need 0 < f-min < f-max <= 50 Hz")
@@ -195,17 +195,17 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     figures and metrics, into --out (sweep_timeseries.csv, sweep_frf.csv, sweep_time.png,
     sweep_frf.png, sweep.json). With --method stepped: the stepped-sine FRF (with harmonic
     distortion) and metrics (stepped_frf.csv, stepped_frf.png, stepped.json)."""
-    from .sweep import DEFAULT_STEP_S
+    from rollmatch.manoeuvres.sweep import DEFAULT_STEP_S
 
     if method == "stepped":
         return _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz,
                         f0_hz + rate_hz_per_s * (duration_s - start_s),
                         DEFAULT_STEP_S if step_s is None else step_s, out, as_json)  # fmt: skip
-    from .analysis import handling_metrics
-    from .io import provenance, save_figure, write_csv, write_json
-    from .maneuvers import SineSweep
-    from .plots import close, time_figure
-    from .sweep import sine_sweep
+    from rollmatch.analysis import handling_metrics
+    from rollmatch.core.io import provenance, save_figure, write_csv, write_json
+    from rollmatch.manoeuvres.inputs import SineSweep
+    from rollmatch.manoeuvres.sweep import sine_sweep
+    from rollmatch.output.plots import close, time_figure
 
     if not 0 <= relaxation_length_mm <= 2000:
         raise InputError("--relaxation-length-mm", relaxation_length_mm, "must be in [0, 2000] mm")
@@ -252,9 +252,9 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
 
 def _against_models(veh, curves, label, path, speed_kmh, frequency_hz, amplitude_deg):
     """A nonlinear FRF table drawn against the linear and quasi-linear models."""
-    from .analysis import frequency_response
-    from .io import save_figure
-    from .plots import close, frf_figure
+    from rollmatch.analysis import frequency_response
+    from rollmatch.core.io import save_figure
+    from rollmatch.output.plots import close, frf_figure
 
     f = next(iter(curves.values()))["frequency_hz"].to_numpy()
     for k in ("linear", "quasi-linear"):
@@ -267,8 +267,8 @@ def _against_models(veh, curves, label, path, speed_kmh, frequency_hz, amplitude
 
 
 def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s, out, as_json):
-    from .analysis import handling_metrics, stepped_sine
-    from .io import provenance, write_csv, write_json
+    from rollmatch.analysis import handling_metrics, stepped_sine
+    from rollmatch.core.io import provenance, write_csv, write_json
 
     veh = _vehicle(vehicle)
     outdir = _out_dir(out)
@@ -308,9 +308,9 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
 def calibrate(vehicle, targets, out_file, as_json, markdown_file):
     """Fit the parameters named in --targets (with bounds) to target metrics or a measured FRF;
     write the calibrated vehicle to --out (its .tir file is copied beside it)."""
-    from .calibration import calibrate as run_calibration
-    from .calibration import load_targets
-    from .io import write_atomic
+    from rollmatch.core.io import write_atomic
+    from rollmatch.studies.calibration import calibrate as run_calibration
+    from rollmatch.studies.calibration import load_targets
 
     veh = _vehicle(vehicle)
     out_path = Path(out_file)
@@ -349,11 +349,11 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
                 if not target.exists():
                     write_atomic(target, text)
                 break
-    from .vehicle import dump_vehicle
+    from rollmatch.inputs.vehicle import dump_vehicle
 
     write_atomic(out_path, dump_vehicle(res.vehicle, tire_file=tire_file, comments=comments))
     if markdown_file:
-        from .report import calibration_markdown
+        from rollmatch.output.report import calibration_markdown
 
         write_atomic(markdown_file, calibration_markdown(res))
     report = {
@@ -376,7 +376,7 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
         "out": str(out_path),
     }
     if as_json:
-        from .io import json_ready
+        from rollmatch.core.io import json_ready
 
         click.echo(json.dumps(json_ready(report)))
         return
@@ -414,16 +414,16 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
             scheduler, out, resume, quiet):  # fmt: skip
     """Sample the four stiffnesses (Sobol/LHS/grid), evaluate every design, stream the table to
     explore.parquet (or .csv); elasticities.csv, sobol.csv and figures in --out."""
-    from .backends import get_backend
-    from .exploration import (
+    from rollmatch.core.io import provenance, write_csv, write_json
+    from rollmatch.studies.backends import get_backend
+    from rollmatch.studies.exploration import (
         elasticities,
         exploration_figures,
         roll_stiffness_figures,
         sobol_indices,
     )
-    from .exploration import explore as run_explore
-    from .io import provenance, write_csv, write_json
-    from .study import load_study
+    from rollmatch.studies.exploration import explore as run_explore
+    from rollmatch.studies.study import load_study
 
     veh = _vehicle(vehicle)
     study = load_study(study_file) if study_file else {}
@@ -435,7 +435,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         raise InputError("--chunk", chunk, "must be >= 1")
     if sensitivity_n < 0:
         raise InputError("--sensitivity-n", sensitivity_n, "must be >= 0")
-    from .exploration import levels, sample_designs, total_size
+    from rollmatch.studies.exploration import levels, sample_designs, total_size
 
     sample_designs(veh, 1, method, bounds, seed, 0, 1)  # validates method and bounds
     if method == "grid" and total_size(n, method) != n:
@@ -444,7 +444,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
                    f"--n {n:,} asked for", err=True)  # fmt: skip
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .io import output_lock
+    from rollmatch.core.io import output_lock
 
     _quiet(quiet)
     with output_lock(outdir, "explore"), get_backend("local", workers, scheduler) as backend:
@@ -497,9 +497,9 @@ def tire(tir_file, pressure_kpa, out):
     """What a tyre file does: Fy and Mz against slip at several loads, cornering stiffness,
     friction, camber and aligning stiffness against load (tire_curves.csv, tire_load.csv,
     tire_fy.png, tire_mz.png, tire_load.png, tire.json in --out)."""
-    from .io import provenance, save_figure, write_csv, write_json
-    from .plots import close, tire_figures
-    from .tires import read_tir, tire_curves
+    from rollmatch.core.io import provenance, save_figure, write_csv, write_json
+    from rollmatch.output.plots import close, tire_figures
+    from rollmatch.physics.tires import read_tir, tire_curves
 
     t = read_tir(Path(tir_file))
     if pressure_kpa is not None:
@@ -549,9 +549,9 @@ def kinematics(vehicle, travel_mm, roll_deg, points, out):
     from rich.markup import escape
     from rich.table import Table
 
-    from .analysis import suspension_kinematics
-    from .io import provenance, save_figure, write_csv, write_json
-    from .plots import close, kinematics_figures
+    from rollmatch.analysis import suspension_kinematics
+    from rollmatch.core.io import provenance, save_figure, write_csv, write_json
+    from rollmatch.output.plots import close, kinematics_figures
 
     veh = _vehicle(vehicle)
     kin = suspension_kinematics(veh, travel_mm=travel_mm, points=points, roll_deg=roll_deg)
@@ -611,9 +611,9 @@ def _study_options(f):
 
 def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume,
                quiet, full, command, workers=None, scheduler=None):  # fmt: skip
-    from .backends import get_backend
-    from .report import write_study
-    from .study import load_study, run_study
+    from rollmatch.output.report import write_study
+    from rollmatch.studies.backends import get_backend
+    from rollmatch.studies.study import load_study, run_study
 
     veh = _vehicle(vehicle)
     study = load_study(study_file) if study_file else {}
@@ -629,7 +629,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
                     TextColumn("gen {task.completed}/{task.total}  HV {task.fields[hv]:.4g}"),
                     TimeRemainingColumn(), disable=quiet, transient=True,
                     auto_refresh=not quiet, refresh_per_second=4)  # fmt: skip
-    from .io import output_lock
+    from rollmatch.core.io import output_lock
 
     checkpoint = outdir / "checkpoint.npz"
     _quiet(quiet)
@@ -704,7 +704,7 @@ def _on_sigterm(signum, frame):  # pragma: no cover - exercised through a subpro
 def app(vehicle, study_dir, port, host, no_browser):
     """Interactive decision page: brush the Pareto front, type stiffnesses, see the metrics and
     FRFs live, verify in the nonlinear model, export the design (needs the app extra)."""
-    from .app import load_study_dir, quick_study, require_dash, serve
+    from rollmatch.app import load_study_dir, quick_study, require_dash, serve
 
     require_dash()
     veh = _vehicle(vehicle) if vehicle else None

@@ -6,14 +6,14 @@
 
 from __future__ import annotations
 
-from .core import AppData, load_study_dir, quick_study
+from rollmatch.app.core import AppData, load_study_dir, quick_study
 
 __all__ = ["AppData", "load_study_dir", "quick_study", "require_dash", "serve"]
 
 
 def require_dash():
     """Import Dash, or raise an :class:`~rollmatch.InputError` saying how to install it."""
-    from ..errors import InputError
+    from rollmatch.core.errors import InputError
 
     try:
         import dash  # noqa: F401
@@ -41,7 +41,7 @@ def serve(data: AppData, host="127.0.0.1", port=8050, open_browser=True, echo=pr
         Where to print the URL.
     """
     require_dash()
-    from .page import create_app
+    from rollmatch.app.page import create_app
 
     app = create_app(data)
     url = f"http://{host}:{port}/"

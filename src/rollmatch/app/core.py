@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
-from ..results import (
+from rollmatch.core.errors import InputError
+from rollmatch.core.results import (
     DESIGN_KEYS,
     DESIGN_LABELS,
     DESIGN_UNITS,
@@ -132,7 +132,7 @@ class AppData:
 
 
 def _paper_designs() -> dict:
-    from ..study import PAPER
+    from rollmatch.studies.study import PAPER
 
     short = {"solution 1 (compromise)": "paper solution 1", "solution 2 (x1.2)": "paper x1.2",
              "solution 3 (x0.8)": "paper x0.8"}  # fmt: skip
@@ -144,7 +144,7 @@ def _assemble(vehicle, source, model, speed_kmh, frequency_hz, amplitude_deg, pa
               upper, compromise, method, at_bounds, notes):  # fmt: skip
     import pandas as pd
 
-    from ..analysis import handling_metrics
+    from rollmatch.analysis import handling_metrics
 
     live = model if model in ("linear", "quasi-linear") else "quasi-linear"
     if live != model:
@@ -182,7 +182,7 @@ def load_study_dir(folder, vehicle=None) -> AppData:
     """
     import pandas as pd
 
-    from ..vehicle import load_vehicle
+    from rollmatch.inputs.vehicle import load_vehicle
 
     d = Path(folder)
     if not d.is_dir():
@@ -240,7 +240,7 @@ def quick_study(vehicle, pop=40, gen=25, seed=1, progress=None) -> AppData:
     """
     import pandas as pd
 
-    from ..study import run_study
+    from rollmatch.studies.study import run_study
 
     res = run_study(vehicle, pop=pop, gen=gen, seed=seed, full=False, progress=progress)
     opt = res.optimization
@@ -293,7 +293,7 @@ def parse_design(values, lower=None, upper=None):
 
 
 def _checks(vehicle, metrics_row) -> list[dict]:
-    from ..suspension import ride_frequencies, roll_stiffness
+    from rollmatch.physics.suspension import ride_frequencies, roll_stiffness
 
     ff, fr = (float(np.asarray(f).ravel()[0]) for f in ride_frequencies(vehicle))
     k = roll_stiffness(vehicle)
@@ -332,8 +332,8 @@ def evaluate_design(data: AppData, design) -> dict:
         :data:`CHECKS` row, with ``value`` and ``ok``), ``roll_stiffness`` (front, rear, total
         [N·m/rad], front share [-]) and ``stable``.
     """
-    from ..analysis import handling_metrics
-    from ..suspension import roll_stiffness
+    from rollmatch.analysis import handling_metrics
+    from rollmatch.physics.suspension import roll_stiffness
 
     x = np.asarray(design, float).reshape(4)
     X = np.stack([x, data.baseline])
@@ -387,7 +387,7 @@ def frf_curves(data: AppData, designs) -> dict:
         ``{"frequency_hz": (F,), output: {"gain": (N, F), "delay_s": (N, F)}}``; gains in
         (deg/s)/deg, deg/deg, deg/deg, (m/s²)/deg, delays [s].
     """
-    from ..analysis import frequency_response
+    from rollmatch.analysis import frequency_response
 
     X = np.asarray(designs, float).reshape(-1, 4)
     fr = frequency_response(data.vehicle, FRF_HZ, X, **data.options())
@@ -473,8 +473,8 @@ def verify_design(data: AppData, design, progress=None) -> dict:
         ``sweep_frf``: curves as :func:`frf_curves` (stepped at :data:`VERIFY_HZ`, the sweep
         estimate at its own frequencies in 0.1–3 Hz).
     """
-    from ..analysis import handling_metrics, stepped_sine
-    from ..sweep import sine_sweep
+    from rollmatch.analysis import handling_metrics, stepped_sine
+    from rollmatch.manoeuvres.sweep import sine_sweep
 
     X = np.asarray(design, float).reshape(1, 4)
     opts = {"speed_kmh": data.speed_kmh, "amplitude_deg": data.amplitude_deg}
@@ -510,7 +510,7 @@ def design_toml(data: AppData, design) -> str:
     design : array_like (4,)
         Front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
     """
-    from ..vehicle import _DESIGN_TARGETS, dump_vehicle
+    from rollmatch.inputs.vehicle import _DESIGN_TARGETS, dump_vehicle
 
     veh = data.vehicle
     tire_file = Path(veh.tire.source).name if getattr(veh, "tire", None) is not None else None
@@ -532,7 +532,7 @@ def design_json(data: AppData, design) -> str:
     design : array_like (4,)
         Front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
     """
-    from ..io import json_ready, provenance
+    from rollmatch.core.io import json_ready, provenance
 
     ev = evaluate_design(data, design)
     x = np.asarray(design, float)

@@ -16,11 +16,11 @@ import uuid
 
 import numpy as np
 
-from ..errors import InputError
-from ..io import json_ready
-from ..report import PAIRS
-from ..results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
-from . import core
+from rollmatch.app import core
+from rollmatch.core.errors import InputError
+from rollmatch.core.io import json_ready
+from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
+from rollmatch.output.report import PAIRS
 
 __all__ = ["create_app", "frf_figure", "parcoords_figure", "scatter_figure", "fmt"]
 

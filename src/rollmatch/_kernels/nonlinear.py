@@ -1,0 +1,400 @@
+"""The compiled time integration of :mod:`rollmatch.models.nonlinear` (numba): the same fixed-step
+RK4 with the same per-wheel equations (slip from tan δ and the wheel velocities, loads with
+the lagged a_y, the symmetric Magic Formula of :mod:`rollmatch._kernels.tires`, the compliance
+steer's two secant-Newton steps or the relaxation states) and the same Hermite dense output,
+designs in parallel, no temporaries. :func:`integrate` takes one design and one wheel at a
+time (libm's transcendentals); :func:`integrate_lanes` (no relaxation, one tyre variant) takes
+:data:`LANES` designs at a time, their 16 wheels in SIMD lanes with :mod:`rollmatch._kernels.vmath`'s
+polynomials, its arithmetic with fused multiply-adds (``fastmath={"contract"}``, no
+reassociation): the wheel forces are chains of dependent transcendentals, and four designs'
+chains side by side keep the vector units busy (measured 2.4x the one-wheel-at-a-time kernel). The numpy
+path (:func:`rollmatch.models.nonlinear._integrate`) is the reference both are tested against."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .tires import _fy_at, _fy_at_lanes, _load_terms, lane_constants
+from .vmath import vatan, vtan
+
+__all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes"]
+
+#: per-wheel coefficients, rows of the (N, len, 4) array (fl, fr, rl, rr)
+WHEEL_FIELDS = ("x", "y", "roll_steer", "camber", "fz0", "dfz_phi", "dfz_p", "dfz_ay", "sd",
+                "st", "den0", "g0", "mg0", "trail")  # fmt: skip
+#: per-design body coefficients, columns of the (N, len) array
+BODY_FIELDS = ("steering_ratio", "mass", "sprung_mass", "h_s", "yaw_inertia",
+               "roll_yaw_product", "roll_inertia_axis", "roll_stiffness", "roll_damping")  # fmt: skip
+
+_SMALL = 1e-7  # |slip| below which the secant slope falls back to the linear one
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _tan_series(ta, de):
+    """tan(a + de) for tan a = ta and |de| <= 0.05 [rad] (the next term is below 1e-16 de;
+    :func:`_tan_sum` falls back to math.tan beyond, SIMD lanes repeat the stage with vtan)."""
+    e2 = de * de
+    te = de * (1.0 + e2 * (1.0 / 3.0 + e2 * (2.0 / 15.0 + e2 * (17.0 / 315.0
+                                                              + e2 * (62.0 / 2835.0)))))
+    return (ta + te) / (1.0 - ta * te)
+
+
+@nb.njit(cache=True, inline="always")
+def _tan_sum(ta, a_k, e):
+    """tan(a_k + e) for tan a_k = ta and a small e [rad], without a transcendental where
+    |e| <= 0.05 (:func:`_tan_series`; math.tan beyond)."""
+    if abs(e) > 0.05:
+        return math.tan(a_k + e)
+    return _tan_series(ta, e)
+
+
+@nb.njit(cache=True, inline="always")
+def _body(x, dx, fy_tot, yaw, B, u, grav):
+    """The lateral, yaw and roll equations with the tyres' total force and yaw moment: dx and
+    a_y = v' + u r."""
+    return _body_sc(x, dx, fy_tot, yaw, B, u, grav, math.sin(x[2]), math.cos(x[2]))
+
+
+@nb.njit(cache=True, inline="always")
+def _body_sc(x, dx, fy_tot, yaw, B, u, grav, sn, cs):
+    """:func:`_body` with sin φ and cos φ given."""
+    r, phi, p = x[1], x[2], x[3]
+    ms, hs = B[2], B[3]
+    c = ms * hs * cs
+    r1 = fy_tot - B[1] * u * r - ms * hs * p * p * sn
+    r2 = yaw
+    r3 = c * u * r + ms * grav * hs * sn - B[7] * phi - B[8] * p
+    m11, m13 = B[1], -c
+    m22, m23 = B[4], -B[5]
+    m33 = B[6]
+    det = m11 * (m22 * m33 - m23 * m23) - m13 * m13 * m22
+    vd = ((m22 * m33 - m23 * m23) * r1 + m13 * m23 * r2 - m13 * m22 * r3) / det
+    rd = (m13 * m23 * r1 + (m11 * m33 - m13 * m13) * r2 - m11 * m23 * r3) / det
+    pd = (-m13 * m22 * r1 - m11 * m23 * r2 + m11 * m22 * r3) / det
+    dx[0] = vd
+    dx[1] = rd
+    dx[2] = p
+    dx[3] = pd
+    return vd + u * r
+
+
+@nb.njit(cache=True, inline="always")
+def _wheel_inputs(W, j, v, r, phi, p, ay_prev, td, u):
+    """Wheel ``j``'s tan of the kinematic slip (from tan δ ``td`` and the wheel's velocity),
+    load (with the lagged a_y) and inclination: one wheel of :func:`_derivatives` or one lane
+    of :func:`_lane_forces` (``W`` has the same rows in both)."""
+    q = (v + W[0, j] * r) / (u - W[1, j] * r)
+    ta = (td - q) / (1.0 + q * td)
+    fz = W[4, j] + W[5, j] * phi + W[6, j] * p + W[7, j] * ay_prev
+    return ta, fz, W[3, j] * phi
+
+
+@nb.njit(cache=True, inline="always")
+def _secant_update(a0, a_k, f0, sd, st, tr, g0, mg0, gam, den0):
+    """The compliance-steered slip after one secant-Newton step from ``a0`` with the force
+    ``f0`` there: the slopes of F and M_a from the origin, the linear one ``den0`` near zero
+    slip or where the secant turns too flat."""
+    ma0 = tr * f0
+    dc0 = sd * f0 + st * ma0
+    small = abs(a0) < _SMALL
+    a0s = 1.0 if small else a0
+    den = 1.0 - (sd * (f0 - g0 * gam) + st * (ma0 - mg0 * gam)) / a0s
+    den = den0 if small | (den < 0.2) else den
+    return a0 - (a0 - a_k - dc0) / den
+
+
+@nb.njit(cache=True)
+def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, ns):
+    """dx = f(x) for one design; returns a_y = v' + u r."""
+    v, r, phi, p = x[0], x[1], x[2], x[3]
+    steer_f = dsw / B[0] + W[2, 0] * phi
+    steer_r = W[2, 2] * phi
+    t_f = math.tan(steer_f)
+    t_r = math.tan(steer_r)
+    fy_tot = 0.0
+    yaw = 0.0
+    sg_f = math.sin(W[3, 0] * phi)  # sin γ, the same for both wheels of an axle
+    sg_r = math.sin(W[3, 2] * phi)
+    for j in range(4):
+        axle = 0 if j < 2 else 1
+        td = t_f if j < 2 else t_r
+        xw, yw = W[0, j], W[1, j]
+        ta, fz, gam = _wheel_inputs(W, j, v, r, phi, p, ay_prev, td, u)
+        sd, st, tr = W[8, j], W[9, j], W[13, j]
+        # the tyre's load terms once per wheel and stage, then the force at each slip
+        d, c, b, e, shy, svy = _load_terms(P[axle], v61[axle], fz, sg_f if j < 2 else sg_r,
+                                           P[axle, 13] == 2.0)
+        if ns == 8:
+            a_t = x[4 + j]
+            fy = _fy_at(math.tan(a_t), d, c, b, e, shy, svy)
+            target = math.atan(ta)
+            if comp:
+                target += sd * fy + st * (tr * fy)
+            dx[4 + j] = (target - a_t) * relax_rate
+        elif comp:
+            a_k = math.atan(ta)
+            g0, mg0, den0 = W[11, j], W[12, j], W[10, j]
+            a1 = (a_k + (sd * g0 + st * mg0) * gam) / den0
+            for _ in range(2):
+                f0 = _fy_at(_tan_sum(ta, a_k, a1 - a_k), d, c, b, e, shy, svy)
+                a1 = _secant_update(a1, a_k, f0, sd, st, tr, g0, mg0, gam, den0)
+            fy = _fy_at(_tan_sum(ta, a_k, a1 - a_k), d, c, b, e, shy, svy)
+        else:
+            fy = _fy_at(ta, d, c, b, e, shy, svy)
+        fyx = fy * (1.0 / math.sqrt(1.0 + td * td))
+        fy_tot += fyx
+        yaw += xw * fyx + yw * fyx * td
+    return _body(x, dx, fy_tot, yaw, B, u, grav)
+
+
+@nb.njit(parallel=True, cache=True)
+def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step, sample_theta,
+              out):  # fmt: skip
+    """RK4 of every design (rows of ``W``, ``B``) from rest.
+
+    ``steer`` (1 or N, 2 n_steps + 1) holds the steering-wheel angle at the half steps
+    t0 + k h/2 (one row for all designs, or one per design);
+    output sample j >= 1 lies in step ``sample_step[j]`` at fraction ``sample_theta[j]``;
+    ``out`` (5, N, T) receives v, r, φ, p, a_y."""
+    N = W.shape[0]
+    T = out.shape[2]
+    n_steps = (steer.shape[1] - 1) // 2
+    per_design = 1 if steer.shape[0] > 1 else 0
+    for i in nb.prange(N):
+        Wi = W[i]
+        Bi = B[i]
+        sw = steer[i * per_design]
+        x = np.zeros(ns)
+        x1 = np.zeros(ns)
+        xs = np.zeros(ns)
+        f0 = np.zeros(ns)
+        f1 = np.zeros(ns)
+        k2 = np.zeros(ns)
+        k3 = np.zeros(ns)
+        k4 = np.zeros(ns)
+        ay = _derivatives(x, f0, sw[0], 0.0, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+        for q in range(4):
+            out[q, i, 0] = 0.0
+        out[4, i, 0] = ay
+        j = 1
+        for k in range(n_steps):
+            dm = sw[2 * k + 1]
+            d1 = sw[2 * k + 2]
+            for s in range(ns):
+                xs[s] = x[s] + 0.5 * h * f0[s]
+            ay2 = _derivatives(xs, k2, dm, ay, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            for s in range(ns):
+                xs[s] = x[s] + 0.5 * h * k2[s]
+            ay3 = _derivatives(xs, k3, dm, ay2, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            for s in range(ns):
+                xs[s] = x[s] + h * k3[s]
+            ay4 = _derivatives(xs, k4, d1, ay3, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            for s in range(ns):
+                x1[s] = x[s] + (h / 6.0) * (f0[s] + 2 * k2[s] + 2 * k3[s] + k4[s])
+            ay = _derivatives(x1, f1, d1, ay4, Wi, Bi, P, v61, u, grav, comp, relax_rate, ns)
+            while j < T and sample_step[j] == k:
+                _dense(out, i, j, x, x1, f0, f1, h, sample_theta[j], u)
+                j += 1
+            for s in range(ns):
+                x[s] = x1[s]
+                f0[s] = f1[s]
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _dense(out, i, j, x, x1, f0, f1, h, th, u):
+    """Output sample ``j`` of design ``i`` at fraction ``th`` of the step from (x, f0) to
+    (x1, f1): cubic Hermite states, a_y = v' + u r from the interpolant's derivative."""
+    th2 = th * th
+    th3 = th2 * th
+    h00 = 2 * th3 - 3 * th2 + 1
+    h10 = th3 - 2 * th2 + th
+    h01 = -2 * th3 + 3 * th2
+    h11 = th3 - th2
+    for q in range(4):
+        out[q, i, j] = h00 * x[q] + h10 * h * f0[q] + h01 * x1[q] + h11 * h * f1[q]
+    dvs = ((6 * th2 - 6 * th) * (x[0] - x1[0]) / h + (3 * th2 - 4 * th + 1) * f0[0]
+           + (3 * th2 - 2 * th) * f1[0])  # fmt: skip
+    out[4, i, j] = dvs + u * out[1, i, j]
+
+
+#: designs per SIMD block of :func:`integrate_lanes` (their 4 wheels each: 16 lanes, four
+#: independent chains of dependent polynomials for the core to overlap)
+LANES = 4
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, den0, series):
+    """One secant-Newton step of the compliance-steered slip (:func:`_derivatives`' step) in
+    SIMD lanes, and 1 where ``series`` (a constant) was used out of its range, else 0."""
+    de = a0 - a_k
+    if series:
+        big = 1 if abs(de) > 0.05 else 0
+        t0 = _tan_series(ta, de)
+    else:
+        big = 0
+        t0 = vtan(a0)
+    f0 = _fy_at_lanes(t0, d, c, b, e, shy, svy)
+    return _secant_update(a0, a_k, f0, sd, st, tr, g0, mg0, gam, den0), big
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
+    """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6);
+    with ``series`` (a constant) the compliance-steered slips' tangents come from the
+    kinematic slip's by :func:`_tan_series`, and the count of lanes whose compliance steer
+    exceeds its range (0.05 rad) is returned (the caller then repeats with ``vtan``)."""
+    n_big = 0
+    for lane in range(nl):  # a runtime count: whole vector iterations, no remainder
+        td, gs = L[4, lane], L[5, lane]
+        ta, fz, gam = _wheel_inputs(W8, lane, L[0, lane], L[1, lane], L[2, lane], L[3, lane],
+                                    L[6, lane], td, u)  # fmt: skip
+        d, c, b, e, shy, svy = _load_terms(lane_constants(PW8, lane), v61, fz, gs, pk2)
+        if comp:  # uniform: a select LLVM hoists (unswitches) out of the loop
+            sd, st, tr = W8[8, lane], W8[9, lane], W8[13, lane]
+            g0, mg0, den0 = W8[11, lane], W8[12, lane], W8[10, lane]
+            a_k = vatan(ta)
+            a1 = (a_k + (sd * g0 + st * mg0) * gam) / den0
+            # the two secant-Newton steps written out (no inner loop in the vector loop)
+            a1, big1 = _secant_lanes(a1, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0,
+                                     gam, den0, series)  # fmt: skip
+            a1, big2 = _secant_lanes(a1, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0,
+                                     gam, den0, series)  # fmt: skip
+            n_big += big1 + big2
+            de = a1 - a_k
+            if series:
+                n_big += 1 if abs(de) > 0.05 else 0
+                t1 = _tan_series(ta, de)
+            else:
+                t1 = vtan(a1)
+            fy = _fy_at_lanes(t1, d, c, b, e, shy, svy)
+        else:
+            fy = _fy_at_lanes(ta, d, c, b, e, shy, svy)
+        fyx = fy / math.sqrt(1.0 + td * td)
+        L[7, lane] = fyx
+        L[8, lane] = W8[0, lane] * fyx + W8[1, lane] * fyx * td
+    return n_big
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, L):
+    """:func:`_derivatives` of the designs of a block without relaxation, their wheels in SIMD
+    lanes (lane 4 d + j: design d, wheel j, :func:`_lane_forces`): the same equations,
+    :mod:`rollmatch._kernels.vmath`'s atan and sin, branch-free selects; both tyres of one formula
+    variant ``var`` (a compile-time constant, :func:`rollmatch._kernels.tires.variant` of one
+    tyre). ``x``, ``dx`` (D, 4), ``dsw``, ``ay_prev`` (D,), ``B`` the body rows from ``b0``;
+    ``L`` (15, 4 D) lane scratch. Fills ``ay_prev`` with the new a_y."""
+    nd = x.shape[0]
+    for dd in range(nd):  # the designs' steer, inclinations and roll angle (libm, scalar)
+        phi = x[dd, 2]
+        L[9, dd] = math.tan(dsw[dd] / B[b0 + dd, 0] + W8[2, 4 * dd] * phi)
+        L[10, dd] = math.tan(W8[2, 4 * dd + 2] * phi)
+        L[11, dd] = math.sin(W8[3, 4 * dd] * phi)  # sin γ, the same for both wheels of an axle
+        L[12, dd] = math.sin(W8[3, 4 * dd + 2] * phi)
+        L[13, dd] = math.sin(phi)
+        L[14, dd] = math.cos(phi)
+    for dd in range(nd):
+        for j in range(4):
+            lane = 4 * dd + j
+            L[0, lane] = x[dd, 0]
+            L[1, lane] = x[dd, 1]
+            L[2, lane] = x[dd, 2]
+            L[3, lane] = x[dd, 3]
+            L[4, lane] = L[9, dd] if j < 2 else L[10, dd]
+            L[5, lane] = L[11, dd] if j < 2 else L[12, dd]
+            L[6, lane] = ay_prev[dd]
+    bits = (len(var) - 1) & 3
+    v61 = bits & 1
+    pk2 = (bits >> 1) & 1
+    if _lane_forces(L, W8, PW8, v61, pk2, u, comp, 4 * nd, True):
+        _lane_forces(L, W8, PW8, v61, pk2, u, comp, 4 * nd, False)  # a large compliance steer
+    for dd in range(nd):
+        k = 4 * dd
+        fy_tot = ((L[7, k] + L[7, k + 1]) + L[7, k + 2]) + L[7, k + 3]
+        yaw = ((L[8, k] + L[8, k + 1]) + L[8, k + 2]) + L[8, k + 3]
+        ay_prev[dd] = _body_sc(x[dd], dx[dd], fy_tot, yaw, B[b0 + dd], u, grav, L[13, dd],
+                               L[14, dd])  # fmt: skip
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+def integrate_lanes(W, B, PW, var, u, grav, comp, h, steer, sample_step, sample_theta, out):
+    """:func:`integrate` without relaxation, :data:`LANES` designs at a time with their wheels
+    in SIMD lanes (:func:`_derivatives_lanes`); the last block overlaps the one before it
+    where ``N`` is not a multiple (those designs are computed twice, equally: lanes do not
+    mix, except that a block repeats a stage with vtan for all its designs where one of them
+    leaves the tangent series' range, a change of an ulp or so). ``PW`` (29, 4) holds each wheel's tyre coefficients, ``var`` their formula
+    variant (:func:`rollmatch._kernels.tires.variant` of one tyre)."""
+    N = W.shape[0]
+    T = out.shape[2]
+    nf = W.shape[1]
+    n_steps = (steer.shape[1] - 1) // 2
+    per_design = 1 if steer.shape[0] > 1 else 0
+    D = LANES
+    n_blocks = (N + D - 1) // D
+    PW8 = np.empty((PW.shape[0], 4 * D))
+    for dd in range(D):
+        PW8[:, 4 * dd:4 * dd + 4] = PW
+    for blk in nb.prange(n_blocks):
+        b0 = min(blk * D, N - D) if N >= D else 0
+        nd = D if N >= D else N
+        W8 = np.empty((nf, 4 * nd))
+        for dd in range(nd):
+            W8[:, 4 * dd:4 * dd + 4] = W[b0 + dd]
+        L = np.zeros((15, 4 * nd))
+        x = np.zeros((nd, 4))
+        x1 = np.zeros((nd, 4))
+        xs = np.zeros((nd, 4))
+        f0 = np.zeros((nd, 4))
+        f1 = np.zeros((nd, 4))
+        k2 = np.zeros((nd, 4))
+        k3 = np.zeros((nd, 4))
+        k4 = np.zeros((nd, 4))
+        ay = np.zeros(nd)
+        ayp = np.zeros(nd)
+        dm = np.empty(nd)
+        d1 = np.empty(nd)
+        for dd in range(nd):
+            dm[dd] = steer[(b0 + dd) * per_design, 0]
+        _derivatives_lanes(x, f0, dm, ay, W8, B, b0, PW8, var, u, grav, comp, L)
+        for dd in range(nd):
+            i = b0 + dd
+            for q in range(4):
+                out[q, i, 0] = 0.0
+            out[4, i, 0] = ay[dd]
+        j = 1
+        for k in range(n_steps):
+            for dd in range(nd):
+                sw = steer[(b0 + dd) * per_design]
+                dm[dd] = sw[2 * k + 1]
+                d1[dd] = sw[2 * k + 2]
+            for dd in range(nd):
+                for s in range(4):
+                    xs[dd, s] = x[dd, s] + 0.5 * h * f0[dd, s]
+            ayp[:] = ay
+            _derivatives_lanes(xs, k2, dm, ayp, W8, B, b0, PW8, var, u, grav, comp, L)
+            for dd in range(nd):
+                for s in range(4):
+                    xs[dd, s] = x[dd, s] + 0.5 * h * k2[dd, s]
+            _derivatives_lanes(xs, k3, dm, ayp, W8, B, b0, PW8, var, u, grav, comp, L)
+            for dd in range(nd):
+                for s in range(4):
+                    xs[dd, s] = x[dd, s] + h * k3[dd, s]
+            _derivatives_lanes(xs, k4, d1, ayp, W8, B, b0, PW8, var, u, grav, comp, L)
+            for dd in range(nd):
+                for s in range(4):
+                    x1[dd, s] = x[dd, s] + (h / 6.0) * (f0[dd, s] + 2 * k2[dd, s]
+                                                        + 2 * k3[dd, s] + k4[dd, s])  # fmt: skip
+            _derivatives_lanes(x1, f1, d1, ayp, W8, B, b0, PW8, var, u, grav, comp, L)
+            ay[:] = ayp
+            while j < T and sample_step[j] == k:
+                for dd in range(nd):
+                    _dense(out, b0 + dd, j, x[dd], x1[dd], f0[dd], f1[dd], h, sample_theta[j], u)
+                j += 1
+            for dd in range(nd):
+                for s in range(4):
+                    x[dd, s] = x1[dd, s]
+                    f0[dd, s] = f1[dd, s]
+    return out

@@ -1,0 +1,23 @@
+"""When the compiled kernels run: the one table of batch sizes from which each is used.
+
+Below its threshold a call takes the numpy reference path, whose first call needs no
+compilation (a single design, the calibration's small batches, the tests' scalar checks);
+from it on, the kernel (when numba is installed and ``ROLLMATCH_NUMBA`` is not ``0``). The
+callers read the table at call time, so ``monkeypatch.setitem(NUMBA_MIN, key, 0)`` forces a
+kernel in a test. ``docs/performance.md`` quotes these values (a test checks it).
+"""
+
+from __future__ import annotations
+
+__all__ = ["NUMBA_MIN"]
+
+#: {kernel (module.function of :mod:`rollmatch._kernels`): the batch size from which it runs}
+NUMBA_MIN = {
+    "quasilinear.metric_point": 64,  # designs per call: the default fidelity's analysis
+    "metrics.metrics": 64,  # designs: the six metrics of transfer functions, the yaw mode
+    "spectral.peak_fit": 64,  # designs: the swept sine's rational fit of r/δ
+    "linear.coefficients": 2048,  # designs: transfer-function coefficients
+    "linear.response": 2048,  # (design, frequency) values: the 3 × 3 response at a frequency
+    "tires.harmonic": 2048,  # values: an axle's describing-function harmonic
+    "kinematics.solve_corners": 4096,  # travel points: the upright's pose on its rods
+}

@@ -1,0 +1,1 @@
+"""Inputs layer: the vehicle dataclasses, the vehicle-file schema, presets and validation."""

@@ -1,0 +1,1 @@
+"""Manoeuvres layer: steering inputs, the swept and stepped sine, and the FRF estimator."""

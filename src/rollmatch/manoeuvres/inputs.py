@@ -1,0 +1,157 @@
+"""Steering inputs: the paper's swept-sine steer (Table 2), a step steer and a constant steer.
+
+Swept sine (linear chirp), the paper's Table 2: 20 s recorded at 2048 samples, 100 km/h,
+steering-wheel amplitude 24.5°, 0.2 → 3.8 Hz at 0.2 Hz/s, starting at t0 = 2 s::
+
+    δ_sw(t) = A·w(τ)·sin(2π(f0·τ + ½·k·τ²)),  τ = t − t0 ≥ 0;  δ_sw = 0 before t0
+
+The instantaneous frequency is f0 + k·τ (3.8 Hz at t = 20 s); the phase starts at 0 so the
+angle is continuous at t0. ``w`` is an optional raised-cosine fade-in over ``fade_in_s``
+seconds (default 0: none, as in the paper).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rollmatch.core.errors import InputError
+
+__all__ = ["SineSweep", "StepSteer", "ConstantSteer"]
+
+
+def _positive(name, v, allow_zero=False):
+    ok = isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
+    if not ok or (v < 0 if allow_zero else v <= 0):
+        raise InputError(name, v, "must be a finite number " + (">= 0" if allow_zero else "> 0"))
+
+
+@dataclass(frozen=True)
+class SineSweep:
+    """The swept-sine steer of the paper's Table 2 (all parameters configurable).
+
+    Parameters
+    ----------
+    amplitude_deg : float
+        Steering-wheel amplitude A [deg].
+    f0_hz : float
+        Start frequency [Hz].
+    rate_hz_per_s : float
+        Sweep rate k [Hz/s].
+    start_s : float
+        Start time t0 [s].
+    duration_s : float
+        Record length [s].
+    samples : int
+        Number of output samples over the record (t = linspace(0, duration, samples)).
+    fade_in_s : float
+        Raised-cosine fade-in of the amplitude [s] (0: none).
+    tail_s : float
+        Zero-input ring-down simulated after the record [s] (at the same sampling rate); used by
+        the FRF estimator so that the response is complete (see :mod:`rollmatch.manoeuvres.spectral`).
+    """
+
+    amplitude_deg: float = 24.5
+    f0_hz: float = 0.2
+    rate_hz_per_s: float = 0.2
+    start_s: float = 2.0
+    duration_s: float = 20.0
+    samples: int = 2048
+    fade_in_s: float = 0.0
+    tail_s: float = 0.0
+
+    def __post_init__(self):
+        _positive("amplitude_deg", self.amplitude_deg)
+        _positive("f0_hz", self.f0_hz)
+        _positive("rate_hz_per_s", self.rate_hz_per_s, allow_zero=True)
+        _positive("start_s", self.start_s, allow_zero=True)
+        _positive("duration_s", self.duration_s)
+        _positive("fade_in_s", self.fade_in_s, allow_zero=True)
+        _positive("tail_s", self.tail_s, allow_zero=True)
+        if not isinstance(self.samples, int) or self.samples < 16:
+            raise InputError("samples", self.samples, "must be an integer >= 16")
+        if self.start_s >= self.duration_s:
+            raise InputError("start_s", self.start_s, f"must be < duration_s ({self.duration_s})")
+        if self.f_end_hz > 0.5 * self.samples / self.duration_s:
+            raise InputError(
+                "rate_hz_per_s", self.rate_hz_per_s, "the sweep ends above the Nyquist frequency"
+            )
+
+    @property
+    def f_end_hz(self) -> float:
+        """Frequency at the end of the record [Hz]."""
+        return self.f0_hz + self.rate_hz_per_s * (self.duration_s - self.start_s)
+
+    def time(self) -> np.ndarray:
+        """Output sample times [s]: the record, then the ring-down tail if any."""
+        t = np.linspace(0.0, self.duration_s, self.samples)
+        n_tail = int(round(self.tail_s / (t[1] - t[0])))
+        return np.concatenate([t, t[-1] + (t[1] - t[0]) * np.arange(1, n_tail + 1)])
+
+    def __call__(self, t):
+        """Steering-wheel angle [rad] at times ``t`` [s] (0 before the start and in the tail)."""
+        t = np.asarray(t, dtype=float)
+        tau = np.maximum(t - self.start_s, 0.0)
+        ph = 2 * np.pi * (self.f0_hz * tau + 0.5 * self.rate_hz_per_s * tau**2)
+        w = 1.0
+        if self.fade_in_s > 0:
+            w = 0.5 - 0.5 * np.cos(np.pi * np.clip(tau / self.fade_in_s, 0.0, 1.0))
+        on = (t >= self.start_s) & (t <= self.duration_s * (1 + 1e-12))
+        return np.where(on, np.deg2rad(self.amplitude_deg) * w * np.sin(ph), 0.0)
+
+
+@dataclass(frozen=True)
+class StepSteer:
+    """A ramp-to-step steer: 0 until ``start_s``, then a linear ramp to the amplitude.
+
+    Parameters
+    ----------
+    amplitude_deg : float
+        Final steering-wheel angle [deg].
+    start_s : float
+        Start of the ramp [s].
+    ramp_s : float
+        Ramp duration [s].
+    duration_s : float
+        Record length [s].
+    samples : int
+        Output samples [-].
+    """
+
+    amplitude_deg: float = 10.0
+    start_s: float = 0.5
+    ramp_s: float = 0.2
+    duration_s: float = 6.0
+    samples: int = 601
+
+    def time(self) -> np.ndarray:
+        """Output sample times [s]."""
+        return np.linspace(0.0, self.duration_s, self.samples)
+
+    def __call__(self, t):
+        """Steering-wheel angle [rad]."""
+        x = np.clip((np.asarray(t, dtype=float) - self.start_s) / self.ramp_s, 0.0, 1.0)
+        return np.deg2rad(self.amplitude_deg) * x
+
+
+@dataclass(frozen=True)
+class ConstantSteer(StepSteer):
+    """A constant steering-wheel angle from t = 0 (steady-state checks).
+
+    Parameters
+    ----------
+    amplitude_deg : float
+        Steering-wheel angle [deg].
+    start_s : float
+        Start of the steer [s] (default 0).
+    ramp_s : float
+        Ramp duration [s] (default 1 ns: a step).
+    duration_s : float
+        Record length [s].
+    samples : int
+        Output samples [-].
+    """
+
+    start_s: float = 0.0
+    ramp_s: float = 1e-9

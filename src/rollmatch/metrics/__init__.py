@@ -1,0 +1,1 @@
+"""Metrics layer: the paper's six handling metrics and their companions from a response."""

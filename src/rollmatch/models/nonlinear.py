@@ -1,0 +1,658 @@
+"""Nonlinear time-domain vehicle: lateral, yaw and roll with per-wheel Magic Formula forces
+(paper §8.2–9, eq. 50–58 at constant speed), integrated with a fixed-step RK4 vectorised over a
+leading batch axis of designs (one Python loop over time steps, none over designs).
+
+Model (ISO axes, φ > 0 out of the turn), states (v, r, φ, p) per design::
+
+    m (v' + u r) − m_s h_s (p' cos φ − p² sin φ)        = Σ F_y,ij cos δ_ij
+    I_z r' − I_xz p'                               = Σ (x_ij cos δ_ij + y_ij sin δ_ij) F_y,ij
+    I_xo p' − I_xz r' − m_s h_s cos φ (v' + u r)         = m_s g h_s sin φ − K_φ φ − C_φ p
+
+Per wheel ij (front/rear, left/right at x = a or −b, y = ±t/2):
+
+* steer δ_ij = δ_sw/i_s (front) plus roll steer (−ε_f φ front, +ε_r φ rear),
+  :func:`rollmatch.physics.suspension.roll_steer_angles`;
+* slip angle α_ij = δ_ij − atan2(v + x_ij r, u − y_ij r) (eq. 51, large angles);
+* inclination γ_ij = −κ φ, :func:`rollmatch.physics.suspension.roll_camber_angles`;
+* load F_z = static ± ΔF_z (outer wheel +), ΔF_z from
+  :func:`rollmatch.physics.suspension.axle_load_transfer` with the elastic part K_axle·φ + C_axle·p and
+  the geometric/unsprung parts at the lateral acceleration a_y of the previous RK stage (the
+  only algebraic loop of the model, broken by a one-stage lag: a first-order error O(Δt) in
+  the time series, 8e-4 of the peak at the default step, and ≤ 0.011 % in the metrics,
+  docs/nonlinear.md);
+* lateral force from the *same* tyre object as the linear models (Magic Formula, symmetric
+  part: ``offsets=False``; or the linear tyre), with an optional first-order relaxation
+  length σ: (σ/u)·α̇_eff + α_eff = α;
+* compliance steer (paper §6.2) δ_c = σ(D·F_y + T·M_a) per wheel,
+  :func:`rollmatch.physics.suspension.compliance_steer`, with the aligning torque of the tyre file's
+  Mz or t·F_y. Without relaxation the tyre slip α = α_k + δ_c(F(α)) is solved by two
+  secant-Newton steps from the linear-range solution (exact for a linear tyre; 1e-5 of the
+  steady yaw rate at 20° steer, against 3.5e-4 after one step); with relaxation the lag state
+  is the tyre slip and its target the kinematic slip plus δ_c of the current force. The
+  compliance steer's small turn of the force direction is neglected.
+
+The lumped masses, inertias, roll stiffness and damping come from
+:func:`rollmatch.models.linear.linear_model` and the suspension module: no physics is written twice.
+At small steering amplitude the model linearises to :mod:`rollmatch.models.linear`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from rollmatch._kernels.loader import compiled
+from rollmatch.core.errors import InputError
+from rollmatch.core.results import SimulationResult
+from rollmatch.models.linear import linear_model
+from rollmatch.physics.suspension import (
+    GRAVITY,
+    axle_parameters,
+    compliance_steer,
+    roll_camber_angles,
+    roll_steer_angles,
+)
+
+__all__ = ["NonlinearVehicle", "time_response", "steady_state", "wheel_slip_angles",
+           "time_outside_slip_range"]
+
+
+@dataclass(frozen=True)
+class NonlinearVehicle:
+    """Everything the time-domain model needs, as arrays over the design batch (SI units)."""
+
+    lm: object  # LinearModel: masses, inertias, K_φ, C_φ, geometry, roll steer/camber
+    front: object  # AxleParameters (suspension.axle_parameters)
+    rear: object
+    relaxation_length: float
+
+    @classmethod
+    def from_vehicle(cls, vehicle, speed, relaxation_length=0.0):
+        """Collect the parameters of ``vehicle`` (arrays over designs allowed) at ``speed`` [m/s].
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            The vehicle.
+        speed : float
+            Forward speed u [m/s].
+        relaxation_length : float
+            Tyre relaxation length σ [m] (0: none).
+        """
+        axles = axle_parameters(vehicle)
+        return cls(lm=linear_model(vehicle, speed, axles=axles), front=axles[0], rear=axles[1],
+                   relaxation_length=float(relaxation_length))  # fmt: skip
+
+    @property
+    def tire_front(self):
+        """Tyre of the front wheels."""
+        return self.front.tire
+
+    @property
+    def tire_rear(self):
+        """Tyre of the rear wheels."""
+        return self.rear.tire
+
+    @cached_property
+    def wheel(self):
+        """Per-wheel coefficients (4, N) in the order fl, fr, rl, rr, from the suspension
+        functions (all linear in roll angle, roll rate and a_y: evaluated at unit inputs)."""
+        lm = self.lm
+        one = np.ones(lm.shape)
+        side = np.array([-1.0, 1.0, -1.0, 1.0])[:, None] if lm.shape else np.array([-1.0, 1, -1, 1])
+
+        def per_axle(front, rear):
+            f, r = np.broadcast_arrays(front * one, rear * one)
+            return np.stack([f, f, r, r])
+
+        def transfer(**unit):
+            return side * per_axle(self.front.load_transfer(**unit),
+                                   self.rear.load_transfer(**unit))  # fmt: skip
+
+        sf, sr = roll_steer_angles(1.0, lm.roll_steer_f, lm.roll_steer_r)
+        return {
+            "x": per_axle(lm.a, -lm.b),
+            "y": -side * per_axle(0.5 * self.front.track, 0.5 * self.rear.track),
+            "steer_rows": np.array([0, 0, 1, 1]),
+            "roll_steer": np.stack(np.broadcast_arrays(sf * one, sr * one)),
+            "camber": per_axle(
+                roll_camber_angles(1.0, lm.roll_camber_f), roll_camber_angles(1.0, lm.roll_camber_r)
+            ),  # fmt: skip
+            "fz0": per_axle(self.front.static_load, self.rear.static_load),
+            "dfz_phi": transfer(roll_angle=1.0),
+            "dfz_p": transfer(roll_rate=1.0),
+            "dfz_ay": transfer(lateral_acceleration=1.0),
+            # compliance steer (paper §6.2): sigma*D, sigma*T per wheel, and the static-load
+            # factor 1 - sigma(D C + T C_M) of the first guess
+            "sd": per_axle(self.front.steer_sign * self.front.lateral_force_steer,
+                           self.rear.steer_sign * self.rear.lateral_force_steer),
+            "st": per_axle(self.front.steer_sign * self.front.aligning_torque_steer,
+                           self.rear.steer_sign * self.rear.aligning_torque_steer),
+            "den0": per_axle(self.front.compliance_factor, self.rear.compliance_factor),
+            "g0": per_axle(self.front.camber_stiffness, self.rear.camber_stiffness),
+            "mg0": per_axle(self.front.aligning_camber_stiffness,
+                            self.rear.aligning_camber_stiffness),
+        }
+
+    #: secant-Newton steps of the compliance-steer slip (tyre evaluations per force: steps + 1)
+    COMPLIANCE_STEPS = 2
+    #: in the time integration, warm-start the compliance steer from the previous RK stage and
+    #: take one secant step (two tyre evaluations per force instead of COMPLIANCE_STEPS + 1).
+    #: Off by default: measured on paper-sedan, 400 designs, it ran 265 against 178 sweeps/s
+    #: but moved the metrics by up to 2.3e-4 (against 9e-6 for the default two steps)
+    COMPLIANCE_LAG = False
+
+
+    @cached_property
+    def compliance(self) -> bool:
+        """Whether any wheel has compliance steer."""
+        return self.front.has_compliance or self.rear.has_compliance
+
+    def _tire_forces(self, fz, tan_alpha, gam):
+        """Lateral force of the four wheels [N] from the tangent of their slip angles."""
+        if self.tire_front is self.tire_rear:  # one call for the four wheels
+            return self.tire_front.lateral_force_from_tangent(fz, tan_alpha, gam, offsets=False)
+        return np.concatenate([
+            self.tire_front.lateral_force_from_tangent(fz[:2], tan_alpha[:2], gam[:2], False),
+            self.tire_rear.lateral_force_from_tangent(fz[2:], tan_alpha[2:], gam[2:], False),
+        ])  # fmt: skip
+
+    def _compliance_slip(self, fz, a_k, a1, gam, steps):
+        """Tyre slip a = a_k + dc(F(a)) by ``steps`` secant-Newton steps from ``a1`` [rad]."""
+        w = self.wheel
+        for _ in range(steps):
+            a0 = a1
+            f0 = self._tire_forces(fz, np.tan(a0), gam)
+            dc0, ma0 = self._steer_of_compliance(fz, a0, gam, f0)
+            small = np.abs(a0) < 1e-7
+            a0s = np.where(small, 1.0, a0)
+            den = 1.0 - (w["sd"] * (f0 - w["g0"] * gam)
+                         + w["st"] * (ma0 - w["mg0"] * gam)) / a0s  # fmt: skip
+            den = np.where(small | (den < 0.2), w["den0"], den)
+            a1 = a0 - (a0 - a_k - dc0) / den
+        return a1
+
+    def _steer_of_compliance(self, fz, alpha, gam, fy):
+        """Compliance steer of the four wheels [rad] at their forces (suspension module), and
+        their aligning torques [N·m]."""
+        w = self.wheel
+        if np.any(w["st"] != 0):
+            ma = np.concatenate([self.front.aligning_torque(fz[:2], alpha[:2], gam[:2], fy[:2]),
+                                 self.rear.aligning_torque(fz[2:], alpha[2:], gam[2:], fy[2:])])  # fmt: skip
+        else:
+            ma = 0.0 * fy
+        # compliance_steer with the sign folded into sd, st (one multiply per wheel)
+        return compliance_steer(fy, ma, w["sd"], w["st"], 1.0), ma
+
+    def forces(self, x, delta_sw, ay_prev, steer_prev=None):
+        """Wheel forces and their resultants at state ``x`` (n_states, N).
+
+        Returns
+        -------
+        fy_total, yaw_moment : ndarray (N,)
+            Σ lateral force [N] and yaw moment [N·m] on the vehicle.
+        alpha : ndarray (4, N) or None
+            Kinematic slip angles of fl, fr, rl, rr [rad] (computed only with relaxation).
+        fz : ndarray (4, N)
+            Wheel loads [N].
+        dc : ndarray (4, N) or None
+            Compliance steer of the wheels [rad] (None without compliance, or with relaxation).
+        """
+        w = self.wheel
+        lm = self.lm
+        u = lm.speed
+        v, r, phi, p = x[0], x[1], x[2], x[3]
+        # axle steer: the steering-wheel input on the front axle plus roll steer (eq. 26–29)
+        steer = (
+            np.stack([delta_sw / lm.steering_ratio + 0.0 * phi, 0.0 * phi]) + w["roll_steer"] * phi
+        )
+        t_ax = np.tan(steer)
+        td = t_ax[w["steer_rows"]]
+        # slip angles (eq. 51), α = δ − atan2(v_y, v_x) per wheel: the tyre takes
+        # tan α = (tan δ − q)/(1 + q·tan δ), q = v_y/v_x, in closed form
+        q = (v + w["x"] * r) / (u - w["y"] * r)
+        tan_alpha = (td - q) / (1.0 + q * td)
+        alpha = None
+        dc = None  # the compliance steer this evaluation found (for the next RK stage)
+        # loads: static ± transfer (elastic, damping, geometric + unsprung at the lagged a_y)
+        fz = w["fz0"] + w["dfz_phi"] * phi + w["dfz_p"] * p + w["dfz_ay"] * ay_prev
+        gam = w["camber"] * phi
+        if self.relaxation_length > 0:
+            # the lag state is the tyre's slip; its target is the kinematic slip plus the
+            # compliance steer of the force it makes now (no algebraic loop)
+            alpha = np.arctan(tan_alpha)
+            fy = self._tire_forces(fz, np.tan(x[4:8]), gam)
+            if self.compliance:
+                alpha = alpha + self._steer_of_compliance(fz, x[4:8], gam, fy)[0]
+        elif self.compliance and steer_prev is not None:
+            # warm start from the compliance steer of the previous RK stage, then one
+            # secant-Newton step: two tyre evaluations instead of three
+            a_k = np.arctan(tan_alpha)
+            a1 = self._compliance_slip(fz, a_k, a_k + steer_prev, gam, 1)
+            fy = self._tire_forces(fz, np.tan(a1), gam)
+            dc = a1 - a_k
+        elif self.compliance:
+            # tyre slip a = a_k + dc(F(a)): from the linear-range solution
+            # a0 = (a_k + (sD G + sT M_g) gamma)/den0, secant-Newton steps (the slopes of F
+            # and M_a from the origin), then the force at the result
+            a_k = np.arctan(tan_alpha)
+            a0 = (a_k + (w["sd"] * w["g0"] + w["st"] * w["mg0"]) * gam) / w["den0"]
+            a1 = self._compliance_slip(fz, a_k, a0, gam, self.COMPLIANCE_STEPS)
+            fy = self._tire_forces(fz, np.tan(a1), gam)
+            dc = a1 - a_k
+        else:
+            fy = self._tire_forces(fz, tan_alpha, gam)
+        cos_d = 1.0 / np.sqrt(1.0 + td * td)  # cos δ, sin δ from tan δ (|δ| < π/2)
+        fy_x = fy * cos_d
+        fy_total = fy_x.sum(axis=0)
+        yaw = (w["x"] * fy_x + w["y"] * fy_x * td).sum(axis=0)  # x·F cos δ − y·(−F sin δ)
+        return fy_total, yaw, alpha, fz, dc
+
+    def derivatives(self, x, delta_sw, ay_prev):
+        """State derivative and the lagged quantities of the next RK stage: a_y = v' + u·r, or,
+        with lagged compliance steer, ``(a_y, compliance steer of the four wheels)``."""
+        if isinstance(ay_prev, tuple):
+            dx, ay, dc = self._derivatives(x, delta_sw, ay_prev[0], ay_prev[1])
+        else:
+            dx, ay, dc = self._derivatives(x, delta_sw, ay_prev, None)
+        if dc is not None and self.COMPLIANCE_LAG:
+            return dx, (ay, dc)
+        return dx, ay
+
+    def _derivatives(self, x, delta_sw, ay_prev, steer_prev):
+        """State derivative and lateral acceleration a_y = v' + u·r."""
+        lm = self.lm
+        u = lm.speed
+        r, phi, p = x[1], x[2], x[3]
+        fy, yaw, alpha, _, dc = self.forces(x, delta_sw, ay_prev, steer_prev)
+        ms, hs = lm.sprung_mass, lm.h_s
+        c = ms * hs * np.cos(phi)
+        sn = np.sin(phi)
+        # M·[v', r', p'] = rhs
+        r1 = fy - lm.mass * u * r - ms * hs * p * p * sn
+        r2 = yaw
+        r3 = c * u * r + ms * GRAVITY * hs * sn - lm.roll_stiffness * phi - lm.roll_damping * p
+        m11, m13 = lm.mass, -c
+        m22, m23 = lm.yaw_inertia, -lm.roll_yaw_product
+        m33 = lm.roll_inertia_axis
+        # symmetric 3x3 [[m11,0,m13],[0,m22,m23],[m13,m23,m33]] solved in closed form
+        det = m11 * (m22 * m33 - m23 * m23) - m13 * m13 * m22
+        vd = ((m22 * m33 - m23 * m23) * r1 + m13 * m23 * r2 - m13 * m22 * r3) / det
+        rd = (m13 * m23 * r1 + (m11 * m33 - m13 * m13) * r2 - m11 * m23 * r3) / det
+        pd = (-m13 * m22 * r1 - m11 * m23 * r2 + m11 * m22 * r3) / det
+        out = [vd, rd, p, pd]
+        if self.relaxation_length > 0:
+            out.append((alpha - x[4:8]) * (np.abs(u) / self.relaxation_length))
+            return np.concatenate([np.stack(out[:4]), out[4]]), vd + u * r, dc
+        return np.stack(out), vd + u * r, dc
+
+
+#: the compiled integration takes the four wheels' forces in SIMD lanes where it can (no
+#: relaxation, both tyres of one formula variant: :func:`rollmatch._kernels.nonlinear.
+#: integrate_lanes`); False: one wheel at a time (the benchmarks compare both)
+WHEEL_LANES = True
+
+
+def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
+                  progress=None, backend="auto"):  # fmt: skip
+    """Integrate the nonlinear model for a steering input, batched over designs.
+
+    Fixed-step classical RK4 with internal step ``step_s``, independent of the output samples:
+    states at the output times come from cubic Hermite interpolation between steps (with the
+    state derivatives at both ends), a_y = v' + u·r from the derivative of that interpolant.
+    The a_y used by the geometric load transfer is the one of the previous RK stage.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (parameters may be arrays over N designs).
+    steer : maneuver
+        Object with ``time()`` (output times [s], uniform) and ``__call__(t)`` (steering-wheel
+        angle [rad]), e.g. :class:`rollmatch.manoeuvres.inputs.SineSweep`.
+    speed : float
+        Forward speed u [m/s].
+    step_s : float
+        Internal RK4 step [s]; 0.025 s from the convergence study in ``docs/nonlinear.md``.
+    relaxation_length : float
+        Tyre relaxation length [m] (0: none).
+    workers : int, optional
+        Threads over chunks of designs; default 1 (measured: numpy's per-call overhead holds
+        the GIL, two threads on two cores ran slower than one). Scale out with Dask instead.
+    progress : callable, optional
+        Called with the fraction done (0–1) now and then.
+    backend : {"auto", "numpy", "numba"}, optional
+        The compiled integration (:mod:`rollmatch._kernels.nonlinear`: the same equations and
+        steps, designs in parallel on all cores) or the numpy reference it is tested against.
+        "auto" (default) takes the compiled one when numba is installed and the model is one
+        it covers (scalar Magic Formula tyres; aligning-torque steer only through a pneumatic
+        trail), else numpy.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if backend not in ("auto", "numpy", "numba"):
+        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+    if not (isinstance(step_s, float | int) and 1e-5 <= step_s <= 0.1):
+        raise InputError("step_s", step_s, "must be in [1e-5, 0.1] s")
+    if not (isinstance(relaxation_length, float | int) and 0 <= relaxation_length <= 5):
+        raise InputError("relaxation_length", relaxation_length, "must be in [0, 5] m")
+    if relaxation_length > 0 and step_s > 2.0 * relaxation_length / abs(float(speed)):
+        raise InputError(
+            "step_s", step_s,
+            f"too long for the tyre lag sigma/u = {relaxation_length / abs(float(speed)):.4g} s "
+            "(explicit RK4 needs step_s <= 2 sigma/u); use a shorter step or a longer "
+            "relaxation length",
+        )  # fmt: skip
+    nv = NonlinearVehicle.from_vehicle(vehicle, speed, relaxation_length)
+    shape = nv.lm.shape
+    if len(shape) > 1:
+        raise InputError("vehicle", shape, "designs must form a 1-D batch")
+    t = steer.time()
+    if t.size > 2 and not np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9):
+        raise InputError("steer.time()", "non-uniform", "output times must be uniformly spaced")
+    n = shape[0] if shape else 1
+    kernel = None
+    if backend != "numpy":
+        kernel = _compiled_integration(nv, steer, t)
+        if kernel is None and backend == "numba":
+            raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres and "
+                             "no Mz-based compliance steer")  # fmt: skip
+    if workers is None:
+        workers = 1
+    if kernel is not None:
+        out = kernel(float(step_s), progress)
+    elif workers > 1 and n >= 2 * workers:
+        from concurrent.futures import ThreadPoolExecutor
+
+        bounds = np.linspace(0, n, workers + 1).astype(int)
+        parts = [
+            _slice_vehicle(vehicle, i0, i1) for i0, i1 in zip(bounds[:-1], bounds[1:], strict=True)
+        ]
+        with ThreadPoolExecutor(workers) as ex:
+            futs = [
+                ex.submit(time_response, pv, steer, speed, step_s, relaxation_length, 1,
+                          progress if k == 0 else None)
+                for k, pv in enumerate(parts)
+            ]  # fmt: skip
+            res = [f.result() for f in futs]
+        cat = {
+            k: np.concatenate([getattr(r, k) for r in res], axis=0)
+            for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate",
+                      "lateral_acceleration", "sideslip")
+        }  # fmt: skip
+        return SimulationResult(time=t, steer=res[0].steer, **cat)
+    else:  # (T, 5, N...) → (5, N..., T)
+        out = np.moveaxis(_integrate(nv, steer, t, float(step_s), progress), 0, -1)
+    u = nv.lm.speed
+    if not np.all(np.isfinite(out)):
+        bad = ~np.all(np.isfinite(out), axis=(0, -1))
+        raise InputError("simulation", f"{int(np.sum(bad))} design(s)", "diverged (non-finite)")
+    v, r, phi, p, ay = out
+    return SimulationResult(
+        time=t, steer=steer(t), lateral_velocity=v, yaw_rate=r, roll=phi, roll_rate=p,
+        lateral_acceleration=ay, sideslip=v / u,
+    )  # fmt: skip
+
+
+def _slice_vehicle(vehicle, i0, i1):
+    """The designs i0:i1 of a batched vehicle (array parameters sliced, scalars kept)."""
+    return _slice_vehicle_index(vehicle, slice(i0, i1), None)
+
+
+def _slice_vehicle_index(vehicle, index, n):
+    """The batch elements ``index`` of a vehicle whose array parameters have length ``n``
+    (any length if None; scalars kept)."""
+    import dataclasses
+
+    from rollmatch.inputs.vehicle import Axle
+
+    def cut(obj):
+        changes = {}
+        for f in dataclasses.fields(obj):
+            val = getattr(obj, f.name)
+            if isinstance(val, Axle):
+                changes[f.name] = cut(val)
+            elif isinstance(val, np.ndarray) and val.ndim == 1 and n in (None, val.shape[0]):
+                changes[f.name] = val[index]
+        return dataclasses.replace(obj, **changes)
+
+    return cut(vehicle)
+
+
+def _compiled_integration(nv, steer, t):
+    """``run(h, progress) -> (5, N..., T)`` through the compiled kernel, or None where numba
+    is missing or the model is one it does not cover (then the numpy path runs)."""
+    from rollmatch.physics.tires import kernel_family
+
+    if nv.COMPLIANCE_LAG or np.ndim(nv.lm.speed):
+        return None
+    tires = (nv.tire_front, nv.tire_rear)
+    if not all(kernel_family(tr) == "magic-formula" for tr in tires):
+        return None
+    w = nv.wheel
+    for rows, ax, tr in ((slice(0, 2), nv.front, tires[0]), (slice(2, 4), nv.rear, tires[1])):
+        if np.any(w["st"][rows] != 0) and ax.pneumatic_trail is None and tr.mz_given:
+            return None  # aligning torque from the tyre file's Mz: numpy only
+    lm = nv.lm
+    shape = lm.shape
+    n = int(np.prod(shape)) if shape else 1
+    probe = np.shape(steer(t[:2]))
+    if probe not in ((2,), (n, 2)):
+        return None  # neither one steer for all designs nor one per design
+    funcs = compiled("nonlinear", "integrate", "integrate_lanes", "WHEEL_FIELDS",
+                     "BODY_FIELDS")  # fmt: skip
+    if funcs is None:
+        return None
+    integrate, integrate_lanes, wheel_fields, body_fields = funcs
+    pack = compiled("tires", "pack")
+    from rollmatch.physics.tires import _EPS_K
+
+    one = np.ones(shape)
+    trail = np.stack([np.broadcast_to((ax.pneumatic_trail if ax.pneumatic_trail is not None
+                                       else 0.0) * one, shape) for ax in (nv.front, nv.rear)])  # fmt: skip
+    cols = dict(w, trail=trail[[0, 0, 1, 1]], roll_steer=w["roll_steer"][[0, 0, 1, 1]])
+    W = np.stack([np.broadcast_to(np.asarray(cols[k], dtype=float).reshape((4,) + shape),
+                                  (4,) + shape).reshape(4, n) for k in wheel_fields])  # fmt: skip
+    W = np.ascontiguousarray(np.moveaxis(W, -1, 0))  # (N, fields, 4)
+    B = np.ascontiguousarray(np.stack(
+        [np.broadcast_to(np.asarray(getattr(lm, k), dtype=float), shape).reshape(n)
+         for k in body_fields], axis=-1))  # fmt: skip
+    packed = [pack(tr, _EPS_K) for tr in tires]
+    P = np.stack([pk[0] for pk in packed])
+    v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
+    variant = compiled("tires", "variant")
+    var, var_rear = (variant(pk) for pk in packed)  # each tyre's formula variant
+    PW = np.ascontiguousarray(P[[0, 0, 1, 1]].T)  # (coefficients, wheels)
+    u = float(lm.speed)
+    relax = nv.relaxation_length
+    ns = 8 if relax > 0 else 4
+    # the four wheels in SIMD lanes: without relaxation, both tyres of one formula variant
+    lanes = ns == 4 and var == var_rear and WHEEL_LANES
+
+    def run(h, progress):
+        # the numpy path's step times and sample placement, exactly
+        T = t.size
+        n_steps = int(np.ceil((t[-1] - t[0]) / h - 1e-9))
+        half = np.empty(2 * n_steps + 1)
+        step_of = np.full(T, -1, dtype=np.int64)
+        theta = np.zeros(T)
+        tk, j = t[0], 1
+        half[0] = tk
+        for k in range(n_steps):
+            half[2 * k + 1], half[2 * k + 2] = tk + 0.5 * h, tk + h
+            j1 = j
+            while j1 < T and t[j1] <= tk + h + 1e-12:
+                j1 += 1
+            step_of[j:j1] = k
+            theta[j:j1] = (t[j:j1] - tk) / h
+            j = j1
+            tk = tk + h
+        delta = np.ascontiguousarray(np.asarray(steer(half), dtype=float).reshape(-1, half.size))
+        out = np.empty((5, n, T))
+        chunk = n if progress is None else max(64, -(-n // 20))
+        for i0 in range(0, n, chunk):
+            i1 = min(n, i0 + chunk)
+            d = delta if delta.shape[0] == 1 else delta[i0:i1]
+            if lanes:
+                integrate_lanes(W[i0:i1], B[i0:i1], PW, var, u, GRAVITY, bool(nv.compliance), h,
+                                d, step_of, theta, out[:, i0:i1])  # fmt: skip
+            else:
+                integrate(W[i0:i1], B[i0:i1], P, v61, u, GRAVITY, bool(nv.compliance),
+                          abs(u) / relax if relax > 0 else 0.0, ns, h, d, step_of, theta,
+                          out[:, i0:i1])  # fmt: skip
+            if progress is not None:
+                progress(i1 / n)
+        return out.reshape((5,) + shape + (T,))
+
+    run.lanes = lanes
+    return run
+
+
+def _integrate(nv, steer, t, h, progress):
+    """RK4 with Hermite dense output: returns (T, 5, N...) of v, r, φ, p, a_y."""
+    shape = nv.lm.shape
+    u = nv.lm.speed
+    n_states = 8 if nv.relaxation_length > 0 else 4
+    x = np.zeros((n_states,) + shape)
+    ay = np.zeros(shape)
+    T = t.size
+    out = np.zeros((T, 5) + shape)
+    n_steps = int(np.ceil((t[-1] - t[0]) / h - 1e-9))
+    tk = t[0]
+    f0, ay = nv.derivatives(x, steer(tk), ay)
+    j = 1  # next output sample to fill (sample 0 is the rest state)
+    out[0, 4] = ay[0] if isinstance(ay, tuple) else ay
+    every = max(n_steps // 50, 1)
+    for k in range(n_steps):
+        dm, d1 = steer(tk + 0.5 * h), steer(tk + h)
+        k1 = f0
+        k2, ay2 = nv.derivatives(x + 0.5 * h * k1, dm, ay)
+        k3, ay3 = nv.derivatives(x + 0.5 * h * k2, dm, ay2)
+        k4, ay4 = nv.derivatives(x + h * k3, d1, ay3)
+        x1 = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        f1, ay = nv.derivatives(x1, d1, ay4)
+        # dense output at the samples in (tk, tk + h]
+        j1 = j
+        while j1 < T and t[j1] <= tk + h + 1e-12:
+            j1 += 1
+        if j1 > j:
+            th = ((t[j:j1] - tk) / h).reshape((-1,) + (1,) * (x.ndim))
+            h00 = 2 * th**3 - 3 * th**2 + 1
+            h10 = th**3 - 2 * th**2 + th
+            h01 = -2 * th**3 + 3 * th**2
+            h11 = th**3 - th**2
+            xs = h00 * x[:4] + h10 * h * f0[:4] + h01 * x1[:4] + h11 * h * f1[:4]
+            dvs = ((6 * th**2 - 6 * th) * (x[0] - x1[0]) / h + (3 * th**2 - 4 * th + 1) * f0[0]
+                   + (3 * th**2 - 2 * th) * f1[0])[:, 0]  # fmt: skip
+            out[j:j1, :4] = xs
+            out[j:j1, 4] = dvs + u * xs[:, 1]
+            j = j1
+        x, f0, tk = x1, f1, tk + h
+        if progress is not None and k % every == 0:
+            progress(k / n_steps)
+    if progress is not None:
+        progress(1.0)
+    return out
+
+
+def steady_state(vehicle, steer_sw, speed):
+    """Steady-state (v, r, φ) of the nonlinear model at a constant steering-wheel angle.
+
+    Solves derivatives = 0 (with a_y = u·r consistent) by :func:`scipy.optimize.root` for one
+    design.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        A single design.
+    steer_sw : float
+        Steering-wheel angle [rad].
+    speed : float
+        Forward speed [m/s].
+
+    Returns
+    -------
+    dict
+        ``lateral_velocity`` [m/s], ``yaw_rate`` [rad/s], ``roll`` [rad], ``lateral_acceleration``
+        [m/s²].
+    """
+    from scipy.optimize import root
+
+    nv = NonlinearVehicle.from_vehicle(vehicle, speed)
+    u = float(nv.lm.speed)
+
+    def f(z):
+        v, r, phi = z
+        x = np.array([v, r, phi, 0.0])
+        d, _ = nv.derivatives(x, steer_sw, u * r)
+        return [d[0], d[1], d[3]]
+
+    lin = linear_model(vehicle, speed)
+    from rollmatch.models.linear import transfer_functions
+
+    ss = transfer_functions(lin).steady_state()
+    z0 = [float(ss["sideslip"]) * u * steer_sw, float(ss["yaw_rate"]) * steer_sw,
+          float(ss["roll"]) * steer_sw]  # fmt: skip
+    sol = root(f, z0, tol=1e-12)
+    if not sol.success:
+        raise InputError("steer_sw", steer_sw, f"no steady state found ({sol.message})")
+    v, r, phi = sol.x
+    return {"lateral_velocity": v, "yaw_rate": r, "roll": phi, "lateral_acceleration": u * r}
+
+
+def wheel_slip_angles(vehicle, sim, speed):
+    """Slip angles of the four wheels (fl, fr, rl, rr) along a simulated record [rad].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The simulated vehicle (designs as in the simulation).
+    sim : SimulationResult
+        Its time series.
+    speed : float
+        Forward speed u [m/s].
+
+    Returns
+    -------
+    ndarray, shape (4, N, T) or (4, T)
+        α = δ − atan2(v + x·r, u − y·r) per wheel (eq. 51), as in the model.
+    """
+    nv = NonlinearVehicle.from_vehicle(vehicle, speed)
+    w, lm = nv.wheel, nv.lm
+    v, r, phi = sim.lateral_velocity, sim.yaw_rate, sim.roll
+    extra = (None,) * np.ndim(v)
+    x, y, rs = w["x"][(..., *extra)], w["y"][(..., *extra)], w["roll_steer"][(..., *extra)]
+    i_s = np.asarray(lm.steering_ratio, dtype=float)
+    if i_s.ndim:  # a batch of designs: one ratio per row of the (N, T) record
+        i_s = i_s[:, None]
+    steer = np.stack([sim.steer / i_s + 0.0 * phi, 0.0 * phi]) + rs * phi
+    td = np.tan(steer)[w["steer_rows"]]
+    q = (v + x * r) / (float(lm.speed) - y * r)
+    return np.arctan((td - q) / (1.0 + q * td))
+
+
+def time_outside_slip_range(vehicle, sim, speed):
+    """Time [s] during which any wheel's slip angle lies outside the tyre file's
+    ``ALPMIN``–``ALPMAX`` (per design), or None where the tyre gives no such range.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The simulated vehicle.
+    sim : SimulationResult
+        Its time series.
+    speed : float
+        Forward speed u [m/s].
+    """
+    tire = vehicle.tire
+    if tire is None or (tire.limit("ALPMIN") is None and tire.limit("ALPMAX") is None):
+        return None
+    lo = -np.inf if tire.limit("ALPMIN") is None else tire.limit("ALPMIN")
+    hi = np.inf if tire.limit("ALPMAX") is None else tire.limit("ALPMAX")
+    alpha = wheel_slip_angles(vehicle, sim, speed)
+    out = np.any((alpha < lo) | (alpha > hi), axis=0)
+    dt = float(sim.time[1] - sim.time[0])
+    return out.sum(axis=-1) * dt

@@ -1,0 +1,614 @@
+"""The outputs of a study: renders a :class:`~rollmatch.core.results.StudyResult` (computed by
+:func:`rollmatch.studies.study.run_study`) to ``pareto.csv``, ``selected.json``, ``tables.csv``,
+``baseline.json``, ``frf.csv``, the figures and one self-contained HTML report. No computation
+here: every number comes from the result object.
+
+Every file is written atomically (:mod:`rollmatch.core.io`).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from datetime import UTC
+from pathlib import Path
+
+import numpy as np
+
+from rollmatch.core.io import provenance, save_figure, write_atomic, write_csv, write_json
+from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
+from rollmatch.studies.study import percent_change
+
+__all__ = ["write_study", "PAIRS", "selected_summary", "calibration_markdown"]
+
+#: Pareto pairs of the paper's Fig. 20–26 (x, y)
+PAIRS = [
+    ("yaw_resonance_hz", "yaw_rate_gain", 20),
+    ("yaw_resonance_hz", "ay_delay_s", 21),
+    ("yaw_ay_delay_s", "yaw_resonance_hz", 22),
+    ("yaw_ay_delay_s", "ay_delay_s", 23),
+    ("ay_delay_s", "yaw_rate_gain", 24),
+    ("sideslip_gain", "yaw_rate_gain", 25),
+    ("sideslip_gain", "yaw_ay_delay_s", 26),
+]
+SHORT = METRIC_LABELS
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _pareto_figures(front_df, base_m, comp_m, outdir):
+    plt = _plt()
+    paths = []
+    for x, y, fig_no in PAIRS:
+        fig, ax = plt.subplots(figsize=(5.2, 4.0))
+        ax.scatter(front_df[x], front_df[y], s=12, c="tab:blue", alpha=0.6, label="Pareto set")
+        ax.scatter([base_m[x]], [base_m[y]], s=70, marker="s", c="k", label="baseline")
+        ax.scatter([comp_m[x]], [comp_m[y]], s=110, marker="*", c="tab:red", label="compromise")
+        ax.set_xlabel(SHORT[x])
+        ax.set_ylabel(SHORT[y])
+        from matplotlib.ticker import MaxNLocator
+
+        for axis in (ax.xaxis, ax.yaxis):  # few, un-offset ticks: no colliding labels
+            axis.set_major_locator(MaxNLocator(5))
+        ax.ticklabel_format(useOffset=False, style="plain")
+        fy, fx = SHORT[y].split(" ")[0], SHORT[x].split(" ")[0]
+        ax.set_title(f"Pareto set: {fy} vs {fx} (paper Fig. {fig_no})", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        p = outdir / f"pareto_fig{fig_no}_{x}_vs_{y}.png"
+        save_figure(fig, p)
+        plt.close(fig)
+        paths.append(p)
+    return paths
+
+
+def _frf_overlay_figure(result, outdir):
+    """Paper Fig. 27–33 analogues for the compared designs (analytic FRF of the objective
+    model, from the result)."""
+    plt = _plt()
+    H = result.design_frf
+    f = H.frequency_hz
+    r, ay, phi, beta = H.yaw_rate, H.lateral_acceleration, H.roll, H.sideslip
+    def panels_of(r, ay, phi, beta, f):
+        w = 2 * np.pi * f
+        ph_r = np.unwrap(np.angle(r), axis=-1)
+        ph_ay = np.unwrap(np.angle(ay), axis=-1)
+        ph_r_ay = np.unwrap(np.angle(r / ay), axis=-1)
+        return [
+            ("Fig. 27: yaw-rate gain", "gain [(deg/s)/deg]", np.abs(r)),
+            ("Fig. 28: phase of r relative to a_y", "phase [deg]", np.rad2deg(ph_r_ay)),
+            ("Fig. 29: delay of a_y after r", "delay [s]", ph_r_ay / w),
+            ("Fig. 30: roll gain per a_y", "gain [deg/(m/s²)]", np.rad2deg(np.abs(phi / ay))),
+            ("Fig. 31: a_y delay behind δ_sw", "delay [s]", -ph_ay / w),
+            ("Fig. 32: yaw-rate phase", "phase [deg]", np.rad2deg(ph_r)),
+            ("Fig. 33: sideslip gain", "gain [deg/deg]", np.abs(beta)),
+        ]
+
+    panels = panels_of(r, ay, phi, beta, f)
+    st = result.stepped_frf
+    st_panels = None if st is None else panels_of(st.yaw_rate, st.lateral_acceleration, st.roll,
+                                                  st.sideslip, st.frequency_hz)  # fmt: skip
+    fig, axes = plt.subplots(2, 4, figsize=(17, 7.5))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, (ax, (title, ylabel, data)) in enumerate(zip(axes.flat, panels, strict=False)):
+        for i, name in enumerate(result.design_names):
+            ax.plot(f, data[i], label=name, lw=1.3 if i else 2.0, color=colors[i % len(colors)])
+            if st_panels is not None:
+                ax.plot(st.frequency_hz, st_panels[j][2][i], "o", mfc="none", ms=5,
+                        color=colors[i % len(colors)],
+                        label="nonlinear stepped sine" if i == 0 else None)  # fmt: skip
+        ax.axvline(0.5, color="0.5", ls="--", lw=0.8)
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel(ylabel)
+        ax.set_xlabel("frequency [Hz]")
+        ax.grid(True, alpha=0.3)
+    axes.flat[0].legend(fontsize=8)
+    axes.flat[-1].axis("off")
+    fig.suptitle(f"{result.vehicle.name}: FRFs of the four designs ({H.model} model, lines; "
+                 "nonlinear stepped sine at 24.5°, circles), 0.5 Hz marked")  # fmt: skip
+    fig.tight_layout()
+    p = outdir / "frf_designs.png"
+    save_figure(fig, p)
+    plt.close(fig)
+    return p
+
+
+def _hv_figure(hv, outdir):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    ax.plot(np.arange(1, len(hv) + 1), hv)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("hypervolume [-]")
+    ax.set_title("Hypervolume of the front in the objective space normalised to [0, 1]\n"
+                 "(dominated volume up to the reference point; grows as the front improves)",
+                 fontsize=8)  # fmt: skip
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    p = outdir / "hypervolume.png"
+    save_figure(fig, p)
+    plt.close(fig)
+    return p
+
+
+CAPTIONS = {
+    "frf_designs.png": "Frequency responses of the baseline, the compromise and the paper's ±20 % "
+                       "designs (paper Fig. 27–33): lines from the objective model, circles from "
+                       "the nonlinear model's stepped sine at the paper's 24.5° steer.",
+    "hypervolume.png": "Convergence: the front's normalised hypervolume per generation.",
+}
+
+
+def _img(path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    cls = ' class="wide"' if path.name == "frf_designs.png" else ""
+    cap = CAPTIONS.get(path.name)
+    if cap is None and path.name.startswith("pareto_fig"):
+        no = path.name[len("pareto_fig"):].split("_")[0]
+        x, y = next((a, b) for a, b, n in PAIRS if str(n) == no)
+        cap = (f"Paper Fig. {no}: the Pareto set in {SHORT[y]} against {SHORT[x]}, with the "
+               "baseline (square) and the compromise (star).")
+    return f'<figure{cls}><img alt="{html.escape(path.name)}" src="data:image/png;base64,{data}"/>' \
+           f"<figcaption>{html.escape(cap or path.name)} <code>{html.escape(path.name)}</code>" \
+           "</figcaption></figure>"  # fmt: skip
+
+
+#: column headers of the report's tables: the shared labels, bars shown in kN·m/rad
+HTML_NAMES = {
+    **{k: v.replace("N·m/rad", "kN·m/rad") for k, v in DESIGN_LABELS.items()},
+    **METRIC_LABELS,
+    "yaw_peak_ratio": "yaw peak ratio [-]",
+    "source": "source",
+    "design": "design",
+}
+
+
+def _table_html(df, floatfmt="{:.4g}", percent=False) -> str:
+    """A table with a unit in every numeric header; bars shown in kN·m/rad."""
+    d = df.copy()
+    if not percent:
+        for k in ("front_bar_nm_per_rad", "rear_bar_nm_per_rad"):
+            if k in d:
+                d[k] = d[k] / 1e3
+        names = HTML_NAMES
+    else:
+        names = {k: (v.split(" [")[0] + " [%]" if "[" in v else v) for k, v in HTML_NAMES.items()}
+    body = d.rename(columns=names).to_html(
+        index=False, float_format=lambda v: floatfmt.format(v), border=0, classes="tbl",
+        na_rep="—",
+    )  # fmt: skip
+    return f'<div class="scroll">{body}</div>'
+
+
+CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;
+color:#222}h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em}
+.tbl{border-collapse:collapse;font-size:.85em;margin:.5em 0}.tbl td,.tbl th{padding:.2em .5em;
+border-bottom:1px solid #eee;text-align:right}.scroll{overflow-x:auto}
+figure{display:inline-block;margin:.5em;width:47%;vertical-align:top}figure.wide{width:98%}
+figcaption{font-size:.8em;color:#444}img{max-width:100%}code{background:#f4f4f4;padding:0 .2em}
+.warn,.flag{color:#a40000}.flag{font-weight:bold}.meta{color:#555;font-size:.9em}
+.tbl th{background:#f6f6f6}"""
+
+
+def selected_summary(result) -> dict:
+    """The contents of ``selected.json``: the compromise, its method, its metrics beside the
+    baseline's (evaluated as the objectives are), percent changes, the other methods' picks.
+
+    Parameters
+    ----------
+    result : StudyResult
+        From :func:`rollmatch.run_study`.
+    """
+    front = result.optimization.to_frame()
+    sel = result.selection
+    comp = front.iloc[sel["index"]]
+    comp_m = {k: float(comp[k]) for k in METRIC_KEYS}
+    base_m = result.baseline_metrics.to_dict()
+    base_x = result.vehicle.design()
+    return {
+        "method": sel["method"],
+        "weights": sel["weights"],
+        "reference": sel.get("reference"),
+        "model": result.optimization.settings["model"],
+        "design": {k: float(comp[k]) for k in DESIGN_KEYS},
+        "metrics": comp_m,
+        "baseline_design": dict(zip(DESIGN_KEYS, base_x.tolist(), strict=True)),
+        "baseline_metrics": {k: base_m[k] for k in METRIC_KEYS},
+        "percent_change": {
+            **{k: float(percent_change(comp[k], base_x[i])) for i, k in enumerate(DESIGN_KEYS)},
+            **{
+                k: float(percent_change(comp_m[k], base_m[k])) if base_m[k] else None
+                for k in METRIC_KEYS
+            },
+        },
+        "pareto_index": int(sel["index"]),
+        "at_bounds": sel.get("at_bounds", {}),
+        "active_constraints": sel.get("active_constraints", {}),
+        "alternatives": {
+            m: {k: float(front.iloc[i][k]) for k in DESIGN_KEYS}
+            for m, i in sel["alternatives"].items()
+        },
+        "sensitivity": {
+            kind: {name: {**{k: float(front.iloc[i][k]) for k in DESIGN_KEYS},
+                          **{k: float(front.iloc[i][k]) for k in METRIC_KEYS}}
+                   for name, i in picks.items()}
+            for kind, picks in sel.get("sensitivity", {}).items()
+        },
+        "paper_designs": sel.get("paper_designs", {}),
+    }  # fmt: skip
+
+
+def _baseline_outputs(result, outdir):
+    """frf.csv / frf.png of the baseline (linear and quasi-linear) and baseline.json."""
+    from rollmatch.output.plots import close, frf_figure
+
+    curves = {m: h.to_frame() for m, h in result.baseline_frf.items()}
+    write_csv(outdir / "frf.csv", curves["quasi-linear"])
+    fig = frf_figure(curves, result.optimization.settings["frequency_hz"],
+                     f"{result.vehicle.name}: baseline FRF per SW degree")  # fmt: skip
+    save_figure(fig, outdir / "frf.png")
+    close(fig)
+    write_json(outdir / "baseline.json", result.baseline)
+
+
+#: what each constraint is, in words and units
+CONSTRAINT_TEXT = {
+    "ride_frequency_front_hz": ("front ride frequency", "Hz"),
+    "ride_frequency_rear_hz": ("rear ride frequency", "Hz"),
+    "ride_frequency_ratio": ("rear/front ride-frequency ratio", "-"),
+    "front_roll_share": ("front share of the roll stiffness", "-"),
+    "roll_gradient_max_deg_per_g": ("roll gradient at most", "deg/g"),
+    "understeer_gradient_min_deg_per_g": ("understeer gradient at least", "deg/g"),
+}
+
+
+def _constraint_words(name, values) -> str:
+    """``ride_frequency_front_hz_low`` → "front ride frequency ≥ 0.9 Hz" (or the band)."""
+    side = "low" if name.endswith("_low") else "high" if name.endswith("_high") else ""
+    base = name[: -len(side) - 1] if side else name
+    text, unit = CONSTRAINT_TEXT.get(base, (base.replace("_", " "), ""))
+    v = values.get(base)
+    unit = "" if unit in ("-", "") else f" {unit}"
+    if isinstance(v, list | tuple):
+        if side == "low":
+            return f"{text} ≥ {v[0]:g}{unit}"
+        if side == "high":
+            return f"{text} ≤ {v[1]:g}{unit}"
+        return f"{text} {v[0]:g}–{v[1]:g}{unit}"
+    return f"{text} {v:g}{unit}" if v is not None else text
+
+
+def _design_value(key, v) -> str:
+    if v is None or not np.isfinite(v):
+        return "—"
+    if key.endswith("_nm_per_rad"):
+        return f"{v / 1e3:.1f} kN·m/rad"
+    return f"{v:.1f} N/mm"
+
+
+def _vehicle_facts(vehicle, design=None) -> dict:
+    """Vehicle-level numbers of the baseline, or of ``design`` on it."""
+    from rollmatch.physics.suspension import GRAVITY, roll_gradient, roll_stiffness
+    from rollmatch.studies.calibration import vehicle_checks
+
+    v = vehicle if design is None else vehicle.with_designs(np.asarray(design, float))
+    c = vehicle_checks(v)
+    k = roll_stiffness(v)
+    grad = roll_gradient(v.sprung_mass, v.sprung_cg_above_roll_axis, k.total)
+    return {
+        "front ride frequency [Hz]": c["ride_frequency_front_hz"],
+        "rear ride frequency [Hz]": c["ride_frequency_rear_hz"],
+        "rear/front ride-frequency ratio [-]": c["ride_frequency_rear_hz"]
+        / c["ride_frequency_front_hz"],
+        "roll stiffness front / rear [kN·m/rad]": (float(k.front) / 1e3, float(k.rear) / 1e3),
+        "front share of the roll stiffness [-]": float(k.front_share),
+        "roll gradient [deg/g]": float(np.rad2deg(grad) * GRAVITY),
+        "understeer gradient [deg/g]": c["understeer_gradient_deg_per_g"],
+    }
+
+
+def _fact(x) -> str:
+    return " / ".join(f"{y:.1f}" for y in x) if isinstance(x, tuple) else f"{x:.3g}"
+
+
+def _facts_rows(before, after=None) -> str:
+    rows = []
+    f = _fact
+    for k, v in before.items():
+        cells = f"<td style='text-align:left'>{html.escape(k)}</td><td>{f(v)}</td>"
+        if after is not None:
+            cells += f"<td>{f(after[k])}</td>"
+        rows.append(f"<tr>{cells}</tr>")
+    head = "<tr><th>quantity</th><th>baseline</th>" + ("<th>compromise</th>" if after else "")
+    return f"<table class='tbl'>{head}</tr>{''.join(rows)}</table>"
+
+
+def _metrics_table(selected) -> str:
+    rows = ["<tr><th>metric</th><th>baseline</th><th>compromise</th><th>change [%]</th></tr>"]
+    for k in METRIC_KEYS:
+        b, c = selected["baseline_metrics"][k], selected["metrics"][k]
+        ch = selected["percent_change"][k]
+        rows.append(f"<tr><td style='text-align:left'>{html.escape(METRIC_LABELS[k])}</td>"
+                    f"<td>{_sig(b)}</td><td>{_sig(c)}</td>"
+                    f"<td>{'—' if ch is None else f'{ch:+.1f}'}</td></tr>")  # fmt: skip
+    return f"<table class='tbl'>{''.join(rows)}</table>"
+
+
+def _design_table(selected) -> str:
+    rows = ["<tr><th>variable</th><th>baseline</th><th>compromise</th><th>change [%]</th>"
+            "<th>flag</th></tr>"]  # fmt: skip
+    for k in DESIGN_KEYS:
+        flag = selected["at_bounds"].get(k)
+        rows.append(f"<tr><td style='text-align:left'>{html.escape(k.split('_n')[0].replace('_', ' '))}"
+                    f"</td><td>{_design_value(k, selected['baseline_design'][k])}</td>"
+                    f"<td>{_design_value(k, selected['design'][k])}</td>"
+                    f"<td>{selected['percent_change'][k]:+.1f}</td>"
+                    + (f"<td class='flag'>at its {flag} bound</td>" if flag else "<td></td>")
+                    + "</tr>")  # fmt: skip
+    return f"<table class='tbl'>{''.join(rows)}</table>"
+
+
+def _sensitivity_table(selected) -> str:
+    sens = selected.get("sensitivity", {})
+    if not sens:
+        return ""
+    head = ("<tr><th>pick</th>" + "".join(f"<th>{html.escape(HTML_NAMES[k])}</th>"
+                                          for k in list(DESIGN_KEYS) + list(METRIC_KEYS))
+            + "</tr>")  # fmt: skip
+    rows = [head]
+    for kind, label in (("methods", "method {}"), ("weights", "{} weight ×2")):
+        for name, d in sens.get(kind, {}).items():
+            if kind == "weights":
+                name = METRIC_LABELS[name].split(" [")[0]
+            cells = "".join(f"<td>{(d[k] / 1e3 if k.endswith('_nm_per_rad') else d[k]):.4g}</td>"
+                            for k in list(DESIGN_KEYS) + list(METRIC_KEYS))  # fmt: skip
+            rows.append(f"<tr><td style='text-align:left'>{html.escape(label.format(name))}</td>"
+                        f"{cells}</tr>")  # fmt: skip
+    return f"<div class='scroll'><table class='tbl'>{''.join(rows)}</table></div>"
+
+
+def _paper_designs_html(selected) -> str:
+    pdz = selected.get("paper_designs", {})
+    if not pdz:
+        return ""
+    rows = ["<tr><th>paper design</th><th>feasible here</th><th>front designs dominating it</th>"
+            + "".join(f"<th>{html.escape(HTML_NAMES[k])}</th>" for k in METRIC_KEYS) + "</tr>"]
+    for name, d in pdz.items():
+        rows.append(f"<tr><td style='text-align:left'>{html.escape(name)}</td>"
+                    f"<td>{'yes' if d['feasible'] else 'no'}</td><td>{d['dominated_by']}</td>"
+                    + "".join(f"<td>{_sig(d['metrics'][k])}</td>" for k in METRIC_KEYS)
+                    + "</tr>")  # fmt: skip
+    return f"<div class='scroll'><table class='tbl'>{''.join(rows)}</table></div>"
+
+
+def _html_report(result, selected, sections, figs, title):
+    from datetime import datetime
+
+    vehicle, res = result.vehicle, result.optimization
+    s = res.settings
+    c = res.settings.get("constraint_values", {})
+    cons = [n for n in s["constraints"] if n != "stable"]
+    given = sorted({n.rsplit("_low", 1)[0].rsplit("_high", 1)[0] for n in cons})
+    cons_txt = ("none but stability (the paper's formulation)" if not given else
+                "; ".join(_constraint_words(n, c) for n in given) + "; and stability")  # fmt: skip
+    base = _vehicle_facts(vehicle)
+    comp = _vehicle_facts(vehicle, [selected["design"][k] for k in DESIGN_KEYS])
+    prov = provenance()
+    weak = ""
+    if selected["at_bounds"] or selected["active_constraints"]:
+        weak = ("<p class='warn'><b>Weak points.</b> "
+                + (f"{len(selected['at_bounds'])} of 4 variables within 1 % of a bound ("
+                   + ", ".join(f"{k.split('_n')[0].replace('_', ' ')} at its {b} bound"
+                               for k, b in selected["at_bounds"].items())
+                   + "): the optimum may lie outside the bounds. "
+                   if selected["at_bounds"] else "")
+                + ("Active constraints (within 1 % of the limit): " + ", ".join(
+                    html.escape(_constraint_words(n, c)) for n in selected["active_constraints"])
+                   + "." if selected["active_constraints"] else "")
+                + "</p>")  # fmt: skip
+    parts = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
+        f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
+        f"<p class='meta'>rollmatch {prov['versions'].get('rollmatch')}, "
+        f"{datetime.now(UTC):%Y-%m-%d %H:%M} UTC. Study <b>{html.escape(result.study)}</b>; "
+        f"vehicle <code>{html.escape(vehicle.name)}</code> ({html.escape(vehicle.source)}). "
+        "Sources of the modelling decisions: <code>docs/paper-notes.md</code>, "
+        "<code>docs/calibration.md</code>, <code>docs/optimization.md</code>.</p>",
+        *(f"<p class='warn'><b>Warning:</b> {html.escape(w)}</p>" for w in vehicle.warnings),
+        "<h2>The baseline vehicle</h2>",
+        f"<p>Mass {vehicle.mass:.0f} kg (sprung {vehicle.sprung_mass:.0f} kg), wheelbase "
+        f"{vehicle.wheelbase * 1e3:.0f} mm, CG {vehicle.cg_to_front_axle * 1e3:.0f} mm behind "
+        f"the front axle and {vehicle.cg_height * 1e3:.0f} mm high, tracks "
+        f"{vehicle.front.track * 1e3:.0f} / {vehicle.rear.track * 1e3:.0f} mm, yaw inertia "
+        f"{vehicle.yaw_inertia:.0f} kg·m², steering ratio {vehicle.steering_ratio:.1f}.</p>",
+        _facts_rows(base),
+        "<h2>What was optimised</h2>",
+        "<p>Design variables and their bounds: "
+        + ", ".join(f"{k.split('_n')[0].replace('_', ' ')} {_design_value(k, lo)} – "
+                    f"{_design_value(k, hi)}"
+                    for k, lo, hi in zip(DESIGN_KEYS, s["lower_bounds"], s["upper_bounds"],
+                                         strict=True))
+        + ". Objectives (paper eq. 61): minimise f1 yaw-rate gain, f2 roll gain, f3 sideslip "
+        "gain, f5 a_y delay, f6 a_y-after-r delay; maximise f4 yaw-rate resonance; "
+        f"at {s['frequency_hz']} Hz" + (f", averaged over {s['band_hz']} Hz" if s["band_hz"] else "")
+        + f", {s['speed_kmh']:g} km/h, steering-wheel amplitude {s['amplitude_deg']:g}°, "
+        f"objective model <b>{s['model']}</b>. Constraints: {html.escape(cons_txt)}.</p>",
+        f"<p>pymoo {s['algorithm'].upper()}, population {s['pop']}, {s['gen']} generations, "
+        f"seed {s['seed']}: {res.n_evaluations} evaluations in {res.seconds:.1f} s; "
+        f"{len(res.designs)} feasible non-dominated designs (<code>pareto.csv</code>). Designs "
+        "without a yaw-rate peak count as f4 = 0 Hz; unstable designs are infeasible.</p>",
+        "<h2>The compromise</h2>",
+        f"<p>Chosen by <b>{selected['method']}</b> on the front normalised by its ideal and "
+        "nadir points (minmax: the design whose worst normalised objective is best; topsis: "
+        "closeness to the ideal relative to the anti-ideal; knee: farthest from the plane "
+        "through the extreme points).</p>",
+        _design_table(selected), weak,
+        "<h3>Its six metrics (objective model)</h3>", _metrics_table(selected),
+        "<h3>What it does to the vehicle</h3>", _facts_rows(base, comp),
+        "<h3>How the pick moves with the method and the weights</h3>",
+        "<p>Each row is the front design that a method picks (equal weights), or that the "
+        f"{selected['method']} rule picks with one objective's weight doubled.</p>",
+        _sensitivity_table(selected),
+        "<h3>The paper's designs against this front</h3>",
+        "<p>The paper's Solution 1 and its ±20 % designs, evaluated in rollmatch's objective "
+        "model: whether they satisfy this study's constraints and how many designs of the front "
+        "dominate them (better or equal in all six objectives, better in one). The 3-DOF model "
+        "is calibrated to the paper's baseline only; its sensitivities to the four stiffnesses "
+        "are not those of the paper's ADAMS car (multilink kinematics and compliance, another "
+        "tyre): on the ±20 % designs it moves f1 and f6 the other way "
+        "(<code>docs/calibration.md</code>), so a design the paper found good need not be good "
+        "here, and the reverse.</p>",
+        _paper_designs_html(selected),
+        sections,
+        "<h2>Figures</h2>",
+        *(_img(p) for p in figs),
+        "</body></html>",
+    ]  # fmt: skip
+    return "\n".join(parts)
+
+
+def write_study(result, out) -> list[str]:
+    """Write every output of a study into folder ``out`` (atomically, file by file).
+
+    ``optimize``: ``pareto.csv``, ``selected.json``, the Pareto figures (paper Fig. 20–26),
+    ``hypervolume.png``, ``report.html``, ``run.json``. ``run`` adds ``tables.csv`` (Table 3/4
+    for the objective model and the nonlinear swept-sine re-simulation, with the paper's rows),
+    ``frf_designs.png`` (Fig. 27–33), ``frf.csv``, ``frf.png`` and ``baseline.json``.
+
+    Parameters
+    ----------
+    result : StudyResult
+        From :func:`rollmatch.run_study`.
+    out : str or Path
+        Output folder (created if missing).
+
+    Returns
+    -------
+    list of str
+        Names of the files in ``out`` after writing (``run.json`` lists them too).
+    """
+    import time
+
+    t0 = time.perf_counter()
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    res, vehicle = result.optimization, result.vehicle
+    write_csv(outdir / "pareto.csv", res.to_frame())
+    selected = selected_summary(result)
+    write_json(outdir / "selected.json", selected)
+    front = res.to_frame()
+    figs = _pareto_figures(front, selected["baseline_metrics"], selected["metrics"], outdir)
+    figs.append(_hv_figure(res.hypervolume, outdir))
+    sections = ""
+    if result.command == "run":
+        _baseline_outputs(result, outdir)
+        tables = result.tables
+        write_csv(outdir / "tables.csv", tables)
+        figs.insert(0, _frf_overlay_figure(result, outdir))
+        t3 = tables[tables["table"] == 3].drop(columns="table")
+        t4 = tables[tables["table"] == 4].drop(columns="table")
+        sections = (
+            "<h2>Comparison with the paper (Table 3: values)</h2>" + _table_html(t3)
+            + "<h2>Changes against the baseline (Table 4: percent)</h2>"
+            + _table_html(t4.drop(columns=["yaw_peak_ratio"], errors="ignore"), "{:+.1f}",
+                          percent=True)
+            + "<p>Verified designs: the <i>nonlinear</i> rows re-simulate each design with the "
+            "Magic Formula vehicle under the paper's swept-sine steer and read the metrics off the "
+            "estimated FRFs, as the paper re-simulated in ADAMS; the <i>nonlinear-stepped</i> rows "
+            "measure them by a steady sine at each frequency (ISO 7401), the reference. The yaw "
+            "peak ratio (gain at f4 over the steady-state gain) says how flat the yaw-rate peak is: "
+            "near 1, f4 is ill-conditioned and its changes are the weakest numbers of the table. "
+            "The paper's Solution 1 springs are taken from its Table 4 (paper-notes item 3).</p>"
+        )  # fmt: skip
+    title = f"rollmatch — spring and anti-roll bar matching for {vehicle.name}"
+    write_atomic(outdir / "report.html", _html_report(result, selected, sections, figs, title))
+    info = {
+        "command": result.command,
+        "study": result.study,
+        "vehicle": {"name": vehicle.name, "source": vehicle.source},
+        "settings": res.settings,
+        "method": result.selection["method"],
+        "weights": result.selection["weights"],
+        "seed": res.settings["seed"],
+        "n_evaluations": res.n_evaluations,
+        "hypervolume": res.hypervolume,
+        "warnings": list(vehicle.warnings),
+        **provenance(),
+        "timings_s": {**result.timings, "write_s": time.perf_counter() - t0},
+    }
+    names = {p.name for p in outdir.iterdir() if not p.name.startswith(".")} | {"run.json"}
+    names.discard("checkpoint.npz")
+    info["outputs"] = sorted(names)
+    write_json(outdir / "run.json", info)
+    return info["outputs"]
+
+
+def _sig(x, digits=4) -> str:
+    if x is None or not np.isfinite(x):
+        return "—"
+    if x == 0:
+        return "0"
+    return f"{float(f'{x:.{digits}g}'):g}".replace("-", "−")
+
+
+def calibration_markdown(res) -> str:
+    """The calibration as Markdown tables (what ``rollmatch calibrate --markdown`` writes and
+    ``docs/calibration.md`` shows): parameters with priors and posterior, targets, plausibility
+    limits, hold-out designs, strong correlations.
+
+    Parameters
+    ----------
+    res : CalibrationResult
+        A finished fit.
+    """
+    from rollmatch.studies.calibration import CHECK_UNITS
+
+    out = ["| parameter | initial | prior (typical ± spread) | fitted | posterior sd | bounds |",
+           "|---|---|---|---|---|---|"]
+    for n, x in res.parameters.items():
+        pr = res.priors.get(n)
+        b = res.at_bound.get(n)
+        lo, hi = res.bounds[n]
+        out.append(f"| `{n}` | {_sig(res.initial[n])} | "
+                   + (f"{_sig(pr[0])} ± {_sig(pr[1], 2)}" if pr else "—")
+                   + f" | **{_sig(x)}**" + (f" ({b} bound)" if b else "")
+                   + f" | {_sig(res.posterior_sd.get(n), 2)} | {_sig(lo)} – {_sig(hi)} |")
+    out += ["", "| metric | paper Table 3 | rollmatch | error |", "|---|---|---|---|"]
+    for k, t in res.targets.items():
+        got = res.achieved[k]
+        err = res.residuals[k]
+        out.append(f"| {METRIC_LABELS[k]} | {_sig(t)} | {_sig(got, 3)} | "
+                   f"{'—' if not np.isfinite(err) else f'{100 * err:+.1f} %'.replace('-', '−')} |")
+    out += ["", "| plausibility check | value | limit | |", "|---|---|---|---|"]
+    for k, lim in res.limits.items():
+        unit = CHECK_UNITS[k]
+        out.append(f"| {k} [{unit}] | {_sig(lim['value'], 3)} | {_sig(lim['low'])} – "
+                   f"{_sig(lim['high'])} | {'ok' if lim['ok'] else '**outside**'} |")
+    if res.holdout:
+        out += ["", "| hold-out design | metric | paper | rollmatch | error | change vs baseline: "
+                "same sign as the paper's |", "|---|---|---|---|---|---|"]
+        for h in res.holdout:
+            for k, r in h["metrics"].items():
+                agree = {True: "yes", False: "**no**", None: "—"}[r["sign_agrees"]]
+                err = r["relative_error"]
+                out.append(f"| {h['name']} | {METRIC_LABELS[k]} | {_sig(r['target'])} | "
+                           f"{_sig(r['model'], 3)} | "
+                           f"{'—' if err is None else f'{100 * err:+.1f} %'.replace('-', '−')} |"
+                           f" {agree} |")
+    names = list(res.parameters)
+    strong = []
+    corr = np.asarray(res.correlation, float)
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            if np.isfinite(corr[i, j]) and abs(corr[i, j]) >= 0.8:
+                strong.append(f"`{names[i]}` / `{names[j]}` {corr[i, j]:+.2f}".replace("-", "−"))
+    out += ["", "Posterior correlations with |ρ| ≥ 0.8: " + ("; ".join(strong) if strong else
+                                                           "none") + "."]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,2 @@
+"""Studies layer: optimisation, compromise selection, design of experiments, calibration,
+execution backends and the paper's study as one function."""

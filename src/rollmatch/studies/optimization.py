@@ -1,0 +1,575 @@
+"""Multi-objective optimisation of the four stiffnesses (paper §9.2–9.3, eq. 61) with pymoo.
+
+Design variables (file units): front spring [N/mm], rear spring [N/mm], front bar [N·m/rad],
+rear bar [N·m/rad]; default bounds 0.5×–2× the vehicle's own values. Objectives: the six
+metrics, f4 maximised (its objective is −f4). One vectorised evaluation per generation.
+
+No NaN ever reaches the optimiser:
+
+* a design without an interior yaw-rate peak gets f4 = 0 Hz (objective 0, worse than any real
+  resonance) — "no resonance in (0, 4] Hz" ranks as the worst resonance;
+* an unstable design (a pole in the right half-plane) gets the objective vector
+  ``UNSTABLE_PENALTY`` and violates the constraint ``stable`` (G = 1 > 0), so pymoo ranks it
+  behind every feasible design.
+
+Optional constraints (G ≤ 0 feasible): ride frequency band per axle, rear/front ride-frequency
+ratio band, maximum roll gradient [deg/g], minimum understeer gradient [deg/g of road-wheel
+angle], band of the front share of roll stiffness.
+
+Band objectives (the paper's future work (5)): with ``band_hz = (f_lo, f_hi)`` the gains and
+delays are averaged over 9 frequencies evenly spaced on the band instead of taken at 0.5 Hz.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pymoo.core.problem import Problem
+
+from rollmatch.core.errors import InputError
+from rollmatch.core.results import METRIC_KEYS, Metrics, OptimizationResult
+from rollmatch.inputs.vehicle import design_bounds
+
+__all__ = [
+    "Constraints",
+    "OptimizationResult",
+    "evaluate_objectives",
+    "optimize",
+    "ALGORITHMS",
+    "UNSTABLE_PENALTY",
+    "StiffnessProblem",
+    "save_checkpoint",
+    "load_checkpoint",
+    "CHECKPOINT_FORMAT",
+]
+
+ALGORITHMS = ("nsga2", "nsga3")
+UNSTABLE_PENALTY = 1e3
+
+
+#: physical ranges of the constraint limits: ride frequency [Hz], frequency ratio and roll share
+#: [-], roll and understeer gradients [deg/g]
+_BAND_RANGES = {
+    "ride_frequency_front_hz": (0.0, 10.0),
+    "ride_frequency_rear_hz": (0.0, 10.0),
+    "ride_frequency_ratio": (0.0, 10.0),
+    "front_roll_share": (0.0, 1.0),
+}
+_LIMIT_RANGES = {
+    "roll_gradient_max_deg_per_g": (0.0, 30.0),
+    "understeer_gradient_min_deg_per_g": (-10.0, 30.0),
+}
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Optional design constraints (None: not applied).
+
+    Parameters
+    ----------
+    ride_frequency_front_hz, ride_frequency_rear_hz : tuple of float, optional
+        Allowed (low, high) ride frequency of a front / rear corner [Hz].
+    ride_frequency_ratio : tuple of float, optional
+        Allowed (low, high) rear/front ride-frequency ratio [-].
+    roll_gradient_max_deg_per_g : float, optional
+        Maximum steady-state roll gradient [deg/g].
+    understeer_gradient_min_deg_per_g : float, optional
+        Minimum understeer gradient of the road-wheel angle [deg/g] (> 0: understeer).
+    front_roll_share : tuple of float, optional
+        Allowed (low, high) front share of the total roll stiffness [-].
+    """
+
+    ride_frequency_front_hz: tuple | None = None
+    ride_frequency_rear_hz: tuple | None = None
+    ride_frequency_ratio: tuple | None = None
+    roll_gradient_max_deg_per_g: float | None = None
+    understeer_gradient_min_deg_per_g: float | None = None
+    front_roll_share: tuple | None = None
+
+    def __post_init__(self):
+        for name, (lo_, hi_) in _BAND_RANGES.items():
+            v = getattr(self, name)
+            if v is None:
+                continue
+            ok = (
+                isinstance(v, list | tuple)
+                and len(v) == 2
+                and all(isinstance(x, int | float) and not isinstance(x, bool)
+                        and np.isfinite(x) for x in v)
+                and lo_ <= v[0] < v[1] <= hi_
+            )  # fmt: skip
+            if not ok:
+                raise InputError(f"constraints.{name}", v,
+                                 f"must be [low, high] with {lo_:g} <= low < high <= {hi_:g}")  # fmt: skip
+        for name, (lo_, hi_) in _LIMIT_RANGES.items():
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if not (isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
+                    and lo_ <= v <= hi_):  # fmt: skip
+                raise InputError(f"constraints.{name}", v, f"must be a number in [{lo_:g}, {hi_:g}]")
+
+    @property
+    def names(self) -> list[str]:
+        """Names of the active constraint functions (``stable`` always first)."""
+        out = ["stable"]
+        for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
+                     "front_roll_share"):  # fmt: skip
+            if getattr(self, name) is not None:
+                out += [f"{name}_low", f"{name}_high"]
+        for name in ("roll_gradient_max_deg_per_g", "understeer_gradient_min_deg_per_g"):
+            if getattr(self, name) is not None:
+                out.append(name)
+        return out
+
+
+def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
+    """G (N, n_constr), feasible where all <= 0."""
+    from rollmatch.models.linear import linear_model, understeer_gradient
+    from rollmatch.physics.suspension import (
+        GRAVITY,
+        ride_frequencies,
+        roll_gradient,
+        roll_stiffness,
+    )
+
+    n = np.shape(stable)[0]
+    cols = [np.where(stable, -1.0, 1.0)]
+    c = constraints
+    ff, fr = ride_frequencies(vehicle)
+    k = roll_stiffness(vehicle)
+
+    def band(x, lohi):
+        x = np.broadcast_to(x, (n,))
+        return [(lohi[0] - x) / max(lohi[0], 1e-9), (x - lohi[1]) / lohi[1]]
+
+    if c.ride_frequency_front_hz is not None:
+        cols += band(ff, c.ride_frequency_front_hz)
+    if c.ride_frequency_rear_hz is not None:
+        cols += band(fr, c.ride_frequency_rear_hz)
+    if c.ride_frequency_ratio is not None:
+        cols += band(fr / ff, c.ride_frequency_ratio)
+    if c.front_roll_share is not None:
+        cols += band(k.front_share, c.front_roll_share)
+    if c.roll_gradient_max_deg_per_g is not None:
+        g = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total)
+        g = np.where(g > 0, np.rad2deg(g) * GRAVITY, np.inf)
+        lim = c.roll_gradient_max_deg_per_g
+        cols.append(np.minimum((np.broadcast_to(g, (n,)) - lim) / abs(lim), 1e6))
+    if c.understeer_gradient_min_deg_per_g is not None:
+        ku = np.rad2deg(understeer_gradient(linear_model(vehicle, speed_kmh / 3.6))) * GRAVITY
+        lim = c.understeer_gradient_min_deg_per_g
+        cols.append((lim - np.broadcast_to(ku, (n,))) / max(abs(lim), 0.1))
+    return np.stack([np.broadcast_to(x, (n,)) for x in cols], axis=1)
+
+
+def _band_metrics(vehicle, designs, model, speed_kmh, band_hz, amplitude_deg, frequency_hz):
+    """Metrics averaged over a band (gains, delays), f4 unchanged."""
+    from rollmatch.analysis import handling_metrics
+
+    freqs = np.linspace(band_hz[0], band_hz[1], 9)
+    ms = [handling_metrics(vehicle, designs, model=model, speed_kmh=speed_kmh, frequency_hz=f,
+                           amplitude_deg=amplitude_deg) for f in freqs]  # fmt: skip
+    arr = np.stack([m.as_array() for m in ms])
+    out = {k: np.mean(arr[:, :, i], axis=0) for i, k in enumerate(METRIC_KEYS)}
+    ref = handling_metrics(vehicle, designs, model=model, speed_kmh=speed_kmh,
+                           frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)  # fmt: skip
+    out["yaw_resonance_hz"] = ref.yaw_resonance_hz
+    return Metrics(**out, status=ref.status, model=model, frequency_hz=frequency_hz)
+
+
+def evaluate_objectives(
+    vehicle,
+    designs,
+    model="quasi-linear",
+    speed_kmh=100.0,
+    frequency_hz=0.5,
+    amplitude_deg=24.5,
+    band_hz=None,
+    constraints: Constraints | None = None,
+):
+    """Objective matrix F (N, 6), constraint matrix G (N, k) and the metrics of N designs.
+
+    F has f4 negated (all minimised) with the module's rules for designs without a peak and
+    unstable designs: never NaN.
+    """
+    from rollmatch.analysis import handling_metrics
+
+    X = np.asarray(designs, dtype=float).reshape(-1, 4)
+    if band_hz is None:
+        m = handling_metrics(vehicle, X, model=model, speed_kmh=speed_kmh,
+                             frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)  # fmt: skip
+    else:
+        m = _band_metrics(vehicle, X, model, speed_kmh, band_hz, amplitude_deg, frequency_hz)
+    A = m.as_array().copy()
+    stable = np.asarray(m.status) != "unstable"
+    A[:, 3] = -np.nan_to_num(A[:, 3], nan=0.0)  # no peak -> f4 = 0 Hz (worst)
+    A[~stable] = UNSTABLE_PENALTY
+    A = np.where(np.isfinite(A), A, UNSTABLE_PENALTY)
+    G = _constraint_values(vehicle.with_designs(X), constraints or Constraints(), stable, speed_kmh)
+    return A, G, m
+
+
+class StiffnessProblem(Problem):
+    """The four stiffnesses → six objectives, vectorised (a module-level class: picklable
+    for checkpoints)."""
+
+    def __init__(self, vehicle, lo, hi, opts, constraints, backend=None):
+        super().__init__(n_var=4, n_obj=6, n_ieq_constr=len(constraints.names), xl=lo, xu=hi)
+        self.vehicle, self.opts, self.constraints = vehicle, opts, constraints
+        self.backend = backend
+
+    def __getstate__(self):  # the backend (a live cluster client) does not travel to workers
+        state = self.__dict__.copy()
+        state["backend"] = None
+        return state
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        if self.backend is None or getattr(self.backend, "name", "local") == "local":
+            F, G, _ = evaluate_objectives(self.vehicle, X, constraints=self.constraints,
+                                          **self.opts)  # fmt: skip
+        else:
+            n_parts = max(1, min(len(X), 2 * getattr(self.backend, "n_workers", 2)))
+            parts = np.array_split(np.arange(len(X)), n_parts)
+            res = self.backend.map(
+                _objectives_chunk,
+                [(self.vehicle, X[i], self.constraints, self.opts) for i in parts],
+            )
+            F = np.concatenate([r[0] for r in res])
+            G = np.concatenate([r[1] for r in res])
+        out["F"] = F
+        out["G"] = G
+
+
+def _objectives_chunk(args):
+    """Worker function (picklable): objectives of one chunk of the population."""
+    vehicle, X, constraints, opts = args
+    F, G, _ = evaluate_objectives(vehicle, X, constraints=constraints, **opts)
+    return F, G
+
+
+def _make_problem(vehicle, lo, hi, opts, constraints, backend=None):
+    return StiffnessProblem(vehicle, lo, hi, opts, constraints, backend)
+
+
+def _algorithm(name, pop, seed):
+    if name == "nsga2":
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+
+        return NSGA2(pop_size=pop, seed=seed)
+    if name == "nsga3":
+        from pymoo.algorithms.moo.nsga3 import NSGA3
+        from pymoo.util.ref_dirs import get_reference_directions
+
+        ref = get_reference_directions("energy", 6, pop, seed=seed)
+        alg = NSGA3(ref_dirs=ref, pop_size=pop, seed=seed)
+        return alg
+    raise InputError("algorithm", name, f"must be one of {', '.join(ALGORITHMS)}")
+
+
+# -- data-only checkpoints --------------------------------------------------------------------
+#: format of checkpoint files; a file of another format or package version is refused
+CHECKPOINT_FORMAT = 2
+#: per-individual attributes that the next generation reads (tournament, survival)
+_POP_ARRAYS = ("X", "F", "G", "H", "CV")
+
+
+def _pop_to_arrays(pop, prefix: str) -> tuple[dict, dict]:
+    """Arrays (X, F, G, H, CV and the survival's per-individual data) of a pymoo Population.
+
+    pymoo sets the survival's data (rank, crowding, niche, ...) only on some individuals (the
+    feasible ones), so every data key is saved with a mask of the individuals that have it.
+    """
+    if pop is None:
+        return {}, {"none": True}
+    arrays = {f"{prefix}{k}": np.asarray(pop.get(k), dtype=float) for k in _POP_ARRAYS}
+    keys = sorted(set().union(*(ind.data.keys() for ind in pop))) if len(pop) else []
+    for k in keys:
+        has = np.array([k in ind.data for ind in pop])
+        arrays[f"{prefix}has.{k}"] = has
+        arrays[f"{prefix}data.{k}"] = np.asarray([float(ind.data[k]) if h else np.nan
+                                                  for ind, h in zip(pop, has, strict=True)])  # fmt: skip
+    evaluated = sorted(set().union(*(ind.evaluated or set() for ind in pop))) if len(pop) else []
+    ints = [k for k in keys if all(isinstance(ind.data[k], int | np.integer)
+                                   for ind in pop if k in ind.data)]  # fmt: skip
+    return arrays, {"data_keys": keys, "int_keys": ints, "evaluated": evaluated}
+
+
+def _pop_from_arrays(arrays, prefix: str, meta: dict):
+    from pymoo.core.population import Population
+
+    if meta.get("none"):
+        return None
+    pop = Population.new(X=arrays[f"{prefix}X"])
+    for k in _POP_ARRAYS[1:]:
+        pop.set(k, arrays[f"{prefix}{k}"])
+    for k in meta["data_keys"]:
+        values, has = arrays[f"{prefix}data.{k}"], arrays[f"{prefix}has.{k}"]
+        as_int = k in meta.get("int_keys", ())
+        for ind, v, h in zip(pop, values, has, strict=True):
+            if h:
+                ind.data[k] = int(v) if as_int else np.float64(v)
+    for ind in pop:
+        ind.evaluated = set(meta["evaluated"])
+    return pop
+
+
+def _inputs_fingerprint(vehicle, settings) -> str:
+    """sha256 of everything the optimisation depends on: the vehicle's parameters and tyre,
+    the settings (algorithm, sizes, seed, model, bounds, constraints, manoeuvre)."""
+    import dataclasses
+    import hashlib
+    import json
+
+    car = repr(dataclasses.replace(vehicle, name="", source=""))
+    text = json.dumps({"vehicle": car, "settings": settings}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _versions() -> dict:
+    from importlib.metadata import version
+
+    return {p: version(p) for p in ("rollmatch", "pymoo", "numpy")}
+
+
+def save_checkpoint(path, alg, hv, hv_ref, fingerprint) -> None:
+    """Write the optimiser's state as data (``.npz``, no pickle), atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    alg : pymoo Algorithm
+        NSGA-II or NSGA-III after a generation.
+    hv : list of float
+        Hypervolume per generation so far [-].
+    hv_ref : tuple of ndarray or None
+        Normalisation of the hypervolume (ideal, nadir of the first feasible front).
+    fingerprint : str
+        :func:`_inputs_fingerprint` of the run.
+    """
+    import io
+    import json
+
+    from rollmatch.core.io import write_atomic
+
+    arrays, pop_meta = _pop_to_arrays(alg.pop, "pop.")
+    meta = {
+        "format": CHECKPOINT_FORMAT, "versions": _versions(), "fingerprint": fingerprint,
+        "n_iter": int(alg.n_iter), "n_eval": int(alg.evaluator.n_eval),
+        "rng": alg.random_state.bit_generator.state, "hypervolume": list(map(float, hv)),
+        "pop": pop_meta, "hv_ref": hv_ref is not None,
+        "termination": {"perc": float(alg.termination.perc),
+                        "force": bool(alg.termination.force_termination)},
+    }  # fmt: skip
+    if hv_ref is not None:
+        arrays["hv_ref.lo"], arrays["hv_ref.hi"] = (np.asarray(x, float) for x in hv_ref)
+    survival = getattr(alg.survival, "norm", None)
+    if survival is not None:  # NSGA-III: the normalisation's memory and the survivors' optimum
+        meta["norm_none"] = []
+        for k in ("ideal_point", "worst_point", "nadir_point", "extreme_points"):
+            value = getattr(survival, k)
+            if value is None:  # before the first survival with a feasible front
+                meta["norm_none"].append(k)
+            else:
+                arrays[f"norm.{k}"] = np.asarray(value, dtype=float)
+        opt_arrays, meta["opt"] = _pop_to_arrays(alg.survival.opt, "opt.")
+        arrays.update(opt_arrays)
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.array(json.dumps(meta)), **arrays)
+    write_atomic(path, buf.getvalue(), durable=False)
+
+
+def load_checkpoint(path, alg, fingerprint):
+    """Rebuild ``alg`` (set up, not yet run) from a checkpoint; returns (hv, hv_ref).
+
+    Raises :class:`InputError` for a file that is not a rollmatch checkpoint, one of another
+    format or package version, or one written for other inputs.
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    alg : pymoo Algorithm
+        A freshly set-up algorithm of the same kind, population size and seed.
+    fingerprint : str
+        :func:`_inputs_fingerprint` of this run.
+    """
+    import json
+    import zipfile
+
+    where = "--resume"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(str(arrays.pop("meta")))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise InputError(where, str(path), f"is not a rollmatch checkpoint ({exc}); delete it or "
+                         "start without --resume") from None  # fmt: skip
+    if meta.get("format") != CHECKPOINT_FORMAT or meta.get("versions") != _versions():
+        raise InputError(where, str(path),
+                         f"was written by {meta.get('versions')} (format {meta.get('format')}), "
+                         f"this is {_versions()} (format {CHECKPOINT_FORMAT}); start without "
+                         "--resume")  # fmt: skip
+    if meta.get("fingerprint") != fingerprint:
+        raise InputError(where, str(path), "was written for other inputs (vehicle, settings or "
+                         "study file); start without --resume or use the same inputs")  # fmt: skip
+    alg.pop = _pop_from_arrays(arrays, "pop.", meta["pop"])
+    alg.n_iter = meta["n_iter"]
+    alg.evaluator.n_eval = meta["n_eval"]
+    alg.random_state.bit_generator.state = meta["rng"]
+    alg.is_initialized = True
+    alg.start_time = time.time()
+    if "opt" in meta:
+        norm = alg.survival.norm
+        for k in ("ideal_point", "worst_point", "nadir_point", "extreme_points"):
+            setattr(norm, k, None if k in meta["norm_none"] else arrays[f"norm.{k}"])
+        alg.survival.opt = _pop_from_arrays(arrays, "opt.", meta["opt"])
+    alg._set_optimum()
+    # the termination's own state, as saved (update() would count the next generation too)
+    alg.termination.perc = meta["termination"]["perc"]
+    alg.termination.force_termination = meta["termination"]["force"]
+    hv_ref = (arrays["hv_ref.lo"], arrays["hv_ref.hi"]) if meta["hv_ref"] else None
+    return list(meta["hypervolume"]), hv_ref
+
+
+def _feasible_front(algorithm):
+    pop = algorithm.pop
+    F, G, X = pop.get("F"), pop.get("G"), pop.get("X")
+    feas = np.all(G <= 0, axis=1) if G is not None and G.size else np.ones(len(F), bool)
+    F, X = F[feas], X[feas]
+    if len(F) == 0:
+        return X, F
+    import moocore
+
+    nd = moocore.is_nondominated(F)
+    F, X = F[nd], X[nd]
+    _, idx = np.unique(np.round(X, 10), axis=0, return_index=True)
+    idx = np.sort(idx)
+    return X[idx], F[idx]
+
+
+def _hv(F, lo, hi):
+    import moocore
+
+    if len(F) == 0:
+        return 0.0
+    Fn = (F - lo) / np.where(hi > lo, hi - lo, 1.0)
+    Fn = Fn[np.all(Fn < 1.1, axis=1)]
+    return float(moocore.hypervolume(Fn, ref=np.full(F.shape[1], 1.1))) if len(Fn) else 0.0
+
+
+def optimize(
+    vehicle,
+    pop=100,
+    gen=200,
+    seed=1,
+    model="quasi-linear",
+    algorithm="nsga2",
+    bounds=None,
+    constraints: Constraints | None = None,
+    band_hz=None,
+    speed_kmh=100.0,
+    frequency_hz=0.5,
+    amplitude_deg=24.5,
+    checkpoint=None,
+    resume=False,
+    progress=None,
+    backend=None,
+    checkpoint_interval_s=0.5,
+) -> OptimizationResult:
+    """Optimise the four stiffnesses for the six metrics (paper eq. 61).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle; its own four values are the baseline.
+    pop, gen : int
+        Population size and number of generations [-].
+    seed : int
+        Random seed [-] (same seed → same result).
+    model : {"quasi-linear", "linear", "nonlinear"}
+        Objective model.
+    algorithm : {"nsga2", "nsga3"}
+        pymoo algorithm (NSGA-III uses 6-objective Riesz-energy reference directions).
+    bounds : dict, optional
+        ``{design key: [low, high]}`` in file units; default 0.5×–2× the baseline.
+    constraints : Constraints, optional
+    band_hz : tuple of float, optional
+        Band objectives (module docstring) [Hz].
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
+    checkpoint : path, optional
+        Checkpoint file (``.npz``: data only, read with ``allow_pickle=False``; see
+        :func:`save_checkpoint`), written atomically after a generation: after every generation that ends at least
+        ``checkpoint_interval_s`` after the previous checkpoint, and after the last one (the
+        state is complete, so a resume from any checkpoint ends on the identical front).
+    resume : bool
+        Continue from ``checkpoint`` if it exists (same final result as an uninterrupted run).
+    progress : callable, optional
+        ``progress(generation, n_gen, hypervolume)`` after every generation.
+    backend : Backend, optional
+        Where each generation is evaluated (default: this process); results do not depend on it.
+    checkpoint_interval_s : float
+        Minimum wall time between checkpoints [s] (0: every generation).
+    """
+    for name, v, lo_, hi_ in (("pop", pop, 4, 100000), ("gen", gen, 1, 100000),
+                              ("seed", seed, 0, 2**32 - 1)):  # fmt: skip
+        if not isinstance(v, int) or isinstance(v, bool) or not lo_ <= v <= hi_:
+            raise InputError(f"--{name}", v, f"must be an integer in [{lo_}, {hi_}]")
+    if model not in ("quasi-linear", "linear", "nonlinear"):
+        raise InputError("--model", model, "must be linear, quasi-linear or nonlinear")
+    if band_hz is not None:
+        ok = len(band_hz) == 2 and 0 < band_hz[0] < band_hz[1] <= 4.0
+        if not ok:
+            raise InputError("band_hz", band_hz, "must be (low, high) with 0 < low < high <= 4")
+        band_hz = (float(band_hz[0]), float(band_hz[1]))
+    constraints = constraints or Constraints()
+    lo, hi = design_bounds(vehicle, bounds)
+    opts = dict(model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
+                amplitude_deg=amplitude_deg, band_hz=band_hz)  # fmt: skip
+    settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed,
+                "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
+                "constraints": constraints.names,
+                "constraint_values": {f.name: (list(v) if isinstance(v, tuple) else v)
+                                      for f in dataclasses.fields(constraints)
+                                      if (v := getattr(constraints, f.name)) is not None},
+                **opts}  # fmt: skip
+    t0 = time.perf_counter()
+    problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
+    alg = _algorithm(algorithm, pop, seed)
+    alg.setup(problem, termination=("n_gen", gen), verbose=False)
+    hv, hv_ref = [], None
+    fingerprint = _inputs_fingerprint(vehicle, settings)
+    if resume and checkpoint is not None and Path(checkpoint).is_file():
+        hv, hv_ref = load_checkpoint(checkpoint, alg, fingerprint)
+    last_ck = -np.inf
+    while alg.has_next():
+        alg.next()
+        _, F = _feasible_front(alg)
+        if hv_ref is None and len(F):
+            hv_ref = (F.min(axis=0), F.max(axis=0))
+        hv.append(_hv(F, *hv_ref) if hv_ref is not None else 0.0)
+        now = time.perf_counter()
+        if checkpoint is not None and (
+            now - last_ck >= checkpoint_interval_s or not alg.has_next()
+        ):
+            last_ck = now
+            save_checkpoint(checkpoint, alg, hv, hv_ref, fingerprint)
+        if progress is not None:
+            progress(alg.n_gen - 1 if alg.n_gen else len(hv), gen, hv[-1])
+    X, F = _feasible_front(alg)
+    _, _, m = evaluate_objectives(vehicle, X, constraints=constraints, **opts)
+    return OptimizationResult(
+        designs=X,
+        objectives=F,
+        metrics=m,
+        hypervolume=hv,
+        settings=settings,
+        seconds=time.perf_counter() - t0,
+        n_evaluations=int(alg.evaluator.n_eval),
+    )

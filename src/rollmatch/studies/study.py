@@ -1,0 +1,467 @@
+"""The study of the paper (§9) as one library function, and its study file.
+
+:func:`run_study` runs it — baseline, optimisation, compromise, the paper's ±20 % reference
+designs, the nonlinear re-simulation, Table 3/4 — and returns a frozen
+:class:`~rollmatch.core.results.StudyResult`. ``rollmatch optimize`` and ``rollmatch run``, the
+report (:func:`rollmatch.output.report.write_study`), the app and the tests all call it.
+
+Study file (TOML) for ``rollmatch optimize`` / ``run``: bounds, constraints, band, weights.
+
+```toml
+band_hz = [0.2, 1.0]                      # optional band objectives
+weights = [1, 1, 1, 1, 1, 1]              # optional compromise weights (f1..f6)
+reference = [0.45, 0.07, 0.06, 0.7, 0.2, 0.13]  # optional minmax aspiration levels f1..f6
+speed_kmh = 100.0
+frequency_hz = 0.5
+amplitude_deg = 24.5
+
+[bounds]                                  # file units, default 0.5x-2x the baseline
+front_spring_n_per_mm = [30.0, 90.0]
+
+[constraints]
+ride_frequency_front_hz = [1.0, 1.6]
+ride_frequency_rear_hz = [1.1, 1.8]
+ride_frequency_ratio = [1.0, 1.3]        # rear / front
+roll_gradient_max_deg_per_g = 5.0
+understeer_gradient_min_deg_per_g = 0.5
+front_roll_share = [0.5, 0.75]
+```
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rollmatch.core.errors import InputError, Range
+from rollmatch.core.results import DESIGN_KEYS, METRIC_KEYS, METRIC_SENSE, StudyResult
+from rollmatch.studies.optimization import Constraints, evaluate_objectives, optimize
+
+#: objective = metric × sense (f4 is maximised: its objective is −f4)
+METRIC_SENSE_ARRAY = np.array([METRIC_SENSE[k] for k in METRIC_KEYS])
+
+__all__ = ["load_study", "run_study", "study_schema_markdown", "percent_change", "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
+
+#: The paper's Table 3 rows (rear spring of the original car 32 N/mm, paper-notes item 2) and
+#: Table 4 (Solution 1 springs from Table 4's percentages, paper-notes item 3; f2 −25 %, item 4).
+PAPER = {
+    "baseline": ([43.0, 32.0, 29400.0, 12800.0], [0.48, 0.09, 0.06, 0.61, 0.20, 0.14]),
+    "solution 1 (compromise)": (
+        [64.5, 44.0, 26487.0, 9195.0],
+        [0.43, 0.12, 0.05, 0.59, 0.18, 0.11],
+    ),
+    "solution 2 (x1.2)": ([51.6, 38.4, 35280.0, 15360.0], [0.45, 0.08, 0.08, 0.64, 0.22, 0.16]),
+    "solution 3 (x0.8)": ([34.4, 25.6, 23520.0, 10240.0], [0.49, 0.10, 0.09, 0.69, 0.21, 0.13]),
+}
+PAPER_TABLE4 = [50.0, 37.5, -10.0, -28.0, -10.4, -25.0, -17.0, -3.3, -10.0, -21.4]
+#: physical ranges of the study file's scalar keys (those of the manoeuvre)
+STUDY_RANGES = {
+    "speed_kmh": Range(1, 400, "forward speed [km/h]"),
+    "frequency_hz": Range(0.001, 4, "metric frequency [Hz], inside the yaw-peak search band"),
+    "amplitude_deg": Range(0, 720, "steering-wheel amplitude [deg]", open_low=True),
+}
+#: the designs that Table 3/4 compare, in order
+DESIGN_NAMES = ("baseline", "compromise", "solution 2 (x1.2)", "solution 3 (x0.8)")
+#: frequencies of the baseline FRF table and of the design FRF figure [Hz]
+BASELINE_FRF_HZ = np.linspace(0.05, 4.0, 400)
+DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
+#: frequencies of the stepped-sine points on the design FRF figure [Hz]
+STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
+
+_KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
+         "amplitude_deg", "reference"}  # fmt: skip
+
+
+#: the packaged studies: name -> file in rollmatch/presets
+STUDIES = {"default": "study-default.toml", "paper": "study-paper.toml"}
+
+
+def load_study(path) -> dict:
+    """Read a study file into keyword arguments of :func:`run_study`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The study TOML file (keys in the module docstring), or the name of a packaged study:
+        ``"default"`` (the paper's objectives under engineering constraints: ride frequencies,
+        flat ride, roll and understeer gradients) or ``"paper"`` (the paper's unconstrained
+        formulation).
+
+    Returns
+    -------
+    dict
+        Keyword arguments of :func:`run_study`, with ``study`` naming the file.
+    """
+    from importlib import resources
+
+    from rollmatch.core.io import read_toml
+
+    name = str(path)
+    if name in STUDIES and not Path(name).exists():
+        p = Path(str(resources.files("rollmatch.presets") / STUDIES[name]))
+    else:
+        p = Path(path)
+    data = read_toml(p, "--study")
+    for k in data:
+        if k not in _KEYS:
+            raise InputError(f"{p.name}: {k}", data[k], f"unknown key (allowed: {sorted(_KEYS)})")
+    out = {}
+    if "constraints" in data:
+        c = data["constraints"]
+        if not isinstance(c, dict):
+            raise InputError(f"{p.name}: constraints", c, "must be a table")
+        allowed = set(Constraints.__dataclass_fields__)
+        for k in c:
+            if k not in allowed:
+                raise InputError(f"{p.name}: constraints.{k}", c[k],
+                                 f"unknown constraint (allowed: {sorted(allowed)})")  # fmt: skip
+        try:
+            out["constraints"] = Constraints(**{k: (tuple(v) if isinstance(v, list) else v)
+                                                for k, v in c.items()})  # fmt: skip
+        except InputError as exc:
+            raise InputError(f"{p.name}: {exc.field}", exc.value, exc.rule) from None
+    if "bounds" in data:
+        if not isinstance(data["bounds"], dict):
+            raise InputError(f"{p.name}: bounds", data["bounds"], "must be a table")
+        out["bounds"] = data["bounds"]
+    if "band_hz" in data:
+        b = data["band_hz"]
+        if not (isinstance(b, list) and len(b) == 2
+                and all(isinstance(x, int | float) and not isinstance(x, bool) for x in b)
+                and 0 < b[0] < b[1] <= 4):  # fmt: skip
+            raise InputError(
+                f"{p.name}: band_hz", b, "must be [low, high] with 0 < low < high <= 4"
+            )
+        out["band_hz"] = tuple(b)
+    if "weights" in data:
+        w = data["weights"]
+        if not (isinstance(w, list) and len(w) == 6
+                and all(isinstance(x, int | float) and not isinstance(x, bool) and 0 <= x <= 1e6
+                        for x in w) and sum(w) > 0):  # fmt: skip
+            raise InputError(f"{p.name}: weights", w, "must be 6 numbers in [0, 1e6], not all 0")
+        out["weights"] = [float(x) for x in w]
+    if "reference" in data:
+        z = data["reference"]
+        if not (isinstance(z, list) and len(z) == 6
+                and all(isinstance(x, int | float) and not isinstance(x, bool) and np.isfinite(x)
+                        for x in z)):  # fmt: skip
+            raise InputError(f"{p.name}: reference", z,
+                             "must be 6 metric values f1..f6 (f4 in Hz), the compromise's "
+                             "aspiration levels (minmax)")  # fmt: skip
+        out["reference"] = [float(x) for x in z]
+    for k, rng in STUDY_RANGES.items():
+        if k in data:
+            v = data[k]
+            if not isinstance(v, int | float) or isinstance(v, bool) or not rng.contains(v):
+                raise InputError(f"{p.name}: {k}", v, rng.text)
+            out[k] = float(v)
+    out["study"] = name if name in STUDIES and not Path(name).exists() else str(p)
+    return out
+
+
+def study_schema_markdown() -> str:
+    """The study file's scalar keys and constraint limits with their ranges (Markdown)."""
+    from rollmatch.studies.optimization import _BAND_RANGES, _LIMIT_RANGES
+
+    lines = ["| key | range | why |", "|---|---|---|"]
+    for key, (low, high, why, open_low) in STUDY_RANGES.items():
+        lines.append(f"| `{key}` | {'(' if open_low else '['}{low:g}, {high:g}] | {why} |")
+    lines.append("| `band_hz` | 0 < low < high <= 4 | band objectives [Hz] |")
+    lines.append("| `weights` | 6 numbers in [0, 1e6], not all 0 | compromise weights f1..f6 |")
+    lines.append("| `reference` | 6 finite numbers | minmax aspiration levels f1..f6 (f4 in Hz) |")
+    lines.append("| `[bounds]` | 0 < low < high, inside the key's range above | design bounds, "
+                 "file units |")  # fmt: skip
+    for key, (low, high) in _BAND_RANGES.items():
+        lines.append(f"| `constraints.{key}` | {low:g} <= low < high <= {high:g} | band |")
+    for key, (low, high) in _LIMIT_RANGES.items():
+        lines.append(f"| `constraints.{key}` | [{low:g}, {high:g}] | limit [deg/g] |")
+    return "\n".join(lines) + "\n"
+
+
+#: a variable within this fraction of its range from a bound is "at the bound" [-]
+AT_BOUND = 0.01
+#: a constraint whose normalised value G is above −ACTIVE (G <= 0 feasible) is "active" [-]
+ACTIVE = 0.01
+
+
+def _weak_points(vehicle, res, idx, constraints, opts):
+    """The compromise's variables at a bound and its active constraints (what the output must
+    not hide)."""
+    lo = np.asarray(res.settings["lower_bounds"])
+    hi = np.asarray(res.settings["upper_bounds"])
+    x = res.designs[idx]
+    span = hi - lo
+    at = {}
+    for i, k in enumerate(DESIGN_KEYS):
+        if x[i] <= lo[i] + AT_BOUND * span[i]:
+            at[k] = "lower"
+        elif x[i] >= hi[i] - AT_BOUND * span[i]:
+            at[k] = "upper"
+    _, G, _ = evaluate_objectives(vehicle, x[None], model=res.settings["model"],
+                                  band_hz=res.settings["band_hz"], constraints=constraints,
+                                  **opts)  # fmt: skip
+    names = res.settings["constraints"]
+    active = {n: float(g) for n, g in zip(names, G[0], strict=True)
+              if n != "stable" and g > -ACTIVE}  # fmt: skip
+    return {"at_bounds": at, "active_constraints": active}
+
+
+def _sensitivity(F, method, weights):
+    """How the pick moves: each method with the given weights, and the chosen method with each
+    objective's weight doubled in turn."""
+    from rollmatch.studies.decision import METHODS, select
+
+    w = np.ones(6) if weights is None else np.asarray(weights, float)
+    out = {"methods": {m: int(select(F, m, weights)) for m in METHODS}, "weights": {}}
+    for k, key in enumerate(METRIC_KEYS):
+        wk = w.copy()
+        wk[k] *= 2.0
+        out["weights"][key] = int(select(F, method, wk))
+    return out
+
+
+def _paper_against_front(vehicle, res, constraints, opts):
+    """The paper's Solution 1 and ±20 % designs in rollmatch's objective model: their
+    objectives, feasibility, and whether a design of the front dominates each."""
+    base = vehicle.design()
+    named = {"solution 1 (compromise)": np.asarray(PAPER["solution 1 (compromise)"][0]),
+             "solution 2 (x1.2)": 1.2 * base, "solution 3 (x0.8)": 0.8 * base}  # fmt: skip
+    X = np.stack(list(named.values()))
+    F, G, M = evaluate_objectives(vehicle, X, model=res.settings["model"],
+                                  band_hz=res.settings["band_hz"], constraints=constraints,
+                                  **opts)  # fmt: skip
+    P = np.asarray(res.objectives)
+    out = {}
+    for i, name in enumerate(named):
+        dom = np.all(P <= F[i] + 1e-12, axis=1) & np.any(P < F[i] - 1e-12, axis=1)
+        out[name] = {
+            "design": dict(zip(DESIGN_KEYS, X[i].tolist(), strict=True)),
+            "metrics": {k: float(v) for k, v in zip(METRIC_KEYS, M.as_array()[i], strict=True)},
+            "feasible": bool(np.all(G[i] <= 0)),
+            "dominated_by": int(dom.sum()),
+        }
+    return out
+
+
+def percent_change(a, b):
+    """100·(a/b − 1) [%], NaN/inf where b is 0 (no warning).
+
+    Parameters
+    ----------
+    a, b : array_like
+        Value and reference (same unit).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 100.0 * (np.asarray(a) / np.asarray(b) - 1.0)
+
+
+def _tables(names, X, metrics_by_model: dict):
+    """Table 3 (values) and Table 4 (percent vs baseline) rows, long format."""
+    import pandas as pd
+
+    rows = []
+    for model, M in metrics_by_model.items():
+        A = M.as_array()
+        ratio = np.asarray(M.extra.get("yaw_peak_ratio", np.full(len(names), np.nan)), float)
+        for i, name in enumerate(names):
+            rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
+                         **dict(zip(DESIGN_KEYS, X[i], strict=True)),
+                         **dict(zip(METRIC_KEYS, A[i], strict=True)),
+                         "yaw_peak_ratio": float(np.atleast_1d(ratio)[i])})  # fmt: skip
+        for i, name in enumerate(names[1:], start=1):
+            rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
+                         **dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
+                         **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True))})  # fmt: skip
+    for name, (x, f) in PAPER.items():
+        rows.append({"table": 3, "source": "paper", "design": name,
+                     **dict(zip(DESIGN_KEYS, x, strict=True)),
+                     **dict(zip(METRIC_KEYS, f, strict=True))})  # fmt: skip
+    rows.append({"table": 4, "source": "paper", "design": "solution 1 (compromise)",
+                 **dict(zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True))})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _baseline_summary(vehicle, opts, nonlinear_metrics):
+    """Roll-stiffness chain, roll gradient and metrics per fidelity of the baseline."""
+    from rollmatch.analysis import handling_metrics
+    from rollmatch.physics.suspension import GRAVITY, roll_gradient, roll_stiffness
+
+    k = roll_stiffness(vehicle)
+    chain = {name: float(getattr(k, name)) for name in k._fields}
+    chain["front_share"] = float(k.front_share)
+    grad = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total)
+    metrics = {m: handling_metrics(vehicle, model=m, **opts).to_dict()
+               for m in ("linear", "quasi-linear")}  # fmt: skip
+    metrics["nonlinear"] = None if nonlinear_metrics is None else nonlinear_metrics.to_dict()
+    return {
+        "vehicle": vehicle.name,
+        "roll_stiffness_nm_per_rad": chain,
+        "roll_gradient_deg_per_g": float(np.rad2deg(grad) * GRAVITY),
+        "metrics": metrics,
+        "paper_table3_baseline": dict(zip(METRIC_KEYS, PAPER["baseline"][1], strict=True)),
+    }
+
+
+def run_study(
+    vehicle,
+    pop=100,
+    gen=200,
+    seed=1,
+    model="quasi-linear",
+    algorithm="nsga2",
+    method="minmax",
+    weights=None,
+    bounds=None,
+    constraints=None,
+    band_hz=None,
+    speed_kmh=100.0,
+    frequency_hz=0.5,
+    amplitude_deg=24.5,
+    full=True,
+    checkpoint=None,
+    resume=False,
+    progress=None,
+    stage=None,
+    backend=None,
+    study="custom",
+    reference=None,
+) -> StudyResult:
+    """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
+    the optimiser's checkpoint).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The baseline vehicle; its four stiffnesses are the baseline design.
+    pop : int
+        Population size [-].
+    gen : int
+        Generations [-].
+    seed : int
+        Random seed [-] (same seed, same result).
+    model : {"quasi-linear", "linear", "nonlinear"}
+        Objective model.
+    algorithm : {"nsga2", "nsga3"}
+        pymoo algorithm.
+    method : {"minmax", "topsis", "knee"}
+        Compromise selection (:mod:`rollmatch.studies.decision`).
+    weights : sequence of float, optional
+        Objective weights of the selection (f1..f6) [-].
+    bounds : dict, optional
+        ``{design key: [low, high]}`` in file units (N/mm, N·m/rad); default 0.5×–2×.
+    constraints : Constraints, optional
+        Design constraints (:class:`rollmatch.Constraints`).
+    band_hz : tuple of float, optional
+        Band objectives (low, high) [Hz]; the baseline is evaluated the same way.
+    speed_kmh : float
+        Forward speed [km/h].
+    frequency_hz : float
+        Metric frequency [Hz].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
+    full : bool
+        True: the whole study (``rollmatch run``); False: optimisation and compromise only
+        (``rollmatch optimize``).
+    checkpoint : str or Path, optional
+        Optimiser checkpoint file (written atomically during the run).
+    resume : bool
+        Continue from ``checkpoint`` if it exists.
+    progress : callable, optional
+        ``progress(generation, n_gen, hypervolume)`` after every generation.
+    stage : callable, optional
+        ``stage(message)`` at the start of each step after the optimiser.
+    backend : Backend, optional
+        Where generations and re-simulations are evaluated (local or Dask).
+    reference : sequence of float, optional
+        Reference point of the ``minmax`` compromise: aspiration levels of f1..f6 in metric
+        units (f4 in Hz) [1/s, deg/deg, deg/deg, Hz, s, s].
+    study : str
+        Name of the study these options came from (``"default"``, ``"paper"`` or a file), for
+        the outputs.
+
+    Returns
+    -------
+    StudyResult
+    """
+    from rollmatch.studies.decision import METHODS, select
+
+    t0 = time.perf_counter()
+    say = stage or (lambda msg: None)
+    opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
+    res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
+                   bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
+                   resume=resume, progress=progress, backend=backend, **opts)  # fmt: skip
+    timings = {"optimize_s": res.seconds}
+    if len(res.designs) == 0:
+        raise InputError("constraints", res.settings["constraints"], "no feasible design found")
+    say("choosing the compromise")
+    z = None if reference is None else np.asarray(reference, float) * METRIC_SENSE_ARRAY
+    idx = int(select(res.objectives, method, weights, z))
+    selection = {
+        "method": method,
+        "weights": weights,
+        "reference": None if reference is None else list(map(float, reference)),
+        "index": idx,
+        "alternatives": {m: int(select(res.objectives, m, weights)) for m in METHODS},
+        **_weak_points(vehicle, res, idx, constraints, opts),
+        "sensitivity": _sensitivity(res.objectives, method, weights),
+        "paper_designs": _paper_against_front(vehicle, res, constraints, opts),
+    }
+    # the baseline evaluated exactly as the objectives (model, frequency, band)
+    _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
+                                       band_hz=res.settings["band_hz"], **opts)  # fmt: skip
+    if not full:
+        timings["total_s"] = time.perf_counter() - t0
+        return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
+                           selection=selection, baseline_metrics=base_m[0], timings=timings,
+                           study=study)  # fmt: skip
+    from rollmatch.analysis import frequency_response, handling_metrics
+
+    base = vehicle.design()
+    X = np.stack([base, res.designs[idx], 1.2 * base, 0.8 * base])
+    t1 = time.perf_counter()
+    say("re-simulating the designs (nonlinear swept sine)")
+    band = res.settings["band_hz"]
+    if band is None:
+        by_model = {model: handling_metrics(vehicle, X, model=model, **opts)}
+    else:  # like with like: every row of the tables averaged over the same band
+        from rollmatch.studies.optimization import _band_metrics
+
+        by_model = {model: _band_metrics(vehicle, X, model, speed_kmh, band, amplitude_deg,
+                                         frequency_hz)}  # fmt: skip
+    if model != "nonlinear":
+        from rollmatch.manoeuvres.sweep import sine_sweep
+
+        if band is None:
+            by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
+                                               metrics_only=True, **opts).metrics  # fmt: skip
+        else:
+            by_model["nonlinear"] = _band_metrics(vehicle, X, "nonlinear", speed_kmh, band,
+                                                  amplitude_deg, frequency_hz)  # fmt: skip
+    timings["reevaluate_s"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    from rollmatch.analysis import stepped_sine
+
+    if band is None:  # a band study has no band-averaged stepped sine: its rows are left out
+        say("re-simulating the designs (nonlinear stepped sine, ISO 7401)")
+        by_model["nonlinear-stepped"] = handling_metrics(vehicle, X, model="nonlinear",
+                                                         method="stepped", **opts)  # fmt: skip
+    stepped_frf = stepped_sine(vehicle, STEPPED_FRF_HZ, X, speed_kmh=speed_kmh,
+                               amplitude_deg=amplitude_deg)  # fmt: skip
+    timings["stepped_s"] = time.perf_counter() - t1
+    say("frequency responses and tables")
+    fr_model = "quasi-linear" if model == "nonlinear" else model
+    design_frf = frequency_response(vehicle, DESIGN_FRF_HZ, designs=X, model=fr_model, **opts)
+    baseline_frf = {m: frequency_response(vehicle, BASELINE_FRF_HZ, model=m, **opts)
+                    for m in ("linear", "quasi-linear")}  # fmt: skip
+    summary = _baseline_summary(vehicle, opts, by_model["nonlinear"][0])
+    timings["total_s"] = time.perf_counter() - t0
+    return StudyResult(
+        vehicle=vehicle, command="run", optimization=res, selection=selection,
+        baseline_metrics=base_m[0], design_names=DESIGN_NAMES, designs=X, metrics=by_model,
+        tables=_tables(DESIGN_NAMES, X, by_model), design_frf=design_frf,
+        baseline_frf=baseline_frf, baseline=summary, timings=timings, study=study,
+        stepped_frf=stepped_frf,
+    )  # fmt: skip
