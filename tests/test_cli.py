@@ -1,6 +1,6 @@
 """Tests of the ``rollmatch`` command line, through the real entry point in a subprocess.
 
-The error catalogue checks the contract of INTERFACES.md: a bad vehicle file, bad option or
+The error catalogue checks the rule of docs/interfaces.md: a bad vehicle file, bad option or
 impossible vehicle exits with status 2 and exactly one line on stderr,
 ``error: <where>: <what is wrong> (got <value>)``, no traceback and no output files.
 Vehicle files are generated in ``tmp_path`` from the packaged preset (no data files in the repo).

@@ -341,11 +341,11 @@ def test_compiled_integration_with_a_steer_per_design(veh):
     """The stepped sine's input (one sine per batch element): the kernel takes one steering
     row per design and matches the numpy path."""
     pytest.importorskip("numba")
-    from rollmatch.manoeuvres.sweep import _SteppedSteer
+    from rollmatch.manoeuvres.inputs import SteppedSine
 
     X = np.tile(veh.design(), (3, 1)) * np.array([[1.0], [1.3], [0.7]])
     batch = veh.with_designs(X)
-    steer = _SteppedSteer(np.array([0.3, 0.9, 1.7]), np.radians(20.0), 6.0, 0.01, 2.0)
+    steer = SteppedSine(np.array([0.3, 0.9, 1.7]), np.radians(20.0), 6.0, 0.01, 2.0)
     ref = simulate(batch, steer, U, step_s=0.02, backend="numpy")
     fast = simulate(batch, steer, U, step_s=0.02, backend="numba")
     for k in ("yaw_rate", "roll", "lateral_acceleration"):

@@ -19,6 +19,7 @@ from rollmatch.analysis import (
     suspension_kinematics,
 )
 from rollmatch.core.errors import InputError
+from rollmatch.core.registry import MetricSpec, register_metric
 from rollmatch.core.results import (
     DESIGN_KEYS,
     METRIC_KEYS,
@@ -42,9 +43,16 @@ from rollmatch.inputs.vehicle import (
     load_vehicle,
     preset_names,
 )
-from rollmatch.manoeuvres.inputs import ConstantSteer, SineSweep, StepSteer
+from rollmatch.manoeuvres.inputs import ConstantSteer, SineSweep, SteeringInput, StepSteer
 from rollmatch.physics.suspension import roll_stiffness
-from rollmatch.physics.tires import LinearTire, MagicFormulaTire, read_tir
+from rollmatch.physics.tires import (
+    LinearTire,
+    MagicFormulaTire,
+    Tire,
+    TireModel,
+    read_tir,
+    register_tire_model,
+)
 
 __version__ = "0.1.0"
 
@@ -143,5 +151,11 @@ __all__ = [
     "stepped_sine",
     "suspension_kinematics",
     "write_study",
+    "MetricSpec",
+    "SteeringInput",
+    "Tire",
+    "TireModel",
+    "register_metric",
+    "register_tire_model",
     "__version__",
 ]

@@ -11,7 +11,8 @@ import dataclasses
 import numpy as np
 
 from rollmatch.core.errors import InputError
-from rollmatch.core.results import FrequencyResponse, Metrics, concat_stream
+from rollmatch.core.results import OUTPUTS, FrequencyResponse, Metrics, concat_stream
+from rollmatch.metrics.added import FunctionResponse, with_added_metrics
 from rollmatch.metrics.handling import _metrics_result, companion_metrics, metrics_from_tf
 from rollmatch.models.linear import is_stable, linear_model, transfer_functions
 from rollmatch.models.quasilinear import (
@@ -121,7 +122,7 @@ def handling_metrics(
         Rows of (front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar
         [N·m/rad]); None evaluates the vehicle as it is.
     model : {"quasi-linear", "linear", "nonlinear"}
-        Fidelity (see the contract).
+        Fidelity (``docs/interfaces.md``).
     speed_kmh : float
         Forward speed [km/h].
     frequency_hz : float
@@ -237,7 +238,16 @@ def handling_metrics(
     if ql is not None:  # the peak ratio and gradients of the same describing function
         comp.update(_steady_companions(ql, veh, speed_kmh / 3.6))
     comp = {k: np.where(stable, v, np.nan) for k, v in comp.items()}
-    return dataclasses.replace(m, extra={**m.extra, **comp})
+    m = dataclasses.replace(m, extra={**m.extra, **comp})
+    if ql is None:  # the added metrics (the registry's) from the same response
+        def at(f):
+            return {k: v[..., 0] for k, v in tf.evaluate(np.array([2j * np.pi * f])).items()}
+    else:
+        def at(f):
+            h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), [f],
+                                      relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
+            return {k: v[..., 0] for k, v in h.items()}
+    return with_added_metrics(m, FunctionResponse(model, float(frequency_hz), at))
 
 
 def _describing_function_metrics(m, ql, tf, frequency_hz, stable):
@@ -343,8 +353,15 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
         out = {k: v[0] for k, v in out.items()}
         extra = {k: v[0] for k, v in extra.items()}
         status = status[0]
-    return Metrics(**out, status=status, model="nonlinear-stepped",
-                   frequency_hz=float(frequency_hz), extra=extra)  # fmt: skip
+    m = Metrics(**out, status=status, model="nonlinear-stepped",
+                frequency_hz=float(frequency_hz), extra=extra)  # fmt: skip
+
+    def at_f(f):  # the added metrics: a stepped sine at each frequency they ask for
+        s = stepped_sine(vehicle, [f], designs, amplitude_deg=amplitude_deg,
+                         speed_kmh=speed_kmh, step_s=step_s)  # fmt: skip
+        return {k: np.asarray(getattr(s, k))[..., 0] for k in OUTPUTS}
+
+    return with_added_metrics(m, lambda: FunctionResponse(m.model, m.frequency_hz, at_f))
 
 
 def _instability_reason(vehicle, speed_kmh, model="linear", extra=None, amplitude_deg=None):

@@ -513,7 +513,7 @@ def design_toml(data: AppData, design) -> str:
     from rollmatch.inputs.vehicle import _DESIGN_TARGETS, dump_vehicle
 
     veh = data.vehicle
-    tire_file = Path(veh.tire.source).name if getattr(veh, "tire", None) is not None else None
+    tire_file = Path(veh.tire.source).name if veh.tire is not None else None
     name = f"{veh.name} (rollmatch app design)"
     import dataclasses
 

@@ -3,8 +3,8 @@
 Every result that holds designs carries them along a leading batch axis; :func:`concat` joins
 results of the same type computed on chunks of designs.
 
-Also here: the names of the four design variables and of the six metrics (the contract's keys),
-which every layer uses.
+Also here: the names of the four design variables and of the paper's six metrics (from the
+metric registry, :mod:`rollmatch.core.registry`), which every layer uses.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from rollmatch.core.registry import metric, metric_keys
 
 __all__ = [
     "DESIGN_KEYS",
@@ -36,6 +38,7 @@ __all__ = [
     "StudyResult",
     "concat",
     "concat_stream",
+    "added_metric_keys",
 ]
 
 #: the design variables, file units (``pareto.csv`` columns, ``designs`` rows)
@@ -47,32 +50,11 @@ DESIGN_KEYS = (
 )
 DESIGN_UNITS = dict(zip(DESIGN_KEYS, ("N/mm", "N/mm", "N·m/rad", "N·m/rad"), strict=True))
 
-METRIC_KEYS = (
-    "yaw_rate_gain",
-    "roll_gain",
-    "sideslip_gain",
-    "yaw_resonance_hz",
-    "ay_delay_s",
-    "yaw_ay_delay_s",
-)
-METRIC_UNITS = {
-    "yaw_rate_gain": "1/s",
-    "roll_gain": "deg/deg",
-    "sideslip_gain": "deg/deg",
-    "yaw_resonance_hz": "Hz",
-    "ay_delay_s": "s",
-    "yaw_ay_delay_s": "s",
-}
-#: +1 minimise, −1 maximise (paper eq. 61)
+#: the paper's six metrics (eq. 61) in their order, from the metric registry
+METRIC_KEYS = metric_keys(objective=True)
+METRIC_UNITS = {k: metric(k).unit for k in METRIC_KEYS}
 #: short labels with units (figures, tables, the app)
-METRIC_LABELS = {
-    "yaw_rate_gain": "f1 yaw-rate gain [1/s]",
-    "roll_gain": "f2 roll gain [deg/deg]",
-    "sideslip_gain": "f3 sideslip gain [deg/deg]",
-    "yaw_resonance_hz": "f4 yaw resonance [Hz]",
-    "ay_delay_s": "f5 a_y delay [s]",
-    "yaw_ay_delay_s": "f6 a_y after r [s]",
-}
+METRIC_LABELS = {k: metric(k).label for k in METRIC_KEYS}
 #: labels of the four design variables with their file units
 DESIGN_LABELS = {
     "front_spring_n_per_mm": "front spring [N/mm]",
@@ -80,10 +62,18 @@ DESIGN_LABELS = {
     "front_bar_nm_per_rad": "front bar [N·m/rad]",
     "rear_bar_nm_per_rad": "rear bar [N·m/rad]",
 }
-METRIC_SENSE = {k: (-1.0 if k == "yaw_resonance_hz" else 1.0) for k in METRIC_KEYS}
+#: +1 minimise, −1 maximise (paper eq. 61)
+METRIC_SENSE = {k: metric(k).sense for k in METRIC_KEYS}
 
 #: the responses of every frequency response, per rad of steering-wheel angle
 OUTPUTS = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
+
+
+def added_metric_keys(m: Metrics) -> list[str]:
+    """The keys of the added (registered) metrics that ``m`` carries, in registration order."""
+    from rollmatch.core.registry import metric_keys as keys
+
+    return [k for k in keys(added=True) if k in m.extra]
 
 
 def _pick(a, design):
@@ -269,6 +259,21 @@ class FRFEstimate:
 
     _SHARED = ("frequency_hz", "method")
 
+    def interpolate(self, frequency_hz: float) -> dict:
+        """{output: complex gain (designs...)} at ``frequency_hz`` [Hz], linear between the
+        estimate's two neighbouring bins (a :class:`~rollmatch.core.registry.Response`'s
+        ``at``)."""
+        f = np.asarray(self.frequency_hz, dtype=float)
+        if not f[0] <= frequency_hz <= f[-1]:
+            from rollmatch.core.errors import InputError
+
+            raise InputError("frequency_hz", frequency_hz,
+                             f"must lie within the estimate's {f[0]:g}–{f[-1]:g} Hz")  # fmt: skip
+        j = int(np.clip(np.searchsorted(f, frequency_hz) - 1, 0, f.size - 2))
+        w = (frequency_hz - f[j]) / (f[j + 1] - f[j])
+        return {k: (1.0 - w) * getattr(self, k)[..., j] + w * getattr(self, k)[..., j + 1]
+                for k in OUTPUTS}  # fmt: skip
+
     def to_frame(self, design: int = 0):
         """Gain, unwrapped phase [deg] and coherence per output for one design.
 
@@ -405,12 +410,15 @@ class OptimizationResult:
     n_evaluations: int
 
     def to_frame(self):
-        """The Pareto set as the contract's ``pareto.csv`` table."""
+        """The Pareto set as ``pareto.csv``: the designs, the six metrics, then any added metric
+        (:func:`rollmatch.register_metric`)."""
         import pandas as pd
 
         df = pd.DataFrame(self.designs, columns=list(DESIGN_KEYS))
         for i, k in enumerate(METRIC_KEYS):
             df[k] = np.asarray(self.metrics.as_array())[:, i]
+        for k in added_metric_keys(self.metrics):
+            df[k] = np.asarray(self.metrics.extra[k], dtype=float)
         return df
 
 

@@ -87,7 +87,7 @@ _AXLE_KEYS = {
     "roll_steer": ("roll_steer", 1.0, Range(-1, 1, "axle steer per body roll [rad/rad]")),
     "roll_camber": ("roll_camber", 1.0, Range(-3, 3, "camber change per body roll [rad/rad]")),
     "camber_stiffness_n_per_rad": ("camber_stiffness", 1.0, Range(0, 1e7, "one tyre")),
-    # extensions of the contract (optional)
+    # optional keys (docs/vehicle-file.md)
     "unsprung_mass_kg": ("unsprung_mass", 1.0, Range(1, 20000, "wheels, hubs, brakes, links")),
     "unsprung_cg_height_mm": ("unsprung_cg_height", 1e-3, Range(50, 3000, "about the wheel "
                                                                 "radius")),
@@ -331,7 +331,7 @@ class Vehicle:
         top, axles, scaling = {}, {"front": {}, "rear": {}}, {}
         for name, value in params.items():
             if name.startswith("tire.scaling."):
-                if self.tire is None:
+                if not _scaled(self.tire):
                     raise InputError(name, value, "needs tire.model = 'magic-formula'")
                 factor = name.rsplit(".", 1)[1]
                 scaling[factor] = _check(name, value, scaling_range(factor))
@@ -357,7 +357,7 @@ class Vehicle:
     def get_param(self, name: str):
         """Value of a parameter named by its file key, in file units (inverse of with_params)."""
         if name.startswith("tire.scaling."):
-            if self.tire is None:
+            if not _scaled(self.tire):
                 raise InputError(name, None, "needs tire.model = 'magic-formula'")
             key = name.rsplit(".", 1)[1].upper()
             if key in self.tire.scaling():
@@ -395,6 +395,11 @@ class Vehicle:
     def design(self) -> np.ndarray:
         """The vehicle's own design row (front/rear spring [N/mm], front/rear bar [N·m/rad])."""
         return np.array([self.get_param(f"{ax}.{key}") for ax, key in _DESIGN_TARGETS])
+
+
+def _scaled(tire) -> bool:
+    """Whether the tyre has the Magic Formula's scaling factors (``tire.scaling.*`` keys)."""
+    return tire is not None and model_of(tire).name == "magic-formula"
 
 
 def _iter_values(veh: Vehicle):

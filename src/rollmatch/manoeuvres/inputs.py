@@ -1,4 +1,13 @@
-"""Steering inputs: the paper's swept-sine steer (Table 2), a step steer and a constant steer.
+"""Steering inputs: the :class:`SteeringInput` protocol and its implementations, the paper's
+swept-sine steer (Table 2), a step steer, a constant steer and the stepped sine's sines.
+
+A steering input is what :func:`rollmatch.simulate` (and every nonlinear test) drives the car
+with: a frozen dataclass, validated once in ``__post_init__`` (a bad field raises
+:class:`~rollmatch.InputError` naming it), with ``time()`` (the output sample times [s]) and
+``__call__(t)`` (the steering-wheel angle [rad] at times ``t`` [s]; an array (N, T) for one
+input per design). To add one, write such a class here and list it in
+:data:`STEERING_INPUTS`: ``tests/test_registries.py`` runs the protocol's contract over every
+entry.
 
 Swept sine (linear chirp), the paper's Table 2: 20 s recorded at 2048 samples, 100 km/h,
 steering-wheel amplitude 24.5°, 0.2 → 3.8 Hz at 0.2 Hz/s, starting at t0 = 2 s::
@@ -13,12 +22,26 @@ seconds (default 0: none, as in the paper).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from rollmatch.core.errors import InputError
 
-__all__ = ["SineSweep", "StepSteer", "ConstantSteer"]
+__all__ = ["SteeringInput", "SineSweep", "StepSteer", "ConstantSteer", "SteppedSine",
+           "STEERING_INPUTS"]
+
+
+@runtime_checkable
+class SteeringInput(Protocol):
+    """A steering-wheel input of the nonlinear model."""
+
+    def time(self) -> np.ndarray:
+        """Output sample times [s], increasing, from 0."""
+
+    def __call__(self, t):
+        """Steering-wheel angle [rad] at times ``t`` [s]: the shape of ``t``, or (N,) + its
+        shape for one input per design."""
 
 
 def _positive(name, v, allow_zero=False):
@@ -125,6 +148,19 @@ class StepSteer:
     duration_s: float = 6.0
     samples: int = 601
 
+    def __post_init__(self):
+        a = self.amplitude_deg
+        if isinstance(a, bool) or not isinstance(a, int | float) or not np.isfinite(a):
+            raise InputError("amplitude_deg", a, "must be a finite number [deg]")
+        _positive("start_s", self.start_s, allow_zero=True)
+        _positive("ramp_s", self.ramp_s)
+        _positive("duration_s", self.duration_s)
+        if self.start_s + self.ramp_s > self.duration_s:
+            raise InputError("ramp_s", self.ramp_s, "the ramp must end within duration_s "
+                             f"({self.duration_s} s, from start_s = {self.start_s} s)")  # fmt: skip
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 2:
+            raise InputError("samples", self.samples, "must be an integer >= 2")
+
     def time(self) -> np.ndarray:
         """Output sample times [s]."""
         return np.linspace(0.0, self.duration_s, self.samples)
@@ -155,3 +191,61 @@ class ConstantSteer(StepSteer):
 
     start_s: float = 0.0
     ramp_s: float = 1e-9
+
+
+@dataclass(frozen=True)
+class SteppedSine:
+    """The stepped sine's input (ISO 7401 continuous sinusoidal steer): one sine of its own
+    frequency per batch element, faded in over ``ramp_s`` (raised cosine).
+
+    Parameters
+    ----------
+    frequencies_hz : array_like, shape (N,)
+        One frequency per batch element (design) [Hz].
+    amplitude_rad : float
+        Steering-wheel amplitude [rad].
+    duration_s : float
+        Record length [s].
+    dt : float
+        Output sample interval [s].
+    ramp_s : float
+        Fade-in [s].
+    """
+
+    frequencies_hz: np.ndarray
+    amplitude_rad: float
+    duration_s: float
+    dt: float
+    ramp_s: float
+
+    def __post_init__(self):
+        f = np.array(self.frequencies_hz, dtype=float).reshape(-1)
+        if not (f.size and np.all(np.isfinite(f)) and np.all(f > 0)):
+            raise InputError("frequencies_hz", self.frequencies_hz, "must be finite and > 0 Hz")
+        f.setflags(write=False)
+        object.__setattr__(self, "frequencies_hz", f)
+        for name in ("amplitude_rad", "duration_s", "dt", "ramp_s"):
+            _positive(name, float(getattr(self, name)))
+            object.__setattr__(self, name, float(getattr(self, name)))
+        if self.ramp_s > self.duration_s:
+            raise InputError("ramp_s", self.ramp_s, f"must be <= duration_s ({self.duration_s})")
+
+    def time(self) -> np.ndarray:
+        """Output sample times [s]."""
+        n = int(np.ceil(self.duration_s / self.dt - 1e-9)) + 1
+        return np.arange(n) * self.dt
+
+    def __call__(self, t):
+        """Steering-wheel angle [rad], (N,) + the shape of ``t`` (one row per frequency)."""
+        t = np.asarray(t, dtype=float)
+        ramp = np.where(t < self.ramp_s, 0.5 - 0.5 * np.cos(np.pi * np.clip(t, 0, None)
+                                                             / self.ramp_s), 1.0)  # fmt: skip
+        f = self.frequencies_hz
+        if t.ndim == 0:
+            return self.amplitude_rad * ramp * np.sin(2 * np.pi * f * t)
+        return self.amplitude_rad * ramp * np.sin(2 * np.pi * f[:, None] * t)
+
+
+#: every steering input of the package (the protocol's contract test runs over them)
+STEERING_INPUTS = (SineSweep, StepSteer, ConstantSteer, SteppedSine)
+

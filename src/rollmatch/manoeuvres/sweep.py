@@ -9,8 +9,9 @@ import numpy as np
 
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import OUTPUTS, SweepResult, concat
-from rollmatch.manoeuvres.inputs import SineSweep
+from rollmatch.manoeuvres.inputs import SineSweep, SteppedSine
 from rollmatch.manoeuvres.spectral import estimate_frf, metrics_from_frf
+from rollmatch.metrics.added import FunctionResponse, with_added_metrics
 from rollmatch.models.nonlinear import time_outside_slip_range, time_response
 
 __all__ = ["sine_sweep", "stepped_sine_response", "DEFAULT_TAIL_S", "DEFAULT_STEP_S"]
@@ -112,6 +113,8 @@ def sine_sweep(
     est = estimate_frf(sim.time, sim.steer, outputs, coherence=coherence,
                        f_max=min(f_top, base.f_end_hz + 0.05) if metrics_only else f_top)  # fmt: skip
     met = metrics_from_frf(est, frequency_hz, f_low=base.f0_hz, f_high=base.f_end_hz)
+    met = with_added_metrics(met, lambda: FunctionResponse(met.model, met.frequency_hz,
+                                                           est.interpolate))  # fmt: skip
     outside = time_outside_slip_range(veh, sim, speed_kmh / 3.6)
     if outside is not None:
         met = dataclasses.replace(met, extra={**met.extra, "time_outside_slip_range_s": outside})
@@ -145,27 +148,6 @@ def _sweep_chunk(args):
 # -- the stepped sine (ISO 7401 continuous sinusoidal input) ------------------------------------
 #: harmonics fitted per period (1: the response; 2, 3: its distortion)
 HARMONICS = 3
-
-
-class _SteppedSteer:
-    """A sine of one frequency per batch element, faded in over ``ramp_s`` (raised cosine)."""
-
-    def __init__(self, frequencies_hz, amplitude_rad, duration_s, dt, ramp_s):
-        self.f = np.asarray(frequencies_hz, dtype=float)
-        self.amp = float(amplitude_rad)
-        self.duration_s, self.dt, self.ramp_s = float(duration_s), float(dt), float(ramp_s)
-
-    def time(self):
-        n = int(np.ceil(self.duration_s / self.dt - 1e-9)) + 1
-        return np.arange(n) * self.dt
-
-    def __call__(self, t):
-        t = np.asarray(t, dtype=float)
-        ramp = np.where(t < self.ramp_s, 0.5 - 0.5 * np.cos(np.pi * np.clip(t, 0, None)
-                                                             / self.ramp_s), 1.0)  # fmt: skip
-        if t.ndim == 0:
-            return self.amp * ramp * np.sin(2 * np.pi * self.f * t)
-        return self.amp * ramp * np.sin(2 * np.pi * self.f[:, None] * t)
 
 
 def _harmonics(t, y, f, t_end, n_periods):
@@ -250,7 +232,7 @@ def stepped_sine_response(vehicle, frequencies_hz, amplitude_deg=24.5, speed_kmh
         ff = f[todo]
         span = max(ramp_s + settle_s, 0.0) + 2 * n_periods / ff.min()
         span = min(max(duration, span), max_s)
-        steer = _SteppedSteer(ff, amp, span, dt, ramp_s)
+        steer = SteppedSine(ff, amp, span, dt, ramp_s)
         sim = time_response(veh, steer, u, step_s=h)
         t = sim.time
         t_end = np.full(ff.shape, t[-1])

@@ -1,6 +1,6 @@
 """The six handling metrics of the paper (eq. 61) from transfer functions or measured FRFs.
 
-Definitions (the contract, ``INTERFACES.md``), all per degree of steering-wheel angle, at the
+Definitions (``docs/interfaces.md``), all per degree of steering-wheel angle, at the
 metric frequency f (0.5 Hz unless asked otherwise):
 
 ========================  ===========================================================  ========
@@ -31,6 +31,7 @@ import numpy as np
 from rollmatch._kernels.loader import compiled
 from rollmatch._kernels.policy import NUMBA_MIN
 from rollmatch.core.polynomials import pad_to, polyadd, polyder, polymul, polyval
+from rollmatch.core.registry import metric, metric_keys
 from rollmatch.core.results import METRIC_KEYS, METRIC_SENSE, METRIC_UNITS, Metrics
 from rollmatch.physics.suspension import GRAVITY
 
@@ -257,13 +258,7 @@ def _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz):
 
 
 #: the companion metrics of every fidelity (beside the six), with their units
-COMPANION_UNITS = {
-    "yaw_peak_ratio": "-",
-    "understeer_gradient_deg_per_g": "deg/g",
-    "roll_gradient_deg_per_g": "deg/g",
-    "yaw_mode_hz": "Hz",
-    "yaw_mode_damping": "-",
-}
+COMPANION_UNITS = {k: metric(k).unit for k in metric_keys(objective=False, added=False)}
 
 
 def _yaw_mode_from_poles(den, w_roll, zeta_roll):

@@ -635,8 +635,8 @@ def wheel_slip_angles(vehicle, sim, speed):
 
 
 def time_outside_slip_range(vehicle, sim, speed):
-    """Time [s] during which any wheel's slip angle lies outside the tyre file's
-    ``ALPMIN``–``ALPMAX`` (per design), or None where the tyre gives no such range.
+    """Time [s] during which any wheel's slip angle lies outside the tyre model's slip range
+    (a ``.tir`` file's ``ALPMIN``–``ALPMAX``) per design, or None where it has none.
 
     Parameters
     ----------
@@ -647,11 +647,15 @@ def time_outside_slip_range(vehicle, sim, speed):
     speed : float
         Forward speed u [m/s].
     """
+    from rollmatch.physics.tires import model_of
+
     tire = vehicle.tire
-    if tire is None or (tire.limit("ALPMIN") is None and tire.limit("ALPMAX") is None):
+    rng = None if tire is None else model_of(tire).slip_range
+    lo, hi = (None, None) if rng is None else rng(tire)
+    if lo is None and hi is None:
         return None
-    lo = -np.inf if tire.limit("ALPMIN") is None else tire.limit("ALPMIN")
-    hi = np.inf if tire.limit("ALPMAX") is None else tire.limit("ALPMAX")
+    lo = -np.inf if lo is None else lo
+    hi = np.inf if hi is None else hi
     alpha = wheel_slip_angles(vehicle, sim, speed)
     out = np.any((alpha < lo) | (alpha > hi), axis=0)
     dt = float(sim.time[1] - sim.time[0])

@@ -2,7 +2,7 @@
 by its describing function at the manoeuvre's amplitude, at every frequency its own operating
 point (paper §5, eq. 14–24; docs/quasi-linear.md).
 
-Definition (the contract's ``quasi-linear``): for a sinusoidal steering-wheel input of amplitude
+Definition (``quasi-linear`` in ``docs/interfaces.md``): for a sinusoidal steering-wheel input of amplitude
 A at frequency f, the slip angle, the inclination and the load transfer of each axle are
 sinusoids with their own phases, taken from the linear response at f with the current
 stiffnesses; the axle's lateral force over one cycle, through the Magic Formula of both wheels

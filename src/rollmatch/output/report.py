@@ -170,6 +170,13 @@ HTML_NAMES = {
 }
 
 
+def _added_labels(df) -> dict:
+    """Labels of the registered metrics among ``df``'s columns that HTML_NAMES lacks."""
+    from rollmatch.core.registry import metric, metric_keys
+
+    return {k: metric(k).label for k in metric_keys() if k in df and k not in HTML_NAMES}
+
+
 def _table_html(df, floatfmt="{:.4g}", percent=False) -> str:
     """A table with a unit in every numeric header; bars shown in kN·m/rad."""
     d = df.copy()
@@ -177,9 +184,10 @@ def _table_html(df, floatfmt="{:.4g}", percent=False) -> str:
         for k in ("front_bar_nm_per_rad", "rear_bar_nm_per_rad"):
             if k in d:
                 d[k] = d[k] / 1e3
-        names = HTML_NAMES
+        names = {**HTML_NAMES, **_added_labels(d)}
     else:
-        names = {k: (v.split(" [")[0] + " [%]" if "[" in v else v) for k, v in HTML_NAMES.items()}
+        names = {k: (v.split(" [")[0] + " [%]" if "[" in v else v)
+                 for k, v in {**HTML_NAMES, **_added_labels(d)}.items()}  # fmt: skip
     body = d.rename(columns=names).to_html(
         index=False, float_format=lambda v: floatfmt.format(v), border=0, classes="tbl",
         na_rep="—",

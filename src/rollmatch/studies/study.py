@@ -36,7 +36,13 @@ from pathlib import Path
 import numpy as np
 
 from rollmatch.core.errors import InputError, Range
-from rollmatch.core.results import DESIGN_KEYS, METRIC_KEYS, METRIC_SENSE, StudyResult
+from rollmatch.core.results import (
+    DESIGN_KEYS,
+    METRIC_KEYS,
+    METRIC_SENSE,
+    StudyResult,
+    added_metric_keys,
+)
 from rollmatch.studies.optimization import Constraints, evaluate_objectives, optimize
 
 #: objective = metric × sense (f4 is maximised: its objective is −f4)
@@ -265,15 +271,18 @@ def _tables(names, X, metrics_by_model: dict):
     for model, M in metrics_by_model.items():
         A = M.as_array()
         ratio = np.asarray(M.extra.get("yaw_peak_ratio", np.full(len(names), np.nan)), float)
+        added = {k: np.asarray(M.extra[k], float) for k in added_metric_keys(M)}
         for i, name in enumerate(names):
             rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
                          **dict(zip(DESIGN_KEYS, X[i], strict=True)),
                          **dict(zip(METRIC_KEYS, A[i], strict=True)),
-                         "yaw_peak_ratio": float(np.atleast_1d(ratio)[i])})  # fmt: skip
+                         "yaw_peak_ratio": float(np.atleast_1d(ratio)[i]),
+                         **{k: float(v[i]) for k, v in added.items()}})  # fmt: skip
         for i, name in enumerate(names[1:], start=1):
             rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
                          **dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
-                         **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True))})  # fmt: skip
+                         **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True)),
+                         **{k: float(percent_change(v[i], v[0])) for k, v in added.items()}})  # fmt: skip
     for name, (x, f) in PAPER.items():
         rows.append({"table": 3, "source": "paper", "design": name,
                      **dict(zip(DESIGN_KEYS, x, strict=True)),

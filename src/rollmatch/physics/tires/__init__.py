@@ -70,5 +70,6 @@ register_tire_model(TireModel(
 register_tire_model(TireModel(
     name="magic-formula", cls=MagicFormulaTire, read=read_tire_table, dump=dump_tire_table,
     kernel="magic-formula", validity=static_validity,
+    slip_range=lambda tire: (tire.limit("ALPMIN"), tire.limit("ALPMAX")),
     description="Magic Formula 5.2 / 6.1 / 6.2 lateral force and aligning moment from a .tir "
                 "file (tire.file), with its scaling factors and inflation pressure"))  # fmt: skip

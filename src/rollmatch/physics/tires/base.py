@@ -55,10 +55,13 @@ class Tire(Protocol):
     mz_given : bool
         Whether the model gives an aligning moment (else an axle's ``pneumatic_trail_mm``
         does) [-].
+    unloaded_radius : float
+        Free radius [m]: the unsprung masses' height where the file does not give it.
     """
 
     source: str
     mz_given: bool
+    unloaded_radius: float
 
     def lateral_force(self, fz, alpha, gamma=0.0, offsets: bool = True):
         """Fy [N] at load ``fz`` [N], slip ``alpha`` [rad], inclination ``gamma`` [rad];
@@ -103,6 +106,10 @@ class TireModel:
         ``validity(tire, fz, axle) -> [(key, value, message)]``: where a static wheel load
         ``fz`` [N] of ``axle`` leaves the model's validity range (warnings, or errors without
         ``allow_extrapolation``); None: no range.
+    slip_range : callable or None
+        ``slip_range(tire) -> (low, high)`` [rad, None for an open end]: the slip angles the
+        model is valid for (the nonlinear model reports the time spent outside); None:
+        unlimited.
     description : str
         One line for ``docs/`` and error messages.
     """
@@ -113,6 +120,7 @@ class TireModel:
     dump: Callable
     kernel: str | None = None
     validity: Callable | None = None
+    slip_range: Callable | None = None
     description: str = ""
 
     def __post_init__(self):
@@ -130,7 +138,21 @@ _MODELS: dict[str, TireModel] = {}
 
 
 def register_tire_model(model: TireModel, replace: bool = False) -> TireModel:
-    """Register a tyre model under ``model.name`` (``replace=True`` to redefine one)."""
+    """Register a tyre model under ``model.name``; a vehicle file then names it as
+    ``[tire] model = "<name>"``.
+
+    Parameters
+    ----------
+    model : TireModel
+        The model's record.
+    replace : bool
+        Redefine a model registered under the same name (else that is an error) [-].
+
+    Returns
+    -------
+    TireModel
+        ``model``.
+    """
     if not isinstance(model, TireModel):
         raise InputError("model", model, "must be a rollmatch.TireModel")
     if model.name in _MODELS and not replace:

@@ -42,6 +42,7 @@ class LinearTire:
 
     #: the Tire protocol: no aligning moment of its own (an axle's pneumatic trail gives it)
     mz_given = False
+    unloaded_radius = 0.3  # [m], the unsprung masses' height where the axle does not give it
     source = "linear tyre (the axles' stiffness keys)"
 
     def __post_init__(self):
