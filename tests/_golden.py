@@ -85,7 +85,7 @@ def differences(got, want, path="", rtol=1e-9, atol=1e-12) -> list[str]:
     if isinstance(want, dict) and isinstance(got, dict):
         diffs = [f"{path}/{k}: missing" for k in want if k not in got]
         diffs += [f"{path}/{k}: new" for k in got if k not in want]
-        for k in want.keys() & got.keys():
+        for k in (k for k in want if k in got):
             diffs += differences(got[k], want[k], f"{path}/{k}", rtol, atol)
         return diffs
     if isinstance(want, list) and isinstance(got, list):

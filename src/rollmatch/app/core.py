@@ -48,21 +48,12 @@ __all__ = [
     "design_json",
 ]
 
-#: vehicle-level checks of a design: (key, label, unit, typical low, typical high, source)
-CHECKS = (
-    ("ride_frequency_front_hz", "front ride frequency", "Hz", 0.9, 2.0,
-     "passenger cars 1.0–1.5 Hz, sports cars to 2 Hz (Milliken & Milliken 1995, §16.2)"),
-    ("ride_frequency_rear_hz", "rear ride frequency", "Hz", 0.9, 2.0,
-     "as the front"),
-    ("ride_frequency_ratio", "rear/front ride-frequency ratio", "-", 1.0, 1.3,
-     "flat ride: rear 10–30 % above the front (Olley; Gillespie 1992, ch. 6)"),
-    ("understeer_gradient_deg_per_g", "understeer gradient", "deg/g", 1.0, 4.0,
-     "production sedans 1.5–4 deg/g, never oversteer (Gillespie 1992, ch. 6)"),
-    ("roll_gradient_deg_per_g", "roll gradient", "deg/g", 2.0, 7.0,
-     "sedans 3–7 deg/g, sporty cars 2–4 (Milliken & Milliken 1995, §18.4)"),
-    ("front_roll_share", "front share of roll stiffness", "-", 0.5, 0.75,
-     "front-biased for understeer (Milliken & Milliken 1995, §18.4)"),
-)  # fmt: skip
+#: the vehicle-level checks of a design: keys of :func:`rollmatch.studies.characteristics.
+#: vehicle_characteristics`, each against its typical range (the default study's limits where
+#: it has them: :func:`~rollmatch.studies.characteristics.typical_ranges`)
+CHECKS = ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
+          "understeer_gradient_deg_per_g", "understeer_gradient_linear_deg_per_g",
+          "roll_gradient_deg_per_g", "front_roll_share")
 #: frequencies of the live FRF curves [Hz]
 FRF_HZ = np.linspace(0.05, 4.0, 120)
 #: frequencies of the stepped-sine points of Verify [Hz]
@@ -292,25 +283,26 @@ def parse_design(values, lower=None, upper=None):
     return (np.array(out) if not errors else None), errors
 
 
-def _checks(vehicle, metrics_row) -> list[dict]:
-    from rollmatch.physics.suspension import ride_frequencies, roll_stiffness
+def _checks(data, x, metrics) -> list[dict]:
+    """The :data:`CHECKS` rows of design ``x`` (its quasi-linear ``metrics`` if the page runs
+    that model, else None)."""
+    from rollmatch.studies.characteristics import (
+        CHARACTERISTICS,
+        typical_ranges,
+        vehicle_characteristics,
+    )
 
-    ff, fr = (float(np.asarray(f).ravel()[0]) for f in ride_frequencies(vehicle))
-    k = roll_stiffness(vehicle)
-    value = {
-        "ride_frequency_front_hz": ff,
-        "ride_frequency_rear_hz": fr,
-        "ride_frequency_ratio": fr / ff,
-        "understeer_gradient_deg_per_g": metrics_row.get("understeer_gradient_deg_per_g"),
-        "roll_gradient_deg_per_g": metrics_row.get("roll_gradient_deg_per_g"),
-        "front_roll_share": float(np.asarray(k.front_share).ravel()[0]),
-    }
+    opts = {k: v for k, v in data.options().items() if k != "model"}
+    c = vehicle_characteristics(data.vehicle, x[None], metrics=metrics, **opts).to_dict(0)
+    ranges = typical_ranges()
     out = []
-    for key, label, unit, lo, hi, src in CHECKS:
-        v = value[key]
-        v = None if v is None or not np.isfinite(v) else float(v)
+    for key in CHECKS:
+        label, unit, model = CHARACTERISTICS[key]
+        lo, hi, src = ranges[key]
+        v = c[key] if np.isfinite(c[key]) else None
+        ok = v is not None and (lo is None or lo <= v) and (hi is None or v <= hi)
         out.append({"key": key, "label": label, "unit": unit, "value": v, "low": lo, "high": hi,
-                    "ok": v is not None and lo <= v <= hi, "source": src})  # fmt: skip
+                    "ok": ok, "source": f"{src}; from the {model}"})  # fmt: skip
     return out
 
 
@@ -349,7 +341,7 @@ def evaluate_design(data: AppData, design) -> dict:
         "metrics": d,
         "baseline": b,
         "change_pct": change,
-        "checks": _checks(veh, d),
+        "checks": _checks(data, x, m[:1] if data.model == "quasi-linear" else None),
         "roll_stiffness": {"front_nm_per_rad": float(k.front), "rear_nm_per_rad": float(k.rear),
                            "total_nm_per_rad": float(k.total),
                            "front_share": float(k.front_share)},  # fmt: skip

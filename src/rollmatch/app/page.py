@@ -210,6 +210,13 @@ def _metrics_rows(ev):
     return rows
 
 
+def _typical(lo, hi) -> str:
+    """A typical range as text: ``0.9–2``, ``≥ 1``, ``≤ 6``."""
+    if lo is not None and hi is not None:
+        return f"{lo:g}–{hi:g}"
+    return f"≥ {lo:g}" if lo is not None else f"≤ {hi:g}"
+
+
 def _checks_rows(ev):
     from dash import html
 
@@ -218,7 +225,7 @@ def _checks_rows(ev):
         rows.append(html.Tr([
             html.Td(c["label"] + f" [{c['unit']}]", title=c["source"]),
             html.Td(fmt(c["value"], 3), id=f"check-{c['key']}"),
-            html.Td(f"{c['low']:g}–{c['high']:g}"),
+            html.Td(_typical(c["low"], c["high"])),
             html.Td("ok" if c["ok"] else "outside", style={"color": "green" if c["ok"] else "#b00"}),
         ]))  # fmt: skip
     k = ev["roll_stiffness"]

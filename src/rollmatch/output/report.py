@@ -273,7 +273,8 @@ CONSTRAINT_TEXT = {
     "ride_frequency_ratio": ("rear/front ride-frequency ratio", "-"),
     "front_roll_share": ("front share of the roll stiffness", "-"),
     "roll_gradient_max_deg_per_g": ("roll gradient at most", "deg/g"),
-    "understeer_gradient_min_deg_per_g": ("understeer gradient at least", "deg/g"),
+    "understeer_gradient_min_deg_per_g": ("understeer gradient (small amplitude) at least",
+                                          "deg/g"),
 }
 
 
@@ -301,25 +302,31 @@ def _design_value(key, v) -> str:
     return f"{v:.1f} N/mm"
 
 
-def _vehicle_facts(vehicle, design=None) -> dict:
-    """Vehicle-level numbers of the baseline, or of ``design`` on it."""
-    from rollmatch.physics.suspension import GRAVITY, roll_gradient, roll_stiffness
-    from rollmatch.studies.calibration import vehicle_checks
+#: the vehicle facts the report shows (keys of ``vehicle_characteristics``)
+FACTS = ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
+         "front_roll_share", "roll_gradient_deg_per_g", "understeer_gradient_deg_per_g",
+         "understeer_gradient_linear_deg_per_g")
 
-    v = vehicle if design is None else vehicle.with_designs(np.asarray(design, float))
-    c = vehicle_checks(v)
-    k = roll_stiffness(v)
-    grad = roll_gradient(v.sprung_mass, v.sprung_cg_above_roll_axis, k.total)
-    return {
-        "front ride frequency [Hz]": c["ride_frequency_front_hz"],
-        "rear ride frequency [Hz]": c["ride_frequency_rear_hz"],
-        "rear/front ride-frequency ratio [-]": c["ride_frequency_rear_hz"]
-        / c["ride_frequency_front_hz"],
-        "roll stiffness front / rear [kN·m/rad]": (float(k.front) / 1e3, float(k.rear) / 1e3),
-        "front share of the roll stiffness [-]": float(k.front_share),
-        "roll gradient [deg/g]": float(np.rad2deg(grad) * GRAVITY),
-        "understeer gradient [deg/g]": c["understeer_gradient_deg_per_g"],
-    }
+
+def _vehicle_facts(vehicle, design=None, settings=None) -> dict:
+    """Vehicle-level numbers of the baseline, or of ``design`` on it, each label saying which
+    model it comes from (:func:`rollmatch.studies.characteristics.vehicle_characteristics`,
+    at the study's speed, frequency and amplitude)."""
+    from rollmatch.studies.characteristics import CHARACTERISTICS, vehicle_characteristics
+
+    s = settings or {}
+    opts = {k: s[k] for k in ("speed_kmh", "frequency_hz", "amplitude_deg") if k in s}
+    x = None if design is None else np.asarray(design, float)[None]
+    c = vehicle_characteristics(vehicle, x, **opts).to_dict(0)
+    out = {}
+    for key in FACTS:
+        text, unit, model = CHARACTERISTICS[key]
+        if key == "front_roll_share":
+            out[f"roll stiffness front / rear [kN·m/rad] — {model}"] = (
+                c["roll_stiffness_front_nm_per_rad"] / 1e3,
+                c["roll_stiffness_rear_nm_per_rad"] / 1e3)
+        out[f"{text} [{unit}] — {model}"] = c[key]
+    return out
 
 
 def _fact(x) -> str:
@@ -406,8 +413,8 @@ def _html_report(result, selected, sections, figs, title):
     given = sorted({n.rsplit("_low", 1)[0].rsplit("_high", 1)[0] for n in cons})
     cons_txt = ("none but stability (the paper's formulation)" if not given else
                 "; ".join(_constraint_words(n, c) for n in given) + "; and stability")  # fmt: skip
-    base = _vehicle_facts(vehicle)
-    comp = _vehicle_facts(vehicle, [selected["design"][k] for k in DESIGN_KEYS])
+    base = _vehicle_facts(vehicle, settings=s)
+    comp = _vehicle_facts(vehicle, [selected["design"][k] for k in DESIGN_KEYS], settings=s)
     prov = provenance()
     weak = ""
     if selected["at_bounds"] or selected["active_constraints"]:

@@ -55,9 +55,10 @@ def vehicle_checks(vehicle, speed_kmh=100.0) -> dict:
     """Derived quantities that say whether a (calibrated) vehicle is a plausible car.
 
     ``dynamic_index`` I_z/(m·a·b); ``roll_radius_of_gyration_m`` √(I_x/m_s); ride frequency and
-    ride damping ratio of a corner per axle; the linear understeer gradient of the road-wheel
-    angle [deg/g]; the peak lateral friction coefficient μ_y of each axle's tyre at its static
-    load.
+    ride damping ratio of a corner per axle; the understeer gradient of the road-wheel angle in
+    the small-amplitude limit (the linear model) [deg/g]; the peak lateral friction coefficient
+    μ_y of each axle's tyre at its static load (:func:`rollmatch.studies.characteristics.
+    vehicle_characteristics`, which defines them).
 
     Parameters
     ----------
@@ -71,35 +72,12 @@ def vehicle_checks(vehicle, speed_kmh=100.0) -> dict:
     dict
         ``{name: float}``, names and units in :data:`CHECK_UNITS`.
     """
-    from rollmatch.models.linear import linear_model, understeer_gradient
-    from rollmatch.physics.suspension import (
-        GRAVITY,
-        ride_damping_ratios,
-        ride_frequencies,
-        static_wheel_loads,
-    )
+    from rollmatch.studies.characteristics import vehicle_characteristics
 
-    v = vehicle
-    ff, fr = ride_frequencies(v)
-    zf, zr = ride_damping_ratios(v)
-    loads = static_wheel_loads(v)
-    tf, tr = v.axle_tires()
-    mu = []
-    for tire, fz in zip((tf, tr), loads, strict=True):
-        value = float(tire.friction_coefficient(fz))  # inf: a tyre that never saturates
-        mu.append(value if np.isfinite(value) else float("nan"))
-    ku = np.rad2deg(understeer_gradient(linear_model(v, speed_kmh / 3.6))) * GRAVITY
-    out = {
-        "dynamic_index": v.yaw_inertia / (v.mass * v.cg_to_front_axle * v.cg_to_rear_axle),
-        "roll_radius_of_gyration_m": np.sqrt(v.roll_inertia / v.sprung_mass),
-        "ride_frequency_front_hz": ff,
-        "ride_frequency_rear_hz": fr,
-        "ride_damping_front": zf,
-        "ride_damping_rear": zr,
-        "understeer_gradient_deg_per_g": ku,
-        "friction_front": mu[0],
-        "friction_rear": mu[1],
-    }
+    c = vehicle_characteristics(vehicle, speed_kmh=speed_kmh, quasi_linear=False).values
+    # the calibration's understeer gradient is the small-amplitude one (a chassis property)
+    source = {"understeer_gradient_deg_per_g": "understeer_gradient_linear_deg_per_g"}
+    out = {k: c[source.get(k, k)] for k in CHECK_UNITS}
     return {k: float(np.asarray(x).ravel()[0]) for k, x in out.items()}
 
 

@@ -78,7 +78,8 @@ class Constraints:
     roll_gradient_max_deg_per_g : float, optional
         Maximum steady-state roll gradient [deg/g].
     understeer_gradient_min_deg_per_g : float, optional
-        Minimum understeer gradient of the road-wheel angle [deg/g] (> 0: understeer).
+        Minimum understeer gradient of the road-wheel angle in the small-amplitude limit (the
+        linear model, a property of the chassis) [deg/g] (> 0: understeer).
     front_roll_share : tuple of float, optional
         Allowed (low, high) front share of the total roll stiffness [-].
     """
@@ -128,42 +129,34 @@ class Constraints:
 
 
 def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
-    """G (N, n_constr), feasible where all <= 0."""
-    from rollmatch.models.linear import linear_model, understeer_gradient
-    from rollmatch.physics.suspension import (
-        GRAVITY,
-        ride_frequencies,
-        roll_gradient,
-        roll_stiffness,
-    )
-
+    """G (N, n_constr), feasible where all <= 0; the constrained quantities are those of
+    :func:`rollmatch.studies.characteristics.vehicle_characteristics` (the understeer gradient
+    its small-amplitude one, a property of the chassis)."""
     n = np.shape(stable)[0]
     cols = [np.where(stable, -1.0, 1.0)]
     c = constraints
-    ff, fr = ride_frequencies(vehicle)
-    k = roll_stiffness(vehicle)
+    if len(c.names) == 1:
+        return np.stack(cols, axis=1)
+    from rollmatch.studies.characteristics import vehicle_characteristics
+
+    v = vehicle_characteristics(vehicle, speed_kmh=speed_kmh, quasi_linear=False).values
 
     def band(x, lohi):
         x = np.broadcast_to(x, (n,))
         return [(lohi[0] - x) / max(lohi[0], 1e-9), (x - lohi[1]) / lohi[1]]
 
-    if c.ride_frequency_front_hz is not None:
-        cols += band(ff, c.ride_frequency_front_hz)
-    if c.ride_frequency_rear_hz is not None:
-        cols += band(fr, c.ride_frequency_rear_hz)
-    if c.ride_frequency_ratio is not None:
-        cols += band(fr / ff, c.ride_frequency_ratio)
-    if c.front_roll_share is not None:
-        cols += band(k.front_share, c.front_roll_share)
+    for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
+                 "front_roll_share"):  # fmt: skip
+        if getattr(c, name) is not None:
+            cols += band(v[name], getattr(c, name))
     if c.roll_gradient_max_deg_per_g is not None:
-        g = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total)
-        g = np.where(g > 0, np.rad2deg(g) * GRAVITY, np.inf)
         lim = c.roll_gradient_max_deg_per_g
-        cols.append(np.minimum((np.broadcast_to(g, (n,)) - lim) / abs(lim), 1e6))
+        g = np.broadcast_to(v["roll_gradient_deg_per_g"], (n,))
+        cols.append(np.minimum((g - lim) / abs(lim), 1e6))
     if c.understeer_gradient_min_deg_per_g is not None:
-        ku = np.rad2deg(understeer_gradient(linear_model(vehicle, speed_kmh / 3.6))) * GRAVITY
         lim = c.understeer_gradient_min_deg_per_g
-        cols.append((lim - np.broadcast_to(ku, (n,))) / max(abs(lim), 0.1))
+        ku = np.broadcast_to(v["understeer_gradient_linear_deg_per_g"], (n,))
+        cols.append((lim - ku) / max(abs(lim), 0.1))
     return np.stack([np.broadcast_to(x, (n,)) for x in cols], axis=1)
 
 

@@ -1,0 +1,208 @@
+"""The vehicle facts, defined once: ride, roll and steady-state handling numbers of a vehicle or
+of a batch of designs, each labelled with the model it comes from, and the typical range a
+production car keeps it in.
+
+The report, the decision page, the study's constraints and the calibration's plausibility
+checks all read :func:`vehicle_characteristics`; nothing else computes these numbers.
+
+Two understeer gradients, both of the road-wheel angle in the steady state, both labelled:
+
+* ``understeer_gradient_deg_per_g``: the quasi-linear model (the default study's) at the
+  manoeuvre's amplitude, i.e. at its lateral acceleration (0.44 g for the paper's 24.5° at
+  100 km/h): load transfer and the tyres' load sensitivity included;
+* ``understeer_gradient_linear_deg_per_g``: the small-amplitude limit (the linear model, the
+  tyres at their static loads), which the ``understeer_gradient_min_deg_per_g`` constraint
+  bounds (a property of the chassis, independent of the manoeuvre).
+
+The typical ranges: where the default study (``presets/study-default.toml``) constrains a
+quantity, its limits are that file's (:func:`typical_ranges` reads them); the others are
+given here with their source.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["VehicleCharacteristics", "vehicle_characteristics", "CHARACTERISTICS",
+           "typical_ranges"]  # fmt: skip
+
+#: key -> (label, unit, model it comes from)
+CHARACTERISTICS = {
+    "ride_frequency_front_hz": ("front ride frequency", "Hz", "suspension (corner, springs in series with the tyre)"),
+    "ride_frequency_rear_hz": ("rear ride frequency", "Hz", "suspension (corner, springs in series with the tyre)"),
+    "ride_frequency_ratio": ("rear/front ride-frequency ratio", "-", "suspension"),
+    "ride_damping_front": ("front ride damping ratio", "-", "suspension (corner)"),
+    "ride_damping_rear": ("rear ride damping ratio", "-", "suspension (corner)"),
+    "roll_stiffness_front_nm_per_rad": ("front roll stiffness", "N·m/rad", "suspension (springs, bar, tyres in series)"),
+    "roll_stiffness_rear_nm_per_rad": ("rear roll stiffness", "N·m/rad", "suspension (springs, bar, tyres in series)"),
+    "front_roll_share": ("front share of roll stiffness", "-", "suspension"),
+    "roll_gradient_deg_per_g": ("roll gradient", "deg/g", "steady state of the roll chain, m_s·h_s/(K_φ − m_s·g·h_s)"),
+    "understeer_gradient_deg_per_g": ("understeer gradient at the manoeuvre's a_y", "deg/g", "quasi-linear steady state at the manoeuvre's amplitude"),
+    "understeer_gradient_linear_deg_per_g": ("understeer gradient, small amplitude", "deg/g", "linear model (tyres at their static loads)"),
+    "lateral_acceleration_g": ("the manoeuvre's lateral acceleration", "g", "quasi-linear, amplitude at the metric frequency"),
+    "dynamic_index": ("dynamic index I_z/(m·a·b)", "-", "mass properties"),
+    "roll_radius_of_gyration_m": ("roll radius of gyration", "m", "mass properties"),
+    "friction_front": ("front tyre friction μ_y", "-", "tyre model at the static load"),
+    "friction_rear": ("rear tyre friction μ_y", "-", "tyre model at the static load"),
+}  # fmt: skip
+
+#: typical ranges of the quantities the default study does not constrain: (low, high, source)
+_TYPICAL = {
+    "understeer_gradient_deg_per_g": (1.0, 4.0, "production sedans 1.5–4 deg/g, never oversteer "
+                                      "(Gillespie 1992, ch. 6)"),
+    "roll_gradient_deg_per_g": (2.0, None, "sedans 3–7 deg/g, sporty cars 2–4 (Milliken & "
+                                "Milliken 1995, §18.4)"),
+    "front_roll_share": (0.5, 0.75, "front-biased for understeer (Milliken & Milliken 1995, "
+                         "§18.4)"),
+}  # fmt: skip
+#: the default study's constraint that bounds a quantity: key -> (constraint, source)
+_FROM_STUDY = {
+    "ride_frequency_front_hz": ("ride_frequency_front_hz", "passenger cars 1.0–1.5 Hz, sports "
+                                "cars to 2 Hz (Milliken & Milliken 1995, §16.2)"),
+    "ride_frequency_rear_hz": ("ride_frequency_rear_hz", "as the front"),
+    "ride_frequency_ratio": ("ride_frequency_ratio", "flat ride: rear 10–30 % above the front "
+                             "(Olley; Gillespie 1992, ch. 6)"),
+    "roll_gradient_deg_per_g": ("roll_gradient_max_deg_per_g", None),
+    "understeer_gradient_linear_deg_per_g": ("understeer_gradient_min_deg_per_g",
+                                             "never near neutral steer (Gillespie 1992, ch. 6)"),
+}  # fmt: skip
+
+
+def typical_ranges() -> dict:
+    """{key: (low, high, source)} of the quantities a production car keeps in a range: the
+    default study's constraint limits where it has one (one place for both), else this
+    module's table."""
+    from rollmatch.studies.study import load_study
+
+    limits = load_study("default")["constraints"]
+    out = {k: v for k, v in _TYPICAL.items()}
+    for key, (name, source) in _FROM_STUDY.items():
+        v = getattr(limits, name)
+        if v is None:
+            continue
+        lo, hi, src = out.get(key, (None, None, ""))
+        if isinstance(v, tuple | list):
+            lo, hi = float(v[0]), float(v[1])
+        elif name.endswith("_max_deg_per_g"):
+            hi = float(v)
+        else:
+            lo = float(v)
+        out[key] = (lo, hi, source or src)
+    return out
+
+
+@dataclass(frozen=True)
+class VehicleCharacteristics:
+    """The vehicle facts of a vehicle (scalars) or a batch of designs (arrays (N,)).
+
+    Attributes
+    ----------
+    values : dict
+        ``{key: value}``, keys, labels, units and models in :data:`CHARACTERISTICS`.
+    conditions : dict
+        ``speed_kmh``, ``frequency_hz``, ``amplitude_deg`` of the quasi-linear numbers.
+    """
+
+    values: dict
+    conditions: dict
+
+    def __getitem__(self, key):
+        return self.values[key]
+
+    def model(self, key: str) -> str:
+        """Which model the value of ``key`` comes from."""
+        return CHARACTERISTICS[key][2]
+
+    def label(self, key: str) -> str:
+        """Label with unit, e.g. ``"front ride frequency [Hz]"``."""
+        text, unit, _ = CHARACTERISTICS[key]
+        return f"{text} [{unit}]"
+
+    def to_dict(self, index: int | None = None) -> dict:
+        """``{key: float}`` of one design (``index``) or of a scalar result."""
+        def pick(v):
+            a = np.asarray(v, dtype=float)
+            return float(a.ravel()[0 if index is None else index])
+
+        return {k: pick(v) for k, v in self.values.items()}
+
+    def to_frame(self):
+        """pandas DataFrame, one row per design, one column per key."""
+        import pandas as pd
+
+        return pd.DataFrame({k: np.atleast_1d(v) for k, v in self.values.items()})
+
+
+def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=100.0, frequency_hz=0.5,
+                            amplitude_deg=24.5, metrics=None,
+                            quasi_linear=True) -> VehicleCharacteristics:  # fmt: skip
+    """The vehicle facts of ``vehicle`` or of ``designs`` on it.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        From :func:`rollmatch.load_vehicle`.
+    designs : array_like, shape (N, 4), optional
+        Design rows in file units (N/mm, N·m/rad); None: the vehicle as it is.
+    speed_kmh : float
+        Forward speed of the steady-state numbers [km/h].
+    frequency_hz : float
+        Metric frequency of the manoeuvre [Hz].
+    amplitude_deg : float
+        Steering-wheel amplitude of the manoeuvre [deg].
+    metrics : Metrics, optional
+        The quasi-linear metrics of the same designs and conditions, if already computed.
+    quasi_linear : bool
+        False: leave out the two quasi-linear numbers (``understeer_gradient_deg_per_g``,
+        ``lateral_acceleration_g``) and their cost (the calibration's limits) [-].
+    """
+    from rollmatch.analysis import handling_metrics
+    from rollmatch.models.linear import linear_model, understeer_gradient
+    from rollmatch.physics.suspension import (
+        GRAVITY,
+        ride_damping_ratios,
+        ride_frequencies,
+        roll_gradient,
+        roll_stiffness,
+        static_wheel_loads,
+    )
+
+    v = vehicle if designs is None else vehicle.with_designs(np.asarray(designs, dtype=float))
+    if metrics is None and quasi_linear:
+        metrics = handling_metrics(vehicle, designs, speed_kmh=speed_kmh,
+                                   frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)  # fmt: skip
+    ff, fr = ride_frequencies(v)
+    zf, zr = ride_damping_ratios(v)
+    k = roll_stiffness(v)
+    grad = roll_gradient(v.sprung_mass, v.sprung_cg_above_roll_axis, k.total)
+    ku_lin = np.rad2deg(understeer_gradient(linear_model(v, speed_kmh / 3.6))) * GRAVITY
+    mu = []
+    for tire, fz in zip(v.axle_tires(), static_wheel_loads(v), strict=True):
+        value = np.asarray(tire.friction_coefficient(fz), dtype=float)
+        mu.append(np.where(np.isfinite(value), value, np.nan))  # inf: never saturates
+    shape = np.broadcast_shapes(np.shape(ff), np.shape(k.total))
+
+    def b(x):
+        return np.broadcast_to(np.asarray(x, dtype=float), shape)[()]
+
+    values = {
+        "ride_frequency_front_hz": ff, "ride_frequency_rear_hz": fr,
+        "ride_frequency_ratio": fr / ff, "ride_damping_front": zf, "ride_damping_rear": zr,
+        "roll_stiffness_front_nm_per_rad": k.front, "roll_stiffness_rear_nm_per_rad": k.rear,
+        "front_roll_share": k.front_share,
+        "roll_gradient_deg_per_g": np.where(grad > 0, np.rad2deg(grad) * GRAVITY, np.inf),
+        "understeer_gradient_linear_deg_per_g": ku_lin,
+        "dynamic_index": v.yaw_inertia / (v.mass * v.cg_to_front_axle * v.cg_to_rear_axle),
+        "roll_radius_of_gyration_m": np.sqrt(v.roll_inertia / v.sprung_mass),
+        "friction_front": mu[0], "friction_rear": mu[1],
+    }  # fmt: skip
+    if quasi_linear:
+        values["understeer_gradient_deg_per_g"] = metrics.extra["understeer_gradient_deg_per_g"]
+        values["lateral_acceleration_g"] = np.asarray(metrics.extra["ay_amplitude_m_s2"]) / GRAVITY
+    values = {key: b(x) for key, x in values.items()}
+    return VehicleCharacteristics(values=values, conditions={
+        "speed_kmh": float(speed_kmh), "frequency_hz": float(frequency_hz),
+        "amplitude_deg": float(amplitude_deg)})  # fmt: skip
+
