@@ -13,7 +13,12 @@ import numpy as np
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import OUTPUTS, FrequencyResponse, Metrics, concat_stream
 from rollmatch.metrics.added import FunctionResponse, with_added_metrics
-from rollmatch.metrics.handling import _metrics_result, companion_metrics, metrics_from_tf
+from rollmatch.metrics.handling import (
+    companion_metrics,
+    metrics_from_tf,
+    metrics_result,
+    six_metrics,
+)
 from rollmatch.models.linear import is_stable, linear_model, transfer_functions
 from rollmatch.models.quasilinear import (
     in_phase_model,
@@ -217,8 +222,8 @@ def handling_metrics(
     if ql is not None and ql.in_phase_metrics is not None:
         # the compiled analysis computed them on the way to f4 (the same kernel, the same
         # transfer functions and frequency: what metrics_from_tf would give)
-        m = _metrics_result({**ql.in_phase_metrics, "yaw_resonance_hz": ql.yaw_resonance_hz},
-                            frequency_hz, model, stable, extra)  # fmt: skip
+        m = metrics_result({**ql.in_phase_metrics, "yaw_resonance_hz": ql.yaw_resonance_hz},
+                           frequency_hz, model, stable, extra)  # fmt: skip
     else:
         m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable,
                             extra=extra,
@@ -259,20 +264,14 @@ def _describing_function_metrics(m, ql, tf, frequency_hz, stable):
     h = ql.response
     h_tf = {k: v[..., 0] for k, v in tf.evaluate(np.array([2j * np.pi * frequency_hz])).items()}
     w = 2 * np.pi * frequency_hz
-    d_ay = np.angle(h["lateral_acceleration"] / h_tf["lateral_acceleration"])
-    d_r = np.angle(h["yaw_rate"] / h_tf["yaw_rate"])
-    out = {
-        "yaw_rate_gain": np.abs(h["yaw_rate"]),
-        "roll_gain": np.abs(h["roll"]),
-        "sideslip_gain": np.abs(h["sideslip"]),
-        "yaw_resonance_hz": ql.yaw_resonance_hz,
-        "ay_delay_s": m.ay_delay_s - d_ay / w,
-        "yaw_ay_delay_s": m.yaw_ay_delay_s + (d_r - d_ay) / w,
-    }
-    out = {k: np.where(stable, v, np.nan) for k, v in out.items()}
-    status = np.where(stable, np.where(np.isnan(out["yaw_resonance_hz"]), "no-peak", "ok"),
-                      "unstable")  # fmt: skip
-    return dataclasses.replace(m, **out, status=status)
+    ph_ay_tf = -m.ay_delay_s * w  # the in-phase model's phases, followed from f = 0
+    ph_r_tf = ph_ay_tf + m.yaw_ay_delay_s * w
+    # plus the angle between the describing function's response and the in-phase model's
+    ph_ay = ph_ay_tf + np.angle(h["lateral_acceleration"] / h_tf["lateral_acceleration"])
+    ph_r = ph_r_tf + np.angle(h["yaw_rate"] / h_tf["yaw_rate"])
+    out = six_metrics(frequency_hz, {k: np.abs(h[k]) for k in ("yaw_rate", "roll", "sideslip")},
+                      ph_ay, ph_r, ql.yaw_resonance_hz)  # fmt: skip
+    return metrics_result(out, frequency_hz, m.model, stable, m.extra)
 
 
 def _steady_companions(ql, veh, u):
@@ -322,7 +321,6 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     # first harmonic is the describing function of the steady-state curve at this amplitude)
     static = np.abs(r[:, 0])
     k0 = int(np.flatnonzero(np.isclose(f, frequency_hz))[0])
-    w = 2 * np.pi * frequency_hz
 
     def at(h):
         return np.atleast_2d(h)[:, k0]
@@ -330,14 +328,10 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     ph = {k: np.unwrap(np.angle(np.atleast_2d(getattr(S, k))), axis=1)[:, k0]
           for k in ("yaw_rate", "lateral_acceleration")}  # fmt: skip
     settled = np.all(np.atleast_2d(S.settled), axis=1)
-    out = {
-        "yaw_rate_gain": np.abs(at(S.yaw_rate)),
-        "roll_gain": np.abs(at(S.roll)),
-        "sideslip_gain": np.abs(at(S.sideslip)),
-        "yaw_resonance_hz": f4,
-        "ay_delay_s": -ph["lateral_acceleration"] / w,
-        "yaw_ay_delay_s": (ph["yaw_rate"] - ph["lateral_acceleration"]) / w,
-    }
+    out = six_metrics(frequency_hz, {"yaw_rate": np.abs(at(S.yaw_rate)),
+                                     "roll": np.abs(at(S.roll)),
+                                     "sideslip": np.abs(at(S.sideslip))},
+                      ph["lateral_acceleration"], ph["yaw_rate"], f4)  # fmt: skip
     # steady-state gradients from the quasi-static (0.05 Hz) point: δ = l·r/u + K·a_y
     u = speed_kmh / 3.6
     q = {k: np.atleast_2d(getattr(S, k))[:, 0] for k in ("yaw_rate", "roll", "lateral_acceleration")}
@@ -348,13 +342,9 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
              "understeer_gradient_deg_per_g": np.rad2deg(k_us) * GRAVITY,
              "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * GRAVITY,
              "distortion_yaw_rate": at(S.distortion["yaw_rate"])}  # fmt: skip
-    status = np.where(np.isnan(f4), "no-peak", "ok")
+    m = metrics_result(out, frequency_hz, "nonlinear-stepped", extra=extra)
     if single:
-        out = {k: v[0] for k, v in out.items()}
-        extra = {k: v[0] for k, v in extra.items()}
-        status = status[0]
-    m = Metrics(**out, status=status, model="nonlinear-stepped",
-                frequency_hz=float(frequency_hz), extra=extra)  # fmt: skip
+        m = m[0]
 
     def at_f(f):  # the added metrics: a stepped sine at each frequency they ask for
         s = stepped_sine(vehicle, [f], designs, amplitude_deg=amplitude_deg,

@@ -28,7 +28,8 @@ import numpy as np
 from rollmatch._kernels.loader import compiled
 from rollmatch._kernels.policy import NUMBA_MIN
 from rollmatch.core.errors import InputError
-from rollmatch.core.results import OUTPUTS, FRFEstimate, Metrics
+from rollmatch.core.results import OUTPUTS, FRFEstimate
+from rollmatch.metrics.handling import metrics_result, six_metrics
 
 __all__ = ["estimate_frf", "metrics_from_frf", "yaw_peak_fit", "RESOLVED_BAND"]
 
@@ -163,7 +164,6 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
         raise InputError(
             "frequency_hz", frequency_hz, f"must lie in the excited band {f_low}–{f_high} Hz"
         )
-    w = 2 * np.pi * frequency_hz
 
     j = int(np.clip(np.searchsorted(fb, frequency_hz) - 1, 0, fb.size - 2))
     wgt = (frequency_hz - fb[j]) / (fb[j + 1] - fb[j])
@@ -183,17 +183,8 @@ def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, 
     # residual (the estimate's ripple) of its peak
     f4, lo4, hi4, ripple, ratio = yaw_peak_fit(fb, h["yaw_rate"], f_max=min(f_high, 2.0))
     resolved = (hi4 - lo4) <= RESOLVED_BAND * f4
-    status = np.where(np.isnan(f4), "no-peak", "ok")
-    return Metrics(
-        yaw_rate_gain=gains["yaw_rate"],
-        roll_gain=gains["roll"],
-        sideslip_gain=gains["sideslip"],
-        yaw_resonance_hz=f4,
-        ay_delay_s=-ph_ay / w,
-        yaw_ay_delay_s=(ph_r - ph_ay) / w,
-        status=status,
-        model=model,
-        frequency_hz=float(frequency_hz),
+    return metrics_result(
+        six_metrics(frequency_hz, gains, ph_ay, ph_r, f4), frequency_hz, model,
         extra={"yaw_peak_ratio": ratio, "yaw_resonance_low_hz": lo4,
                "yaw_resonance_high_hz": hi4, "yaw_resonance_resolved": resolved,
                "frf_ripple": ripple},

@@ -21,7 +21,13 @@ gain) — the paper's eq. (60) ``(ρ ± 180)/(360 ω)`` is a sign-wrapping devic
 
 The yaw-rate resonance is located exactly: \\|H_r(jω)\\|² = P(x)/Q(x) with x = ω² is a ratio of
 real polynomials; its stationary points are the roots of g = P'Q − PQ'. The roots are bracketed
-on a grid and refined by bisection to machine precision (batched, no loop over designs).
+on a grid and refined by safeguarded Newton steps (bisection where a step leaves the bracket)
+to machine precision (batched, no loop over designs).
+
+:func:`six_metrics` is the one definition of the six from a response at the metric frequency;
+every fidelity's path (this module's transfer functions, the describing function, the stepped
+sine, the swept sine's FRF estimate) assembles its metrics through it, and :func:`metrics_result`
+gives every one of them the same status rule.
 """
 
 from __future__ import annotations
@@ -37,8 +43,65 @@ from rollmatch.physics.suspension import GRAVITY
 
 __all__ = [
     "METRIC_KEYS", "METRIC_SENSE", "METRIC_UNITS", "Metrics", "metrics_from_tf", "yaw_resonance",
-    "unwrapped_phase", "companion_metrics", "COMPANION_UNITS",
+    "unwrapped_phase", "companion_metrics", "COMPANION_UNITS", "six_metrics", "metrics_result",
 ]  # fmt: skip
+
+
+def six_metrics(frequency_hz, gains: dict, ay_phase, yaw_phase, yaw_resonance_hz) -> dict:
+    r"""The six metrics (paper eq. 61; :data:`METRIC_KEYS`) from a response at the metric
+    frequency.
+
+    Parameters
+    ----------
+    frequency_hz : float
+        Metric frequency f [Hz].
+    gains : dict
+        ``yaw_rate`` [1/s], ``roll`` [-], ``sideslip`` [-]: \|H\| per rad (= per degree) of
+        steering-wheel angle at f.
+    ay_phase, yaw_phase : array_like
+        Phases of a_y/δ_sw and r/δ_sw at f [rad], unwrapped continuously from their
+        zero-frequency values (paper-notes items 8, 9).
+    yaw_resonance_hz : array_like
+        f4, found by the fidelity's own method [Hz] (NaN: no interior peak).
+
+    Returns
+    -------
+    dict
+        ``{key: array}``: f5 = −∠a_y/(2πf), f6 = (∠r − ∠a_y)/(2πf) (a_y after r > 0).
+    """
+    w = _TWO_PI * frequency_hz
+    return {"yaw_rate_gain": gains["yaw_rate"], "roll_gain": gains["roll"],
+            "sideslip_gain": gains["sideslip"], "yaw_resonance_hz": yaw_resonance_hz,
+            "ay_delay_s": -ay_phase / w, "yaw_ay_delay_s": (yaw_phase - ay_phase) / w}  # fmt: skip
+
+
+def metrics_result(values: dict, frequency_hz, model, stable=None, extra=None) -> Metrics:
+    """:class:`Metrics` of :func:`six_metrics`'s values with the one status rule: ``no-peak``
+    where f4 is NaN, ``unstable`` (and NaN metrics) where ``stable`` is False.
+
+    Parameters
+    ----------
+    values : dict
+        The six metrics (arrays of the batch shape).
+    frequency_hz : float
+        Metric frequency [Hz].
+    model : str
+        The fidelity, recorded in the result.
+    stable : array_like of bool, optional
+        Per-design stability (None: all stable).
+    extra : dict, optional
+        Further per-design arrays to carry.
+    """
+    out = dict(values)
+    f4 = np.asarray(out["yaw_resonance_hz"], dtype=float)
+    status = np.where(np.isnan(f4), "no-peak", "ok")
+    if stable is not None:
+        st = np.broadcast_to(stable, f4.shape)
+        status = np.where(st, status, "unstable")
+        for k in out:
+            out[k] = np.where(st, out[k], np.nan)
+    return Metrics(**out, status=status, model=model, frequency_hz=float(frequency_hz),
+                   extra=extra or {})  # fmt: skip
 
 _TWO_PI = 2.0 * np.pi
 
@@ -189,7 +252,7 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
     n_steps = 8  # phase followed in 8 steps to f (refined where a step exceeds π/2)
     out = _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz)
     if out is not None:
-        return _metrics_result(out, frequency_hz, model, stable, extra)
+        return metrics_result(out, frequency_hz, model, stable, extra)
     sg = 1j * _TWO_PI * np.linspace(0.0, frequency_hz, n_steps + 1)
     d = polyval(tf.den, sg)
     h_r = polyval(tf.yaw_rate, sg) / d
@@ -199,36 +262,15 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
     yaw = np.abs(h_r[..., -1])  # (rad/s)/rad == (deg/s)/deg
     roll = np.abs(polyval(tf.roll, s) / d1)
     beta = np.abs(polyval(tf.sideslip, s) / d1)
-    w = _TWO_PI * frequency_hz
     ph_ay = _follow_phase(h_ay, tf.lateral_acceleration, tf.den, frequency_hz, n_steps)
     ph_r = _follow_phase(h_r, tf.yaw_rate, tf.den, frequency_hz, n_steps)
-    ph_ay_r = ph_ay - ph_r
     if yaw_resonance_hz is None:
         f4 = yaw_resonance(tf.yaw_rate, tf.den, f_max=f_max)
     else:
         f4 = np.broadcast_to(np.asarray(yaw_resonance_hz, dtype=float), yaw.shape)
-    out = {
-        "yaw_rate_gain": yaw,
-        "roll_gain": roll,
-        "sideslip_gain": beta,
-        "yaw_resonance_hz": f4,
-        "ay_delay_s": -ph_ay / w,
-        "yaw_ay_delay_s": -ph_ay_r / w,
-    }
-    return _metrics_result(out, frequency_hz, model, stable, extra)
-
-
-def _metrics_result(out, frequency_hz, model, stable, extra):
-    f4 = out["yaw_resonance_hz"]
-    status = np.where(np.isnan(f4), "no-peak", "ok")
-    if stable is not None:
-        st = np.broadcast_to(stable, f4.shape)
-        status = np.where(st, status, "unstable")
-        for k in out:
-            out[k] = np.where(st, out[k], np.nan)
-    return Metrics(
-        **out, status=status, model=model, frequency_hz=float(frequency_hz), extra=extra or {}
-    )
+    out = six_metrics(frequency_hz, {"yaw_rate": yaw, "roll": roll, "sideslip": beta}, ph_ay,
+                      ph_r, f4)  # fmt: skip
+    return metrics_result(out, frequency_hz, model, stable, extra)
 
 
 
