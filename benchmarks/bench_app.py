@@ -76,7 +76,7 @@ def main(argv=None):
             set_input(page, "front_spring_n_per_mm", f"{x:.3f}")
             page.wait_for_function(
                 "([o, y]) => document.querySelector('#metric-roll_gain').innerText !== o"
-                f" && ({FRF_FIRST_Y})() !== y", arg=[old, y_old], polling="raf")  # fmt: skip
+                f" && ({FRF_FIRST_Y})() !== y", arg=[old, y_old], polling="raf")
             lat.append(time.perf_counter() - t0)
         if args.screenshot:
             set_input(page, "front_spring_n_per_mm", "55")
@@ -89,9 +89,9 @@ def main(argv=None):
     srv = 1e3 * statistics.median(server)
     print(f"(a) browser latency, input -> metrics and FRF redrawn, {len(ms)} changes: "
           f"median {statistics.median(ms):.0f} ms, p90 {p90:.0f} ms, worst {ms[-1]:.0f} ms "
-          f"(target <= 250 ms)")  # fmt: skip
+          f"(target <= 250 ms)")
     print(f"(b) server share (evaluate_design + frf_curves in-process): median {srv:.1f} ms; "
-          f"ratio (a)/(b) = {statistics.median(ms) / srv:.1f}")  # fmt: skip
+          f"ratio (a)/(b) = {statistics.median(ms) / srv:.1f}")
 
 
 if __name__ == "__main__":

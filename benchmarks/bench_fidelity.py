@@ -63,10 +63,10 @@ def markdown(names, err, err_one):
     head = "| " + " | ".join(SHORT) + " |"
     out = ["| over the 35 designs | " + head[2:], "|---" * 7 + "|"]
     out.append("| largest \\|error\\| | " + " | ".join(f"{x:.2f} %" for x in np.abs(err).max(0))
-               + " |")  # fmt: skip
+               + " |")
     out.append("| mean error | " + " | ".join(_pc(x) for x in err.mean(0)) + " |")
     out.append(f"| f4 with the operating point frozen at 0.5 Hz: largest \\|error\\| "
-               f"| | | | {np.abs(err_one).max():.2f} % | | |")  # fmt: skip
+               f"| | | | {np.abs(err_one).max():.2f} % | | |")
     out += ["", "| design | " + head[2:], "|---" * 7 + "|"]
     for name, row in zip(names, err, strict=True):
         out.append(f"| {name} | " + " | ".join(_pc(x) for x in row) + " |")

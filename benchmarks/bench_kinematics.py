@@ -49,7 +49,7 @@ def fsolve_point(geom, points, travel):
     abc = [_frame_coefficients(*tri, points[u]) for _, u in geom.LINKS]
     rod2 = [np.sum((points[u] - points[c]) ** 2) for c, u in geom.LINKS]
     side2 = [np.sum((tri[1] - tri[0]) ** 2), np.sum((tri[2] - tri[0]) ** 2),
-             np.sum((tri[2] - tri[1]) ** 2)]  # fmt: skip
+             np.sum((tri[2] - tri[1]) ** 2)]
 
     def fun(z):
         o, p, q = z[0:3], z[3:6], z[6:9]
@@ -82,13 +82,13 @@ def main(argv=None):
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"{os.cpu_count()} CPUs, load {load}; {args.n} geometries x {TRAVEL.size} travel points")
     t0 = time.perf_counter()
-    solve_kinematics(geometries(corner, 200), TRAVEL, backend="numba")
+    solve_kinematics(geometries(corner, 200), TRAVEL, path="numba")
     print(f"numba kernel: first call (compile or load from cache) {time.perf_counter() - t0:.2f} s")
     for name, make in (("double wishbone", corner), ("multilink", multilink)):
         G = geometries(make, args.n)
         pts = args.n * TRAVEL.size
-        t_nb, k = timed(lambda G=G: solve_kinematics(G, TRAVEL, backend="numba"))
-        t_np, k_np = timed(lambda G=G: solve_kinematics(G, TRAVEL, backend="numpy"), 1)
+        t_nb, k = timed(lambda G=G: solve_kinematics(G, TRAVEL, path="numba"))
+        t_np, k_np = timed(lambda G=G: solve_kinematics(G, TRAVEL, path="numpy"), 1)
         t0 = time.perf_counter()
         diff = 0.0
         for i in range(args.loop_n):
@@ -102,11 +102,11 @@ def main(argv=None):
         print(f"\n{name}:")
         print(f"  solve_kinematics, numba: {t_nb:.3f} s (best of 3), {pts / t_nb:,.0f} points/s")
         print(f"  solve_kinematics, numpy: {t_np:.3f} s, {pts / t_np:,.0f} points/s "
-              f"(numba {t_np / t_nb:.1f}x faster; wheel centres within {agree:.1e} m)")  # fmt: skip
+              f"(numba {t_np / t_nb:.1f}x faster; wheel centres within {agree:.1e} m)")
         print(f"  fsolve loop: {args.loop_n} x {TRAVEL.size} points in {t_loop:.2f} s: "
-              f"{rate_loop:,.0f} points/s")  # fmt: skip
+              f"{rate_loop:,.0f} points/s")
         print(f"  ratio numba / loop: {pts / t_nb / rate_loop:,.0f}; "
-              f"numpy / loop: {pts / t_np / rate_loop:,.0f}")  # fmt: skip
+              f"numpy / loop: {pts / t_np / rate_loop:,.0f}")
         print(f"  largest wheel-centre difference to the loop: {diff:.2e} m")
     return 0
 

@@ -181,7 +181,7 @@ def stage_timing(veh, X, repeats=5):
             unwrapped_phase(tf.lateral_acceleration, tf.den, 0.5),
             unwrapped_phase(tf.lateral_acceleration, tf.yaw_rate, 0.5),
         ]),
-    ]  # fmt: skip
+    ]
     total, _ = best_of(lambda: rm.handling_metrics(veh, designs=X, model="linear"), repeats)
     print(f"\n-- stage timing, best of {repeats}, {len(X)} designs (one call, one chunk) --")
     print(f"{'stage':<26}{'ms':>9}{'% of call':>11}")

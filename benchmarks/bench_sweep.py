@@ -143,7 +143,7 @@ def solve_design(veh, design, sw, method, rtol, atol, max_step):
     t = sw.time()
     rhs = FixedPointRHS(nv, sw)
     sol = solve_ivp(rhs, (t[0], t[-1]), np.zeros(4), method=method, rtol=rtol, atol=atol,
-                    max_step=max_step, t_eval=t)  # fmt: skip
+                    max_step=max_step, t_eval=t)
     if sol.status != 0:
         raise RuntimeError(f"solve_ivp {method} failed: {sol.message}")
     x = sol.y
@@ -164,7 +164,7 @@ def solve_loop(veh, X, sw, method, rtol, atol, max_step):
     """Python loop over the designs: stacked time series (n, T) and solver statistics."""
     runs = [solve_design(veh, x, sw, method, rtol, atol, max_step) for x in X]
     out = {k: np.stack([r[k] for r in runs]) for k in ("yaw_rate", "roll", "sideslip",
-                                                        "lateral_acceleration")}  # fmt: skip
+                                                        "lateral_acceleration")}
     out["time"], out["steer"] = runs[0]["time"], runs[0]["steer"]
     out["nfev"] = int(sum(r["nfev"] for r in runs))
     out["max_step2"] = max(r["max_step2"] for r in runs)
@@ -226,14 +226,14 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
     text = buf.getvalue()
     n = NonlinearVehicle.from_vehicle(veh_x, U).lm.shape[0]
     print(f"\n-- cProfile of simulate, {n} designs, sorted by own time (profiled wall "
-          f"{prof_wall:.2f} s) --")  # fmt: skip
+          f"{prof_wall:.2f} s) --")
     print(text[text.find("   ncalls") :].rstrip())
 
     # parts of one step, timed in isolation at a state reached mid-sweep
     nv = NonlinearVehicle.from_vehicle(veh_x, U)
     mid = simulate(veh_x, SineSweep(duration_s=10.0, samples=1024), U, step_s=step)
     x = np.stack([mid.lateral_velocity[:, -1], mid.yaw_rate[:, -1], mid.roll[:, -1],
-                  mid.roll_rate[:, -1]])  # fmt: skip
+                  mid.roll_rate[:, -1]])
     ay = mid.lateral_acceleration[:, -1]
     d = float(sw(10.0))
     fz = np.array([nv.front.static_load, nv.front.static_load, nv.rear.static_load, nv.rear.static_load])[:, None] * np.ones((4, n))
@@ -245,7 +245,7 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
     def combos():
         k = x
         return [x + 0.5 * step * k, x + 0.5 * step * k, x + step * k,
-                x + (step / 6.0) * (k + 2 * k + 2 * k + k)]  # fmt: skip
+                x + (step / 6.0) * (k + 2 * k + 2 * k + k)]
 
     def hermite():
         h00, h10 = 2 * th**3 - 3 * th**2 + 1, th**3 - 2 * th**2 + th
@@ -260,9 +260,9 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
         ("steer(t), 3 scalar calls", 1, lambda: (sw(10.0), sw(10.01), sw(10.02))),
         ("RK4 stage/update combinations", 1, combos),
         ("Hermite dense output (~2 samples/step)", 1, hermite),
-    ]  # fmt: skip
+    ]
     print(f"\n-- wall time of the parts of one RK4 step, {n} designs "
-          f"({n_steps} steps; unprofiled call {wall:.2f} s) --")  # fmt: skip
+          f"({n_steps} steps; unprofiled call {wall:.2f} s) --")
     print(f"{'part':<46}{'us/call':>9}{'calls/step':>11}{'s total':>9}{'% of call':>10}")
     for name, per_step, fn in parts:
         tc, _ = best_of(lambda fn=fn: [fn() for _ in range(50)], 3)
@@ -274,7 +274,7 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
     tn, _ = best_of(lambda: [nv.derivatives(x, d, ay) for _ in range(50)], 3)
     print(f"derivatives: {1e6 * t1 / 200:.0f} us for 1 design (the fixed per-call overhead) "
           f"vs {1e6 * tn / 50:.0f} us for {n}: "
-          f"{1e9 * (tn / 50 - t1 / 200) / n:.0f} ns per design and call")  # fmt: skip
+          f"{1e9 * (tn / 50 - t1 / 200) / n:.0f} ns per design and call")
     print(f"\n-- simulate rate versus batch size (best of {repeats}) --")
     print(f"{'N':>8}{'sweeps/s':>12}")
     for m in sorted({250, n, 4096}):
@@ -289,7 +289,7 @@ def profile_simulate(veh, X, sw, step, wall, repeats, top=22):
 def linear_tyre_vehicle(veh):
     """The paper sedan with linear tyres (as tests/test_nonlinear.py): no force saturation."""
     front = dataclasses.replace(veh.front, tire_cornering_stiffness=60000.0,
-                                camber_stiffness=3000.0)  # fmt: skip
+                                camber_stiffness=3000.0)
     rear = dataclasses.replace(veh.rear, tire_cornering_stiffness=55000.0, camber_stiffness=2500.0)
     return dataclasses.replace(veh, tire=None, front=front, rear=rear)
 
@@ -312,7 +312,7 @@ def estimator_errors(v, step, amplitude=1.0, band=(0.3, 2.0)):
                                                      runs[TAIL_S][1], method="welch", f_max=fmax),
         "Welch H1 (1024, Hann), no tail": estimate_frf(runs[0.0][0].time, runs[0.0][0].steer,
                                                        runs[0.0][1], method="welch", f_max=fmax),
-    }  # fmt: skip
+    }
     out = {}
     for name, est in cases.items():
         f = est.frequency_hz
@@ -322,7 +322,7 @@ def estimator_errors(v, step, amplitude=1.0, band=(0.3, 2.0)):
         for k in keys:
             ratio = getattr(est, k)[sel] / getattr(h, k)
             row[k] = (float(np.max(np.abs(np.abs(ratio) - 1))),
-                      float(np.max(np.abs(np.rad2deg(np.angle(ratio))))), int(sel.sum()))  # fmt: skip
+                      float(np.max(np.abs(np.rad2deg(np.angle(ratio))))), int(sel.sum()))
         out[name] = row
     return out
 
@@ -330,9 +330,9 @@ def estimator_errors(v, step, amplitude=1.0, band=(0.3, 2.0)):
 def print_docs(veh, step):
     w = 34
     for label, v in (("paper sedan, Magic Formula tyre", veh),
-                     ("paper sedan, linear tyre", linear_tyre_vehicle(veh))):  # fmt: skip
+                     ("paper sedan, linear tyre", linear_tyre_vehicle(veh))):
         print(f"\n-- FRF estimators at 1 deg, {label}: max error vs linear analytic FRF, "
-              f"0.3-2 Hz --")  # fmt: skip
+              f"0.3-2 Hz --")
         print(f"{'estimator':<{w}}" + "".join(f"{s:>18}" for s in ("r", "phi", "beta", "a_y")))
         print(f"{'':<{w}}" + "".join(f"{'gain %  phase deg':>18}" for _ in range(4)))
         errs = estimator_errors(v, step)
@@ -344,7 +344,7 @@ def print_docs(veh, step):
     print("\n-- six metrics at 24.5 deg, 100 km/h, 0.5 Hz (handling_metrics) --")
     ms = {m: rm.handling_metrics(veh, model=m).as_array() for m in MODELS}
     print(f"{'metric':<20}" + "".join(f"{m:>14}" for m in MODELS)
-          + "".join(f"{'rel ' + m[:6] + '/nl-1':>16}" for m in MODELS[:2]))  # fmt: skip
+          + "".join(f"{'rel ' + m[:6] + '/nl-1':>16}" for m in MODELS[:2]))
     nl = ms["nonlinear"]
     for i, k in enumerate(METRIC_KEYS):
         vals = "".join(f"{ms[m][i]:14.4f}" for m in MODELS)
@@ -355,7 +355,7 @@ def print_docs(veh, step):
         d6 = np.mean(np.abs(ms[m] / nl - 1))
         d5 = np.mean(np.abs(ms[m][idx5] / nl[idx5] - 1))
         print(f"mean |{m}/nonlinear - 1|: all six {100 * d6:.1f} %, f1 f2 f3 f5 f6 "
-              f"{100 * d5:.1f} %")  # fmt: skip
+              f"{100 * d5:.1f} %")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -427,7 +427,7 @@ def main(argv=None):
     # ---- report
     print(f"rollmatch {rm.__version__}, numpy {np.__version__}, {VEHICLE} @ {SPEED_KMH:g} km/h")
     print(f"sweep: SineSweep(tail_s={TAIL_S}) = Table 2 (24.5 deg, 0.2->3.8 Hz at 0.2 Hz/s from "
-          f"2 s, 2048 samples / 20 s) + {t.size - 2048} tail samples, t = 0..{t[-1]:.2f} s")  # fmt: skip
+          f"2 s, 2048 samples / 20 s) + {t.size - 2048} tail samples, t = 0..{t[-1]:.2f} s")
     print(f"designs: uniform 0.5x-2x of baseline {veh.design().tolist()}, seed {SEED}")
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"{os.cpu_count()} CPUs, load average at the end {load} (other jobs skew timings)\n")
@@ -435,7 +435,7 @@ def main(argv=None):
     print(f"{'quantity':<{w}}{'value':>14}")
     print("-" * (w + 14))
     print(f"{f'(a) simulate RK4 h={args.step:g} s, N={args.n}, best of {args.repeats} [sweeps/s]':<{w}}"
-          f"{rate_sim:14,.1f}")  # fmt: skip
+          f"{rate_sim:14,.1f}")
     print(f"{'    wall time [s]':<{w}}{t_sim:14.3f}")
     print(f"{'    median of the repeats [sweeps/s]':<{w}}{np.median(rates_sim):14,.1f}")
     print(f"{'    all repeats [sweeps/s]':<{w}}{' '.join(f'{r:.0f}' for r in rates_sim):>14}")
@@ -448,35 +448,35 @@ def main(argv=None):
     print(f"{lbl:<{w}}{rate_loop:14,.3f}")
     print(f"{'    wall time [s]':<{w}}{t_loop:14.2f}")
     print(f"{'    RHS calls per design (2 derivatives calls each)':<{w}}"
-          f"{ivp['nfev'] / args.loop_n:14,.0f}")  # fmt: skip
+          f"{ivp['nfev'] / args.loop_n:14,.0f}")
     print(f"{'    fixed point: max |a_y2 - a_y1| [m/s^2]':<{w}}{ivp['max_step2']:14.2e}")
     print(f"{'    fixed point: max contraction slope [-]':<{w}}{ivp['max_slope']:14.2e}")
     print(f"{'    speed ratio (a)/(b) simulate / loop':<{w}}{rate_sim / rate_loop:14,.0f}")
     print(f"{'    speed ratio full sine_sweep / loop':<{w}}{rate_sweep / rate_loop:14,.0f}")
     print(f"{'    reference DOP853 rtol 1e-10: wall time per design [s]':<{w}}"
-          f"{t_ref / args.loop_n:14.1f}")  # fmt: skip
+          f"{t_ref / args.loop_n:14.1f}")
     print(f"{'    reference: RHS calls per design':<{w}}{ref['nfev'] / args.loop_n:14,.0f}")
     print(f"{'    reference: fixed point max |a_y2 - a_y1| [m/s^2]':<{w}}{ref['max_step2']:14.2e}")
 
     print(f"\n(c) accuracy vs DOP853 (rtol 1e-10), worst of the {args.loop_n} loop designs")
     print(f"{'quantity':<36}{'RK4 h=' + format(args.step, 'g'):>14}{'RK45 1e-6':>14}"
           f"{'RK4 <= RK45':>14}"
-          + (f"{'RK4 h=' + format(DEFAULT_STEP_S, 'g') + ' (default)':>24}" if other else ""))  # fmt: skip
+          + (f"{'RK4 h=' + format(DEFAULT_STEP_S, 'g') + ' (default)':>24}" if other else ""))
     holds = []
     for k, s in SIGNALS:
         ok = e_rk4[k] <= e_ivp[k]
         holds.append(ok)
         print(f"{'max|err|/max|' + s + '|':<36}{e_rk4[k]:14.2e}{e_ivp[k]:14.2e}{str(ok):>14}"
-              + (f"{e_def[k]:24.2e}" if other else ""))  # fmt: skip
+              + (f"{e_def[k]:24.2e}" if other else ""))
     for i, k in enumerate(METRIC_KEYS):
         ok = me_rk4[i] <= me_ivp[i]
         holds.append(ok)
         print(f"{'|' + SHORT[k] + '/ref-1| ' + k:<36}{me_rk4[i]:14.2e}{me_ivp[i]:14.2e}"
-              f"{str(ok):>14}" + (f"{me_def[i]:24.2e}" if other else ""))  # fmt: skip
+              f"{str(ok):>14}" + (f"{me_def[i]:24.2e}" if other else ""))
     worst_rk4 = max(max(e_rk4.values()), float(np.max(me_rk4)))
     worst_ivp = max(max(e_ivp.values()), float(np.max(me_ivp)))
     print(f"{'worst of all the above':<36}{worst_rk4:14.2e}{worst_ivp:14.2e}"
-          f"{str(worst_rk4 <= worst_ivp):>14}")  # fmt: skip
+          f"{str(worst_rk4 <= worst_ivp):>14}")
 
     # (c') the loop at a tolerance that is no more accurate than the batched RK4: the fair
     # "equal accuracy" comparison (RK45 limited by max_step: the loosest rtol is not free)
@@ -491,7 +491,7 @@ def main(argv=None):
         rate_l = args.loop_n / t_loose
         print(f"  rtol {rtol:g}, max_step {max_step:g} s: {rate_l:.3f} sweeps/s, worst error "
               f"{worst_l:.2e} (RK4 {worst_rk4:.2e}) -> RK4 at equal or better accuracy: "
-              f"{worst_rk4 <= worst_l}; speed ratio {rate_sim / rate_l:,.0f}x")  # fmt: skip
+              f"{worst_rk4 <= worst_l}; speed ratio {rate_sim / rate_l:,.0f}x")
 
     print("\n(d) step convergence, baseline design, 24.5 deg (sine_sweep, 4 s tail)")
     hdr = "".join(f"{SHORT[k]:>11}" for k in METRIC_KEYS)
@@ -517,7 +517,7 @@ def main(argv=None):
         half = np.max(np.abs(rows[h] / rows[h / 2] - 1)) if h / 2 in rows else np.nan
         lbl = "package default" if h == DEFAULT_STEP_S else "--step"
         print(f"halving {lbl} {h:g} s -> {h / 2:g} s changes the metrics by at most "
-              f"{100 * half:.4f} % ({'<' if half < 1e-3 else '>='} 0.1 %)")  # fmt: skip
+              f"{100 * half:.4f} % ({'<' if half < 1e-3 else '>='} 0.1 %)")
 
     print("\ntargets")
     med = float(np.median(rates_sim))
@@ -529,11 +529,11 @@ def main(argv=None):
         )
     )
     print(f"  simulate >= {TARGET_RATE:g} sweeps/s: best {rate_sim:,.1f}, median {med:,.1f} -> "
-          f"{verdict}")  # fmt: skip
+          f"{verdict}")
     print(f"  >= {TARGET_RATIO:g}x the solve_ivp loop: {rate_sim / rate_loop:,.0f}x -> "
-          f"{'MET' if rate_sim / rate_loop >= TARGET_RATIO else 'NOT MET'}")  # fmt: skip
+          f"{'MET' if rate_sim / rate_loop >= TARGET_RATIO else 'NOT MET'}")
     print(f"  equal or better accuracy than RK45 rtol 1e-6 (every row of (c)): "
-          f"{'HOLDS' if all(holds) else 'DOES NOT HOLD'} ({sum(holds)}/{len(holds)} rows)")  # fmt: skip
+          f"{'HOLDS' if all(holds) else 'DOES NOT HOLD'} ({sum(holds)}/{len(holds)} rows)")
 
     if args.docs:
         print_docs(veh, args.step)

@@ -115,7 +115,7 @@ def bench_metrics(veh, quick):
             (f"  the same, numpy reference path ({nr:,} designs)",
              f"{nr / t_qr:,.0f} designs/s (compiled {(nq / t_q) / (nr / t_qr):.1f} x)"),
             ("stepped sine (24.5 deg, 8 designs x 8 frequencies)",
-             f"{1e3 * t_s / (len(Xs) * fs.size):,.1f} ms per design and frequency")]  # fmt: skip
+             f"{1e3 * t_s / (len(Xs) * fs.size):,.1f} ms per design and frequency")]
 
 
 def bench_sweep(veh, quick):
@@ -129,13 +129,10 @@ def bench_sweep(veh, quick):
     rm.handling_metrics(veh, X[:8], model="nonlinear")  # load the kernel
     t_m, _ = best_of(lambda: rm.handling_metrics(veh, X, model="nonlinear"), 5)
     t_b, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 3)
-    from rollmatch.models import nonlinear
-    nonlinear.WHEEL_LANES = False  # the compiled RK4 one design and one wheel at a time
-    try:
-        simulate(veh.with_designs(X[:8]), sw, 100 / 3.6)
-        t_w, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6), 3)
-    finally:
-        nonlinear.WHEEL_LANES = True
+    # the compiled RK4 one design and one wheel at a time
+    simulate(veh.with_designs(X[:8]), sw, 100 / 3.6, path="numba-wheels")
+    t_w, _ = best_of(lambda: simulate(veh.with_designs(X), sw, 100 / 3.6, path="numba-wheels"),
+                     3)
     nr = n // 5
     with numpy_reference():
         t_r, _ = best_of(lambda: rm.handling_metrics(veh, X[:nr], model="nonlinear"), 1)
@@ -153,7 +150,7 @@ def bench_sweep(veh, quick):
 
         t = sw.time()
         return solve_ivp(rhs, (t[0], t[-1]), np.zeros(4), t_eval=t, rtol=1e-6, atol=1e-9,
-                         max_step=0.02)  # fmt: skip
+                         max_step=0.02)
 
     nl = 2 if quick else 5
     t_l, _ = best_of(lambda: [one(x) for x in X[:nl]], 1)
@@ -167,7 +164,7 @@ def bench_sweep(veh, quick):
             ("  the same, one design and one wheel at a time",
              f"{n / t_w:,.1f} sweeps/s (lanes {rb / (n / t_w):.2f} x)"),
             ("  per-design solve_ivp RK45 loop (simulation)", f"{rl:,.2f} sweeps/s"),
-            ("  ratio public call / loop", f"{rm_ / rl:,.0f} x")]  # fmt: skip
+            ("  ratio public call / loop", f"{rm_ / rl:,.0f} x")]
 
 
 def bench_run():
@@ -177,7 +174,7 @@ def bench_run():
         for k in range(2):
             t0 = time.perf_counter()
             subprocess.run([sys.executable, "-m", "rollmatch.cli", "run", "--out", f"{d}/{k}"],
-                           check=True, capture_output=True)  # fmt: skip
+                           check=True, capture_output=True)
             best = min(best, time.perf_counter() - t0)
     return [("`rollmatch run` (default study + report, fresh process, wall)", f"{best:.1f} s")]
 
@@ -188,7 +185,7 @@ def bench_optimize(veh, quick):
     pop, gen = (100, 50) if quick else (100, 200)
     t, res = best_of(lambda: optimize(veh, pop=pop, gen=gen, seed=1), 1)
     return [(f"optimize NSGA-II pop {pop} x gen {gen} (quasi-linear)", f"{t:.1f} s "
-             f"({res.n_evaluations / t:,.0f} evaluations/s)")]  # fmt: skip
+             f"({res.n_evaluations / t:,.0f} evaluations/s)")]
 
 
 def bench_explore(quick):
@@ -210,10 +207,10 @@ def bench_explore(quick):
             "print(res.designs_per_second, r1 / 2**20, r0 / 2**20)\n"
         )
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True).stdout.split()  # fmt: skip
+                             check=True).stdout.split()
     rate, peak, base = map(float, out)
     return [(f"explore {n:,} designs (quasi-linear, Parquet)", f"{rate:,.0f} designs/s"),
-            ("  peak RSS of that process", f"{peak:,.0f} MiB (at start {base:,.0f} MiB)")]  # fmt: skip
+            ("  peak RSS of that process", f"{peak:,.0f} MiB (at start {base:,.0f} MiB)")]
 
 
 def bench_dask(veh, quick):
@@ -239,7 +236,7 @@ def bench_dask(veh, quick):
                 1,
             )
             rows.append((f"  dask 2 workers, chunk {chunk}", f"{n / t:,.1f} sweeps/s "
-                         f"({t_local / t:.2f} x local)"))  # fmt: skip
+                         f"({t_local / t:.2f} x local)"))
     return rows
 
 
@@ -262,7 +259,7 @@ def bench_kinematics(quick):
         rate = n * bk.TRAVEL.size / t
         rows.append((f"kinematics {name}, {n:,} x {bk.TRAVEL.size} points",
                      f"{t:.2f} s, {rate:,.0f} points/s ({rate / rate_loop:,.0f} x an fsolve "
-                     "loop)"))  # fmt: skip
+                     "loop)"))
     return rows
 
 
@@ -279,12 +276,12 @@ def bench_memory(quick):
             "rm.handling_metrics(v, X[:4096], model='linear')\n"
             "r0 = hwm()\n"
             "m = rm.handling_metrics(v, X, model='linear')\n"
-            "print(hwm(), r0)\n")  # fmt: skip
+            "print(hwm(), r0)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout.split()  # fmt: skip
+                         check=True).stdout.split()
     peak, base = map(float, out)
     return [(f"handling_metrics(model='linear'), {n:,} designs: peak RSS of a fresh process",
-             f"{peak:,.0f} MiB ({base:,.0f} MiB before the call, the designs included)")]  # fmt: skip
+             f"{peak:,.0f} MiB ({base:,.0f} MiB before the call, the designs included)")]
 
 
 def bench_cold():
@@ -292,22 +289,22 @@ def bench_cold():
     kernels' cache empty and then filled (NUMBA_CACHE_DIR in a temporary folder)."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "--json"], check=True,
-                   capture_output=True)  # fmt: skip
+                   capture_output=True)
     rows = [("cold `rollmatch metrics` (fresh process, wall)",
-             f"{time.perf_counter() - t0:.2f} s")]  # fmt: skip
+             f"{time.perf_counter() - t0:.2f} s")]
     code = ("import time, numpy as np, rollmatch as rm\n"
             "v = rm.load_vehicle(); X = v.design() * np.ones((4096, 4))\n"
             "t0 = time.perf_counter(); rm.handling_metrics(v, X); t1 = time.perf_counter()\n"
             "rm.handling_metrics(v, X); t2 = time.perf_counter()\n"
-            "print(t1 - t0, t2 - t1)\n")  # fmt: skip
+            "print(t1 - t0, t2 - t1)\n")
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
         for label in ("cache empty (compile)", "cache filled (load)"):
             out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                 check=True, env=env).stdout.split()  # fmt: skip
+                                 check=True, env=env).stdout.split()
             first, second = map(float, out)
             rows.append((f"first 4096-design default-fidelity call, {label}",
-                         f"{first:.2f} s (the second call {second:.2f} s)"))  # fmt: skip
+                         f"{first:.2f} s (the second call {second:.2f} s)"))
     return rows
 
 
@@ -330,7 +327,7 @@ def main(argv=None):
     rows += bench_dask(veh, args.quick)
     rows.append(("load at the end", f"{os.getloadavg()[0]:.2f}"))
     rows.append(("this process peak RSS",
-                 f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:,.0f} MiB"))  # fmt: skip
+                 f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:,.0f} MiB"))
     w = max(len(r[0]) for r in rows) + 2
     print(f"{'benchmark':{w}s}result")
     print("-" * (w + 40))
@@ -346,7 +343,7 @@ def main(argv=None):
         Path(args.json_file).write_text(json.dumps(
             {"rollmatch": rm.__version__, "quick": args.quick,
              "rows": [{"benchmark": a.strip(), "result": b} for a, b in rows]}, indent=1),
-            encoding="utf-8")  # fmt: skip
+            encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -65,7 +65,7 @@ def capture(workdir) -> dict:
         out[f"metrics {model}"] = json.loads(_cli("metrics", "--model", model, "--json"))
     out["sweep"] = json.loads(_cli("sweep", "--json", "--out", str(d / "sweep")))
     out["stepped"] = json.loads(_cli("sweep", "--method", "stepped", "--json",
-                                     "--out", str(d / "stepped")))  # fmt: skip
+                                     "--out", str(d / "stepped")))
     _cli("frf", "--out", str(d / "frf"))
     out["frf.csv"] = _csv(d / "frf" / "frf.csv")
     _cli("kinematics", "--out", str(d / "kin"))
@@ -92,7 +92,7 @@ def differences(got, want, path="", rtol=1e-9, atol=1e-12) -> list[str]:
         if len(want) != len(got):
             return [f"{path}: length {len(got)} != {len(want)}"]
         return [d for i, (g, w) in enumerate(zip(got, want, strict=True))
-                for d in differences(g, w, f"{path}[{i}]", rtol, atol)]  # fmt: skip
+                for d in differences(g, w, f"{path}[{i}]", rtol, atol)]
     num = (int, float)
     if isinstance(want, num) and isinstance(got, num) and not isinstance(want, bool):
         if abs(got - want) <= atol + rtol * abs(want):

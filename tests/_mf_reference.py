@@ -25,7 +25,7 @@ def _sgn(x):
 
 
 def lateral(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str = "5.2",
-            pressure: float | None = None) -> dict:  # fmt: skip
+            pressure: float | None = None) -> dict:
     """Fy and its intermediate quantities for coefficients ``p`` (upper-case .tir names)."""
     g = lambda k, d=0.0: p.get(k, d)  # noqa: E731
     lam = lambda k: p.get(k, 1.0)  # noqa: E731
@@ -48,24 +48,24 @@ def lateral(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str =
     if version == "5.2":
         kya = (g("PKY1") * fz0 * math.sin(g("PKY4", 2.0) * math.atan(
             fz / ((g("PKY2") + g("PKY5") * g_s**2) * fz0))) * (1 - g("PKY3") * abs(g_s))
-            * lam("LKY"))  # fmt: skip
+            * lam("LKY"))
     else:
         kya = (g("PKY1") * fz0 * (1 + g("PPY1") * dpi) * (1 - g("PKY3") * abs(g_s))
                * math.sin(g("PKY4", 2.0) * math.atan(
                    fz / ((g("PKY2") + g("PKY5") * g_s**2) * (1 + g("PPY2") * dpi) * fz0)))
-               * lam("LKY"))  # fmt: skip  (4.E25)
+               * lam("LKY"))  # (4.E25)
     by = kya / (cy * dy) if cy * dy != 0 else 0.0  # 4.E26
     if version == "5.2":
         shy = (g("PHY1") + g("PHY2") * dfz) * lam("LHY") + g("PHY3") * g_s * lam("LGAY")
         svy = fz * ((g("PVY1") + g("PVY2") * dfz) * lam("LVY")
-                    + (g("PVY3") + g("PVY4") * dfz) * g_s * lam("LGAY")) * lam("LMUY")  # fmt: skip
+                    + (g("PVY3") + g("PVY4") * dfz) * g_s * lam("LGAY")) * lam("LMUY")
         kyg0 = None
     else:
         svyg = fz * (g("PVY3") + g("PVY4") * dfz) * g_s * lam("LKYC") * lam("LMUY")  # 4.E28
         svy = fz * (g("PVY1") + g("PVY2") * dfz) * lam("LVY") * lam("LMUY") + svyg  # 4.E29
         kyg0 = fz * (g("PKY6") + g("PKY7") * dfz) * (1 + g("PPY5") * dpi) * lam("LKYC")  # 4.E30
         shy = ((g("PHY1") + g("PHY2") * dfz) * lam("LHY")
-               + (kyg0 * g_s - svyg) / (kya + EPS * _sgn(kya)))  # fmt: skip  (4.E27)
+               + (kyg0 * g_s - svyg) / (kya + EPS * _sgn(kya)))  # (4.E27)
     ay = a_s + shy  # 4.E20
     ey = (g("PEY1") + g("PEY2") * dfz) * lam("LEY")
     if version == "5.2":
@@ -76,11 +76,11 @@ def lateral(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str =
     x = by * ay
     fy = dy * math.sin(cy * math.atan(x - ey * (x - math.atan(x)))) + svy  # 4.E19
     return dict(fy=fy, fz0=fz0, dfz=dfz, dpi=dpi, g_s=g_s, by=by, cy=cy, dy=dy, kya=kya,
-                shy=shy, svy=svy, mu_y=mu_y, kyg0=kyg0)  # fmt: skip
+                shy=shy, svy=svy, mu_y=mu_y, kyg0=kyg0)
 
 
 def aligning(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str = "5.2",
-             pressure: float | None = None) -> float:  # fmt: skip
+             pressure: float | None = None) -> float:
     """Mz0 = −t·Fy0 + Mzr (4.E31-4.E47)."""
     g = lambda k, d=0.0: p.get(k, d)  # noqa: E731
     lam = lambda k: p.get(k, 1.0)  # noqa: E731
@@ -94,14 +94,14 @@ def aligning(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str 
     at = a_s + sht  # 4.E34
     # 4.E40/4.E42-43 in the TNO solver's form (Besselink et al. 2010, A58, A60), both versions
     bt = ((g("QBZ1") + g("QBZ2") * dfz + g("QBZ3") * dfz**2)
-          * (1 + g("QBZ4") * g_s + g("QBZ5") * abs(g_s)) * lam("LKY") / lam("LMUY"))  # fmt: skip
+          * (1 + g("QBZ4") * g_s + g("QBZ5") * abs(g_s)) * lam("LKY") / lam("LMUY"))
     dt = (fz * (r0 / fz0) * (g("QDZ1") + g("QDZ2") * dfz)
-          * (1 + g("QDZ3") * g_s + g("QDZ4") * g_s**2) * lam("LTR"))  # fmt: skip
+          * (1 + g("QDZ3") * g_s + g("QDZ4") * g_s**2) * lam("LTR"))
     if version != "5.2":
         dt *= 1 - g("PPZ1") * dpi
     ct = g("QCZ1")  # 4.E41
     et = ((g("QEZ1") + g("QEZ2") * dfz + g("QEZ3") * dfz**2)
-          * (1 + (g("QEZ4") + g("QEZ5") * g_s) * (2 / math.pi) * math.atan(bt * ct * at)))  # fmt: skip
+          * (1 + (g("QEZ4") + g("QEZ5") * g_s) * (2 / math.pi) * math.atan(bt * ct * at)))
     et = min(et, 1.0)  # 4.E44
     t0 = dt * math.cos(ct * math.atan(bt * at - et * (bt * at - math.atan(bt * at)))) * cos_a
     kya = lat["kya"]
@@ -110,14 +110,14 @@ def aligning(p: dict, fz: float, alpha: float, gamma: float = 0.0, version: str 
     br = g("QBZ9") * lam("LKY") / lam("LMUY") + g("QBZ10") * lat["by"] * lat["cy"]  # 4.E45
     if version == "5.2":
         dr = (fz * r0 * ((g("QDZ6") + g("QDZ7") * dfz) * lam("LRES")
-                         + (g("QDZ8") + g("QDZ9") * dfz) * g_s) * lam("LMUY") * cos_a)  # fmt: skip
+                         + (g("QDZ8") + g("QDZ9") * dfz) * g_s) * lam("LMUY") * cos_a)
     else:
         dr = (fz * r0 * ((g("QDZ6") + g("QDZ7") * dfz) * lam("LRES")
                          + ((g("QDZ8") + g("QDZ9") * dfz) * (1 + g("PPZ2") * dpi)
                             + (g("QDZ10") + g("QDZ11") * dfz) * abs(g_s)) * g_s * lam("LKZC"))
-              * lam("LMUY") * cos_a)  # fmt: skip  (4.E47)
+              * lam("LMUY") * cos_a)  # (4.E47)
     mzr = dr * math.cos(math.atan(br * ar)) * cos_a  # 4.E36 (Cr = 1)
     # 4.E31; MF 6.x: the trail multiplies Fy0 at zero camber (4.E32)
     fy_trail = lat["fy"] if version == "5.2" else lateral(p, fz, alpha, 0.0, version,
-                                                          pressure)["fy"]  # fmt: skip
+                                                          pressure)["fy"]
     return -t0 * fy_trail + mzr

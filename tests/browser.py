@@ -72,5 +72,5 @@ def wait_changed(page, selector, old, timeout=10000):
     """Wait until the text of ``selector`` differs from ``old``; return the new text."""
     page.wait_for_function(
         "([s, o]) => { const e = document.querySelector(s); return e && e.innerText !== o; }",
-        arg=[selector, old], timeout=timeout)  # fmt: skip
+        arg=[selector, old], timeout=timeout)
     return page.inner_text(selector)

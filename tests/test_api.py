@@ -30,7 +30,7 @@ def parse_parameters(doc: str, section: str = "Parameters") -> dict[str, tuple[s
     out = {}
     try:
         start = next(i for i, ln in enumerate(lines[:-1])
-                     if ln.strip() == section and set(lines[i + 1].strip()) == {"-"})  # fmt: skip
+                     if ln.strip() == section and set(lines[i + 1].strip()) == {"-"})
     except StopIteration:
         return out
     i, names, typ, desc = start + 2, None, "", []
@@ -71,20 +71,20 @@ def test_parser_on_a_known_docstring():
     """
     p = parse_parameters(doc)
     assert p == {"a": ("float", "Lengths [m]."), "b": ("float", "Lengths [m]."),
-                 "c": ("str", "Name.")}  # fmt: skip
+                 "c": ("str", "Name.")}
 
 
 def _missing(func) -> list[str]:
     doc = parse_parameters(func.__doc__)
     params = [p for p in inspect.signature(func).parameters.values()
-              if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]  # fmt: skip
+              if p.name != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
     return [p.name for p in params if p.name not in doc]
 
 
 def _without_unit(func) -> list[str]:
     doc = parse_parameters(func.__doc__)
     return [n for n, (typ, desc) in doc.items()
-            if NUMERIC.search(typ) and not re.search(r"\[[^\]]+\]", desc)]  # fmt: skip
+            if NUMERIC.search(typ) and not re.search(r"\[[^\]]+\]", desc)]
 
 
 def test_docstring_check_fails_on_an_undocumented_parameter():
@@ -108,7 +108,7 @@ def test_every_name_in_all_exists_and_is_stable():
         for mod in ("analysis", "studies.calibration", "studies.exploration",
                     "studies.optimization", "studies.study", "output.report", "manoeuvres.sweep",
                     "studies.decision", "core.results", "inputs.vehicle", "physics.suspension",
-                    "physics.tires"):  # fmt: skip
+                    "physics.tires"):
             importlib.import_module(f"rollmatch.{mod}")
         assert getattr(rm, name) is first, name
         assert not inspect.ismodule(first), f"rollmatch.{name} is a module"
@@ -134,7 +134,7 @@ def test_public_function_documents_every_parameter(name):
     assert func.__doc__, f"{name} has no docstring"
     assert not _missing(func), f"{name}: undocumented parameters {_missing(func)}"
     assert not _without_unit(func), f"{name}: numeric parameters without [unit]: " \
-                                    f"{_without_unit(func)}"  # fmt: skip
+                                    f"{_without_unit(func)}"
 
 
 @pytest.mark.parametrize("name", CLASSES)
@@ -177,7 +177,7 @@ def test_public_signatures_use_file_units(name):
     params = inspect.signature(getattr(rm, name)).parameters
     bad = [p for p in params if SI_NAMES.search(p)]
     assert not bad, f"{name}: SI-unit parameter names {bad} (public calls use speed_kmh, " \
-                    "amplitude_deg, ..._mm)"  # fmt: skip
+                    "amplitude_deg, ..._mm)"
 
 
 def test_simulate_is_public_in_file_units():
@@ -216,7 +216,7 @@ def test_study_calls_twice_in_one_interpreter(name, tmp_path):
             assert res.n_designs == 64
         else:
             res = func(v, targets={"yaw_rate_gain": 0.47},
-                       parameters={"vehicle.steering_ratio": (14.0, 20.0)}, model="linear")  # fmt: skip
+                       parameters={"vehicle.steering_ratio": (14.0, 20.0)}, model="linear")
             assert abs(res.achieved["yaw_rate_gain"] - 0.47) < 1e-3
 
 
@@ -232,7 +232,7 @@ def test_chunked_metrics_stream_into_the_result():
     def part(n, status, offset):
         vals = np.arange(n, dtype=float) + offset
         return Metrics(*(vals + k for k in range(6)), status=np.array([status] * n),
-                       model="linear", frequency_hz=0.5, extra={"x": 2 * vals})  # fmt: skip
+                       model="linear", frequency_hz=0.5, extra={"x": 2 * vals})
 
     parts = [part(3, "ok", 0), part(2, "unstable", 3), part(4, "no-peak", 5)]
     a, b = concat(parts), concat_stream(iter(parts), 9)
@@ -248,4 +248,4 @@ def test_chunked_metrics_stream_into_the_result():
     one = rm.handling_metrics(veh, X[analysis.CHUNK : analysis.CHUNK + 7], model="linear")
     # (the chunk runs the compiled kernels, the seven designs numpy: rounding apart)
     assert np.allclose(whole.yaw_rate_gain[analysis.CHUNK : analysis.CHUNK + 7],
-                       one.yaw_rate_gain, rtol=1e-12, atol=0)  # fmt: skip
+                       one.yaw_rate_gain, rtol=1e-12, atol=0)

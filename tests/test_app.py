@@ -42,7 +42,7 @@ def test_load_study_dir_reads_the_front_and_the_compromise(data, study_dir):
     assert np.allclose(data.compromise, [sel["design"][k] for k in DESIGN_KEYS])
     assert np.allclose(data.baseline, BASE)
     assert set(data.marked) == {"baseline", "compromise", "paper solution 1", "paper x1.2",
-                                "paper x0.8"}  # fmt: skip
+                                "paper x0.8"}
     # the paper's x1.2 design is the baseline times 1.2 (paper-notes item 2)
     assert np.allclose(data.marked["paper x1.2"], 1.2 * BASE)
 
@@ -50,7 +50,7 @@ def test_load_study_dir_reads_the_front_and_the_compromise(data, study_dir):
 @pytest.mark.parametrize("break_it, where", [
     (lambda d: (d / "pareto.csv").unlink(), "pareto.csv"),
     (lambda d: (d / "run.json").write_text("{not json"), "unreadable"),
-])  # fmt: skip
+])
 def test_load_study_dir_errors_name_what_to_fix(study_dir, tmp_path, break_it, where):
     import shutil
 
@@ -69,7 +69,7 @@ def test_load_study_dir_errors_name_what_to_fix(study_dir, tmp_path, break_it, w
     ([43, 32, -5, 12800], "front_bar_nm_per_rad", "positive"),
     ([43, 32, 29400, "nan"], "rear_bar_nm_per_rad", "positive"),
     ([43, 32, 29400, 1e6], "rear_bar_nm_per_rad", "allowed 6400 to 25600"),
-])  # fmt: skip
+])
 def test_parse_design_names_the_bad_field(values, key, text):
     x, err = core.parse_design(values, BASE * 0.5, BASE * 2)
     assert x is None and list(err) == [key] and text in err[key]
@@ -134,7 +134,7 @@ def test_brush_ranges_and_filter():
     assert list(core.filter_designs(frame, r).index) == [0, 3]
     # two ranges on one axis: a row in either passes
     r2 = core.update_ranges(r, [{"dimensions[1].constraintrange": [[[0, 1.2], [2.5, 4]]]}, [0]],
-                            dims)  # fmt: skip
+                            dims)
     assert list(core.filter_designs(frame, r2).index) == [2, 3]
     cleared = core.update_ranges(r, [{"dimensions[1].constraintrange": None}, [0]], dims)
     assert cleared == {"a": [[0.0, 5.0]]}
@@ -261,7 +261,7 @@ def test_cli_app_runs_a_quick_study_and_serves_on_localhost():
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-c", "from rollmatch.cli import main; main()", "app",
                              "--no-browser", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)  # fmt: skip
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         lines = []
         t0 = time.time()

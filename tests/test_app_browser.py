@@ -76,7 +76,7 @@ def test_bad_value_shows_a_message_and_the_page_keeps_working(page):
     assert page.inner_text("#metric-roll_gain") == old  # the last valid design stays shown
     set_input(page, "rear_bar_nm_per_rad", "-5")
     page.wait_for_function("() => document.querySelector('#error-rear_bar_nm_per_rad')"
-                           ".innerText.includes('positive')")  # fmt: skip
+                           ".innerText.includes('positive')")
     set_input(page, "rear_bar_nm_per_rad", "20000")
     wait_changed(page, "#metric-roll_gain", old)
     assert page.inner_text("#error-rear_bar_nm_per_rad") == ""
@@ -100,7 +100,7 @@ def test_brushing_an_axis_filters_the_table(page):
 def test_picking_a_table_row_sets_the_inputs(page):
     page.wait_for_selector("#design-table .ag-row", timeout=20000)
     cell = page.locator("#design-table .ag-center-cols-container .ag-row[row-index='1'] "
-                        "[col-id='front_spring_n_per_mm']")  # fmt: skip
+                        "[col-id='front_spring_n_per_mm']")
     shown = float(cell.inner_text())
     old = page.input_value("#input-front_spring_n_per_mm")
     cell.click()
@@ -140,11 +140,11 @@ def test_export_toml_loads_with_the_typed_design(page, tmp_path):
 
 def test_verify_runs_the_nonlinear_model_and_overlays_it(page):
     n_traces = page.evaluate("() => document.querySelector('#frf-plot .js-plotly-plot')"
-                             ".data.length")  # fmt: skip
+                             ".data.length")
     page.click("#verify-button")
     page.wait_for_function("() => { const t = document.querySelector('#verify-progress').innerText;"
                            " return t.startsWith('verified') || t.startsWith('verification');"
-                           " }", timeout=240000)  # fmt: skip
+                           " }", timeout=240000)
     said = page.inner_text("#verify-progress")
     assert said.startswith("verified"), said
     f1 = float(page.inner_text("#verify-stepped-yaw_rate_gain"))
@@ -152,4 +152,4 @@ def test_verify_runs_the_nonlinear_model_and_overlays_it(page):
     assert f1 == pytest.approx(ql, rel=0.05)  # the fidelities agree on f1 (docs/nonlinear.md)
     page.wait_for_function(
         "(n) => document.querySelector('#frf-plot .js-plotly-plot').data.length > n",
-        arg=n_traces, timeout=60000)  # fmt: skip
+        arg=n_traces, timeout=60000)

@@ -62,11 +62,11 @@ def test_every_subpackage_has_its_row():
 
 
 @pytest.mark.parametrize("pattern", ["INTERFACES.md", "LAYOUT.md", "the contract", "NOTES item",
-                                     "../shared/", "/work/shared"])  # fmt: skip
+                                     "../shared/", "/work/shared"])
 def test_nothing_cites_files_the_repository_lacks(pattern):
     files = subprocess.run(["git", "ls-files", "src", "tests", "docs", "README.md", "benchmarks"],
-                           cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()  # fmt: skip
+                           cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     me = Path(__file__).name
     hits = [f for f in files if not f.endswith((me, ".png", ".tir")) and (ROOT / f).is_file()
-            and pattern in (ROOT / f).read_text(encoding="utf-8", errors="ignore")]  # fmt: skip
+            and pattern in (ROOT / f).read_text(encoding="utf-8", errors="ignore")]
     assert not hits, f"{pattern!r} cited in {hits}"

@@ -206,7 +206,7 @@ def test_frf_writes_csv_and_png(tmp_path):
 def test_frf_points_and_range(tmp_path):
     out = tmp_path / "o"
     proc = run_cli("frf", "--model", "linear", "--points", 7, "--f-min", 0.1, "--f-max", 2,
-                   "--out", out)  # fmt: skip
+                   "--out", out)
     assert proc.returncode == 0, proc.stderr
     df = pd.read_csv(out / "frf.csv")
     assert len(df) == 7
@@ -218,7 +218,7 @@ def test_run_writes_its_files(tmp_path):
     proc = run_cli("run", "--pop", "12", "--gen", "3", "--quiet", "--out", out, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     for name in ("pareto.csv", "selected.json", "tables.csv", "report.html", "run.json",
-                 "frf_designs.png", "hypervolume.png"):  # fmt: skip
+                 "frf_designs.png", "hypervolume.png"):
         assert (out / name).is_file(), name
     sel = json.loads((out / "selected.json").read_text())
     for k in SIX_KEYS:
@@ -242,7 +242,7 @@ def test_calibrate_recovers_parameters(tmp_path):
         "targets": {k: float(targets[k]) for k in target_keys},
         "parameters": {"vehicle.yaw_inertia_kgm2": [1500.0, 3500.0],
                        "vehicle.steering_ratio": [13.0, 20.0]},
-    }  # fmt: skip
+    }
     tfile = tmp_path / "targets.toml"
     tfile.write_text(to_toml(spec), encoding="utf-8")
     out = tmp_path / "fit" / "calibrated.toml"
@@ -411,7 +411,7 @@ def _out_parent_is_a_file(command):
             return ["run", car, "--out", tmp / "out" / "sub"]
         tfile = tmp / "targets.toml"
         tfile.write_text(to_toml({"model": "linear", "targets": {"yaw_rate_gain": 0.45},
-                                  "parameters": GOOD_PARAMS}), encoding="utf-8")  # fmt: skip
+                                  "parameters": GOOD_PARAMS}), encoding="utf-8")
         return ["calibrate", car, "--targets", tfile, "--out", tmp / "out" / "cal.toml"]
 
     return Bad(build, "--out")
@@ -424,7 +424,7 @@ def _calibrate_out_is_a_folder(tmp):
     (tmp / "out.toml").mkdir()
     tfile = tmp / "targets.toml"
     tfile.write_text(to_toml({"model": "linear", "targets": {"yaw_rate_gain": 0.45},
-                              "parameters": GOOD_PARAMS}), encoding="utf-8")  # fmt: skip
+                              "parameters": GOOD_PARAMS}), encoding="utf-8")
     return ["calibrate", car, "--targets", tfile, "--out", tmp / "out.toml"]
 
 
@@ -556,18 +556,18 @@ CATALOGUE = {
         lambda d: d["tire"]["scaling"].__setitem__("LKYY", 1.1), "LKYY", tire="mf"
     ),
     # options
-    "model-choice": pytest.param(bad_option("--model", "--model", "nonlinear-ish")),  # fmt: skip
-    "speed-zero": pytest.param(bad_option("--speed-kmh", "--speed-kmh", "0")),  # fmt: skip
-    "speed-negative": pytest.param(bad_option("--speed-kmh", "--speed-kmh=-100")),  # fmt: skip
+    "model-choice": pytest.param(bad_option("--model", "--model", "nonlinear-ish")),
+    "speed-zero": pytest.param(bad_option("--speed-kmh", "--speed-kmh", "0")),
+    "speed-negative": pytest.param(bad_option("--speed-kmh", "--speed-kmh=-100")),
     "speed-nan-metrics": pytest.param(
         bad_option("--speed-kmh", "--speed-kmh", "nan", command="metrics")
-    ),  # fmt: skip
+    ),
     "frequency-zero": pytest.param(
         bad_option("--frequency-hz", "--frequency-hz", "0")
-    ),  # fmt: skip
+    ),
     "amplitude-negative": pytest.param(
         bad_option("--amplitude-deg", "--amplitude-deg=-24.5")
-    ),  # fmt: skip
+    ),
     "points-one": bad_option("--points", "--points", "1"),
     "fmin-above-fmax": bad_option("--f-min", "--f-min", "3", "--f-max", "2"),
     "fmin-zero": bad_option("--f-min", "--f-min", "0"),
@@ -575,10 +575,10 @@ CATALOGUE = {
     "out-is-a-file-run": _out_is_a_file("run"),
     "out-below-a-file-frf": pytest.param(_out_parent_is_a_file("frf")),
     "out-below-a-file-run": pytest.param(_out_parent_is_a_file("run")),
-    "out-below-a-file-calibrate": pytest.param(_out_parent_is_a_file("calibrate")),  # fmt: skip
+    "out-below-a-file-calibrate": pytest.param(_out_parent_is_a_file("calibrate")),
     "calibrate-out-is-a-folder": pytest.param(
         Bad(_calibrate_out_is_a_folder, "--out")
-    ),  # fmt: skip
+    ),
     # calibrate
     "targets-missing": bad_targets(None, "--targets"),
     "targets-malformed": bad_targets("[targets\nyaw_rate_gain = 0.4\n", "targets.toml"),
@@ -818,10 +818,10 @@ def test_a_compilation_is_reported_and_a_cache_hit_is_not(tmp_path):
             "v = compiled('vmath', 'vatan')\n"
             "with compile_notice(lambda name: print('start', name)) as rep:\n"
             "    v(0.25); v(0.5)\n"
-            "print('report', rep.kernels, rep.seconds > 0)")  # fmt: skip
+            "print('report', rep.kernels, rep.seconds > 0)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           check=True, env=env).stdout for _ in range(2)]  # fmt: skip
+                           check=True, env=env).stdout for _ in range(2)]
     assert runs[0].count("start rollmatch._kernels.vmath.vatan") == 1, runs[0]
     assert "report ['rollmatch._kernels.vmath.vatan'] True" in runs[0]
     assert "INFO:rollmatch:compiled rollmatch._kernels.vmath.vatan in" in runs[0]
@@ -876,12 +876,12 @@ def test_a_kernel_cache_older_than_a_kernel_source_is_dropped(tmp_path):
             "v = compiled('vmath', 'vatan')\n"
             "with compile_notice() as rep:\n"
             "    v(0.25)\n"
-            "print(rep.kernels)")  # fmt: skip
+            "print(rep.kernels)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
 
     def run():
         return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                              check=True, env=env).stdout.strip()  # fmt: skip
+                              check=True, env=env).stdout.strip()
 
     assert run() == "['rollmatch._kernels.vmath.vatan']"
     index = list(tmp_path.rglob("vmath.vatan-*.nbi"))
@@ -901,11 +901,11 @@ def test_a_kernel_cache_is_stale_only_after_a_source_it_imports(tmp_path):
 
     files = {"vmath.py": "", "tires.py": "from .vmath import vatan\n",
              "quasilinear.py": "from .tires import harmonic1\n",
-             "kinematics.py": "import numpy\n", "loader.py": "from .tires import x\n"}  # fmt: skip
+             "kinematics.py": "import numpy\n", "loader.py": "from .tires import x\n"}
     for k, (name, text) in enumerate(files.items()):
         (tmp_path / name).write_text(text)
         os.utime(tmp_path / name, (1e9 + k, 1e9 + k))
     os.utime(tmp_path / "vmath.py", (2e9, 2e9))  # the edit
     newest = _kernel_sources(tmp_path)
     assert newest == {"vmath": 2e9, "tires": 2e9, "quasilinear": 2e9,
-                      "kinematics": 1e9 + 3}  # fmt: skip
+                      "kinematics": 1e9 + 3}

@@ -18,17 +18,12 @@ G = 9.80665
 U = 100 / 3.6
 
 
-@pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
 def linear_car(veh, cf=55000.0, cr=50000.0, roll_camber=0.0, roll_steer=0.0):
     front = dataclasses.replace(veh.front, tire_cornering_stiffness=cf, camber_stiffness=0.0,
                                 roll_camber=roll_camber, roll_steer=roll_steer,
-                                lateral_force_steer=0.0)  # fmt: skip
+                                lateral_force_steer=0.0)
     rear = dataclasses.replace(veh.rear, tire_cornering_stiffness=cr, camber_stiffness=0.0,
-                               roll_camber=roll_camber, roll_steer=0.0)  # fmt: skip
+                               roll_camber=roll_camber, roll_steer=0.0)
     return dataclasses.replace(veh, tire=None, front=front, rear=rear)
 
 
@@ -36,7 +31,7 @@ def test_stiff_roll_gives_the_bicycle_yaw_mode_and_understeer(veh):
     v = linear_car(veh)
     v = v.with_params({"front.antiroll_bar_nm_per_rad": 1e7, "rear.antiroll_bar_nm_per_rad": 1e7,
                        "front.tire_vertical_stiffness_n_per_mm": 20000.0,
-                       "rear.tire_vertical_stiffness_n_per_mm": 20000.0})  # fmt: skip
+                       "rear.tire_vertical_stiffness_n_per_mm": 20000.0})
     m = rm.handling_metrics(v, model="linear").extra
     mass, iz, a, b = v.mass, v.yaw_inertia, v.cg_to_front_axle, v.cg_to_rear_axle
     cf, cr, wb = 2 * 55000.0, 2 * 50000.0, v.wheelbase
@@ -58,7 +53,7 @@ def test_roll_gradient_is_the_closed_form(veh):
         ms, hs = veh.sprung_mass, veh.sprung_cg_above_roll_axis
         grad = ms * hs / (k - ms * G * hs)  # rad per m/s²
         assert float(m["roll_gradient_deg_per_g"]) == pytest.approx(np.rad2deg(grad) * G,
-                                                                    rel=1e-9)  # fmt: skip
+                                                                    rel=1e-9)
 
 
 def test_understeer_gradient_with_roll_steer_closed_form(veh):
@@ -86,8 +81,8 @@ def test_yaw_peak_ratio_is_the_peak_over_the_static_gain(veh):
 
 def test_metrics_json_prints_the_companions():
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "--json"],
-                          capture_output=True, text=True)  # fmt: skip
+                          capture_output=True, text=True)
     m = json.loads(proc.stdout)
     for k in ("yaw_peak_ratio", "understeer_gradient_deg_per_g", "roll_gradient_deg_per_g",
-              "yaw_mode_hz", "yaw_mode_damping"):  # fmt: skip
+              "yaw_mode_hz", "yaw_mode_damping"):
         assert isinstance(m[k], float), k

@@ -34,7 +34,7 @@ def car(tmp_path, front="", rear="", mf61=False) -> str:
 def no_roll_terms(veh):
     """Roll steer and roll camber off: the understeer gradient is tyres and compliance only."""
     return veh.with_params({"front.roll_steer": 0.0, "rear.roll_steer": 0.0,
-                            "front.roll_camber": 0.0, "rear.roll_camber": 0.0})  # fmt: skip
+                            "front.roll_camber": 0.0, "rear.roll_camber": 0.0})
 
 
 def closed_form_understeer_deg_per_g(veh, trail_f=None, trail_r=None):
@@ -68,13 +68,13 @@ def model_understeer_deg_per_g(veh, model="linear"):
     (0.0, 3.0, 0.0, 0.0),
     (0.15, 2.0, 0.1, -1.5),
     (0.0, 0.0, -0.1, 0.0),
-])  # fmt: skip
+])
 def test_understeer_gradient_equals_its_closed_form(tmp_path, d_f, t_f, d_r, t_r):
     veh = rm.load_vehicle(car(tmp_path,
                               f"lateral_force_steer_deg_per_kn = {d_f}\n"
                               f"aligning_torque_steer_deg_per_knm = {t_f}\npneumatic_trail_mm = 30",
                               f"lateral_force_steer_deg_per_kn = {d_r}\n"
-                              f"aligning_torque_steer_deg_per_knm = {t_r}\npneumatic_trail_mm = 25"))  # fmt: skip
+                              f"aligning_torque_steer_deg_per_knm = {t_r}\npneumatic_trail_mm = 25"))
     veh = no_roll_terms(veh)
     want = closed_form_understeer_deg_per_g(veh, 0.030, 0.025)
     assert model_understeer_deg_per_g(veh) == pytest.approx(want, rel=1e-9)
@@ -96,13 +96,13 @@ def test_mz_of_the_tyre_file_gives_the_aligning_torque(tmp_path):
     assert model_understeer_deg_per_g(veh) == pytest.approx(want, rel=1e-9)
     (tmp_path / "plain").mkdir()
     plain = model_understeer_deg_per_g(no_roll_terms(rm.load_vehicle(car(tmp_path / "plain",
-                                                                         mf61=True))))  # fmt: skip
+                                                                         mf61=True))))
     assert want > plain
 
 
 def test_quasi_linear_tends_to_linear_with_compliance(tmp_path):
     veh = rm.load_vehicle(car(tmp_path, "lateral_force_steer_deg_per_kn = 0.2\n"
-                              "aligning_torque_steer_deg_per_knm = 2\npneumatic_trail_mm = 30"))  # fmt: skip
+                              "aligning_torque_steer_deg_per_knm = 2\npneumatic_trail_mm = 30"))
     lin = rm.handling_metrics(veh, model="linear").as_array()
     ql = rm.handling_metrics(veh, model="quasi-linear", amplitude_deg=0.01).as_array()
     assert np.allclose(ql, lin, rtol=2e-4)
@@ -133,7 +133,7 @@ def test_nonlinear_at_small_amplitude_is_the_linear_frf(tmp_path, mf61):
 def test_nonlinear_steady_state_with_and_without_relaxation(tmp_path):
     """Relaxation adds a lag, not a steady-state change, also with compliance steer."""
     veh = rm.load_vehicle(car(tmp_path, "lateral_force_steer_deg_per_kn = 0.2\n"
-                              "aligning_torque_steer_deg_per_knm = 2\npneumatic_trail_mm = 30"))  # fmt: skip
+                              "aligning_torque_steer_deg_per_knm = 2\npneumatic_trail_mm = 30"))
     steer = rm.ConstantSteer(amplitude_deg=20, duration_s=8.0)
     a = rm.simulate(veh, steer, step_s=0.01)
     b = rm.simulate(veh, steer, step_s=0.01, relaxation_length_mm=400)
@@ -166,7 +166,7 @@ def test_a_runaway_rear_compliance_is_refused(tmp_path):
 
 def test_compliance_keys_round_trip_through_dump(tmp_path):
     veh = rm.load_vehicle(car(tmp_path, "lateral_force_steer_deg_per_kn = 0.2\n"
-                              "aligning_torque_steer_deg_per_knm = 2\npneumatic_trail_mm = 30"))  # fmt: skip
+                              "aligning_torque_steer_deg_per_knm = 2\npneumatic_trail_mm = 30"))
     text = rm.dump_vehicle(veh, tire_file="pacejka2006_205_60R15.tir")
     p = tmp_path / "again.toml"
     p.write_text(text)
@@ -174,17 +174,3 @@ def test_compliance_keys_round_trip_through_dump(tmp_path):
     assert again.front.lateral_force_steer == pytest.approx(0.2 * DEG_PER_KN)
     assert again.front.pneumatic_trail == pytest.approx(0.030)
     assert np.allclose(rm.handling_metrics(again).as_array(), rm.handling_metrics(veh).as_array())
-
-
-def test_warm_started_compliance_agrees_with_the_solved_one(monkeypatch):
-    """The optional stage-lagged warm start (NonlinearVehicle.COMPLIANCE_LAG) against the
-    default two secant-Newton steps, on the calibrated preset (which has compliance steer)."""
-    from rollmatch.models.nonlinear import NonlinearVehicle
-
-    v = rm.load_vehicle("paper-sedan")
-    X = v.design() * np.array([[1.0] * 4, [1.5, 0.7, 1.2, 0.6]])
-    exact = rm.handling_metrics(v, X, model="nonlinear").as_array()
-    monkeypatch.setattr(NonlinearVehicle, "COMPLIANCE_LAG", True)
-    lagged = rm.handling_metrics(v, X, model="nonlinear").as_array()
-    assert np.allclose(lagged, exact, rtol=5e-4)
-    assert not np.array_equal(lagged, exact)  # it is another computation

@@ -18,18 +18,13 @@ U = 100 / 3.6
 AMP = np.deg2rad(24.5)
 
 
-@pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
 def fft_first_harmonic(tire, fz, dfz, alpha, gamma, n=4096):
     """The first harmonic of the axle force from its sampled history over one period (FFT)."""
     t = 2 * np.pi * np.arange(n) / n
     e = np.exp(1j * t)
     a, g, d = ((x * e).real for x in (alpha, gamma, dfz))
     force = sum(tire.lateral_force(np.maximum(fz + s * d, 0.0), a, g, offsets=False)
-                for s in (1.0, -1.0))  # fmt: skip
+                for s in (1.0, -1.0))
     return 2.0 * np.fft.fft(force)[1] / n
 
 
@@ -44,7 +39,7 @@ def fft_first_harmonic(tire, fz, dfz, alpha, gamma, n=4096):
     ],
 )
 def test_axle_force_harmonic_is_the_fft_of_the_force_history(veh, dfz, alpha, gamma, nodes,
-                                                             rel):  # fmt: skip
+                                                             rel):
     fz = 4400.0
     got = axle_force_harmonic(veh.tire, fz, dfz, alpha, gamma, n=nodes)
     ref = fft_first_harmonic(veh.tire, fz, dfz, alpha, gamma)
@@ -76,7 +71,8 @@ def test_fixed_point_reproduces_its_own_tyre_forces(veh):
     camber and load transfer histories, FFT) over the slip are the model's stiffnesses; the
     load transfer is the axle formula K·φ + C·p + (m_s h_rc + m_u h_u)·a_y over the track,
     written out here."""
-    model, op = ql.quasi_linear_model(veh, U, AMP, 0.5)
+    res = ql.quasi_linear_analysis(veh, U, AMP, 0.5)
+    model, op = res.model, res.op
     assert np.all(op.converged)
     V, R, P = ql.single_frequency_response(model, 0.5)
     w = 2 * np.pi * 0.5
@@ -90,11 +86,11 @@ def test_fixed_point_reproduces_its_own_tyre_forces(veh):
          - veh.front.roll_steer * P, op.front_cornering_stiffness),
         (veh.rear, rear, k.rear, veh.rear.roll_steer * P - (V - b * R) / U,
          op.rear_cornering_stiffness),
-    ):  # fmt: skip
+    ):
         c_damp = 0.5 * ax.damper_rate * ax.damper_motion_ratio**2 * ax.track**2
         m_s = axle.sprung_mass
         dfz = (k_axle * P + c_damp * 1j * w * P + (m_s * ax.roll_center_height
-               + axle.unsprung_mass * axle.unsprung_cg_height) * ay) / ax.track  # fmt: skip
+               + axle.unsprung_mass * axle.unsprung_cg_height) * ay) / ax.track
         gamma = -ax.roll_camber * P
         # model: per tyre F = c·α + G·γ with the tyre's own slip α = θ − D·F (front compliance)
         c_tyre = c_model / 2  # through the compliance: c_eff = c / (1 + D c)
@@ -278,8 +274,8 @@ def test_compiled_harmonic_equals_the_numpy_reference(tir):
     alpha = np.radians(rng.uniform(0.1, 12, n)) * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
     gamma = np.radians(rng.uniform(0, 4, n)) * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
     for t in tires:
-        a = axle_force_harmonic(t, fz, dfz, alpha, gamma, n=6, backend="numpy")
-        b = axle_force_harmonic(t, fz, dfz, alpha, gamma, n=6, backend="numba")
+        a = axle_force_harmonic(t, fz, dfz, alpha, gamma, n=6, path="numpy")
+        b = axle_force_harmonic(t, fz, dfz, alpha, gamma, n=6, path="numba")
         assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12
 
 
@@ -295,7 +291,7 @@ def test_compiled_single_frequency_response_equals_the_numpy_reference(veh, monk
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (300, 4))
     lm = linear_model(veh.with_designs(X), 100 / 3.6)
     lm = dataclasses.replace(lm, cf=lm.cf * (1 - 0.2j * rng.random(300)),
-                             cr=lm.cr * (0.9 - 0.1j * rng.random(300)))  # fmt: skip
+                             cr=lm.cr * (0.9 - 0.1j * rng.random(300)))
     f = rng.uniform(0.01, 4.0, 300)
     monkeypatch.setitem(NUMBA_MIN, "linear.response", 10**12)
     ref = ql.single_frequency_response(lm, f)
@@ -332,7 +328,7 @@ def _mf61_sedan(veh):
     tire = rm.read_tir(resources.files("rollmatch.presets") / "rollmatch-example-mf61.tir")
     front = dataclasses.replace(veh.front, aligning_torque_steer=np.radians(0.3) / 1e3)
     rear = dataclasses.replace(veh.rear, inflation_pressure=1.1 * tire.nompres,
-                               lateral_force_steer=np.radians(0.05) / 1e3)  # fmt: skip
+                               lateral_force_steer=np.radians(0.05) / 1e3)
     return dataclasses.replace(veh, tire=tire, front=front, rear=rear)
 
 
@@ -343,9 +339,6 @@ def test_compiled_analysis_equals_the_numpy_reference(veh, case, monkeypatch):
     companions from the steady state to 1e-9, the operating point to 1e-12; MF 5.2 and 6.1
     tyres (two per car), compliance steer of both kinds, tyre relaxation."""
     pytest.importorskip("numba")
-    from rollmatch._kernels import quasilinear as kernel
-    for name in ("H_PEAK", "STOP_FACTOR", "STOP_RATE", "PEAK_TOL_FIRST", "PEAK_TOL"):
-        assert getattr(kernel, name) == getattr(ql, name), name
     v = _mf61_sedan(veh) if case == "mf61" else veh
     relax = 400.0 if case == "relaxation" else 0.0
     rng = np.random.default_rng(21)
@@ -355,11 +348,11 @@ def test_compiled_analysis_equals_the_numpy_reference(veh, case, monkeypatch):
     monkeypatch.setitem(NUMBA_MIN, "linear.response", 10**12)
     ref = rm.handling_metrics(v, X, relaxation_length_mm=relax)
     ref_ql = ql.quasi_linear_analysis(v.with_designs(X), 100 / 3.6, np.radians(24.5),
-                                      relaxation_length=relax * 1e-3)  # fmt: skip
+                                      relaxation_length=relax * 1e-3)
     monkeypatch.setitem(NUMBA_MIN, "quasilinear.metric_point", 1)
     fast = rm.handling_metrics(v, X, relaxation_length_mm=relax)
     fast_ql = ql.quasi_linear_analysis(v.with_designs(X), 100 / 3.6, np.radians(24.5),
-                                       relaxation_length=relax * 1e-3, backend="numba")  # fmt: skip
+                                       relaxation_length=relax * 1e-3, path="numba")
     for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
               "yaw_ay_delay_s"):
         assert np.allclose(getattr(fast, k), getattr(ref, k), rtol=1e-9, atol=0), k
@@ -374,23 +367,23 @@ def test_compiled_analysis_equals_the_numpy_reference(veh, case, monkeypatch):
 
 
 def test_compiled_analysis_is_refused_where_it_does_not_apply(veh):
-    """backend="numba" on a single design (not a 1-D batch) or a linear tyre names the
-    backend; "auto" runs numpy there."""
+    """path="numba" on a single design (not a 1-D batch) or a linear tyre names the
+    path; "auto" runs numpy there."""
     pytest.importorskip("numba")
     import dataclasses
 
     from rollmatch.core.errors import InputError
 
-    with pytest.raises(InputError, match="backend"):
-        ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="numba")
+    with pytest.raises(InputError, match="path"):
+        ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, path="numba")
     lin = dataclasses.replace(veh, tire=None,
                               front=dataclasses.replace(veh.front, tire_cornering_stiffness=6e4),
                               rear=dataclasses.replace(veh.rear, tire_cornering_stiffness=5e4))
     X = np.tile(veh.design(), (80, 1))
-    with pytest.raises(InputError, match="backend"):
-        ql.quasi_linear_analysis(lin.with_designs(X), 100 / 3.6, 0.4, backend="numba")
-    with pytest.raises(InputError, match="backend"):
-        ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, backend="gpu")
+    with pytest.raises(InputError, match="path"):
+        ql.quasi_linear_analysis(lin.with_designs(X), 100 / 3.6, 0.4, path="numba")
+    with pytest.raises(InputError, match="path"):
+        ql.quasi_linear_analysis(veh, 100 / 3.6, 0.4, path="gpu")
     # the kernel runs both axles' nodes in one loop: tyres of two formula variants go to numpy
     pb = ql._Problem(veh.with_designs(X), 100 / 3.6, 0.4)
     assert ql._analysis_kernel(pb, 0.5) is not None
@@ -416,9 +409,9 @@ def test_a_jump_of_the_describing_function_gives_no_f4_alone_and_in_a_batch():
         "front.damper_rate_ns_per_m": 1000.0, "front.roll_center_height_mm": 0.0,
         "front.roll_camber": 0.625, "rear.track_mm": 1318.0, "rear.spring_motion_ratio": 0.5,
         "rear.damper_rate_ns_per_m": 3238.0, "rear.roll_center_height_mm": 118.0,
-        "rear.roll_steer": 0.0625, "rear.roll_camber": 0.0})  # fmt: skip
+        "rear.roll_steer": 0.0625, "rear.roll_camber": 0.0})
     X = np.array([[95.0, 79.0, 19158.0, 55771.0], [154.375, 79.0, 19158.0, 104570.625],
-                  [100.0, 79.0, 19158.0, 92000.0]])  # fmt: skip
+                  [100.0, 79.0, 19158.0, 92000.0]])
     batch = rm.handling_metrics(veh, X)
     for i in (1, 2):
         alone = rm.handling_metrics(veh, X[i : i + 1])
@@ -429,4 +422,4 @@ def test_a_jump_of_the_describing_function_gives_no_f4_alone_and_in_a_batch():
     assert np.isnan(compiled.yaw_resonance_hz[1::3]).all()
     assert np.isnan(compiled.yaw_resonance_hz[2::3]).all()
     np.testing.assert_allclose(compiled.yaw_resonance_hz[0::3], batch.yaw_resonance_hz[0],
-                               rtol=1e-9)  # fmt: skip
+                               rtol=1e-9)

@@ -85,7 +85,7 @@ def _text(path: Path) -> str:
 def _cli(*args, cwd=None):
     env = dict(os.environ, COLUMNS="200")
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, env=env, timeout=600)  # fmt: skip
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=600)
     assert proc.returncode == 0, proc.stderr
     return proc.stdout
 
@@ -181,7 +181,7 @@ def test_calibration_doc_claims(calibration):
     v = rm.load_vehicle("paper-sedan")
     # the bars read at the axle (motion ratio 1): the roll gradient and f2 quoted
     v1 = v.with_params({"front.antiroll_bar_motion_ratio": 1.0,
-                        "rear.antiroll_bar_motion_ratio": 1.0})  # fmt: skip
+                        "rear.antiroll_bar_motion_ratio": 1.0})
     m1 = rm.handling_metrics(v1)
     m = re.search(r"roll gradient of (\S+) deg/g and f2 (\d+) % below", text)
     assert_quoted(m.group(1), float(m1.extra["roll_gradient_deg_per_g"]))
@@ -194,16 +194,16 @@ def test_calibration_doc_claims(calibration):
     assert_quoted(m.group(3), abs(fb - mu) / sd)
     assert_quoted(m.group(4), abs(rb - mu) / sd)
     m = re.search(r"the roll gradient is\s+(\S+) deg/g, typical of a sedan, and f2 is within (\d+) %",
-                  text)  # fmt: skip
+                  text)
     assert_quoted(m.group(1), float(rm.handling_metrics(v).extra["roll_gradient_deg_per_g"]))
     assert abs(err["roll_gain"]) < int(m.group(2))
     assert_quoted(re.search(r"dynamic index (\S+), inside", text).group(1),
-                  res["checks"]["dynamic_index"])  # fmt: skip
+                  res["checks"]["dynamic_index"])
     ku = res["checks"]["understeer_gradient_deg_per_g"]
     assert_quoted(re.search(r"understeer\s+gradient is about (\S+) deg/g", text).group(1), ku)
     no_compliance = v.with_params({"front.lateral_force_steer_deg_per_kn": 0.0})
     ku0 = float(rm.handling_metrics(no_compliance, model="linear")
-                .extra["understeer_gradient_deg_per_g"])  # fmt: skip
+                .extra["understeer_gradient_deg_per_g"])
     assert 0.4 <= (ku - ku0) / ku <= 0.6  # "of which the front compliance steer gives about half"
     names = list(res["parameters"])
     c = np.array(res["correlation"], dtype=float)
@@ -227,7 +227,7 @@ def test_nonlinear_doc_fidelity_table():
     rows = table(ROOT / "docs" / "nonlinear.md", "metric | linear | quasi-linear | nonlinear")
     v = rm.load_vehicle(REFERENCE_CAR)
     got = {m: rm.handling_metrics(v, model=m).as_array()
-           for m in ("linear", "quasi-linear", "nonlinear")}  # fmt: skip
+           for m in ("linear", "quasi-linear", "nonlinear")}
     for i, row in enumerate(rows):
         lin, ql, nl = (got[m][i] for m in ("linear", "quasi-linear", "nonlinear"))
         assert_quoted(row[1], lin, row[0])
@@ -270,7 +270,7 @@ def test_optimization_doc_result_is_what_run_gives(default_run):
     text = _text(ROOT / "docs" / "optimization.md")
     var = r"(\S+|\d+ \d+) N(?:/mm|·m/rad) \((\S+) %(, at its bound)?\)"
     m = re.search(rf"Compromise: front spring {var}, rear spring {var},\s+front\s+bar {var}, "
-                  rf"rear bar {var}", text)  # fmt: skip
+                  rf"rear bar {var}", text)
     assert m, "optimization.md states the compromise"
     vals = m.groups()
     for j, key in enumerate(rm.DESIGN_KEYS):
@@ -289,7 +289,7 @@ def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
     t = pd.read_csv(out / "tables.csv")
     rows = {r[0]: r[1:] for r in table(ROOT / "docs" / "optimization.md", "change vs baseline")}
     for source, label in (("rollmatch nonlinear", "rollmatch, nonlinear re-simulation"),
-                          ("rollmatch nonlinear-stepped", "rollmatch, nonlinear stepped sine")):  # fmt: skip
+                          ("rollmatch nonlinear-stepped", "rollmatch, nonlinear stepped sine")):
         row = t[(t.table == 4) & (t.source == source) & (t.design == "compromise")]
         for k, q in zip(rm.METRIC_KEYS, rows[label], strict=True):
             assert_quoted(q, float(row[k].iloc[0]), k)
@@ -317,7 +317,7 @@ def test_nonlinear_doc_estimator_row():
     from rollmatch.manoeuvres.spectral import estimate_frf
 
     row = next(r for r in table(ROOT / "docs" / "nonlinear.md", "estimator | r gain")
-               if "(default)" in r[0])  # fmt: skip
+               if "(default)" in r[0])
     v = rm.load_vehicle(REFERENCE_CAR)
     sim = rm.simulate(v, rm.SineSweep(amplitude_deg=1.0, tail_s=4.0), step_s=0.02)
     keys = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
@@ -355,7 +355,7 @@ def test_vehicle_file_doc_example_error_is_what_the_cli_prints(tmp_path):
     car = re.sub(r"spring_motion_ratio = [\d.]+ ", "spring_motion_ratio = 1e-300 ", car, count=1)
     (tmp_path / "car.toml").write_text(car, encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "car.toml"],
-                          capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
+                          capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.strip() == shown
 
@@ -366,7 +366,7 @@ def test_tires_doc_command_runs(tmp_path):
     args = [str(ROOT / a) if a.startswith("src/") else a for a in args[1:]]
     _cli(*args, cwd=tmp_path)
     for name in ("tire_curves.csv", "tire_load.csv", "tire_fy.png", "tire_mz.png",
-                 "tire_load.png", "tire.json"):  # fmt: skip
+                 "tire_load.png", "tire.json"):
         assert (tmp_path / "tyre-out" / name).is_file(), name
 
 
@@ -398,7 +398,7 @@ def test_optimization_doc_vehicle_consequences(default_run):
     v = rm.load_vehicle("paper-sedan")
     c = v.with_designs([sel["design"][k] for k in rm.DESIGN_KEYS])
     m = re.search(r"ratio falls from (\S+)\s+to (\S+) \(flat ride\) and the front takes (\d+) % of "
-                  r"the roll stiffness \((\d+) % before\)", text)  # fmt: skip
+                  r"the roll stiffness \((\d+) % before\)", text)
     for q, veh in ((m.group(1), v), (m.group(2), c)):
         ch = vehicle_checks(veh)
         assert_quoted(q, ch["ride_frequency_rear_hz"] / ch["ride_frequency_front_hz"])
@@ -418,13 +418,13 @@ def test_optimization_doc_paper_study(tmp_path):
     answers = re.findall(r"front\s+spring (\S+) N/mm\s+\((\S+) %\), rear spring (\S+) N/mm "
                          r"\(\S+ %, at its bound\), front bar\s+(\d+ \d+) N·m/rad \((\S+) %"
                          r"(,\s+at its bound)?\), rear bar (\d+) N·m/rad \((\S+) %"
-                         r"(, at its bound)?\), f2 (\S+) % for f4 (\S+) %", text)  # fmt: skip
+                         r"(, at its bound)?\), f2 (\S+) % for f4 (\S+) %", text)
     assert len(answers) == 2, "optimization.md states the paper study's two answers"
     d, pc = sel["design"], sel["percent_change"]
     values = (d["front_spring_n_per_mm"], pc["front_spring_n_per_mm"], d["rear_spring_n_per_mm"],
               d["front_bar_nm_per_rad"], pc["front_bar_nm_per_rad"], None,
               d["rear_bar_nm_per_rad"], pc["rear_bar_nm_per_rad"], None, pc["roll_gain"],
-              pc["yaw_resonance_hz"])  # fmt: skip
+              pc["yaw_resonance_hz"])
 
     def matches(answer):
         for quoted, value in zip(answer, values, strict=True):
@@ -455,21 +455,21 @@ def test_quasi_linear_doc_tables_are_what_the_benchmark_writes(tmp_path):
     bench_fidelity.main(["--markdown", str(out)])
     text = (ROOT / "docs" / "quasi-linear.md").read_text(encoding="utf-8")
     block = re.search(r"<!-- generated: bench_fidelity -->\n(.*?)<!-- end generated -->", text,
-                      re.S)  # fmt: skip
+                      re.S)
     assert block and block.group(1) == out.read_text(encoding="utf-8")
 
 
 def test_kinematics_doc_table_is_what_the_library_gives(tmp_path):
     text = (ROOT / "docs" / "kinematics.md").read_text(encoding="utf-8")
     block = re.search(r"<!-- generated: kinematics summary -->\n(.*?)<!-- end generated -->",
-                      text, re.S).group(1)  # fmt: skip
+                      text, re.S).group(1)
     kin = rm.suspension_kinematics(rm.load_vehicle("paper-sedan-hardpoints"))
     assert block == kin.summary_markdown()
     # the command of the page writes what it lists
     cmd = next(b for b in code_blocks(ROOT / "docs" / "kinematics.md", "")
                if "rollmatch kinematics" in b).split()
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", *cmd[1:]], capture_output=True,
-                          text=True, cwd=tmp_path)  # fmt: skip
+                          text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     listed = set(re.findall(r"^\| `([\w.]+)`", text, re.M)) | {
         "kinematics_toe.png", "kinematics_camber.png"}
@@ -487,12 +487,12 @@ def test_the_calibration_does_not_move_with_the_models_rounding(calibration, tmp
     res, out = calibration
     block = code_blocks(ROOT / "docs" / "calibration.md", "")[0]
     args = [str(ROOT / a) if a.startswith("docs/") else a
-            for a in block.replace("\\\n", " ").split()[1:]]  # fmt: skip
+            for a in block.replace("\\\n", " ").split()[1:]]
     code = ("import sys; from rollmatch._kernels.policy import NUMBA_MIN; "
             "NUMBA_MIN['tires.harmonic'] = 0; "
-            "from rollmatch.cli import main; sys.exit(main(sys.argv[1:]))")  # fmt: skip
+            "from rollmatch.cli import main; sys.exit(main(sys.argv[1:]))")
     proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                          cwd=tmp_path)  # fmt: skip
+                          cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "calibration-tables.md").read_text(encoding="utf-8") == (
         out / "calibration-tables.md").read_text(encoding="utf-8")
@@ -502,13 +502,13 @@ def test_quasi_linear_doc_f4_claim_is_its_table():
     raw = (ROOT / "docs" / "quasi-linear.md").read_text(encoding="utf-8")
     text = _text(ROOT / "docs" / "quasi-linear.md")
     block = re.search(r"<!-- generated: bench_fidelity -->\n(.*?)<!-- end generated -->", raw,
-                      re.S).group(1)  # fmt: skip
+                      re.S).group(1)
     rows = [r for r in block.splitlines() if re.match(r"\| (baseline|x|sobol)", r)]
     f4 = [_num(r.split("|")[5])[0] for r in rows]
     line = next(r for r in block.splitlines() if "frozen at 0.5 Hz" in r)
     frozen = _num(next(c for c in line.split("|") if c.strip().endswith("%")))[0]
     m = re.search(r"f4 is (\S+)–(\S+) % low for every design \(within the\s+issue's 2 % goal\), "
-                  r"against up to (\S+) % low", text)  # fmt: skip
+                  r"against up to (\S+) % low", text)
     assert_quoted(m.group(1), -max(f4))
     assert_quoted(m.group(2), -min(f4))
     assert max(abs(x) for x in f4) < 2.0
@@ -525,7 +525,7 @@ def test_performance_doc_names_every_kernel_and_its_threshold():
     rows = table(ROOT / "docs" / "performance.md", "kernel | what it computes")
     named = {re.match(r"`(\w+)\.", r[0]).group(1) for r in rows}
     modules = {p.stem for p in (ROOT / "src" / "rollmatch" / "_kernels").glob("*.py")}
-    assert named == modules - set(NOT_KERNELS) - {"vmath"}
+    assert named == modules - set(NOT_KERNELS) - {"vmath", "constants"}
     used = {re.match(r"`(\w+)\.", r[0]).group(1): r[2] for r in rows}
     for key, value in NUMBA_MIN.items():
         assert f"≥ {value}" in used[key.split(".")[0]], (key, used[key.split(".")[0]], value)

@@ -20,11 +20,6 @@ KEYS = list(rm.METRIC_KEYS)
 
 
 @pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
-@pytest.fixture(scope="module")
 def dask_backend():
     pytest.importorskip("distributed")
     b = DaskBackend(workers=2, processes=False)
@@ -40,7 +35,7 @@ def test_samples_in_bounds_and_chunks_equal_the_whole(veh, method):
     lo, hi = 0.5 * veh.design(), 2.0 * veh.design()
     assert np.all(whole >= lo) and np.all(whole <= hi)
     parts = np.concatenate([sample_designs(veh, n, method, seed=3, start=i, stop=min(i + 70, len(whole)))
-                            for i in range(0, len(whole), 70)])  # fmt: skip
+                            for i in range(0, len(whole), 70)])
     np.testing.assert_array_equal(parts, whole)
 
 
@@ -146,11 +141,11 @@ def test_explore_cli_writes_all(tmp_path):
         [sys.executable, "-m", "rollmatch.cli", "explore", "--n", "2000", "--model", "linear",
          "--sensitivity-n", "64", "--quiet", "--out", str(out)],
         capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    )
     assert proc.returncode == 0, proc.stderr
     for name in ("explore.parquet", "elasticities.csv", "sobol.csv", "explore.json",
                  "roll_stiffness_vs_bar.png", "roll_stiffness_vs_spring.png",
-                 "metrics_vs_variables.png", "sensitivity.png"):  # fmt: skip
+                 "metrics_vs_variables.png", "sensitivity.png"):
         assert (out / name).is_file(), name
     assert len(pd.read_parquet(out / "explore.parquet")) == 2000
 
@@ -159,7 +154,7 @@ def test_explore_cli_writes_all(tmp_path):
 def test_dask_explore_equals_local(veh, tmp_path, dask_backend):
     a = explore(veh, n=1500, model="quasi-linear", out=tmp_path / "a.parquet", chunk=400)
     b = explore(veh, n=1500, model="quasi-linear", out=tmp_path / "b.parquet", chunk=400,
-                backend=dask_backend)  # fmt: skip
+                backend=dask_backend)
     assert b.backend == "dask"
     pd.testing.assert_frame_equal(pd.read_parquet(a.path), pd.read_parquet(b.path))
 
@@ -215,6 +210,6 @@ def test_grid_size_other_than_n_is_said(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "explore", "--n", "20",
                            "--method", "grid", "--model", "linear", "--sensitivity-n", "0",
                            "--quiet", "--format", "csv", "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "3 levels per variable has 81 designs, not the --n 20" in proc.stderr

@@ -117,7 +117,7 @@ def test_the_reported_crash_is_gone(tmp_path, capsys):
 # -- mutation fuzzing -------------------------------------------------------------------------
 NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(\.\d*)?([eEdD][-+]?\d+)?(?![\w.])")
 REPLACEMENTS = ["1e308", "-1e308", "1e-300", "-1e-300", "nan", "inf", "-1", "0", "-0.0",
-                "1e5", '"abc"', "abc", "true", "[1, 2]"]  # fmt: skip
+                "1e5", '"abc"', "abc", "true", "[1, 2]"]
 
 
 def mutate(text: str, rng) -> str:
@@ -132,7 +132,7 @@ def mutate(text: str, rng) -> str:
                 new = REPLACEMENTS[rng.integers(len(REPLACEMENTS))]
                 if rng.random() < 0.2:  # or scale it by a power of ten
                     new = repr(float(m.group(0).replace("D", "e").replace("d", "e"))
-                               * 10.0 ** int(rng.integers(-6, 7)))  # fmt: skip
+                               * 10.0 ** int(rng.integers(-6, 7)))
                 text = text[: m.start()] + new + text[m.end() :]
         elif kind == 6 and lines:  # delete a line
             del lines[rng.integers(len(lines))]
@@ -159,7 +159,7 @@ def fuzz(n, seed, tmp_path, capsys):
     for i in range(n):
         kind = ("toml", "tir", "tir61")[i % 3]
         toml_text, name, tir_text = (PRESET61, TIR61_NAME, TIR61) if kind == "tir61" else (
-            PRESET, TIR_NAME, TIR)  # fmt: skip
+            PRESET, TIR_NAME, TIR)
         if kind == "toml":
             toml_text = mutate(PRESET, rng)
         else:

@@ -33,7 +33,7 @@ LAYERS = {
     "output": 9,  # figures, files, the report
     "app": 10, "cli": 10,  # interfaces
     "__init__": 11,  # the public namespace
-}  # fmt: skip
+}
 
 
 def layer(module: str) -> int:

@@ -29,7 +29,7 @@ def corner(**over):
         "tie_rod_inner": [-150, 360, 250], "tie_rod_outer": [-140, 700, 260],
         "wheel_center": [0, 750, 300], "spindle": [0, 650, 300],
         "spring_lower": [0, 600, 175], "spring_upper": [0, 560, 600],
-    }  # fmt: skip
+    }
     p.update(over)
     return DoubleWishbone.from_mm(p)
 
@@ -39,7 +39,7 @@ def parallel_equal():
     return corner(lower_front=[200, 400, 150], lower_rear=[-200, 400, 150], lower_ball=[0, 700, 150],
                   upper_front=[200, 400, 450], upper_rear=[-200, 400, 450], upper_ball=[0, 700, 450],
                   tie_rod_inner=[-150, 400, 300], tie_rod_outer=[-150, 700, 300],
-                  spring_lower=[0, 600, 150])  # fmt: skip
+                  spring_lower=[0, 600, 150])
 
 
 def planar():
@@ -49,7 +49,7 @@ def planar():
     return corner(lower_front=[200, 350, 170], lower_rear=[-200, 350, 170],
                   upper_front=[150, 450, 520], upper_rear=[-150, 450, 520],
                   tie_rod_inner=[-150, 350, 170], tie_rod_outer=[-150, 720, 160],
-                  spring_lower=[0, 600, 165], spring_upper=[0, 540, 600])  # fmt: skip
+                  spring_lower=[0, 600, 165], spring_upper=[0, 540, 600])
 
 
 def as_multilink(g: DoubleWishbone) -> Multilink:
@@ -64,7 +64,7 @@ def as_multilink(g: DoubleWishbone) -> Multilink:
         "wheel_center": P["wheel_center"], "spindle": P["spindle"],
         # the spring on the upright at the lower ball joint moves as a spring there on the arm
         "spring_lower": P["lower_ball"], "spring_upper": P["spring_upper"],
-    }  # fmt: skip
+    }
     return Multilink(pts)
 
 
@@ -78,7 +78,7 @@ def multilink(**over):
         "toe_link_inner": [-250, 350, 230], "toe_link_outer": [-170, 690, 220],
         "wheel_center": [0, 745, 300], "spindle": [0, 645, 300],
         "spring_lower": [-20, 640, 200], "spring_upper": [-30, 600, 560],
-    }  # fmt: skip
+    }
     p.update(over)
     return Multilink.from_mm(p)
 
@@ -122,7 +122,7 @@ def test_swing_axle_roll_centre_from_its_construction():
     g = corner(lower_front=[200, *lp], lower_rear=[-200, *lp], lower_ball=[0, *lb],
                upper_front=[200, *up], upper_rear=[-200, *up], upper_ball=[0, *ub],
                tie_rod_inner=[-150, 350, 300], tie_rod_outer=[-150, 700, 300],
-               spring_lower=[0, 500, 175])  # fmt: skip
+               spring_lower=[0, 500, 175])
     k = solve_kinematics(g, np.array([-0.001, 0.0, 0.001]))
     assert k.instant_center[1] * 1e3 == pytest.approx(P, abs=1e-9)
     rc = (0 - 750.0) * (P[1] - 0) / (P[0] - 750.0)
@@ -200,8 +200,8 @@ def test_numba_kernel_equals_the_numpy_reference():
     for make in (corner, multilink):
         g0 = make()
         g = type(g0)({n: v + rng.normal(0, 0.004, (20, 3)) for n, v in g0.points.items()})
-        a = solve_kinematics(g, TRAVEL, backend="numpy")
-        b = solve_kinematics(g, TRAVEL, backend="numba")
+        a = solve_kinematics(g, TRAVEL, path="numpy")
+        b = solve_kinematics(g, TRAVEL, path="numba")
         for f in ("camber", "toe", "spring_motion_ratio", "roll_center_height", "camber_gain",
                   "wheel_center", "angular_velocity", "screw_pitch"):
             assert np.allclose(getattr(a, f), getattr(b, f), atol=1e-11, rtol=1e-9), f

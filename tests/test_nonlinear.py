@@ -20,14 +20,9 @@ KEYS = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
 
 
 @pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
-@pytest.fixture(scope="module")
 def lin_veh(veh):
     front = dataclasses.replace(veh.front, tire_cornering_stiffness=60000.0,
-                                camber_stiffness=3000.0)  # fmt: skip
+                                camber_stiffness=3000.0)
     rear = dataclasses.replace(veh.rear, tire_cornering_stiffness=55000.0, camber_stiffness=2500.0)
     return dataclasses.replace(veh, tire=None, front=front, rear=rear)
 
@@ -196,14 +191,14 @@ def test_compiled_peak_fit_equals_the_numpy_path(monkeypatch):
     s = 2j * np.pi * f
     n = 100
     num = np.column_stack([rng.uniform(15, 25, n), rng.uniform(2, 4, n), rng.uniform(0.1, 0.3, n),
-                           np.full(n, 0.001)])  # fmt: skip
+                           np.full(n, 0.001)])
     den = np.column_stack([rng.uniform(30, 50, n), rng.uniform(6, 12, n), rng.uniform(1.5, 3.5, n),
-                           rng.uniform(0.08, 0.16, n), np.full(n, 0.004)])  # fmt: skip
+                           rng.uniform(0.08, 0.16, n), np.full(n, 0.004)])
     den[-10:, 1] *= 6.0  # heavily damped: no interior peak for some
     h = (np.stack([np.polyval(a[::-1], s) / np.polyval(b[::-1], s)
                    for a, b in zip(num, den, strict=True)])
          * (1 + 0.01 * rng.standard_normal((n, f.size)))
-         * np.exp(0.01j * rng.standard_normal((n, f.size))))  # fmt: skip
+         * np.exp(0.01j * rng.standard_normal((n, f.size))))
     monkeypatch.setitem(NUMBA_MIN, "spectral.peak_fit", 10**12)
     ref = spectral.yaw_peak_fit(f, h)
     monkeypatch.setitem(NUMBA_MIN, "spectral.peak_fit", 1)
@@ -247,31 +242,29 @@ def _mf61_vehicle(veh, aligning_steer=0.0):
     tire = rm.read_tir(resources.files("rollmatch.presets") / "rollmatch-example-mf61.tir")
     front = dataclasses.replace(veh.front, aligning_torque_steer=aligning_steer)
     rear = dataclasses.replace(veh.rear, inflation_pressure=1.1 * tire.nompres,
-                               lateral_force_steer=np.radians(0.05) / 1e3)  # fmt: skip
+                               lateral_force_steer=np.radians(0.05) / 1e3)
     return dataclasses.replace(veh, tire=tire, front=front, rear=rear)
 
 
 def _trail_vehicle(veh):
     """Aligning-torque compliance steer through a pneumatic trail (the MF 5.2 file has no Mz)."""
     front = dataclasses.replace(veh.front, aligning_torque_steer=np.radians(0.3) / 1e3,
-                                pneumatic_trail=0.03)  # fmt: skip
+                                pneumatic_trail=0.03)
     return dataclasses.replace(veh, front=front)
 
 
 @pytest.mark.parametrize("case", ["compliance", "compliance-wheel-by-wheel", "relaxation",
-                                  "no-compliance", "mf61", "trail"])  # fmt: skip
-def test_compiled_integration_equals_the_numpy_reference(veh, case, monkeypatch):
+                                  "no-compliance", "mf61", "trail"])
+def test_compiled_integration_equals_the_numpy_reference(veh, case):
     """The numba RK4 against the numpy path, time series of random designs to 1e-11 of each
     signal's peak: the compliance steer's secant steps (the four wheels in SIMD lanes, and one
     at a time), the relaxation states, the plain tyre, MF 6.1 tyres differing front/rear, and
     aligning-torque steer through a trail."""
     pytest.importorskip("numba")
-    from rollmatch.models import nonlinear
     from rollmatch.models.nonlinear import NonlinearVehicle, _compiled_integration
 
     v, relax = veh, 0.0
-    if case == "compliance-wheel-by-wheel":
-        monkeypatch.setattr(nonlinear, "WHEEL_LANES", False)
+    path = "numba-wheels" if case == "compliance-wheel-by-wheel" else "numba"
     if case == "relaxation":
         relax = 0.5
     elif case == "no-compliance":
@@ -285,15 +278,15 @@ def test_compiled_integration_equals_the_numpy_reference(veh, case, monkeypatch)
     batch = v.with_designs(X)
     steer = SineSweep(duration_s=10.0, samples=1024, tail_s=1.0)
     run = _compiled_integration(NonlinearVehicle.from_vehicle(batch, U, relax), steer,
-                                steer.time())  # fmt: skip
+                                steer.time(), lanes=path == "numba")
     assert run.lanes == (case in ("compliance", "mf61", "trail", "no-compliance"))
-    ref = simulate(batch, steer, U, relaxation_length=relax, backend="numpy")
-    fast = simulate(batch, steer, U, relaxation_length=relax, backend="numba")
+    ref = simulate(batch, steer, U, relaxation_length=relax, path="numpy")
+    fast = simulate(batch, steer, U, relaxation_length=relax, path=path)
     for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration"):
         a, b = getattr(ref, k), getattr(fast, k)
         assert a.shape == b.shape == (6, steer.time().size)
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k
-    one = simulate(v.with_designs(X[2]), steer, U, relaxation_length=relax, backend="numba")
+    one = simulate(v.with_designs(X[2]), steer, U, relaxation_length=relax, path=path)
     assert one.yaw_rate.shape == steer.time().shape
     assert np.max(np.abs(one.yaw_rate - fast.yaw_rate[2])) < 1e-14 * np.max(np.abs(one.yaw_rate))
 
@@ -322,19 +315,19 @@ def test_compiled_integration_falls_back_where_it_does_not_cover_the_model(veh, 
 
     steer = SineSweep(duration_s=4.0, samples=400)
     assert _compiled_integration(NonlinearVehicle.from_vehicle(lin_veh, U), steer,
-                                 steer.time()) is None  # fmt: skip
-    with pytest.raises(InputError, match="backend"):
-        simulate(lin_veh, steer, U, backend="numba")
+                                 steer.time()) is None
+    with pytest.raises(InputError, match="path"):
+        simulate(lin_veh, steer, U, path="numba")
     a = simulate(lin_veh, steer, U)
-    b = simulate(lin_veh, steer, U, backend="numpy")
+    b = simulate(lin_veh, steer, U, path="numpy")
     assert np.array_equal(a.yaw_rate, b.yaw_rate)
     mz = _mf61_vehicle(veh, aligning_steer=np.radians(0.3) / 1e3)
     assert _compiled_integration(NonlinearVehicle.from_vehicle(mz, U), steer,
-                                 steer.time()) is None  # fmt: skip
+                                 steer.time()) is None
     assert _compiled_integration(NonlinearVehicle.from_vehicle(_mf61_vehicle(veh), U), steer,
-                                 steer.time()) is not None  # fmt: skip
-    with pytest.raises(InputError, match="backend"):
-        simulate(veh, steer, U, backend="fortran")
+                                 steer.time()) is not None
+    with pytest.raises(InputError, match="path"):
+        simulate(veh, steer, U, path="fortran")
 
 
 def test_compiled_integration_with_a_steer_per_design(veh):
@@ -346,8 +339,8 @@ def test_compiled_integration_with_a_steer_per_design(veh):
     X = np.tile(veh.design(), (3, 1)) * np.array([[1.0], [1.3], [0.7]])
     batch = veh.with_designs(X)
     steer = SteppedSine(np.array([0.3, 0.9, 1.7]), np.radians(20.0), 6.0, 0.01, 2.0)
-    ref = simulate(batch, steer, U, step_s=0.02, backend="numpy")
-    fast = simulate(batch, steer, U, step_s=0.02, backend="numba")
+    ref = simulate(batch, steer, U, step_s=0.02, path="numpy")
+    fast = simulate(batch, steer, U, step_s=0.02, path="numba")
     for k in ("yaw_rate", "roll", "lateral_acceleration"):
         a, b = getattr(ref, k), getattr(fast, k)
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k
@@ -377,7 +370,7 @@ def test_kernels_called_from_several_threads_under_the_workqueue_layer(tmp_path)
         "      all(o is not None for o in out))\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}, timeout=600)  # fmt: skip
+                         env={**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["True", "True"]
 
@@ -391,8 +384,8 @@ def test_compiled_integration_past_the_series_range_of_the_compliance_steer(veh)
     v = dataclasses.replace(veh, front=dataclasses.replace(veh.front, lateral_force_steer=3.4e-5))
     X = v.design() * 2.0 ** np.random.default_rng(3).uniform(-1, 1, (6, 4))
     steer = SineSweep(duration_s=10.0, samples=1024, tail_s=1.0, amplitude_deg=90.0)
-    ref = simulate(v.with_designs(X), steer, U, backend="numpy")
-    fast = simulate(v.with_designs(X), steer, U, backend="numba")
+    ref = simulate(v.with_designs(X), steer, U, path="numpy")
+    fast = simulate(v.with_designs(X), steer, U, path="numba")
     for k in ("yaw_rate", "roll", "lateral_acceleration"):
         a, b = getattr(ref, k), getattr(fast, k)
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k

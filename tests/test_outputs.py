@@ -31,7 +31,7 @@ def _lock(folder, pid, host=None):
     folder.mkdir(parents=True, exist_ok=True)
     (folder / rio.LOCK_NAME).write_text(json.dumps({
         "pid": pid, "host": host or socket.gethostname(), "command": "run",
-        "started": "2026-12-14 10:00:00"}))  # fmt: skip
+        "started": "2026-12-14 10:00:00"}))
 
 
 def _dead_pid():
@@ -74,7 +74,7 @@ def test_explore_takes_the_lock(tmp_path, capsys):
     out = tmp_path / "e"
     _lock(out, os.getpid())
     code, _, err = run(["explore", "--n", "16", "--model", "linear", "--sensitivity-n", "0",
-                        "--quiet", "--out", out], capsys)  # fmt: skip
+                        "--quiet", "--out", out], capsys)
     assert code == 2 and "in use" in err
 
 

@@ -21,11 +21,6 @@ G = 9.80665
 U = 100 / 3.6
 
 
-@pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
 def linear_vehicle(veh, cf=55000.0, cr=50000.0, cgf=0.0, cgr=0.0):
     """The preset with linear tyres of given per-tyre stiffness (and no compliance steer:
     tests/test_compliance.py has its closed forms)."""
@@ -60,9 +55,6 @@ def test_spring_contribution_linear_in_rate():
     assert k[1] == pytest.approx(2 * k[0])
 
 
-def test_bar_geometry_form():
-    # eq. (1): K_phi_w * lc * l0 / le^2
-    assert susp.bar_roll_stiffness_from_geometry(1000.0, 0.8, 1.0, 0.2) == pytest.approx(20000.0)
 
 
 def test_ride_frequency_closed_form():
@@ -80,7 +72,10 @@ def test_steady_load_transfer_moment_balance(veh):
     gives the whole-vehicle moment m_s*a_y*(h_ra + h_s) + m_s*g*h_s*phi + m_u*a_y*h_u.
     """
     ay = 3.0
-    dff, dfr = susp.steady_load_transfer(veh, ay)
+    front, rear = susp.axle_parameters(veh)
+    phi_ss = susp.roll_gradient(veh.sprung_mass, veh.sprung_cg_above_roll_axis,
+                                front.roll_stiffness + rear.roll_stiffness) * ay
+    dff, dfr = front.load_transfer(phi_ss, ay), rear.load_transfer(phi_ss, ay)
     total_moment = dff * veh.front.track + dfr * veh.rear.track
     k = rm.roll_stiffness(veh)
     phi = susp.roll_gradient(veh.sprung_mass, veh.sprung_cg_above_roll_axis, k.total) * ay
@@ -93,8 +88,6 @@ def test_steady_load_transfer_moment_balance(veh):
     assert total_moment == pytest.approx(expected, rel=1e-10)
 
 
-def test_longitudinal_transfer():
-    assert susp.longitudinal_load_transfer(1500.0, 0.5, 2.5, 2.0) == pytest.approx(600.0)
 
 
 def test_roll_steer_and_camber_signs():
@@ -111,7 +104,7 @@ def test_steady_state_yaw_gain_closed_form(veh, eps, camber):
     v = linear_vehicle(veh, cgf=cgf, cgr=cgr).with_params(
         {"front.roll_steer": eps[0], "rear.roll_steer": eps[1], "front.roll_camber": kf,
          "rear.roll_camber": kr}
-    )  # fmt: skip
+    )
     lm = linear_model(v, U)
     ss = transfer_functions(lm).steady_state()
     # understeer gradient written out independently of rollmatch.models.linear.understeer_gradient
@@ -248,7 +241,7 @@ def test_linear_model_depends_on_total_roll_stiffness_only(veh):
              bar_for(kf_new, k.front_tire, k.front_spring, veh.front.antiroll_bar_motion_ratio),
              bar_for(kr_new, k.rear_tire, k.rear_spring, veh.rear.antiroll_bar_motion_ratio)],
         ]
-    )  # fmt: skip
+    )
     lin = rm.handling_metrics(veh, designs=X, model="linear").as_array()
     assert np.allclose(lin[0], lin[1], rtol=1e-9)
     ql = rm.handling_metrics(veh, designs=X, model="quasi-linear").as_array()
@@ -324,7 +317,7 @@ def test_roll_divergent_design_in_a_batch_is_flagged(veh):
         assert np.all(np.isfinite(m.as_array()[0])) and np.all(np.isnan(m.as_array()[1]))
     with pytest.raises(rm.InputError, match="roll over"):
         veh.with_params({"front.antiroll_bar_nm_per_rad": 0.0, "rear.antiroll_bar_nm_per_rad": 0.0,
-                         "front.spring_rate_n_per_mm": 0.5, "rear.spring_rate_n_per_mm": 0.5})  # fmt: skip
+                         "front.spring_rate_n_per_mm": 0.5, "rear.spring_rate_n_per_mm": 0.5})
 
 
 def test_calibrate_to_a_measured_frf(veh, tmp_path):
@@ -356,9 +349,9 @@ def test_bar_motion_ratio_scales_the_bars_roll_stiffness_by_its_square():
 
     v = rm.load_vehicle("paper-sedan")
     one = v.with_params({"front.antiroll_bar_motion_ratio": 1.0,
-                         "rear.antiroll_bar_motion_ratio": 1.0})  # fmt: skip
+                         "rear.antiroll_bar_motion_ratio": 1.0})
     half = v.with_params({"front.antiroll_bar_motion_ratio": 0.5,
-                          "rear.antiroll_bar_motion_ratio": 1.0})  # fmt: skip
+                          "rear.antiroll_bar_motion_ratio": 1.0})
     r1, rh = rm.roll_stiffness(one), rm.roll_stiffness(half)
     assert float(r1.front_bar) == pytest.approx(29400.0, rel=1e-12)
     assert float(rh.front_bar) == pytest.approx(0.25 * 29400.0, rel=1e-12)

@@ -20,7 +20,7 @@ from rollmatch.models.nonlinear import time_response as simulate
 BASE = rm.load_vehicle("paper-sedan")
 N_EXAMPLES = 200
 PROFILE = settings(max_examples=N_EXAMPLES, deadline=None,
-                   suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+                   suppress_health_check=[HealthCheck.too_slow])
 
 
 @st.composite
@@ -53,9 +53,9 @@ def vehicles(draw):
     v = BASE.with_params(p)
     if draw(st.booleans()):  # linear tyres
         front = dataclasses.replace(v.front, tire_cornering_stiffness=draw(st.floats(3e4, 9e4)),
-                                    camber_stiffness=draw(st.floats(0.0, 5e3)))  # fmt: skip
+                                    camber_stiffness=draw(st.floats(0.0, 5e3)))
         rear = dataclasses.replace(v.rear, tire_cornering_stiffness=draw(st.floats(3e4, 9e4)),
-                                   camber_stiffness=draw(st.floats(0.0, 5e3)))  # fmt: skip
+                                   camber_stiffness=draw(st.floats(0.0, 5e3)))
         v = dataclasses.replace(v, tire=None, front=front, rear=rear)
     return v
 
@@ -86,9 +86,9 @@ def test_no_exception_no_nan_and_batched_equals_single(v, scale):
         # next would be about 1e-10 f4 — so it is settled to a few 1e-10: 1e-9; hypothesis
         # found 1.35e-10 at f4 = 0.1999 Hz, on the code of 9815d2f too)
         np.testing.assert_allclose(np.delete(one, 3), np.delete(A[i], 3), rtol=1e-12,
-                                   equal_nan=True)  # fmt: skip
+                                   equal_nan=True)
         np.testing.assert_allclose(one[3], A[i, 3], rtol=1e-12 if model == "linear" else 1e-9,
-                                   equal_nan=True)  # fmt: skip
+                                   equal_nan=True)
 
 
 @PROFILE
@@ -143,7 +143,7 @@ def test_mirrored_steer_mirrors_the_response(amp, f):
 
 # -- interruption -----------------------------------------------------------------------------
 OPTIMIZE_ARGS = ["optimize", "--pop", "40", "--gen", "120", "--model", "linear", "--seed", "11",
-                 "--quiet"]  # fmt: skip
+                 "--quiet"]
 
 #: The CLI in a child process that signals itself at a chosen point: during the optimisation
 #: (after generation 30; a checkpoint is then written after every generation) or while the
@@ -178,7 +178,7 @@ main(sys.argv[3:])
 
 def _optimize(out, sig=0, where="nowhere", *extra):
     cmd = [sys.executable, "-c", _CHILD, str(int(sig)), where, *OPTIMIZE_ARGS, "--out", str(out),
-           *extra]  # fmt: skip
+           *extra]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
 
 
@@ -210,7 +210,7 @@ def test_killed_optimization_resumes_to_the_identical_front(tmp_path, sig, where
         assert (out / "pareto.csv").read_bytes() == (ref / "pareto.csv").read_bytes()
         assert not (out / "report.html").exists()
     done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *OPTIMIZE_ARGS, "--out",
-                           str(out), "--resume"], capture_output=True, text=True, timeout=600)  # fmt: skip
+                           str(out), "--resume"], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert (out / "pareto.csv").read_bytes() == (ref / "pareto.csv").read_bytes()
     a = json.loads((out / "selected.json").read_text())

@@ -41,7 +41,7 @@ class SaturatingTire:
     def lateral_force(self, fz, alpha, gamma=0.0, offsets=True):
         fz = np.maximum(np.asarray(fz, dtype=float), 0.0)
         return self.friction * fz * np.tanh(self.stiffness_per_load * np.asarray(alpha)
-                                            / self.friction)  # fmt: skip
+                                            / self.friction)
 
     def lateral_force_from_tangent(self, fz, tan_alpha, gamma=0.0, offsets=True):
         return self.lateral_force(fz, np.arctan(tan_alpha), gamma, offsets)
@@ -65,11 +65,11 @@ def _read_saturating(t, where, folder):
 
 def _dump_saturating(tire, tire_file=None):
     return [f"stiffness_per_load_per_rad = {tire.stiffness_per_load!r}",
-            f"friction = {tire.friction!r}"]  # fmt: skip
+            f"friction = {tire.friction!r}"]
 
 
 SATURATING = rm.TireModel(name="saturating", cls=SaturatingTire, read=_read_saturating,
-                          dump=_dump_saturating, description="tests: Fy = μ·Fz·tanh(c·α/μ)")  # fmt: skip
+                          dump=_dump_saturating, description="tests: Fy = μ·Fz·tanh(c·α/μ)")
 C_PER_LOAD, MU = 14.0, 1.0
 
 
@@ -91,7 +91,7 @@ def saturating_car(isolated_registries, tmp_path):
     rm.register_tire_model(SATURATING)
     table = _preset_table()
     table["tire"] = {"model": "saturating", "stiffness_per_load_per_rad": C_PER_LOAD,
-                     "friction": MU}  # fmt: skip
+                     "friction": MU}
     path = tmp_path / "saturating.toml"
     path.write_text(to_toml(table), encoding="utf-8")
     return rm.load_vehicle(path)
@@ -114,7 +114,7 @@ def _linear_twin(veh, tmp_path):
 def _examples(tmp_path=None):
     tir = resources.files("rollmatch.presets") / "pacejka2006_205_60R15.tir"
     return {"linear": rm.LinearTire(60000.0, 2000.0), "magic-formula": rm.read_tir(tir),
-            "saturating": SaturatingTire(C_PER_LOAD, MU)}  # fmt: skip
+            "saturating": SaturatingTire(C_PER_LOAD, MU)}
 
 
 def test_every_tire_model_has_an_example(isolated_registries):
@@ -143,7 +143,7 @@ def test_tire_contract(name, isolated_registries):
     assert np.all(np.abs(fy) <= tire.friction_coefficient(fz) * fz * (1 + 1e-9))
     # the tangent form is the same force
     assert np.allclose(tire.lateral_force_from_tangent(fz, np.tan(a)), tire.lateral_force(fz, a),
-                       rtol=1e-12, atol=1e-9)  # fmt: skip
+                       rtol=1e-12, atol=1e-9)
     assert np.all(np.isfinite(tire.camber_stiffness(fz)))
     assert isinstance(tire.mz_given, bool) and isinstance(tire.source, str)
 
@@ -212,7 +212,7 @@ def test_new_tire_model_runs_the_study_and_the_report(saturating_car, tmp_path):
 # -- the proof: a new metric through the public registry only ----------------------------------
 GAIN_1HZ = rm.MetricSpec(key="yaw_rate_gain_1hz", unit="1/s", label="yaw-rate gain at 1 Hz [1/s]",
                          sense=1.0, description="abs(r/δ_sw) at 1 Hz",
-                         compute=lambda resp: np.abs(resp.at(1.0)["yaw_rate"]))  # fmt: skip
+                         compute=lambda resp: np.abs(resp.at(1.0)["yaw_rate"]))
 X = np.array([[43.0, 32.0, 29400.0, 12800.0], [51.6, 38.4, 35280.0, 15360.0]])
 
 
@@ -247,7 +247,7 @@ def test_new_metric_in_the_study_and_the_report(gain_1hz, tmp_path):
     tables = pd.read_csv(tmp_path / "out" / "tables.csv")
     t3 = tables[tables.table == 3].dropna(subset=[gain_1hz])
     assert set(t3.source) == {f"rollmatch {m}" for m in ("quasi-linear", "nonlinear",
-                                                          "nonlinear-stepped")}  # fmt: skip
+                                                          "nonlinear-stepped")}
     html = (tmp_path / "out" / "report.html").read_text(encoding="utf-8")
     assert GAIN_1HZ.label in html
 
@@ -306,7 +306,7 @@ def test_steering_input_contract(cls):
     (rm.SineSweep, "duration_s", -1.0), (rm.StepSteer, "ramp_s", 0.0),
     (rm.StepSteer, "ramp_s", 7.0), (rm.StepSteer, "samples", 1),
     (rm.StepSteer, "amplitude_deg", float("nan")), (rm.ConstantSteer, "duration_s", 0.0),
-])  # fmt: skip
+])
 def test_steering_input_validates_its_fields(cls, field, value):
     with pytest.raises(rm.InputError) as exc:
         cls(**{field: value})

@@ -16,11 +16,6 @@ SIGMA = 0.45  # relaxation length [m]
 F = np.array([0.05, 0.3, 0.5, 0.8, 1.2, 2.0, 3.5])
 
 
-@pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
 def test_the_lag_states_equal_an_independent_state_space(veh):
     lm = linear_model(veh, U, relaxation_length=SIGMA)
     assert lm.relaxation_time == pytest.approx(SIGMA / U)
@@ -47,7 +42,7 @@ def test_the_lag_is_the_quasi_linear_models_complex_stiffness(veh):
     for i, f in enumerate(F):
         lag = 1.0 / (1.0 + 2j * np.pi * f * SIGMA / U)
         m = _with_tires(lm0, front, rear, 2 * front.cornering_stiffness * lag,
-                        2 * rear.cornering_stiffness * lag)  # fmt: skip
+                        2 * rear.cornering_stiffness * lag)
         v, r, p = single_frequency_response(m, f)
         assert h.yaw_rate[i] == pytest.approx(complex(r), rel=1e-10)
         assert h.roll[i] == pytest.approx(complex(p), rel=1e-10)
@@ -80,7 +75,7 @@ def test_linear_and_small_amplitude_quasi_linear_agree_with_relaxation(veh):
     quasi-linear model with relaxation tends to the linear one with its lag states."""
     lin = rm.handling_metrics(veh, model="linear", relaxation_length_mm=SIGMA * 1e3)
     ql = rm.handling_metrics(veh, model="quasi-linear", amplitude_deg=0.01,
-                             relaxation_length_mm=SIGMA * 1e3)  # fmt: skip
+                             relaxation_length_mm=SIGMA * 1e3)
     for k in ("yaw_rate_gain", "roll_gain", "yaw_resonance_hz", "ay_delay_s"):
         assert float(getattr(ql, k)) == pytest.approx(float(getattr(lin, k)), rel=2e-4), k
 

@@ -16,7 +16,7 @@ from rollmatch.studies.study import load_study
 
 GOOD_HEADERS = {"quantity", "baseline", "compromise", "variable", "flag", "metric", "pick",
                 "paper design", "feasible here", "front designs dominating it", "source",
-                "design", "change [%]"}  # fmt: skip
+                "design", "change [%]"}
 
 
 @pytest.fixture(scope="module")

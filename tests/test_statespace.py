@@ -26,11 +26,6 @@ FREQS = np.linspace(0.05, 4.0, 50)
 
 
 @pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
-@pytest.fixture(scope="module")
 def designs(veh):
     base = veh.design()
     rng = np.random.default_rng(20240611)
@@ -233,7 +228,7 @@ def test_metrics_single_design_match_dense_grid(veh, designs, grid_metrics):
     # one design at a time through the unbatched path (designs=None)
     per = [rm.handling_metrics(veh.with_designs(x), model="linear") for x in designs]
     got = {k: np.array([float(np.asarray(getattr(p, k)).reshape(())) for p in per])
-           for k in METRIC_KEYS}  # fmt: skip
+           for k in METRIC_KEYS}
     for k in METRIC_KEYS:
         np.testing.assert_allclose(got[k], grid_metrics[k], rtol=1e-3, atol=0.0, err_msg=k)
 
@@ -293,7 +288,7 @@ def test_compiled_metrics_equal_the_numpy_path(veh, monkeypatch):
     # two interior maxima of |r/δ| (4 and 20 rad/s, the first higher): the higher one is taken
     two = dataclasses.replace(tf, yaw_rate=np.tile([1.0, 0.0, 0.0, 0.0], (50, 1)),
                               den=np.tile(np.polymul(np.polymul([1, 0.2, 16.0], [1, 0.1, 400.0]),
-                                                     [1.0])[::-1], (50, 1)))  # fmt: skip
+                                                     [1.0])[::-1], (50, 1)))
     monkeypatch.setitem(NUMBA_MIN, "metrics.metrics", 10**12)
     a = metrics.metrics_from_tf(two)
     monkeypatch.setitem(NUMBA_MIN, "metrics.metrics", 1)

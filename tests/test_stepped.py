@@ -18,11 +18,6 @@ F = np.array([0.1, 0.3, 0.5, 0.8, 1.2, 2.0, 3.0])
 
 
 @pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
-@pytest.fixture(scope="module")
 def small(veh):
     X = np.stack([veh.design(), 1.6 * veh.design()])
     return X, rm.stepped_sine(veh, F, designs=X, amplitude_deg=0.5, step_s=0.01)
@@ -77,7 +72,7 @@ def test_unsettled_responses_are_flagged(veh):
 def test_small_amplitude_metrics_equal_the_linear_metrics(veh):
     lin = rm.handling_metrics(veh, model="linear").as_array()
     st = rm.handling_metrics(veh, model="nonlinear", method="stepped", amplitude_deg=0.5,
-                             step_s=0.01)  # fmt: skip
+                             step_s=0.01)
     a = st.as_array()
     np.testing.assert_allclose(np.delete(a, 3), np.delete(lin, 3), rtol=2e-3)
     assert a[3] == pytest.approx(lin[3], rel=0.02)  # the flat peak: grid + parabola
@@ -99,14 +94,14 @@ def test_method_option_rules(veh):
 
 def test_cli_stepped_and_frf_nonlinear(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "sweep", "--method", "stepped",
-                           "--json", "--out", str(tmp_path / "s")], capture_output=True, text=True)  # fmt: skip
+                           "--json", "--out", str(tmp_path / "s")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     m = json.loads(proc.stdout)
     assert m["model"] == "nonlinear-stepped" and 0.5 < m["yaw_resonance_hz"] < 1.0
     assert (tmp_path / "s" / "stepped_frf.csv").is_file()
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "frf", "--model", "nonlinear",
                            "--points", "12", "--out", str(tmp_path / "f")], capture_output=True,
-                          text=True)  # fmt: skip
+                          text=True)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "f" / "frf.csv").is_file()
 

@@ -26,11 +26,6 @@ from rollmatch.studies.study import run_study
 KEYS = list(rm.METRIC_KEYS)
 
 
-@pytest.fixture(scope="module")
-def veh():
-    return rm.load_vehicle("paper-sedan")
-
-
 # -- compromise selection on hand-made fronts ------------------------------------------------
 def test_minmax_picks_the_balanced_point():
     F = np.array([[0.0, 1.0], [1.0, 0.0], [0.45, 0.55], [0.3, 0.9]])
@@ -137,13 +132,13 @@ def test_resume_gives_the_same_front(veh, tmp_path, algorithm):
 
     with pytest.raises(_Stop):
         optimize(veh, pop=20, gen=6, seed=7, model="linear", algorithm=algorithm,
-                 checkpoint=ck, progress=interrupt, checkpoint_interval_s=0.0)  # fmt: skip
+                 checkpoint=ck, progress=interrupt, checkpoint_interval_s=0.0)
     assert ck.is_file()
     with np.load(ck, allow_pickle=False) as z:  # data only: loads without pickle
         assert {"meta", "pop.X", "pop.F", "pop.G"} <= set(z.files)
     seen = []
     res = optimize(veh, pop=20, gen=6, seed=7, model="linear", algorithm=algorithm,
-                   checkpoint=ck, resume=True, progress=lambda g, n, hv: seen.append(g))  # fmt: skip
+                   checkpoint=ck, resume=True, progress=lambda g, n, hv: seen.append(g))
     assert len(seen) == 3  # it continued after generation 3, it did not start again
     np.testing.assert_array_equal(res.designs, ref.designs)
     np.testing.assert_array_equal(res.objectives, ref.objectives)
@@ -194,7 +189,7 @@ def test_a_planted_pickle_is_never_loaded(tmp_path):
     (out / "checkpoint.pkl").write_bytes(pickle.dumps(Evil()))
     (out / "checkpoint.npz").write_bytes(pickle.dumps(Evil()))  # a pickle under the new name
     args = [sys.executable, "-m", "rollmatch.cli", "optimize", "--pop", "8", "--gen", "2",
-            "--model", "linear", "--quiet", "--resume", "--out", str(out)]  # fmt: skip
+            "--model", "linear", "--quiet", "--resume", "--out", str(out)]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and "not a rollmatch checkpoint" in proc.stderr, proc.stderr
     assert not marker.exists()
@@ -272,7 +267,7 @@ def study(veh, tmp_path_factory):
 def test_study_writes_everything(study):
     out, info = study
     for name in ("pareto.csv", "selected.json", "tables.csv", "report.html", "run.json",
-                 "frf_designs.png", "hypervolume.png", "frf.csv", "frf.png", "baseline.json"):  # fmt: skip
+                 "frf_designs.png", "hypervolume.png", "frf.csv", "frf.png", "baseline.json"):
         assert (out / name).is_file(), name
     for x, y, n in PAIRS:
         assert (out / f"pareto_fig{n}_{x}_vs_{y}.png").is_file()
@@ -318,7 +313,7 @@ def test_report_is_self_contained_and_complete(study):
     # Table 3 and Table 4
     assert p.tables == 8
     for h in ("The baseline vehicle", "What was optimised", "The compromise",
-              "Comparison with the paper (Table 3: values)"):  # fmt: skip
+              "Comparison with the paper (Table 3: values)"):
         assert h in p.h2
     assert "http://" not in text and "https://" not in text  # no external assets
 
@@ -331,7 +326,7 @@ def test_optimize_cli_same_seed_same_files(tmp_path):
             [sys.executable, "-m", "rollmatch.cli", "optimize", "--pop", "12", "--gen", "3",
              "--model", "linear", "--quiet", "--out", str(out)],
             capture_output=True, text=True, timeout=300,
-        )  # fmt: skip
+        )
         assert proc.returncode == 0, proc.stderr
         outs.append(out)
     for name in ("pareto.csv", "selected.json"):
@@ -348,7 +343,7 @@ def test_band_study_compares_the_baseline_like_with_like(veh):
     res = run_study(veh, pop=8, gen=2, seed=2, model="linear", band_hz=band, full=False)
     freqs = np.linspace(*band, 9)
     by_f = np.stack([rm.handling_metrics(veh, model="linear", frequency_hz=f).as_array()
-                     for f in freqs])  # fmt: skip
+                     for f in freqs])
     want = by_f.mean(axis=0)
     want[3] = rm.handling_metrics(veh, model="linear").yaw_resonance_hz
     np.testing.assert_allclose(res.baseline_metrics.as_array(), want, rtol=1e-12)
@@ -403,9 +398,9 @@ def test_compromise_weak_points_are_flagged(veh):
     corner = veh.sprung_mass * veh.cg_to_rear_axle / veh.wheelbase / 2
     f_front = np.sqrt(k / corner) / (2 * np.pi)
     cons = Constraints(ride_frequency_front_hz=(0.998 * f_front, 5.0),
-                       roll_gradient_max_deg_per_g=25.0)  # fmt: skip
+                       roll_gradient_max_deg_per_g=25.0)
     res = dc.replace(res, designs=x[None], objectives=res.objectives[:1],
-                     settings={**res.settings, "constraints": cons.names})  # fmt: skip
+                     settings={**res.settings, "constraints": cons.names})
     opts = dict(speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5)
     weak = _weak_points(veh, res, 0, cons, opts)
     assert weak["at_bounds"] == {"front_spring_n_per_mm": "lower", "rear_bar_nm_per_rad": "upper"}
@@ -434,7 +429,7 @@ def test_band_study_tables_compare_like_with_like(veh):
     nl = t[(t.table == 3) & (t.source == "rollmatch nonlinear") & (t.design == "baseline")]
     freqs = np.linspace(*band, 9)
     want = np.mean([handling_metrics(veh, model="nonlinear", frequency_hz=f).roll_gain
-                    for f in freqs])  # fmt: skip
+                    for f in freqs])
     assert float(nl["roll_gain"].iloc[0]) == pytest.approx(float(want), rel=1e-9)
 
 
@@ -448,7 +443,7 @@ def test_a_reference_point_picks_the_front_design_at_it(veh):
     j = int(np.argmax(F[:, 1]))  # an extreme design: the worst roll gain of the front
     metrics = res.optimization.metrics.as_array()[j]
     with_ref = run_study(veh, pop=12, gen=3, seed=3, model="linear", full=False,
-                         reference=list(metrics))  # fmt: skip
+                         reference=list(metrics))
     assert np.allclose(with_ref.compromise, res.optimization.designs[j])
     with pytest.raises(rm.InputError, match="minmax"):
         select(F, "topsis", reference=F[j])

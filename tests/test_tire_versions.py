@@ -40,14 +40,14 @@ TEXT52 = (PRESETS / MF52).read_text(encoding="utf-8")
 TEXT61 = (PRESETS / MF61).read_text(encoding="utf-8")
 #: an MF 5.2 file with aligning-moment coefficients: the preset plus the example's Q* block
 TEXT52_MZ = TEXT52 + "[ALIGNING_COEFFICIENTS]\n" + "\n".join(
-    f"{k} = {v!r}" for k, v in coefficients(TEXT61).items() if k.startswith("Q")) + "\n"  # fmt: skip
+    f"{k} = {v!r}" for k, v in coefficients(TEXT61).items() if k.startswith("Q")) + "\n"
 FILES = {"5.2": TEXT52, "5.2+Mz": TEXT52_MZ, "6.1": TEXT61}
 LOADS = (800.0, 2500.0, 4000.0, 6500.0)
 SLIPS = np.deg2rad([-12.0, -3.0, -0.4, 0.0, 0.7, 4.0, 11.0])
 CAMBERS = (-0.05, 0.0, 0.03)
 #: the coefficients that make a tyre asymmetric at zero camber (set to 0: the symmetric tyre)
 OFFSETS = ("PHY1", "PHY2", "PVY1", "PVY2", "PEY3", "PEY4", "QHZ1", "QHZ2", "QDZ6", "QDZ7", "QEZ4",
-           "QEZ5")  # fmt: skip
+           "QEZ5")
 
 
 def tire_from(tmp_path, text, name="t.tir"):
@@ -116,11 +116,11 @@ def test_slopes_at_zero_slip(tmp_path, kind):
         k = _slope(lambda a, fz=fz: -ref.lateral(p, fz, a, 0.0, v)["fy"])
         assert t.cornering_stiffness(fz) == pytest.approx(k, rel=1e-8)
         assert float(_slope(lambda a, fz=fz: t.lateral_force(fz, a, offsets=False))) == \
-            pytest.approx(k, rel=1e-8)  # fmt: skip
+            pytest.approx(k, rel=1e-8)
         kz = _slope(lambda a, fz=fz: ref.aligning(p, fz, a, 0.0, v))  # file sign: restoring > 0
         assert t.aligning_stiffness(fz) == pytest.approx(kz, rel=1e-7)
         assert float(-_slope(lambda a, fz=fz: t.aligning_moment(fz, a, offsets=False))) == \
-            pytest.approx(kz, rel=1e-7)  # fmt: skip
+            pytest.approx(kz, rel=1e-7)
         cg = _slope(lambda g, fz=fz: -ref.lateral(p, fz, 0.0, g, v)["fy"], h=1e-5)
         assert t.camber_stiffness(fz, offsets=False) == pytest.approx(cg, rel=1e-6)
 
@@ -199,7 +199,7 @@ def test_pressure_from_the_vehicle_file(tmp_path):
 
     p = coefficients(TEXT61)
     veh = rm.load_vehicle(car(tmp_path, "inflation_pressure_kpa = 200.0",
-                              "tire_inflation_pressure_kpa = 280.0"))  # fmt: skip
+                              "tire_inflation_pressure_kpa = 280.0"))
     front, rear = veh.axle_tires()
     assert front.inflation_pressure == 200e3 and rear.inflation_pressure == 280e3
     lm = linear_model(veh, 100 / 3.6)
@@ -229,7 +229,7 @@ def test_load_outside_fzmin_fzmax_is_an_error_or_a_warning(tmp_path):
     veh = rm.load_vehicle(path)
     assert len(veh.warnings) == 1 and "FZMAX = 4000" in veh.warnings[0]
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", path, "--json"],
-                          capture_output=True, text=True)  # fmt: skip
+                          capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["warnings"] == list(veh.warnings)
     assert proc.stderr.startswith("warning: ") and "FZMAX" in proc.stderr
@@ -243,21 +243,21 @@ def test_pressure_outside_presmin_presmax_is_an_error(tmp_path):
 
 def test_time_outside_the_slip_range_is_reported(tmp_path):
     narrow = TEXT61.replace("ALPMAX                   = 0.2618", "ALPMAX = 0.01").replace(
-        "ALPMIN                   = -0.2618", "ALPMIN = -0.01")  # fmt: skip
+        "ALPMIN                   = -0.2618", "ALPMIN = -0.01")
     veh = rm.load_vehicle(car(tmp_path, "", tir_text=narrow))
     m = rm.handling_metrics(veh, model="nonlinear")
     t_out = float(m.extra["time_outside_slip_range_s"])
     assert 0 < t_out < 24.0
     wide = rm.load_vehicle(car(tmp_path, ""))
     assert float(rm.handling_metrics(wide, model="nonlinear").extra[
-        "time_outside_slip_range_s"]) == 0.0  # fmt: skip
+        "time_outside_slip_range_s"]) == 0.0
 
 
 def test_tire_command_writes_curves(tmp_path):
     shutil.copy(PRESETS / MF61, tmp_path / MF61)
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "tire", str(tmp_path / MF61),
-                           "--out", str(out)], capture_output=True, text=True)  # fmt: skip
+                           "--out", str(out)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     import pandas as pd
 
@@ -274,6 +274,6 @@ def test_tire_command_writes_curves(tmp_path):
     assert math.isclose(info["limits"]["FZMAX"], 9000.0)
     # an MF 5.2 file without Mz: no Mz figure, no error
     proc = subprocess.run([sys.executable, "-m", "rollmatch.cli", "tire", str(PRESETS / MF52),
-                           "--out", str(tmp_path / "o52")], capture_output=True, text=True)  # fmt: skip
+                           "--out", str(tmp_path / "o52")], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert not (tmp_path / "o52" / "tire_mz.png").exists()

@@ -28,6 +28,11 @@ from rollmatch.physics.tires import (
 _TIR_NAME = "pacejka2006_205_60R15.tir"
 REFERENCE_TIR = Path(__file__).resolve().parents[1] / "src" / "rollmatch" / "presets" / _TIR_NAME
 
+
+def _peak(tire, fz, gamma=0.0):
+    """The peak of the symmetric curve, |D| = |mu_y|·Fz (4.E22), loads clipped at 0."""
+    return tire.friction_coefficient(fz, gamma) * np.maximum(np.asarray(fz, dtype=float), 0.0)
+
 # The numbers printed in the reference file (book signs).
 P = {
     "FNOMIN": 4000.0,
@@ -252,7 +257,7 @@ def test_with_scaling(tire):
     assert scaled.lky == 1.1 and scaled.lmuy == 0.9
     assert tire.lky == 1.0 and tire.lmuy == 1.0  # original unchanged
     assert scaled.cornering_stiffness(4000.0) == pytest.approx(kya_ref(4000.0, lky=1.1), rel=1e-12)
-    assert scaled.peak_force(4000.0) == pytest.approx(0.9 * 0.990 * 4000.0, rel=1e-12)
+    assert _peak(scaled, 4000.0) == pytest.approx(0.9 * 0.990 * 4000.0, rel=1e-12)
     assert scaled.scaling()["LKY"] == 1.1
 
 
@@ -305,7 +310,7 @@ def test_peak_force(tire, fz):
         options={"xatol": 1e-10},
     )
     assert -res.fun == pytest.approx(expected, rel=1e-6)
-    assert tire.peak_force(fz) == pytest.approx(expected, rel=1e-12)
+    assert _peak(tire, fz) == pytest.approx(expected, rel=1e-12)
     assert tire.friction_coefficient(fz) == pytest.approx(expected / fz, rel=1e-12)
 
 
@@ -313,7 +318,7 @@ def test_sign_convention(tire):
     for fz in LOADS:
         assert tire.cornering_stiffness(fz) > 0
         assert tire.camber_stiffness(fz) > 0
-        assert tire.peak_force(fz) > 0
+        assert _peak(tire, fz) > 0
         for offsets in (True, False):
             assert tire.lateral_force(fz, 0.02, offsets=offsets) > 0
             assert tire.lateral_force(fz, 0.3, offsets=offsets) > 0
@@ -372,7 +377,7 @@ def test_zero_and_negative_load_give_zero_force_smoothly(tire):
             assert np.all(f == 0.0)
         assert np.all(tire.cornering_stiffness(fz) == 0.0)
         assert np.all(tire.camber_stiffness(fz) == 0.0)
-        assert np.all(tire.peak_force(fz) == 0.0)
+        assert np.all(_peak(tire, fz) == 0.0)
         small = np.array([1e-300, 1e-6, 1e-3, 1.0])
         f = tire.lateral_force(small, 0.1, 0.02)
         assert np.all(np.isfinite(f))
@@ -490,7 +495,7 @@ def test_broadcasting(tire):
     assert tire.lateral_force(fz, alpha, np.zeros((3, 1)), offsets=False).shape == (3, 5)
     assert tire.cornering_stiffness(fz, alpha).shape == (3, 5)
     assert tire.camber_stiffness(fz).shape == (5,)
-    assert tire.peak_force(fz, alpha).shape == (3, 5)
+    assert _peak(tire, fz, alpha).shape == (3, 5)
     assert tire.friction_coefficient(fz).shape == (5,)
     f = tire.lateral_force(fz, alpha)
     for i in range(3):

@@ -78,10 +78,10 @@ def full_linear_dict() -> dict:
     d["tire"] = {"model": "linear"}
     v, f, r = d["vehicle"], d["front"], d["rear"]  # a CG height that agrees with the parts
     h_ra = f["roll_center_height_mm"] + (r["roll_center_height_mm"] - f["roll_center_height_mm"]) \
-        * v["cg_to_front_axle_mm"] / v["wheelbase_mm"]  # fmt: skip
+        * v["cg_to_front_axle_mm"] / v["wheelbase_mm"]
     h = (v["sprung_mass_kg"] * (v["sprung_cg_above_roll_axis_mm"] + h_ra)
          + f["unsprung_mass_kg"] * f["unsprung_cg_height_mm"]
-         + r["unsprung_mass_kg"] * r["unsprung_cg_height_mm"]) / v["mass_kg"]  # fmt: skip
+         + r["unsprung_mass_kg"] * r["unsprung_cg_height_mm"]) / v["mass_kg"]
     v["cg_height_mm"] = round(h, 1) + 0.5
     return d
 

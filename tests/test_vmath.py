@@ -27,7 +27,7 @@ def _arguments():
     return np.concatenate([rng.uniform(-1e5, 1e5, 20000), rng.uniform(-10, 10, 20000),
                            rng.normal(0, 1e-3, 2000), np.linspace(-7, 7, 20001),
                            [0.0, -0.0, 1e-300, 0.66, 2.414213562373095, np.pi / 4, np.pi / 2,
-                            np.inf, -np.inf, np.nan]])  # fmt: skip
+                            np.inf, -np.inf, np.nan]])
 
 
 @pytest.mark.parametrize("name, ref, ulps", [("vatan", np.arctan, 1), ("vsin", np.sin, 2),
@@ -51,7 +51,7 @@ def test_atan2_quadrants_and_signed_zeros():
     rng = np.random.default_rng(4)
     y = np.concatenate([rng.normal(size=20000) * 10, [0.0, -0.0, 0.0, -0.0, 1, -1, 1, -1, np.inf]])
     x = np.concatenate([rng.normal(size=20000) * 10, [0.0, 0.0, -0.0, -0.0, 0.0, 0.0, -0.0, -0.0,
-                                                      1]])  # fmt: skip
+                                                      1]])
     got = np.empty_like(y)
     _looped(vatan2, 2)(y, x, got)
     want = np.arctan2(y, x)

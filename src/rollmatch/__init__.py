@@ -78,7 +78,6 @@ _MOVED = {
     "linear_model": "models.linear",
     "transfer_functions": "models.linear",
     "understeer_gradient": "models.linear",
-    "quasi_linear_model": "models.quasilinear",
 }
 
 

@@ -163,14 +163,14 @@ def handling_metrics(
     nonlinear_options = {
         k: v for k, v in dict(sweep=sweep, step_s=step_s, backend=backend, chunk=chunk,
                               progress=progress).items() if v is not None
-    }  # fmt: skip
+    }
     if relaxation_length_mm and model == "nonlinear":
         nonlinear_options["relaxation_length_mm"] = relaxation_length_mm
     elif relaxation_length_mm:
         _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
     if model != "nonlinear" and (nonlinear_options or method != "sweep"):
         raise InputError(", ".join(sorted(nonlinear_options) or ["method"]), model,
-                         "apply only with model='nonlinear'")  # fmt: skip
+                         "apply only with model='nonlinear'")
     if method not in ("sweep", "stepped"):
         raise InputError("method", method, "must be 'sweep' or 'stepped'")
     if model == "nonlinear" and method == "stepped":
@@ -179,7 +179,7 @@ def handling_metrics(
         if unused:
             raise InputError(", ".join(unused), method, "apply only with method='sweep'")
         return _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh,
-                                nonlinear_options.get("step_s", 0.025))  # fmt: skip
+                                nonlinear_options.get("step_s", 0.025))
     _check_options(model, speed_kmh, frequency_hz, amplitude_deg)
     if model == "nonlinear":
         from rollmatch.manoeuvres.sweep import sine_sweep
@@ -187,7 +187,7 @@ def handling_metrics(
         return sine_sweep(
             vehicle, designs, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
             frequency_hz=frequency_hz, coherence=False, metrics_only=True, **nonlinear_options,
-        ).metrics  # fmt: skip
+        ).metrics
     if designs is not None:
         x = np.asarray(designs, dtype=float)
         if x.ndim == 2 and x.shape[0] > CHUNK:
@@ -196,16 +196,16 @@ def handling_metrics(
                 handling_metrics(vehicle, x[i : i + CHUNK], model, speed_kmh, frequency_hz,
                                  amplitude_deg, relaxation_length_mm=relaxation_length_mm)
                 for i in range(0, x.shape[0], CHUNK)
-            )  # fmt: skip
+            )
             return concat_stream(parts, x.shape[0])
     veh = _apply(vehicle, designs)
     ql = None
     if model == "linear":
         tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg,
-                                             relaxation_length_mm)  # fmt: skip
+                                             relaxation_length_mm)
     else:
         ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz,
-                                   relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
+                                   relaxation_length=relaxation_length_mm * 1e-3)
         tf = ql.transfer_functions
         if tf is None:
             tf = transfer_functions(ql.in_phase_model)
@@ -223,11 +223,11 @@ def handling_metrics(
         # the compiled analysis computed them on the way to f4 (the same kernel, the same
         # transfer functions and frequency: what metrics_from_tf would give)
         m = metrics_result({**ql.in_phase_metrics, "yaw_resonance_hz": ql.yaw_resonance_hz},
-                           frequency_hz, model, stable, extra)  # fmt: skip
+                           frequency_hz, model, stable, extra)
     else:
         m = metrics_from_tf(tf, frequency_hz=frequency_hz, model=model, stable=stable,
                             extra=extra,
-                            yaw_resonance_hz=None if ql is None else ql.yaw_resonance_hz)  # fmt: skip
+                            yaw_resonance_hz=None if ql is None else ql.yaw_resonance_hz)
     if ql is not None:
         m = _describing_function_metrics(m, ql, tf, frequency_hz, stable)
     from rollmatch.physics.suspension import roll_damping
@@ -235,11 +235,11 @@ def handling_metrics(
     ixo = veh.roll_inertia + veh.sprung_mass * veh.sprung_cg_above_roll_axis**2
     k_eff = np.maximum(k_phi - veh.sprung_mass * GRAVITY * veh.sprung_cg_above_roll_axis, 1e-9)
     c_phi = sum(roll_damping(a.damper_rate, a.damper_motion_ratio, a.track)
-                for a in (veh.front, veh.rear))  # fmt: skip
+                for a in (veh.front, veh.rear))
     roll_hz = np.sqrt(k_eff / ixo) / (2 * np.pi)
     roll_zeta = c_phi / (2 * np.sqrt(k_eff * ixo))
     comp = companion_metrics(tf, m.yaw_resonance_hz, veh.wheelbase, veh.steering_ratio, roll_hz,
-                             roll_zeta, GRAVITY)  # fmt: skip
+                             roll_zeta, GRAVITY)
     if ql is not None:  # the peak ratio and gradients of the same describing function
         comp.update(_steady_companions(ql, veh, speed_kmh / 3.6))
     comp = {k: np.where(stable, v, np.nan) for k, v in comp.items()}
@@ -250,7 +250,7 @@ def handling_metrics(
     else:
         def at(f):
             h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), [f],
-                                      relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
+                                      relaxation_length=relaxation_length_mm * 1e-3)
             return {k: v[..., 0] for k, v in h.items()}
     return with_added_metrics(m, FunctionResponse(model, float(frequency_hz), at))
 
@@ -270,7 +270,7 @@ def _describing_function_metrics(m, ql, tf, frequency_hz, stable):
     ph_ay = ph_ay_tf + np.angle(h["lateral_acceleration"] / h_tf["lateral_acceleration"])
     ph_r = ph_r_tf + np.angle(h["yaw_rate"] / h_tf["yaw_rate"])
     out = six_metrics(frequency_hz, {k: np.abs(h[k]) for k in ("yaw_rate", "roll", "sideslip")},
-                      ph_ay, ph_r, ql.yaw_resonance_hz)  # fmt: skip
+                      ph_ay, ph_r, ql.yaw_resonance_hz)
     return metrics_result(out, frequency_hz, m.model, stable, m.extra)
 
 
@@ -284,7 +284,7 @@ def _steady_companions(ql, veh, u):
         ratio = ql.peak_gain / np.abs(q["yaw_rate"])
     return {"yaw_peak_ratio": ratio,
             "understeer_gradient_deg_per_g": np.rad2deg(k_us) * GRAVITY,
-            "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * GRAVITY}  # fmt: skip
+            "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * GRAVITY}
 
 
 def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, step_s):
@@ -292,7 +292,7 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     grid = np.round(np.arange(0.2, 2.0 + 1e-9, 0.1), 10)
     f = np.unique(np.concatenate([grid, [frequency_hz], np.geomspace(0.05, frequency_hz, 4)]))
     S = stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
-                     step_s=step_s)  # fmt: skip
+                     step_s=step_s)
     single = designs is None
     r = np.atleast_2d(S.yaw_rate)
     gr = np.abs(r[:, np.isin(f, grid)])
@@ -308,7 +308,7 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     j = np.flatnonzero(inner)  # every design's own local grid, all in one batch
     if j.size:
         h, _, _ = _stepped_pairs(vehicle, np.repeat(X[j], 5, axis=0), local[j].ravel(),
-                                 amplitude_deg, speed_kmh, step_s, 1e-4)  # fmt: skip
+                                 amplitude_deg, speed_kmh, step_s, 1e-4)
         g = np.abs(h["yaw_rate"]).reshape(j.size, 5)
         k = np.clip(np.argmax(g, axis=1), 1, 3)
         y0, y1, y2 = (np.take_along_axis(g, (k + o)[:, None], 1)[:, 0] for o in (-1, 0, 1))
@@ -326,12 +326,12 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
         return np.atleast_2d(h)[:, k0]
 
     ph = {k: np.unwrap(np.angle(np.atleast_2d(getattr(S, k))), axis=1)[:, k0]
-          for k in ("yaw_rate", "lateral_acceleration")}  # fmt: skip
+          for k in ("yaw_rate", "lateral_acceleration")}
     settled = np.all(np.atleast_2d(S.settled), axis=1)
     out = six_metrics(frequency_hz, {"yaw_rate": np.abs(at(S.yaw_rate)),
                                      "roll": np.abs(at(S.roll)),
                                      "sideslip": np.abs(at(S.sideslip))},
-                      ph["lateral_acceleration"], ph["yaw_rate"], f4)  # fmt: skip
+                      ph["lateral_acceleration"], ph["yaw_rate"], f4)
     # steady-state gradients from the quasi-static (0.05 Hz) point: δ = l·r/u + K·a_y
     u = speed_kmh / 3.6
     q = {k: np.atleast_2d(getattr(S, k))[:, 0] for k in ("yaw_rate", "roll", "lateral_acceleration")}
@@ -341,14 +341,14 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     extra = {"yaw_peak_ratio": peak_gain / static, "settled": settled,
              "understeer_gradient_deg_per_g": np.rad2deg(k_us) * GRAVITY,
              "roll_gradient_deg_per_g": np.rad2deg(roll_grad) * GRAVITY,
-             "distortion_yaw_rate": at(S.distortion["yaw_rate"])}  # fmt: skip
+             "distortion_yaw_rate": at(S.distortion["yaw_rate"])}
     m = metrics_result(out, frequency_hz, "nonlinear-stepped", extra=extra)
     if single:
         m = m[0]
 
     def at_f(f):  # the added metrics: a stepped sine at each frequency they ask for
         s = stepped_sine(vehicle, [f], designs, amplitude_deg=amplitude_deg,
-                         speed_kmh=speed_kmh, step_s=step_s)  # fmt: skip
+                         speed_kmh=speed_kmh, step_s=step_s)
         return {k: np.asarray(getattr(s, k))[..., 0] for k in OUTPUTS}
 
     return with_added_metrics(m, lambda: FunctionResponse(m.model, m.frequency_hz, at_f))
@@ -367,7 +367,7 @@ def _instability_reason(vehicle, speed_kmh, model="linear", extra=None, amplitud
         lm = lm.with_cornering_stiffness(cf, cr)
         where = (f" at the manoeuvre's amplitude ({amplitude_deg:g} deg: effective axle cornering "
                  f"stiffness front {float(cf) / 1e3:.0f}, rear {float(cr) / 1e3:.0f} kN/rad; "
-                 f"{np.rad2deg(k_lin) * GRAVITY:+.2f} deg/g at small amplitude)")  # fmt: skip
+                 f"{np.rad2deg(k_lin) * GRAVITY:+.2f} deg/g at small amplitude)")
     k = float(understeer_gradient(lm))
     wb = float(vehicle.wheelbase)
     if k < 0:
@@ -377,9 +377,9 @@ def _instability_reason(vehicle, speed_kmh, model="linear", extra=None, amplitud
             return (f"oversteers{where} (understeer gradient {np.rad2deg(k) * GRAVITY:.2f} deg/g) "
                     f"and is unstable above its critical speed {v_crit:.0f} km/h (requested "
                     f"{speed_kmh:g} km/h); {hint} move the balance rearwards or stiffen the rear "
-                    "tyres").replace(";  ", "; ")  # fmt: skip
+                    "tyres").replace(";  ", "; ")
     return (f"is dynamically unstable at {speed_kmh:g} km/h{where} (a pole of the "
-            "lateral/yaw/roll model in the right half-plane); check roll stiffness and damping")  # fmt: skip
+            "lateral/yaw/roll model in the right half-plane); check roll stiffness and damping")
 
 
 def frequency_response(
@@ -426,17 +426,17 @@ def frequency_response(
     if relaxation_length_mm and model == "nonlinear":
         raise InputError("relaxation_length_mm", relaxation_length_mm,
                          "applies to frequency_response with model='linear' or 'quasi-linear' "
-                         "(the stepped sine has no tyre lag)")  # fmt: skip
+                         "(the stepped sine has no tyre lag)")
     if model == "nonlinear":
         return stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg,
-                            speed_kmh=speed_kmh)  # fmt: skip
+                            speed_kmh=speed_kmh)
     veh = _apply(vehicle, designs)
     if model == "quasi-linear":
         h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), f,
-                                  relaxation_length=relaxation_length_mm * 1e-3)  # fmt: skip
+                                  relaxation_length=relaxation_length_mm * 1e-3)
         return FrequencyResponse(frequency_hz=f, model=model, **h)
     tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg,
-                                     relaxation_length_mm)  # fmt: skip
+                                     relaxation_length_mm)
     h = tf.evaluate(2j * np.pi * f)
     return FrequencyResponse(frequency_hz=f, model=model, **h)
 
@@ -444,9 +444,9 @@ def frequency_response(
 def _check_frequencies(frequencies_hz, lo=0.0, hi=np.inf):
     f = np.asarray(frequencies_hz, dtype=float)
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= lo) \
-            or np.any(f > hi):  # fmt: skip
+            or np.any(f > hi):
         raise InputError("frequencies_hz", frequencies_hz,
-                         f"must be a 1-D array of values in ({lo:g}, {hi:g}] Hz")  # fmt: skip
+                         f"must be a 1-D array of values in ({lo:g}, {hi:g}] Hz")
     return f
 
 
@@ -472,7 +472,7 @@ def _stepped_pairs(vehicle, X, f, amplitude_deg, speed_kmh, step_s, tol):
             idx = group[c : c + STEPPED_CHUNK]
             h, d, ok = stepped_sine_response(vehicle.with_designs(X[idx]), f[idx],
                                              amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
-                                             step_s=step_s, tol=tol)  # fmt: skip
+                                             step_s=step_s, tol=tol)
             for k in H:
                 H[k][idx], dist[k][idx] = h[k], d[k]
             settled[idx] = ok
@@ -541,7 +541,7 @@ def stepped_sine(
         **{k: v.reshape(shape) for k, v in H.items()},
         distortion={k: v.reshape(shape) for k, v in dist.items()},
         settled=settled.reshape(shape),
-    )  # fmt: skip
+    )
 
 
 def simulate(
@@ -589,10 +589,10 @@ def simulate(
     _check_number("relaxation_length_mm", relaxation_length_mm, 0.0, 5000.0)
     if not (callable(steer) and callable(getattr(steer, "time", None))):
         raise InputError("steer", type(steer).__name__,
-                         "must have time() [s] and be callable with t -> angle [rad]")  # fmt: skip
+                         "must have time() [s] and be callable with t -> angle [rad]")
     return time_response(_apply(vehicle, designs), steer, speed_kmh / 3.6, step_s=step_s,
                          relaxation_length=relaxation_length_mm * 1e-3,
-                         progress=progress)  # fmt: skip
+                         progress=progress)
 
 
 def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
@@ -634,13 +634,13 @@ def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
     if not getattr(vehicle, "hardpoints", None):
         raise InputError("vehicle", getattr(vehicle, "source", vehicle),
                          "has no [front.hardpoints] or [rear.hardpoints] table (the preset "
-                         "paper-sedan-hardpoints has both)")  # fmt: skip
+                         "paper-sedan-hardpoints has both)")
     if vehicle.batch_shape:
         raise InputError("vehicle", vehicle.batch_shape, "must be a single vehicle")
     _check_number("travel_mm", travel_mm, 1.0, 300.0)
     _check_number("roll_deg", roll_deg, 0.1, 15.0)
     if isinstance(points, bool) or not isinstance(points, int | np.integer) or not (
-            3 <= points <= 2001 and points % 2 == 1):  # fmt: skip
+            3 <= points <= 2001 and points % 2 == 1):
         raise InputError("points", points, "must be an odd integer in [3, 2001]")
     travel = np.linspace(-travel_mm, travel_mm, points) * 1e-3
     phis = np.linspace(-roll_deg, roll_deg, points)
@@ -658,7 +658,7 @@ def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
             "roll_steer": r.roll_steer, "inclination_deg": np.degrees(r.inclination),
             "roll_camber": r.roll_camber, "roll_center_y_mm": r.roll_center[:, 0] * 1e3,
             "roll_center_z_mm": r.roll_center[:, 1] * 1e3,
-        }))  # fmt: skip
+        }))
         lump = lumped_kinematics(geom, axle.track, ax)
         summary[ax] = {
             "type": geom.TYPE,
@@ -674,7 +674,7 @@ def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
             e = eq5_motion_ratio(geom)
             summary[ax]["eq5_motion_ratio"] = e.motion_ratio
             summary[ax]["eq5_levers_mm"] = {"c": e.c * 1e3, "p": e.p * 1e3, "n1": e.n1 * 1e3,
-                                            "n2": e.n2 * 1e3}  # fmt: skip
+                                            "n2": e.n2 * 1e3}
             summary[ax]["eq5_gamma_deg"] = float(np.degrees(e.gamma))
     scales = np.linspace(0.5, 2.0, 31)
     base = vehicle.design()
@@ -687,8 +687,8 @@ def suspension_kinematics(vehicle, travel_mm=80.0, points=41, roll_deg=4.0):
                 "axle": ax, "varied": varied, "value": X[:, col],
                 "suspension_nm_per_rad": np.asarray(getattr(rs, f"{ax}_suspension")),
                 "axle_nm_per_rad": np.asarray(getattr(rs, ax)),
-            }))  # fmt: skip
+            }))
     return SuspensionKinematics(curves=pd.concat(curves, ignore_index=True),
                                 roll=pd.concat(rolls, ignore_index=True),
                                 roll_stiffness=pd.concat(stiff, ignore_index=True),
-                                summary=summary)  # fmt: skip
+                                summary=summary)

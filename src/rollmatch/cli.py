@@ -69,22 +69,22 @@ def _compile_notes():
     def start(name):
         if not _QUIET[0]:
             click.echo("note: compiling rollmatch's kernels for this machine (once, kept in "
-                       "numba's cache; up to a minute)", err=True)  # fmt: skip
+                       "numba's cache; up to a minute)", err=True)
 
     with compile_notice(start) as report:
         yield report
     if report.kernels and not _QUIET[0]:
         click.echo(f"note: compiled {len(report.kernels)} kernel(s) in {report.seconds:.1f} s; "
-                   "later runs load them from the cache", err=True)  # fmt: skip
+                   "later runs load them from the cache", err=True)
 
 
 def _common(f):
     f = click.option("--speed-kmh", type=float, default=100.0, show_default=True,
-                     help="Forward speed [km/h].")(f)  # fmt: skip
+                     help="Forward speed [km/h].")(f)
     f = click.option("--frequency-hz", type=float, default=0.5, show_default=True,
-                     help="Metric frequency [Hz].")(f)  # fmt: skip
+                     help="Metric frequency [Hz].")(f)
     f = click.option("--amplitude-deg", type=float, default=24.5, show_default=True,
-                     help="Steering-wheel amplitude [deg] (quasi-linear and nonlinear).")(f)  # fmt: skip
+                     help="Steering-wheel amplitude [deg] (quasi-linear and nonlinear).")(f)
     return f
 
 
@@ -99,7 +99,7 @@ def cli():
 @cli.command()
 @click.argument("vehicle", default="paper-sedan")
 @click.option("--model", type=MODEL_CHOICE, default="quasi-linear", show_default=True,
-              help="Model fidelity.")  # fmt: skip
+              help="Model fidelity.")
 @_common
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
@@ -111,7 +111,7 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
     m = handling_metrics(
         veh, model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
         amplitude_deg=amplitude_deg,
-    ).to_dict()  # fmt: skip
+    ).to_dict()
     m["vehicle"] = veh.name
     m["speed_kmh"] = speed_kmh
     if veh.warnings:
@@ -135,7 +135,7 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
 @cli.command()
 @click.argument("vehicle", default="paper-sedan")
 @click.option("--model", type=MODEL_CHOICE, default="quasi-linear", show_default=True,
-              help="Model fidelity.")  # fmt: skip
+              help="Model fidelity.")
 @_common
 @click.option("--out", default="rollmatch-out/frf", show_default=True, help="Output folder.")
 @click.option("--f-min", type=float, default=0.05, show_default=True, help="Lowest frequency [Hz].")
@@ -157,7 +157,7 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
     df = frequency_response(
         veh, f, model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
         amplitude_deg=amplitude_deg,
-    ).to_frame()  # fmt: skip
+    ).to_frame()
     write_csv(outdir / "frf.csv", df)
     fig = frf_figure({f"{veh.name} ({model})": df}, frequency_hz, f"{veh.name}: FRF per SW degree")
     save_figure(fig, outdir / "frf.png")
@@ -168,29 +168,29 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
 @cli.command()
 @click.argument("vehicle", default="paper-sedan")
 @click.option("--amplitude-deg", type=float, default=24.5, show_default=True,
-              help="Steering-wheel amplitude [deg].")  # fmt: skip
+              help="Steering-wheel amplitude [deg].")
 @click.option("--speed-kmh", type=float, default=100.0, show_default=True, help="Speed [km/h].")
 @click.option("--frequency-hz", type=float, default=0.5, show_default=True,
-              help="Metric frequency [Hz].")  # fmt: skip
+              help="Metric frequency [Hz].")
 @click.option("--f0-hz", type=float, default=0.2, show_default=True, help="Sweep start [Hz].")
 @click.option("--rate-hz-per-s", type=float, default=0.2, show_default=True,
-              help="Sweep rate [Hz/s].")  # fmt: skip
+              help="Sweep rate [Hz/s].")
 @click.option("--duration-s", type=float, default=20.0, show_default=True, help="Record [s].")
 @click.option("--start-s", type=float, default=2.0, show_default=True, help="Sweep start [s].")
 @click.option("--samples", type=int, default=2048, show_default=True, help="Output samples.")
 @click.option("--step-s", type=float, default=None,
               help="Internal RK4 step [s] (default 0.025, or a quarter of the tyre lag "
-                   "sigma/u with --relaxation-length-mm).")  # fmt: skip
+                   "sigma/u with --relaxation-length-mm).")
 @click.option("--relaxation-length-mm", type=float, default=0.0, show_default=True,
-              help="Tyre relaxation length [mm] (0: none).")  # fmt: skip
+              help="Tyre relaxation length [mm] (0: none).")
 @click.option("--out", default="rollmatch-out/sweep", show_default=True, help="Output folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the metrics as JSON on stdout.")
 @click.option("--method", type=click.Choice(["sweep", "stepped"]), default="sweep",
               show_default=True,
               help="The paper's swept sine, or the stepped sine (ISO 7401 continuous sinusoidal "
-                   "input, the reference).")  # fmt: skip
+                   "input, the reference).")
 def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s, duration_s,
-          start_s, samples, step_s, relaxation_length_mm, out, as_json, method):  # fmt: skip
+          start_s, samples, step_s, relaxation_length_mm, out, as_json, method):
     """Nonlinear swept-sine run (paper Table 2 defaults): time series, FRF with coherence,
     figures and metrics, into --out (sweep_timeseries.csv, sweep_frf.csv, sweep_time.png,
     sweep_frf.png, sweep.json). With --method stepped: the stepped-sine FRF (with harmonic
@@ -200,7 +200,7 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     if method == "stepped":
         return _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz,
                         f0_hz + rate_hz_per_s * (duration_s - start_s),
-                        DEFAULT_STEP_S if step_s is None else step_s, out, as_json)  # fmt: skip
+                        DEFAULT_STEP_S if step_s is None else step_s, out, as_json)
     from rollmatch.analysis import handling_metrics
     from rollmatch.core.io import provenance, save_figure, write_csv, write_json
     from rollmatch.manoeuvres.inputs import SineSweep
@@ -212,15 +212,15 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     if not 0 < frequency_hz:
         raise InputError("--frequency-hz", frequency_hz, "must be > 0")
     sw = SineSweep(amplitude_deg=amplitude_deg, f0_hz=f0_hz, rate_hz_per_s=rate_hz_per_s,
-                   start_s=start_s, duration_s=duration_s, samples=samples)  # fmt: skip
+                   start_s=start_s, duration_s=duration_s, samples=samples)
     if not sw.f0_hz <= frequency_hz <= sw.f_end_hz:
         raise InputError("--frequency-hz", frequency_hz,
-                         f"must lie in the swept band {sw.f0_hz:g}-{sw.f_end_hz:g} Hz")  # fmt: skip
+                         f"must lie in the swept band {sw.f0_hz:g}-{sw.f_end_hz:g} Hz")
     veh = _vehicle(vehicle)
     outdir = _out_dir(out)
     t0 = time.perf_counter()
     res = sine_sweep(veh, sweep=sw, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
-                     step_s=step_s, relaxation_length_mm=relaxation_length_mm)  # fmt: skip
+                     step_s=step_s, relaxation_length_mm=relaxation_length_mm)
     elapsed = time.perf_counter() - t0
     m = res.metrics.to_dict()
     others = {  # the linear and quasi-linear models with the same tyre lag
@@ -228,26 +228,26 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
                             amplitude_deg=amplitude_deg,
                             relaxation_length_mm=relaxation_length_mm).to_dict()
         for k in ("linear", "quasi-linear")
-    }  # fmt: skip
+    }
     est = res.frf.to_frame()
     est = est[est["frequency_hz"] <= max(4.0, sw.f_end_hz)]
     write_csv(outdir / "sweep_timeseries.csv", res.simulation.to_frame())
     write_csv(outdir / "sweep_frf.csv", est)
     _against_models(veh, {"nonlinear (estimated)": est[est["frequency_hz"] >= sw.f0_hz]},
                     f"swept sine {amplitude_deg:g} deg", outdir / "sweep_frf.png",
-                    speed_kmh, frequency_hz, amplitude_deg)  # fmt: skip
+                    speed_kmh, frequency_hz, amplitude_deg)
     fig = time_figure(res.simulation.to_frame(), f"{veh.name}: swept sine {amplitude_deg:g} deg")
     save_figure(fig, outdir / "sweep_time.png")
     close(fig)
     summary = {"vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
                "metrics": m, "linear": others["linear"], "quasi-linear": others["quasi-linear"],
-               "seconds": elapsed, "warnings": list(veh.warnings), **provenance()}  # fmt: skip
+               "seconds": elapsed, "warnings": list(veh.warnings), **provenance()}
     write_json(outdir / "sweep.json", summary)
     if as_json:
         click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
     else:
         click.echo(f"wrote sweep_timeseries.csv, sweep_frf.csv, sweep_time.png, sweep_frf.png, "
-                   f"sweep.json to {outdir} ({elapsed:.1f} s)")  # fmt: skip
+                   f"sweep.json to {outdir} ({elapsed:.1f} s)")
 
 
 def _against_models(veh, curves, label, path, speed_kmh, frequency_hz, amplitude_deg):
@@ -260,7 +260,7 @@ def _against_models(veh, curves, label, path, speed_kmh, frequency_hz, amplitude
     for k in ("linear", "quasi-linear"):
         curves[k] = frequency_response(veh, f, model=k, speed_kmh=speed_kmh,
                                        frequency_hz=frequency_hz,
-                                       amplitude_deg=amplitude_deg).to_frame()  # fmt: skip
+                                       amplitude_deg=amplitude_deg).to_frame()
     fig = frf_figure(curves, frequency_hz, f"{veh.name}: {label}")
     save_figure(fig, path)
     close(fig)
@@ -275,26 +275,26 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
     t0 = time.perf_counter()
     m = handling_metrics(veh, model="nonlinear", method="stepped", speed_kmh=speed_kmh,
                          frequency_hz=frequency_hz, amplitude_deg=amplitude_deg,
-                         step_s=step_s).to_dict()  # fmt: skip
+                         step_s=step_s).to_dict()
     f = np.round(np.arange(f_lo, min(f_hi, 4.0) + 1e-9, 0.1), 10)
     S = stepped_sine(veh, f, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh, step_s=step_s)
     elapsed = time.perf_counter() - t0
     df = S.to_frame()
     for k, stem in (("yaw_rate", "yaw_rate"), ("roll", "roll"), ("sideslip", "sideslip"),
-                    ("lateral_acceleration", "ay")):  # fmt: skip
+                    ("lateral_acceleration", "ay")):
         df[f"{stem}_distortion"] = S.distortion[k]
     df["settled"] = S.settled
     write_csv(outdir / "stepped_frf.csv", df)
     _against_models(veh, {"nonlinear (stepped sine)": df}, f"stepped sine {amplitude_deg:g} deg",
-                    outdir / "stepped_frf.png", speed_kmh, frequency_hz, amplitude_deg)  # fmt: skip
+                    outdir / "stepped_frf.png", speed_kmh, frequency_hz, amplitude_deg)
     write_json(outdir / "stepped.json", {
         "vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
-        "metrics": m, "seconds": elapsed, "warnings": list(veh.warnings), **provenance()})  # fmt: skip
+        "metrics": m, "seconds": elapsed, "warnings": list(veh.warnings), **provenance()})
     if as_json:
         click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
     else:
         click.echo(f"wrote stepped_frf.csv, stepped_frf.png, stepped.json to {outdir} "
-                   f"({elapsed:.1f} s)")  # fmt: skip
+                   f"({elapsed:.1f} s)")
 
 
 @cli.command()
@@ -345,7 +345,7 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
                 text = c.read_text(encoding="utf-8")
                 if target.exists() and target.read_text(encoding="utf-8") != text:
                     raise InputError("--out", str(target),
-                                     "a different tyre file of that name is already there")  # fmt: skip
+                                     "a different tyre file of that name is already there")
                 if not target.exists():
                     write_atomic(target, text)
                 break
@@ -387,7 +387,7 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
     names = list(res.parameters)
     con.print("parameter correlation:")
     con.print("\n".join(f"  {n:32s} " + " ".join(f"{c:+.2f}" for c in row)
-                        for n, row in zip(names, res.correlation, strict=True)))  # fmt: skip
+                        for n, row in zip(names, res.correlation, strict=True)))
     con.print(f"{res.message}  cost={res.cost:.3g}; wrote {out_path}")
 
 
@@ -395,15 +395,15 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
 @click.argument("vehicle", default="paper-sedan")
 @click.option("--n", "n", type=int, default=10000, show_default=True, help="Number of designs.")
 @click.option("--method", type=click.Choice(["sobol", "lhs", "grid", "random"]), default="sobol",
-              show_default=True, help="Sampling method.")  # fmt: skip
+              show_default=True, help="Sampling method.")
 @click.option("--model", type=MODEL_CHOICE, default="quasi-linear", show_default=True,
-              help="Model fidelity.")  # fmt: skip
+              help="Model fidelity.")
 @click.option("--format", "fmt", type=click.Choice(["parquet", "csv"]), default="parquet",
-              show_default=True, help="Table format.")  # fmt: skip
+              show_default=True, help="Table format.")
 @click.option("--chunk", type=int, default=None, help="Designs per chunk/task.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Sampling seed.")
 @click.option("--sensitivity-n", type=int, default=256, show_default=True,
-              help="Saltelli base sample for the Sobol indices (0: skip).")  # fmt: skip
+              help="Saltelli base sample for the Sobol indices (0: skip).")
 @click.option("--study", "study_file", default=None, help="Study TOML with [bounds].")
 @click.option("--workers", type=int, default=None, help="Dask LocalCluster with N workers.")
 @click.option("--scheduler", default=None, help="Address of an existing Dask scheduler.")
@@ -411,7 +411,7 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
 @click.option("--resume", is_flag=True, help="Keep the finished chunks of an interrupted run.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_file, workers,
-            scheduler, out, resume, quiet):  # fmt: skip
+            scheduler, out, resume, quiet):
     """Sample the four stiffnesses (Sobol/LHS/grid), evaluate every design, stream the table to
     explore.parquet (or .csv); elasticities.csv, sobol.csv and figures in --out."""
     from rollmatch.core.io import provenance, write_csv, write_json
@@ -441,7 +441,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
     if method == "grid" and total_size(n, method) != n:
         k = levels(n)
         click.echo(f"note: a full grid of {k} levels per variable has {k**4:,} designs, not the "
-                   f"--n {n:,} asked for", err=True)  # fmt: skip
+                   f"--n {n:,} asked for", err=True)
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from rollmatch.core.io import output_lock
@@ -451,20 +451,20 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         prog = Progress(TextColumn("[bold]exploring"), BarColumn(),
                         TextColumn("{task.completed:,.0f}/{task.total:,.0f} designs"),
                         TimeRemainingColumn(), disable=quiet, transient=True,
-                        auto_refresh=not quiet, refresh_per_second=4)  # fmt: skip
+                        auto_refresh=not quiet, refresh_per_second=4)
         with prog:
             task = prog.add_task("x", total=n)
             res = run_explore(veh, n=n, method=method, model=model,
                               out=outdir / f"explore.{fmt}", bounds=bounds, seed=seed,
                               chunk=chunk, backend=backend, resume=resume,
-                              progress=lambda d, t: prog.update(task, completed=d, total=t))  # fmt: skip
+                              progress=lambda d, t: prog.update(task, completed=d, total=t))
         el = elasticities(veh, model=model)
         write_csv(outdir / "elasticities.csv", el.reset_index(names="metric"))
         files = [res.path.name, "elasticities.csv"]
         figs = roll_stiffness_figures(veh, outdir)
         if sensitivity_n:
             sob = sobol_indices(veh, n=sensitivity_n, model=model, bounds=bounds, seed=seed,
-                                backend=backend)  # fmt: skip
+                                backend=backend)
             write_csv(outdir / "sobol.csv", sob)
             files.append("sobol.csv")
             import pyarrow.parquet as pq
@@ -482,16 +482,16 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         "seed": seed, "chunk": chunk, "backend": res.backend, "seconds": res.seconds,
         "designs_per_second": res.designs_per_second, "resumed_chunks": res.resumed_chunks,
         "outputs": files + [p.name for p in figs], "warnings": list(veh.warnings), **provenance(),
-    })  # fmt: skip
+    })
     click.echo(f"{res.n_designs:,} designs in {res.seconds:.1f} s "
                f"({res.designs_per_second:,.0f}/s, {res.backend}); wrote "
-               f"{', '.join(files + [p.name for p in figs])}, explore.json to {outdir}")  # fmt: skip
+               f"{', '.join(files + [p.name for p in figs])}, explore.json to {outdir}")
 
 
 @cli.command()
 @click.argument("tir_file", metavar="FILE.tir")
 @click.option("--pressure-kpa", type=float, default=None,
-              help="Inflation pressure [kPa] (MF 6.x files; default the file's INFLPRES).")  # fmt: skip
+              help="Inflation pressure [kPa] (MF 6.x files; default the file's INFLPRES).")
 @click.option("--out", default="rollmatch-out/tire", show_default=True, help="Output folder.")
 def tire(tir_file, pressure_kpa, out):
     """What a tyre file does: Fy and Mz against slip at several loads, cornering stiffness,
@@ -526,7 +526,7 @@ def tire(tir_file, pressure_kpa, out):
         "aligning_stiffness_at_fnomin_nm_per_rad":
             float(t.aligning_stiffness(fz0)) if t.mz_given else None,
         **provenance(),
-    })  # fmt: skip
+    })
     names.append("tire.json")
     click.echo(f"wrote {', '.join(names)} to {outdir}")
 
@@ -558,7 +558,7 @@ def kinematics(vehicle, travel_mm, roll_deg, points, out):
     outdir = _out_dir(out)
     names = []
     for name, df in (("kinematics_curves.csv", kin.curves), ("kinematics_roll.csv", kin.roll),
-                     ("roll_stiffness.csv", kin.roll_stiffness)):  # fmt: skip
+                     ("roll_stiffness.csv", kin.roll_stiffness)):
         write_csv(outdir / name, df)
         names.append(name)
     for name, fig in kinematics_figures(kin).items():
@@ -566,7 +566,7 @@ def kinematics(vehicle, travel_mm, roll_deg, points, out):
         close(fig)
         names.append(name)
     write_json(outdir / "kinematics.json", {"vehicle": veh.source, "travel_mm": travel_mm,
-                                            "axles": kin.summary, **provenance()})  # fmt: skip
+                                            "axles": kin.summary, **provenance()})
     names.append("kinematics.json")
     table = Table(title=f"{veh.name}: suspension at design height (derived from hardpoints)")
     table.add_column("")
@@ -603,14 +603,14 @@ def _study_options(f):
         click.option("--workers", type=int, default=None,
                      help="Evaluate generations on a Dask LocalCluster of N workers."),
         click.option("--scheduler", default=None, help="Address of an existing Dask scheduler."),
-    ]  # fmt: skip
+    ]
     for o in reversed(opts):
         f = o(f)
     return f
 
 
 def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume,
-               quiet, full, command, workers=None, scheduler=None):  # fmt: skip
+               quiet, full, command, workers=None, scheduler=None):
     from rollmatch.output.report import write_study
     from rollmatch.studies.backends import get_backend
     from rollmatch.studies.study import load_study, run_study
@@ -628,7 +628,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
     prog = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
                     TextColumn("gen {task.completed}/{task.total}  HV {task.fields[hv]:.4g}"),
                     TimeRemainingColumn(), disable=quiet, transient=True,
-                    auto_refresh=not quiet, refresh_per_second=4)  # fmt: skip
+                    auto_refresh=not quiet, refresh_per_second=4)
     from rollmatch.core.io import output_lock
 
     checkpoint = outdir / "checkpoint.npz"
@@ -649,7 +649,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
 
         result = run_study(veh, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
                            method=method, full=full, checkpoint=checkpoint, resume=resume,
-                           progress=progress, stage=stage, backend=backend, **study)  # fmt: skip
+                           progress=progress, stage=stage, backend=backend, **study)
         stage("writing figures and report")
         outputs = write_study(result, outdir)
     checkpoint.unlink(missing_ok=True)
@@ -660,23 +660,23 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
 @click.argument("vehicle", default="paper-sedan")
 @_study_options
 def optimize(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume, quiet,
-        workers, scheduler):  # fmt: skip
+        workers, scheduler):
     """Optimise the four stiffnesses for the six metrics: pareto.csv, selected.json,
     report.html (Pareto figures), run.json in --out."""
     _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume, quiet,
-               full=False, command="optimize", workers=workers, scheduler=scheduler)  # fmt: skip
+               full=False, command="optimize", workers=workers, scheduler=scheduler)
 
 
 @cli.command()
 @click.argument("vehicle", default="paper-sedan")
 @_study_options
 def run(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume, quiet,
-        workers, scheduler):  # fmt: skip
+        workers, scheduler):
     """The whole study of the paper on VEHICLE: baseline, optimisation, compromise, the ±20 %
     reference designs, nonlinear swept-sine re-simulation, Table 3/4 comparison (tables.csv),
     figures and report.html, into --out."""
     _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume, quiet,
-               full=True, command="run", workers=workers, scheduler=scheduler)  # fmt: skip
+               full=True, command="run", workers=workers, scheduler=scheduler)
 
 
 _API_TO_OPTION = {
@@ -753,7 +753,7 @@ def main(argv=None):
                         got = f" (got {a.split('=', 1)[1]!r})"
         msg = " ".join(exc.format_message().split())
         click.echo(f"error: {where}{msg}{got or ' (got ' + repr(' '.join(map(str, args))) + ')'}",
-                   err=True)  # fmt: skip
+                   err=True)
         sys.exit(2)
     except OSError as exc:  # the file system refused (full, read-only, permissions)
         where = exc.filename or "output"
@@ -761,7 +761,7 @@ def main(argv=None):
         sys.exit(2)
     except (click.Abort, KeyboardInterrupt):
         click.echo("error: interrupted (complete files stay as they were; an optimisation "
-                   "continues with --resume)", err=True)  # fmt: skip
+                   "continues with --resume)", err=True)
         sys.exit(130)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)

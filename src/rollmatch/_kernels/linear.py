@@ -16,13 +16,13 @@ __all__ = ["FIELDS", "coefficients", "response", "response1"]
 #: LinearModel fields in the kernel's order (each broadcast to (N,); cf, cr, gf, gr complex)
 FIELDS = ("mass", "sprung_mass", "h_s", "a", "b", "yaw_inertia", "roll_inertia_axis",
           "roll_yaw_product", "roll_stiffness", "roll_damping", "roll_steer_f", "roll_steer_r",
-          "roll_camber_f", "roll_camber_r", "steering_ratio", "speed")  # fmt: skip
+          "roll_camber_f", "roll_camber_r", "steering_ratio", "speed")
 
 
 @nb.njit(cache=True, inline="always")
 def _det3(a00, a01, a02, a10, a11, a12, a20, a21, a22):
     return (a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20)
-            + a02 * (a10 * a21 - a11 * a20))  # fmt: skip
+            + a02 * (a10 * a21 - a11 * a20))
 
 
 @nb.njit(cache=True, inline="always")
@@ -32,7 +32,7 @@ def response1(real, i, f, r, g_f, g_r, freq, gravity):
     m, ms, hs, a, b = real[0, i], real[1, i], real[2, i], real[3, i], real[4, i]
     iz, ixo, ixz, kphi, cphi = real[5, i], real[6, i], real[7, i], real[8, i], real[9, i]
     ef, er, kf, kr, i_s, u = (real[10, i], real[11, i], real[12, i], real[13, i],
-                              real[14, i], real[15, i])  # fmt: skip
+                              real[14, i], real[15, i])
     s = 2j * np.pi * freq
     y_phi = f * ef - r * er + g_f * kf + g_r * kr
     n_phi = a * f * ef + b * r * er + a * g_f * kf - b * g_r * kr
@@ -56,7 +56,7 @@ def response1(real, i, f, r, g_f, g_r, freq, gravity):
     rd = complex(d.real * q, -d.imag * q)
     return (_det3(b0, a01, a02, b1, a11, a12, 0.0, a21, a22) * rd,
             _det3(a00, b0, a02, a10, b1, a12, a20, 0.0, a22) * rd,
-            _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) * rd)  # fmt: skip
+            _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) * rd)
 
 
 @nb.njit(parallel=True, cache=True)

@@ -17,6 +17,7 @@ every such compilation is logged on the ``rollmatch`` logger (INFO) with its dur
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import functools
@@ -139,7 +140,7 @@ def _kernel_sources(pkg):
 
     files = {p.stem: p for p in pkg.glob("*.py") if p.stem not in NOT_KERNELS}
     deps = {m: set(re.findall(r"^from \.(\w+) import", f.read_text(), re.M)) & files.keys()
-            for m, f in files.items()}  # fmt: skip
+            for m, f in files.items()}
     newest = {}
     for m in files:
         seen, todo = set(), [m]
@@ -211,8 +212,9 @@ def _serialised(func):
 
 
 def compiled(module: str, *names: str):
-    """The functions ``names`` of the kernel module ``rollmatch._kernels.<module>`` as a tuple (a single
-    function for one name), or None without numba or with ``ROLLMATCH_NUMBA=0``.
+    """The functions ``names`` of the kernel module ``rollmatch._kernels.<module>``, or None
+    without numba or with ``ROLLMATCH_NUMBA=0``: a single function for one name, else a named
+    tuple whose fields are the names (``k.metric_point``; it unpacks in their order).
 
     Parameters
     ----------
@@ -233,5 +235,8 @@ def compiled(module: str, *names: str):
             else:
                 _log_compilations()
                 found = tuple(_serialised(getattr(mod, n)) for n in names)
-                _LOADED[key] = found[0] if len(found) == 1 else found
+                if len(found) == 1:
+                    _LOADED[key] = found[0]
+                else:
+                    _LOADED[key] = collections.namedtuple(f"{module}_kernels", names)(*found)
     return _LOADED[key]

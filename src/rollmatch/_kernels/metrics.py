@@ -229,7 +229,7 @@ def _yaw_peak(num, den, i, x, scale, iterations, work):
 
 @nb.njit(parallel=True, cache=True)
 def metrics(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, iterations,
-            with_peak):  # fmt: skip
+            with_peak):
     """yaw-rate, roll and sideslip gains, f4, a_y delay and yaw-a_y delay (6, N) of the
     transfer functions (rows: designs, columns: increasing powers of s in rad/s)."""
     N = den.shape[0]
@@ -247,7 +247,7 @@ def metrics(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps,
 
 @nb.njit(cache=True, inline="always")
 def _one(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, iterations,
-         with_peak, i, w, work, out):  # fmt: skip
+         with_peak, i, w, work, out):
     """The six metrics of design ``i`` into ``out[:, i]``."""
     d = abs(_jval(den, i, w))
     out[0, i] = abs(_jval(n_r, i, w)) / d

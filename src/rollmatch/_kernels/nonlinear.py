@@ -7,7 +7,7 @@ time (libm's transcendentals); :func:`integrate_lanes` (no relaxation, one tyre 
 :data:`LANES` designs at a time, their 16 wheels in SIMD lanes with :mod:`rollmatch._kernels.vmath`'s
 polynomials, its arithmetic with fused multiply-adds (``fastmath={"contract"}``, no
 reassociation): the wheel forces are chains of dependent transcendentals, and four designs'
-chains side by side keep the vector units busy (measured 2.4x the one-wheel-at-a-time kernel). The numpy
+chains side by side keep the vector units busy (``docs/performance.md``). The numpy
 path (:func:`rollmatch.models.nonlinear._integrate`) is the reference both are tested against."""
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ __all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes
 
 #: per-wheel coefficients, rows of the (N, len, 4) array (fl, fr, rl, rr)
 WHEEL_FIELDS = ("x", "y", "roll_steer", "camber", "fz0", "dfz_phi", "dfz_p", "dfz_ay", "sd",
-                "st", "den0", "g0", "mg0", "trail")  # fmt: skip
+                "st", "den0", "g0", "mg0", "trail")
 #: per-design body coefficients, columns of the (N, len) array
 BODY_FIELDS = ("steering_ratio", "mass", "sprung_mass", "h_s", "yaw_inertia",
-               "roll_yaw_product", "roll_inertia_axis", "roll_stiffness", "roll_damping")  # fmt: skip
+               "roll_yaw_product", "roll_inertia_axis", "roll_stiffness", "roll_damping")
 
 _SMALL = 1e-7  # |slip| below which the secant slope falls back to the linear one
 
@@ -152,7 +152,7 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
 
 @nb.njit(parallel=True, cache=True)
 def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step, sample_theta,
-              out):  # fmt: skip
+              out):
     """RK4 of every design (rows of ``W``, ``B``) from rest.
 
     ``steer`` (1 or N, 2 n_steps + 1) holds the steering-wheel angle at the half steps
@@ -217,7 +217,7 @@ def _dense(out, i, j, x, x1, f0, f1, h, th, u):
     for q in range(4):
         out[q, i, j] = h00 * x[q] + h10 * h * f0[q] + h01 * x1[q] + h11 * h * f1[q]
     dvs = ((6 * th2 - 6 * th) * (x[0] - x1[0]) / h + (3 * th2 - 4 * th + 1) * f0[0]
-           + (3 * th2 - 2 * th) * f1[0])  # fmt: skip
+           + (3 * th2 - 2 * th) * f1[0])
     out[4, i, j] = dvs + u * out[1, i, j]
 
 
@@ -251,7 +251,7 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
     for lane in range(nl):  # a runtime count: whole vector iterations, no remainder
         td, gs = L[4, lane], L[5, lane]
         ta, fz, gam = _wheel_inputs(W8, lane, L[0, lane], L[1, lane], L[2, lane], L[3, lane],
-                                    L[6, lane], td, u)  # fmt: skip
+                                    L[6, lane], td, u)
         d, c, b, e, shy, svy = _load_terms(lane_constants(PW8, lane), v61, fz, gs, pk2)
         if comp:  # uniform: a select LLVM hoists (unswitches) out of the loop
             sd, st, tr = W8[8, lane], W8[9, lane], W8[13, lane]
@@ -260,9 +260,9 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
             a1 = (a_k + (sd * g0 + st * mg0) * gam) / den0
             # the two secant-Newton steps written out (no inner loop in the vector loop)
             a1, big1 = _secant_lanes(a1, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0,
-                                     gam, den0, series)  # fmt: skip
+                                     gam, den0, series)
             a1, big2 = _secant_lanes(a1, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0,
-                                     gam, den0, series)  # fmt: skip
+                                     gam, den0, series)
             n_big += big1 + big2
             de = a1 - a_k
             if series:
@@ -316,7 +316,7 @@ def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, 
         fy_tot = ((L[7, k] + L[7, k + 1]) + L[7, k + 2]) + L[7, k + 3]
         yaw = ((L[8, k] + L[8, k + 1]) + L[8, k + 2]) + L[8, k + 3]
         ay_prev[dd] = _body_sc(x[dd], dx[dd], fy_tot, yaw, B[b0 + dd], u, grav, L[13, dd],
-                               L[14, dd])  # fmt: skip
+                               L[14, dd])
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
@@ -386,7 +386,7 @@ def integrate_lanes(W, B, PW, var, u, grav, comp, h, steer, sample_step, sample_
             for dd in range(nd):
                 for s in range(4):
                     x1[dd, s] = x[dd, s] + (h / 6.0) * (f0[dd, s] + 2 * k2[dd, s]
-                                                        + 2 * k3[dd, s] + k4[dd, s])  # fmt: skip
+                                                        + 2 * k3[dd, s] + k4[dd, s])
             _derivatives_lanes(x1, f1, d1, ayp, W8, B, b0, PW8, var, u, grav, comp, L)
             ay[:] = ayp
             while j < T and sample_step[j] == k:

@@ -6,12 +6,11 @@ the quasi-static end — the numpy path's algorithm step for step (the same iter
 same stopping rules), without its temporaries and its Python loop. The numpy path
 (:class:`rollmatch.models.quasilinear._Problem`) is the reference it is tested against.
 
-A pass is a chain of dependent steps; what it costs (measured per pass, 2 cores): both axles'
-six describing-function nodes in one loop of twelve SIMD lanes instead of two loops of eight
-(six padded) lanes, 411 → 306 ns; the complex divisions on the chain (the compliance steer,
-the 3 × 3 solve, the slips, the stiffnesses) as multiplications by a reciprocal taken with one
-real division, and the fixed point's state in scalars instead of small arrays allocated per
-solve, 184 → 142 ns."""
+A pass is a chain of dependent steps: both axles' six describing-function nodes run in one
+loop of twelve SIMD lanes, the complex divisions on the chain (the compliance steer, the
+3 × 3 solve, the slips, the stiffnesses) are multiplications by a reciprocal taken with one
+real division, and the fixed point's state lives in scalars (what each of these gained:
+``docs/performance.md``)."""
 
 from __future__ import annotations
 
@@ -20,6 +19,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .constants import H_PEAK, PEAK_TOL, PEAK_TOL_FIRST, STOP_FACTOR, STOP_RATE
 from .linear import response1
 from .tires import harmonic_pair, pair_constants, pair_nodes
 
@@ -28,13 +28,8 @@ __all__ = ["AXLE_FIELDS", "metric_point", "peak_and_steady"]
 #: per-axle coefficients, rows of the (N, 2, len) array (front, rear)
 AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffness",
                "static_load", "roll_stiffness", "roll_damping", "ms_hrc", "mu_hu", "track",
-               "roll_steer", "roll_camber", "c0")  # fmt: skip
+               "roll_steer", "roll_camber", "c0")
 
-H_PEAK = 1e-3  # the numpy path's quasilinear.H_PEAK (checked by the tests)
-STOP_FACTOR = 10.0  # quasilinear.STOP_FACTOR, STOP_RATE (the fixed point's stopping rule)
-STOP_RATE = 0.1
-PEAK_TOL_FIRST = 1e-6  # quasilinear.PEAK_TOL_FIRST, PEAK_TOL (the search's fixed points)
-PEAK_TOL = 1e-11
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -109,7 +104,7 @@ def _response_at(real, A, i, tau, freq, cf, cr, gravity):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gravity):  # fmt: skip
+def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gravity):
     """One pass of the map at ``freq``: new (C_F, C_R) and the response at the given ones,
     with the slip and load-transfer amplitudes (front slip, rear slip, front, rear load
     transfer). Scalars only: no allocation in the pass. Both axles' nodes run in one loop
@@ -127,7 +122,7 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
     va = (len(var) - 1) & 3  # both axles' tyre variant (one: quasilinear._analysis_kernel)
     h_f, h_r = harmonic_pair(PW, va & 1, (va >> 1) & 1, nn, A[i, 0, 5], dfz_f * amp, al_f * amp,
                              gam_f * amp, A[i, 1, 5], dfz_r * amp, al_r * amp, gam_r * amp, co2,
-                             si2, gb)  # fmt: skip
+                             si2, gb)
     nf = _axle_stiffness(A, i, 0, h_f, amp, al_f, gam_f)
     nr = _axle_stiffness(A, i, 1, h_r, amp, al_r, gam_r)
     amps = (_cabs(al_f) * amp, _cabs(al_r) * amp, _cabs(dfz_f) * amp, _cabs(dfz_r) * amp)
@@ -136,7 +131,7 @@ def _evaluate(real, A, i, PW, var, amp, tau, freq, cf, cr, nn, co2, si2, gb, gra
 
 @nb.njit(cache=True, error_model="numpy")
 def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, si2, gb,
-           gravity):  # fmt: skip
+           gravity):
     """The fixed point C = DF(C) at ``freq`` from (sf, sr), Anderson(1) in stiffnesses over
     the static ones, stopped by quasilinear._Problem.solve's rule (for one design: the
     accelerated step taken after the stopping pass, the response there); ``gb`` the node
@@ -157,7 +152,7 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
         xf = complex(x0, x1)
         xr = complex(x2, x3)
         nf, nr, V, R, Ph, ay, amps = _evaluate(real, A, i, PW, var, amp, tau, freq, xf * c0f,
-                                               xr * c0r, nn, co2, si2, gb, gravity)  # fmt: skip
+                                               xr * c0r, nn, co2, si2, gb, gravity)
         qf, qr = nf * rf, nr * rr
         g0, g1, g2, g3 = qf.real, qf.imag, qr.real, qr.imag
         r0, r1, r2, r3 = g0 - x0, g1 - x1, g2 - x2, g3 - x3
@@ -185,7 +180,7 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
         if stop:
             V, R, Ph, ay, _, _, _, _, _ = _response_at(real, A, i, tau, freq,
                                                        complex(x0, x1) * c0f,
-                                                       complex(x2, x3) * c0r, gravity)  # fmt: skip
+                                                       complex(x2, x3) * c0r, gravity)
             converged = True
             break
     cf = complex(x0, x1) * c0f
@@ -194,11 +189,11 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _gain_at(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, nn, co2, si2, gb, gravity):  # fmt: skip
+def _gain_at(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, nn, co2, si2, gb, gravity):
     """|R| of the fixed point at ``freq`` from (sf, sr), its stiffnesses and whether it
     converged (a point of the yaw-peak search's stencil)."""
     cf, cr, V, R, Ph, ay, _, it, ok = _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol,
-                                             60, nn, co2, si2, gb, gravity)  # fmt: skip
+                                             60, nn, co2, si2, gb, gravity)
     return abs(R), cf, cr, ok
 
 
@@ -221,7 +216,7 @@ def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravit
         gb = np.empty(co2.size)
         cf, cr, V, R, Ph, ay, a4, it, ok = _solve(
             real, A, i, PW, var, amp, tau, freq, A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j, tol,
-            max_iter, n_nodes, co2, si2, gb, gravity)  # fmt: skip
+            max_iter, n_nodes, co2, si2, gb, gravity)
         stiff[0, i], stiff[1, i] = cf, cr
         resp[0, i], resp[1, i], resp[2, i], resp[3, i] = V, R, Ph, ay
         amps[0, i], amps[1, i], amps[2, i], amps[3, i] = a4
@@ -232,7 +227,7 @@ def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravit
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max, n_nodes,
-                    gravity, max_steps):  # fmt: skip
+                    gravity, max_steps):
     """f4 and the gain there (quasilinear._yaw_peak for one design: Newton on central
     differences of the per-frequency gain), then the quasi-static end warm-started on the line
     through the stiffnesses at the metric frequency and at f4. Returns f4 (N,), g4 (N,) and
@@ -269,13 +264,13 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
             e2 = 0.5 * (last + h) ** 2
             g0, cf0, cr0, ok0 = _gain_at(real, A, i, PW, var, amp, tau, f - h,
                                          cf - h * sf + e0 * qf, cr - h * sr + e0 * qr, tol_k,
-                                         n_nodes, co2, si2, gb, gravity)  # fmt: skip
+                                         n_nodes, co2, si2, gb, gravity)
             g1, cf1, cr1, ok1 = _gain_at(real, A, i, PW, var, amp, tau, f, cf + e1 * qf,
                                          cr + e1 * qr, tol_k, n_nodes, co2, si2, gb,
-                                         gravity)  # fmt: skip
+                                         gravity)
             g2, cf2, cr2, ok2 = _gain_at(real, A, i, PW, var, amp, tau, f + h,
                                          cf + h * sf + e2 * qf, cr + h * sr + e2 * qr, tol_k,
-                                         n_nodes, co2, si2, gb, gravity)  # fmt: skip
+                                         n_nodes, co2, si2, gb, gravity)
             all_conv = ok0 and ok1 and ok2
             if not all_conv:  # a jump of the describing function: no smooth peak (NaN)
                 lost = True
@@ -319,6 +314,6 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
                 gr = cr_m
         c0f, c0r, V, R, Ph, ay, _, it, ok = _solve(
             real, A, i, PW, var, amp, tau, 0.0, gf, gr, max(tol, 1e-8), 60, n_nodes, co2, si2,
-            gb, gravity)  # fmt: skip
+            gb, gravity)
         steady[0, i], steady[1, i], steady[2, i], steady[3, i] = V, R, Ph, ay
     return f4o, g4o, steady

@@ -19,7 +19,7 @@ __all__ = ["PARAMS", "harmonic", "harmonic1", "harmonic_pair", "lane_constants",
 #: the tyre's coefficients in the kernel's order
 PARAMS = ("fz0", "c", "pdy1", "pdy2", "pdy3", "lmuy", "dpi", "ppy2", "ppy3", "ppy4", "k1",
           "pky2", "pky3", "pky4", "pky5", "pey1", "pey2", "ley", "phy3", "lgay", "pvy3", "pvy4",
-          "lkyc", "pky6", "pky7", "ppy5", "pey5", "eps_k", "inv_fz0")  # fmt: skip
+          "lkyc", "pky6", "pky7", "ppy5", "pey5", "eps_k", "inv_fz0")
 
 
 def pack(tire, eps_k):
@@ -39,7 +39,7 @@ def variant(*packed):
     used, each without the branches of the others (LLVM then runs the nodes' loop in SIMD
     lanes), and called through numba's ordinary type dispatch."""
     var = sum((int(v61) | (int(arr[13] == 2.0) << 1)) << (2 * k)
-              for k, (arr, v61) in enumerate(packed))  # fmt: skip
+              for k, (arr, v61) in enumerate(packed))
     return (0,) * (var + 1)
 
 
@@ -120,7 +120,7 @@ def _constants(P):
     it from registers."""
     return (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12],
             P[13], P[14], P[15], P[16], P[17], P[18], P[19], P[20], P[21], P[22], P[23], P[24],
-            P[25], P[26], P[27], P[28])  # fmt: skip
+            P[25], P[26], P[27], P[28])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
@@ -155,12 +155,11 @@ def harmonic1(P, var, f0, dfz, alpha, gamma, n, co, si, g):
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def harmonic_pair(PW, v61, pk2, n, f0f, dfz_f, alpha_f, gamma_f, f0r, dfz_r, alpha_r, gamma_r,
-                  co, si, g):  # fmt: skip
+                  co, si, g):
     """:func:`harmonic1` of both axles in one loop: the front's ``n`` nodes in lanes 0 … n−1,
     the rear's in n … 2n−1 (``co``, ``si`` of :func:`pair_nodes`, ``PW`` each lane's tyre
     coefficients, :func:`pair_constants`), so that 2n nodes fill whole SIMD registers (six
-    nodes a side: three registers of four instead of two half-empty pairs; measured 1.34× on
-    the nodes). Both tyres of one formula variant (``v61``, ``pk2`` constants). Each lane's
+    nodes a side: three registers of four instead of two half-empty pairs). Both tyres of one formula variant (``v61``, ``pk2`` constants). Each lane's
     force and both sums are :func:`harmonic1`'s, term for term."""
     fr, fi = dfz_f.real, dfz_f.imag
     ar_f, ai_f = alpha_f.real, alpha_f.imag
@@ -222,7 +221,7 @@ def lane_constants(PW, j):
             PW[8, j], PW[9, j], PW[10, j], PW[11, j], PW[12, j], PW[13, j], PW[14, j],
             PW[15, j], PW[16, j], PW[17, j], PW[18, j], PW[19, j], PW[20, j], PW[21, j],
             PW[22, j], PW[23, j], PW[24, j], PW[25, j], PW[26, j], PW[27, j],
-            PW[28, j])  # fmt: skip
+            PW[28, j])
 
 
 @nb.njit(cache=True)
@@ -250,5 +249,5 @@ def harmonic(P, var, fz_static, dfz, alpha, gamma, n):
     for i in nb.prange(N):
         g = np.empty(co.size)
         out[i] = harmonic1(P, len(var) - 1, fz_static[i], dfz[i], alpha[i], gamma[i], n,
-                           co, si, g)  # fmt: skip
+                           co, si, g)
     return out

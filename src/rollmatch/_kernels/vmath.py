@@ -9,9 +9,8 @@ whole line, including ±0, ±inf and NaN); sin and tan reduce by π/2 in three p
 |x| < 1e5 — the kernels' arguments are angles of a few radians. They are compiled with
 ``error_model="numpy"`` (a division by zero gives inf, not an exception) and with fused
 multiply-adds allowed (``fastmath={"contract"}``: each Horner step one FMA, half the latency of
-the dependent chains the kernels are bound by; measured +15 % on the nonlinear lanes kernel,
-+19 % on the default fidelity), but without fast-math reassociation, which would fold the
-rounding constant away.
+the dependent chains the kernels are bound by; the gain: ``docs/performance.md``), but without
+fast-math reassociation, which would fold the rounding constant away.
 """
 
 from __future__ import annotations
@@ -26,16 +25,16 @@ _T3P8 = 2.41421356237309504880  # tan(3π/8)
 _MOREBITS = 6.123233995736765886130e-17  # π/2 - fl(π/2)
 _P0, _P1, _P2, _P3, _P4 = (-8.750608600031904122785e-1, -1.615753718733365076637e1,
                            -7.500855792314704667340e1, -1.228866684490136173410e2,
-                           -6.485021904942025371773e1)  # fmt: skip
+                           -6.485021904942025371773e1)
 _Q0, _Q1, _Q2, _Q3, _Q4 = (2.485846490142306297962e1, 1.650270098316988542046e2,
                            4.328810604912902668951e2, 4.853903996359136964868e2,
-                           1.945506571482613964425e2)  # fmt: skip
+                           1.945506571482613964425e2)
 _S0, _S1, _S2, _S3, _S4, _S5 = (1.58962301576546568060e-10, -2.50507477628578072866e-8,
                                 2.75573136213857245213e-6, -1.98412698295895385996e-4,
-                                8.33333333332211858878e-3, -1.66666666666666307295e-1)  # fmt: skip
+                                8.33333333332211858878e-3, -1.66666666666666307295e-1)
 _C0, _C1, _C2, _C3, _C4, _C5 = (-1.13585365213876817300e-11, 2.08757008419747316778e-9,
                                 -2.75573141792967388112e-7, 2.48015872888517045348e-5,
-                                -1.38888888888730564116e-3, 4.16666666666665929218e-2)  # fmt: skip
+                                -1.38888888888730564116e-3, 4.16666666666665929218e-2)
 _PIO2_1 = 1.57079632673412561417e00  # π/2 in three parts (fdlibm)
 _PIO2_2 = 6.07710050630396597660e-11
 _PIO2_3 = 2.02226624879595063154e-21
@@ -54,7 +53,7 @@ def vatan(x):
     den = ax if big else den
     xr = num / den
     y0 = (0.5 * math.pi + _MOREBITS) if big else ((0.25 * math.pi + 0.5 * _MOREBITS)
-                                                   if mid else 0.0)  # fmt: skip
+                                                   if mid else 0.0)
     z = xr * xr
     p = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
     q = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4

@@ -21,7 +21,7 @@ def require_dash():
         import plotly  # noqa: F401
     except ImportError:
         raise InputError("rollmatch app", "dash not installed",
-                         "the app needs the app extra (Dash, dash-ag-grid): pip install -e \".[app]\"") from None  # fmt: skip
+                         "the app needs the app extra (Dash, dash-ag-grid): pip install -e \".[app]\"") from None
 
 
 def serve(data: AppData, host="127.0.0.1", port=8050, open_browser=True, echo=print):

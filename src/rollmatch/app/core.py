@@ -119,20 +119,20 @@ class AppData:
     def options(self) -> dict:
         """Keyword arguments of the live model calls."""
         return {"model": self.model, "speed_kmh": self.speed_kmh,
-                "frequency_hz": self.frequency_hz, "amplitude_deg": self.amplitude_deg}  # fmt: skip
+                "frequency_hz": self.frequency_hz, "amplitude_deg": self.amplitude_deg}
 
 
 def _paper_designs() -> dict:
     from rollmatch.studies.study import PAPER
 
     short = {"solution 1 (compromise)": "paper solution 1", "solution 2 (x1.2)": "paper x1.2",
-             "solution 3 (x0.8)": "paper x0.8"}  # fmt: skip
+             "solution 3 (x0.8)": "paper x0.8"}
     return {short.get(name, name): np.asarray(x, float) for name, (x, _) in PAPER.items()
-            if name != "baseline"}  # fmt: skip
+            if name != "baseline"}
 
 
 def _assemble(vehicle, source, model, speed_kmh, frequency_hz, amplitude_deg, pareto, lower,
-              upper, compromise, method, at_bounds, notes):  # fmt: skip
+              upper, compromise, method, at_bounds, notes):
     import pandas as pd
 
     from rollmatch.analysis import handling_metrics
@@ -140,21 +140,21 @@ def _assemble(vehicle, source, model, speed_kmh, frequency_hz, amplitude_deg, pa
     live = model if model in ("linear", "quasi-linear") else "quasi-linear"
     if live != model:
         notes = notes + (f"The study's objective model is {model}; the page recomputes in the "
-                         "quasi-linear model (the nonlinear one is under Verify).",)  # fmt: skip
+                         "quasi-linear model (the nonlinear one is under Verify).",)
     marked = {"baseline": np.asarray(vehicle.design(), float)}
     if compromise is not None:
         marked["compromise"] = np.asarray(compromise, float)
     marked.update(_paper_designs())
     X = np.stack(list(marked.values()))
     m = handling_metrics(vehicle, X, model=live, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
-                         amplitude_deg=amplitude_deg).to_frame()  # fmt: skip
+                         amplitude_deg=amplitude_deg).to_frame()
     mm = pd.concat([pd.DataFrame(X, columns=list(DESIGN_KEYS)), m[list(METRIC_KEYS)]], axis=1)
     mm.insert(0, "name", list(marked))
     return AppData(vehicle=vehicle, source=source, model=live, speed_kmh=float(speed_kmh),
                    frequency_hz=float(frequency_hz), amplitude_deg=float(amplitude_deg),
                    pareto=pareto, lower=np.asarray(lower, float), upper=np.asarray(upper, float),
                    marked=marked, marked_metrics=mm, method=method, at_bounds=at_bounds,
-                   notes=tuple(notes))  # fmt: skip
+                   notes=tuple(notes))
 
 
 def load_study_dir(folder, vehicle=None) -> AppData:
@@ -181,7 +181,7 @@ def load_study_dir(folder, vehicle=None) -> AppData:
     missing = [f for f in ("pareto.csv", "selected.json", "run.json") if not (d / f).is_file()]
     if missing:
         raise InputError("--study-dir", str(folder),
-                         f"has no {', '.join(missing)} (write it with rollmatch run or optimize)")  # fmt: skip
+                         f"has no {', '.join(missing)} (write it with rollmatch run or optimize)")
     try:
         run = json.loads((d / "run.json").read_text(encoding="utf-8"))
         sel = json.loads((d / "selected.json").read_text(encoding="utf-8"))
@@ -194,7 +194,7 @@ def load_study_dir(folder, vehicle=None) -> AppData:
     cols = list(DESIGN_KEYS) + list(METRIC_KEYS)
     if list(pareto.columns[: len(cols)]) != cols:
         raise InputError(f"{d / 'pareto.csv'}", list(pareto.columns),
-                         f"must have the columns {cols}")  # fmt: skip
+                         f"must have the columns {cols}")
     if vehicle is None:
         spec = run.get("vehicle", {})
         for cand in (spec.get("path"), spec.get("source"), spec.get("name")):
@@ -210,7 +210,7 @@ def load_study_dir(folder, vehicle=None) -> AppData:
     return _assemble(vehicle, str(d), s.get("model", "quasi-linear"), s.get("speed_kmh", 100.0),
                      s.get("frequency_hz", 0.5), s.get("amplitude_deg", 24.5),
                      pareto[cols].reset_index(drop=True), lower, upper, compromise,
-                     sel.get("method", "minmax"), sel.get("at_bounds", {}), ())  # fmt: skip
+                     sel.get("method", "minmax"), sel.get("at_bounds", {}), ())
 
 
 def quick_study(vehicle, pop=40, gen=25, seed=1, progress=None) -> AppData:
@@ -236,13 +236,13 @@ def quick_study(vehicle, pop=40, gen=25, seed=1, progress=None) -> AppData:
     res = run_study(vehicle, pop=pop, gen=gen, seed=seed, full=False, progress=progress)
     opt = res.optimization
     pareto = pd.concat([pd.DataFrame(opt.designs, columns=list(DESIGN_KEYS)),
-                        opt.metrics.to_frame()[list(METRIC_KEYS)]], axis=1)  # fmt: skip
+                        opt.metrics.to_frame()[list(METRIC_KEYS)]], axis=1)
     s = opt.settings
     return _assemble(vehicle, f"quick study (pop {pop}, gen {gen}, seed {seed})", s["model"],
                      s["speed_kmh"], s["frequency_hz"], s["amplitude_deg"], pareto,
                      s["lower_bounds"], s["upper_bounds"], res.compromise,
                      res.selection["method"], res.selection.get("at_bounds", {}),
-                     ("A quick study: run `rollmatch run` and pass --study-dir for the full one.",))  # fmt: skip
+                     ("A quick study: run `rollmatch run` and pass --study-dir for the full one.",))
 
 
 def parse_design(values, lower=None, upper=None):
@@ -302,7 +302,7 @@ def _checks(data, x, metrics) -> list[dict]:
         v = c[key] if np.isfinite(c[key]) else None
         ok = v is not None and (lo is None or lo <= v) and (hi is None or v <= hi)
         out.append({"key": key, "label": label, "unit": unit, "value": v, "low": lo, "high": hi,
-                    "ok": ok, "source": f"{src}; from the {model}"})  # fmt: skip
+                    "ok": ok, "source": f"{src}; from the {model}"})
     return out
 
 
@@ -334,7 +334,7 @@ def evaluate_design(data: AppData, design) -> dict:
     change = {}
     for k in METRIC_KEYS:
         change[k] = (None if d[k] is None or b[k] is None or b[k] == 0
-                     else 100.0 * (d[k] - b[k]) / abs(b[k]))  # fmt: skip
+                     else 100.0 * (d[k] - b[k]) / abs(b[k]))
     veh = data.vehicle.with_designs(x)
     k = roll_stiffness(veh)
     return {
@@ -344,7 +344,7 @@ def evaluate_design(data: AppData, design) -> dict:
         "checks": _checks(data, x, m[:1] if data.model == "quasi-linear" else None),
         "roll_stiffness": {"front_nm_per_rad": float(k.front), "rear_nm_per_rad": float(k.rear),
                            "total_nm_per_rad": float(k.total),
-                           "front_share": float(k.front_share)},  # fmt: skip
+                           "front_share": float(k.front_share)},
         "stable": d["status"] != "unstable",
     }
 
@@ -414,7 +414,7 @@ def update_ranges(ranges: dict, restyle, dimensions) -> dict:
             continue
         col = dimensions[i]
         val = val[0] if isinstance(val, list) and len(val) == 1 and isinstance(val[0], list) \
-            and val[0] and isinstance(val[0][0], list) else val  # fmt: skip
+            and val[0] and isinstance(val[0][0], list) else val
         if val is None or val == [] or val == [None]:
             out.pop(col, None)
             continue
@@ -475,20 +475,20 @@ def verify_design(data: AppData, design, progress=None) -> dict:
     sw = sine_sweep(data.vehicle, X, frequency_hz=data.frequency_hz, **opts)
     say(0.25, "stepped sine: metrics")
     st = handling_metrics(data.vehicle, X, model="nonlinear", method="stepped",
-                          frequency_hz=data.frequency_hz, **opts)  # fmt: skip
+                          frequency_hz=data.frequency_hz, **opts)
     say(0.7, "stepped sine: FRF points")
     fr = stepped_sine(data.vehicle, VERIFY_HZ, X, **opts)
     est = sw.frf
     band = (est.frequency_hz >= 0.1) & (est.frequency_hz <= 3.0)
     sel = FrequencyResponse(est.frequency_hz[band],
-                            *(np.atleast_2d(getattr(est, k))[..., band] for k in OUTPUTS))  # fmt: skip
+                            *(np.atleast_2d(getattr(est, k))[..., band] for k in OUTPUTS))
     say(1.0, "done")
     return {
         "sweep": sw.metrics.to_dict(0),
         "stepped": st.to_dict(0),
         "stepped_frf": {"frequency_hz": VERIFY_HZ, **_curves(fr, VERIFY_HZ)},
         "sweep_frf": {"frequency_hz": est.frequency_hz[band],
-                      **_curves(sel, est.frequency_hz[band])},  # fmt: skip
+                      **_curves(sel, est.frequency_hz[band])},
     }
 
 

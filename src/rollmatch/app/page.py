@@ -31,7 +31,7 @@ OUTPUT_LABELS = {
     "lateral_acceleration": ("lateral acc. a_y", "[(m/s²)/deg]"),
 }
 COLORS = {"design": "#d62728", "baseline": "#1f77b4", "compromise": "#2ca02c",
-          "paper": "#9467bd", "front": "#7f7f7f"}  # fmt: skip
+          "paper": "#9467bd", "front": "#7f7f7f"}
 
 
 def fmt(x, digits=4) -> str:
@@ -65,20 +65,20 @@ def parcoords_figure(data: core.AppData):
                        data.marked_metrics[cols].assign(
                            group=[1.0 if n == "baseline" else 2.0 if n == "compromise" else 3.0
                                   for n in data.marked_metrics["name"]])],
-                      ignore_index=True)  # fmt: skip
+                      ignore_index=True)
     labels = {**DESIGN_LABELS, **METRIC_LABELS}
     dims = [{"label": labels[c], "values": frame[c].to_numpy(float)} for c in cols]
     scale = [[0.0, COLORS["front"]], [0.25, COLORS["front"]], [0.25, COLORS["baseline"]],
              [0.5, COLORS["baseline"]], [0.5, COLORS["compromise"]], [0.75, COLORS["compromise"]],
-             [0.75, COLORS["paper"]], [1.0, COLORS["paper"]]]  # fmt: skip
+             [0.75, COLORS["paper"]], [1.0, COLORS["paper"]]]
     fig = go.Figure(go.Parcoords(
         line={"color": frame["group"], "colorscale": scale, "cmin": -0.5, "cmax": 3.5},
         dimensions=dims, labelangle=-20, labelside="top",
-    ))  # fmt: skip
+    ))
     fig.update_layout(margin={"l": 60, "r": 60, "t": 110, "b": 30}, height=430,
                       title={"text": "Pareto front: drag along an axis to brush (grey front, "
                              "blue baseline, green compromise, purple the paper's designs)",
-                             "font": {"size": 13}, "y": 0.98})  # fmt: skip
+                             "font": {"size": 13}, "y": 0.98})
     return fig
 
 
@@ -108,20 +108,20 @@ def scatter_figure(data: core.AppData, shown, x, y, design=None) -> dict:
         {"type": "scatter", "x": shown[x].to_numpy(), "y": shown[y].to_numpy(), "mode": "markers",
          "name": "brushed", "marker": {"color": COLORS["front"], "size": 7},
          "customdata": shown.index.to_numpy(), "hovertemplate": "front design %{customdata}"},
-    ]  # fmt: skip
+    ]
     mm = data.marked_metrics
     for _, row in mm.iterrows():
         c = COLORS.get(row["name"], COLORS["paper"])
         tr.append({"type": "scatter", "x": [row[x]], "y": [row[y]], "mode": "markers+text",
                    "name": row["name"], "text": [row["name"]], "textposition": "top center",
-                   "marker": {"color": c, "size": 11, "symbol": "diamond"}})  # fmt: skip
+                   "marker": {"color": c, "size": 11, "symbol": "diamond"}})
     if design is not None and design.get(x) is not None and design.get(y) is not None:
         tr.append({"type": "scatter", "x": [design[x]], "y": [design[y]], "mode": "markers",
                    "name": "picked design",
-                   "marker": {"color": COLORS["design"], "size": 14, "symbol": "x"}})  # fmt: skip
+                   "marker": {"color": COLORS["design"], "size": 14, "symbol": "x"}})
     layout = {"xaxis": {"title": {"text": METRIC_LABELS[x]}},
               "yaxis": {"title": {"text": METRIC_LABELS[y]}}, "height": 420,
-              "margin": {"l": 60, "r": 10, "t": 30, "b": 50}, "showlegend": False}  # fmt: skip
+              "margin": {"l": 60, "r": 10, "t": 30, "b": 50}, "showlegend": False}
     return {"data": tr, "layout": layout}
 
 
@@ -133,13 +133,13 @@ def _frf_layout() -> dict:
     keys = list(OUTPUT_LABELS)
     fig = make_subplots(rows=2, cols=4, shared_xaxes=True, vertical_spacing=0.08,
                         horizontal_spacing=0.06,
-                        subplot_titles=[OUTPUT_LABELS[k][0] for k in keys] + [""] * 4)  # fmt: skip
+                        subplot_titles=[OUTPUT_LABELS[k][0] for k in keys] + [""] * 4)
     for j, k in enumerate(keys):
         fig.update_yaxes(title_text="gain " + OUTPUT_LABELS[k][1], row=1, col=j + 1)
         fig.update_yaxes(title_text="delay [s]", row=2, col=j + 1)
         fig.update_xaxes(title_text="frequency [Hz]", row=2, col=j + 1)
     fig.update_layout(height=520, margin={"l": 60, "r": 10, "t": 40, "b": 50},
-                      legend={"orientation": "h", "y": -0.15})  # fmt: skip
+                      legend={"orientation": "h", "y": -0.15})
     return fig.to_plotly_json()["layout"]
 
 
@@ -172,18 +172,18 @@ def frf_figure(curves: dict, names, verify=None) -> dict:
                 traces.append({"type": "scatter", "x": f, "y": curves[k][what][i], "mode": "lines",
                                "name": name, "legendgroup": name, "showlegend": first,
                                "line": {"color": COLORS.get(name, COLORS["paper"]),
-                                        "width": 2.5 if name == "design" else 1.5}, **axes})  # fmt: skip
+                                        "width": 2.5 if name == "design" else 1.5}, **axes})
             if verify is None:
                 continue
             for key, label, mode in (("sweep_frf", "nonlinear swept sine", "lines"),
-                                     ("stepped_frf", "nonlinear stepped sine", "markers")):  # fmt: skip
+                                     ("stepped_frf", "nonlinear stepped sine", "markers")):
                 v = verify[key]
                 traces.append({"type": "scatter", "x": v["frequency_hz"],
                                "y": np.asarray(v[k][what], dtype=float)[0], "mode": mode,
                                "name": label, "legendgroup": label, "showlegend": first,
                                "line": {"color": "black", "dash": "dot", "width": 1},
                                "marker": {"color": "black", "size": 7, "symbol": "circle-open"},
-                               **axes})  # fmt: skip
+                               **axes})
     return {"data": traces, "layout": _frf_layout()}
 
 
@@ -200,13 +200,13 @@ def _metrics_rows(ev):
             html.Td(fmt(ev["metrics"][k]), id=f"metric-{k}"),
             html.Td(fmt(ev["baseline"][k])),
             html.Td("—" if ch is None else f"{ch:+.1f}"),
-        ]))  # fmt: skip
+        ]))
     for k, label in (("yaw_peak_ratio", "yaw peak ratio |r/δ|(f4)/|r/δ|(0) [-]"),
-                     ("yaw_mode_hz", "yaw mode [Hz]"), ("yaw_mode_damping", "yaw mode damping [-]")):  # fmt: skip
+                     ("yaw_mode_hz", "yaw mode [Hz]"), ("yaw_mode_damping", "yaw mode damping [-]")):
         rows.append(html.Tr([html.Td(label), html.Td(fmt(ev["metrics"].get(k)), id=f"metric-{k}"),
-                             html.Td(fmt(ev["baseline"].get(k))), html.Td("")]))  # fmt: skip
+                             html.Td(fmt(ev["baseline"].get(k))), html.Td("")]))
     rows.append(html.Tr([html.Td("status"), html.Td(ev["metrics"]["status"], id="metric-status"),
-                         html.Td(ev["baseline"]["status"]), html.Td("")]))  # fmt: skip
+                         html.Td(ev["baseline"]["status"]), html.Td("")]))
     return rows
 
 
@@ -227,11 +227,11 @@ def _checks_rows(ev):
             html.Td(fmt(c["value"], 3), id=f"check-{c['key']}"),
             html.Td(_typical(c["low"], c["high"])),
             html.Td("ok" if c["ok"] else "outside", style={"color": "green" if c["ok"] else "#b00"}),
-        ]))  # fmt: skip
+        ]))
     k = ev["roll_stiffness"]
     rows.append(html.Tr([html.Td("roll stiffness front / rear [kN·m/rad]"),
                          html.Td(f"{k['front_nm_per_rad'] / 1e3:.1f} / {k['rear_nm_per_rad'] / 1e3:.1f}"),
-                         html.Td(""), html.Td("")]))  # fmt: skip
+                         html.Td(""), html.Td("")]))
     return rows
 
 
@@ -244,12 +244,12 @@ def _layout(data: core.AppData):
     table_cols = [{"field": "name", "pinned": "left", "width": 150}] + [
         {"field": c, "headerName": labels[c], "type": "numericColumn", "filter": True,
          "valueFormatter": {"function": "d3.format('.4~g')(params.value)"}} for c in cols
-    ]  # fmt: skip
+    ]
     pair_options = [{"label": f"Fig. {n}: {METRIC_LABELS[y]} vs {METRIC_LABELS[x]}",
-                     "value": f"{x}|{y}"} for x, y, n in PAIRS]  # fmt: skip
+                     "value": f"{x}|{y}"} for x, y, n in PAIRS]
     pair_options += [{"label": f"{METRIC_LABELS[y]} vs {METRIC_LABELS[x]}", "value": f"{x}|{y}"}
                      for i, x in enumerate(METRIC_KEYS) for y in METRIC_KEYS[i + 1:]
-                     if (x, y) not in {(p[0], p[1]) for p in PAIRS}]  # fmt: skip
+                     if (x, y) not in {(p[0], p[1]) for p in PAIRS}]
     base = data.baseline
     inputs = []
     for j, k in enumerate(DESIGN_KEYS):
@@ -261,11 +261,11 @@ def _layout(data: core.AppData):
                                                                          "color": "#666"}),
             html.Div(id=f"error-{k}", className="field-error",
                      style={"color": "#b00", "fontSize": "12px", "minHeight": "1.2em"}),
-        ], style={"display": "inline-block", "marginRight": "1.5em", "verticalAlign": "top"}))  # fmt: skip
+        ], style={"display": "inline-block", "marginRight": "1.5em", "verticalAlign": "top"}))
     box = {"border": "1px solid #ddd", "borderRadius": "6px", "padding": "10px", "margin": "8px 0"}
     info = (f"{data.vehicle.name} · study: {data.source} · live model: {data.model}, "
             f"{data.speed_kmh:g} km/h, {data.amplitude_deg:g}° steering-wheel amplitude, "
-            f"metrics at {data.frequency_hz:g} Hz · compromise by {data.method}")  # fmt: skip
+            f"metrics at {data.frequency_hz:g} Hz · compromise by {data.method}")
     at = ", ".join(f"{DESIGN_LABELS.get(k, k)} on its {b} bound" for k, b in data.at_bounds.items())
     return html.Div([
         dcc.Store(id="brush", data={}),
@@ -279,11 +279,11 @@ def _layout(data: core.AppData):
         html.Div(info, id="study-info"),
         html.Div([html.Div(n) for n in data.notes]
                  + ([html.Div(f"The compromise has variables at a bound: {at}.")] if at else []),
-                 style={"color": "#a60"}),  # fmt: skip
+                 style={"color": "#a60"}),
         html.Div([
             html.H3("Pareto explorer"),
             dcc.Graph(id="parcoords", figure=parcoords_figure(data),
-                      config={"displaylogo": False}),  # fmt: skip
+                      config={"displaylogo": False}),
             html.Div(id="brush-summary"),
             html.Div([
                 html.Div([
@@ -294,12 +294,12 @@ def _layout(data: core.AppData):
                                                                  "enableClickSelection": True},
                                                 "pagination": True, "paginationPageSize": 20},
                                style={"height": "430px"}),
-                ], style={"flex": "3", "minWidth": "0"}),  # fmt: skip
+                ], style={"flex": "3", "minWidth": "0"}),
                 html.Div([
                     dcc.Dropdown(id="pair", options=pair_options,
                                  value=pair_options[0]["value"], clearable=False),
                     dcc.Graph(id="scatter", config={"displaylogo": False}),
-                ], style={"flex": "2", "minWidth": "0"}),  # fmt: skip
+                ], style={"flex": "2", "minWidth": "0"}),
             ], style={"display": "flex", "gap": "12px"}),
         ], style=box),
         html.Div([
@@ -346,7 +346,7 @@ def create_app(data: core.AppData):
     table_frame = data.pareto.copy()
     table_frame.insert(0, "name", [f"front {i}" for i in range(len(table_frame))])
     table_frame = pd.concat([table_frame, data.marked_metrics[["name"] + dims]],
-                            ignore_index=True)  # fmt: skip
+                            ignore_index=True)
     jobs: dict = {}
     lock = threading.Lock()
     fixed = {"baseline": None, "compromise": None}
@@ -355,22 +355,22 @@ def create_app(data: core.AppData):
             fixed[name] = core.frf_curves(data, data.marked[name][None])
 
     @app.callback(Output("brush", "data"), Input("parcoords", "restyleData"),
-                  State("brush", "data"), prevent_initial_call=True)  # fmt: skip
+                  State("brush", "data"), prevent_initial_call=True)
     def on_brush(restyle, ranges):
         return core.update_ranges(ranges, restyle, dims)
 
     @app.callback(Output("design-table", "rowData"), Output("brush-summary", "children"),
-                  Input("brush", "data"))  # fmt: skip
+                  Input("brush", "data"))
     def on_ranges(ranges):
         shown = core.filter_designs(table_frame, ranges)
         n_front = int(sum(str(n).startswith("front") for n in shown["name"]))
         msg = (f"{n_front} of {len(data.pareto)} front designs inside the brushed ranges"
                + (f" ({', '.join((DESIGN_LABELS | METRIC_LABELS)[c] for c in ranges)})"
-                  if ranges else ""))  # fmt: skip
+                  if ranges else ""))
         return shown.to_dict("records"), msg
 
     @app.callback(Output("scatter", "figure"), Input("brush", "data"), Input("pair", "value"),
-                  Input("design-metrics", "data"))  # fmt: skip
+                  Input("design-metrics", "data"))
     def on_scatter(ranges, pair, metrics):
         x, y = pair.split("|")
         shown = core.filter_designs(data.pareto, ranges)
@@ -380,7 +380,7 @@ def create_app(data: core.AppData):
 
     @app.callback(*input_outputs, Input("design-table", "selectedRows"),
                   Input("scatter", "clickData"), Input("use-baseline", "n_clicks"),
-                  Input("use-compromise", "n_clicks"), prevent_initial_call=True)  # fmt: skip
+                  Input("use-compromise", "n_clicks"), prevent_initial_call=True)
     def on_pick(rows, click, _b, _c):
         trig = ctx.triggered_id
         if trig == "use-baseline":
@@ -403,14 +403,14 @@ def create_app(data: core.AppData):
                   Output("checks-table", "children"), Output("design-message", "children"),
                   Output("frf-plot", "figure"),
                   *[Output(f"error-{k}", "children") for k in DESIGN_KEYS],
-                  *[Input(f"input-{k}", "value") for k in DESIGN_KEYS])  # fmt: skip
+                  *[Input(f"input-{k}", "value") for k in DESIGN_KEYS])
     def on_design(*values):
         x, errors = core.parse_design(values, data.lower, data.upper)
         msgs = [errors.get(k, "") for k in DESIGN_KEYS]
         if x is None:
             return (no_update, no_update, no_update, no_update,
                     "fix the marked field(s); the metrics show the last valid design", no_update,
-                    *msgs)  # fmt: skip
+                    *msgs)
         try:
             ev = core.evaluate_design(data, x)
         except InputError as exc:  # e.g. a design the vehicle checks reject
@@ -418,7 +418,7 @@ def create_app(data: core.AppData):
         note = "" if ev["stable"] else "this design is unstable (a pole in the right half-plane)"
         design = list(map(float, x))
         return (design, ev["metrics"], _metrics_rows(ev), _checks_rows(ev), note,
-                design_frf(design), *msgs)  # fmt: skip
+                design_frf(design), *msgs)
 
     def design_frf(design, verify=None):
         names, curves = ["design"], [core.frf_curves(data, np.asarray(design)[None])]
@@ -434,13 +434,13 @@ def create_app(data: core.AppData):
 
     @app.callback(Output("frf-plot", "figure", allow_duplicate=True),
                   Input("verify-result", "data"), State("design", "data"),
-                  prevent_initial_call=True)  # fmt: skip
+                  prevent_initial_call=True)
     def on_frf(verify, design):
         return design_frf(design, verify)
 
     @app.callback(Output("verify-job", "data"), Output("verify-poll", "disabled"),
                   Input("verify-button", "n_clicks"), State("design", "data"),
-                  prevent_initial_call=True)  # fmt: skip
+                  prevent_initial_call=True)
     def on_verify(_n, design):
         job = uuid.uuid4().hex
         state = {"fraction": 0.0, "message": "starting", "result": None, "error": None}
@@ -467,7 +467,7 @@ def create_app(data: core.AppData):
                   Output("verify-poll", "disabled", allow_duplicate=True),
                   Output("verify-table", "children"),
                   Input("verify-poll", "n_intervals"), State("verify-job", "data"),
-                  prevent_initial_call=True)  # fmt: skip
+                  prevent_initial_call=True)
     def on_poll(_n, job):
         from dash import html
 
@@ -488,15 +488,15 @@ def create_app(data: core.AppData):
         for k in METRIC_KEYS:
             rows.append(html.Tr([html.Td(METRIC_LABELS[k]),
                                  html.Td(fmt(res["sweep"][k]), id=f"verify-sweep-{k}"),
-                                 html.Td(fmt(res["stepped"][k]), id=f"verify-stepped-{k}")]))  # fmt: skip
+                                 html.Td(fmt(res["stepped"][k]), id=f"verify-stepped-{k}")]))
         rows.append(html.Tr([html.Td("yaw peak ratio [-]"),
                              html.Td(fmt(res["sweep"].get("yaw_peak_ratio"))),
-                             html.Td(fmt(res["stepped"].get("yaw_peak_ratio")))]))  # fmt: skip
+                             html.Td(fmt(res["stepped"].get("yaw_peak_ratio")))]))
         return "verified in the nonlinear model (overlaid on the FRF)", res, True, rows
 
     @app.callback(Output("download", "data"), Input("export-toml", "n_clicks"),
                   Input("export-json", "n_clicks"), State("design", "data"),
-                  prevent_initial_call=True)  # fmt: skip
+                  prevent_initial_call=True)
     def on_export(_t, _j, design):
         stem = "rollmatch-design"
         if ctx.triggered_id == "export-toml":
@@ -507,6 +507,6 @@ def create_app(data: core.AppData):
         "on_brush": on_brush, "on_ranges": on_ranges, "on_scatter": on_scatter,
         "on_pick": on_pick, "on_design": on_design, "on_frf": on_frf, "on_export": on_export,
         "on_verify": on_verify, "on_poll": on_poll,
-    }  # fmt: skip
+    }
     return app
 

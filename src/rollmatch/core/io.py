@@ -13,7 +13,7 @@ import numpy as np
 __all__ = [
     "read_toml", "write_atomic", "write_json", "write_csv", "save_figure", "json_ready",
     "provenance", "output_lock", "LOCK_NAME",
-]  # fmt: skip
+]
 
 
 def read_toml(path, option: str) -> dict:
@@ -71,7 +71,7 @@ def write_atomic(path, data: str | bytes, durable: bool = True) -> Path:
         reason = exc.strerror or str(exc)
         raise InputError(str(path), type(exc).__name__,
                          f"cannot be written ({reason}); the previous file, if any, is "
-                         "unchanged") from None  # fmt: skip
+                         "unchanged") from None
     except BaseException:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)
@@ -117,11 +117,11 @@ class output_lock:  # noqa: N801 - used as a context manager, like open()
             self.folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError("--out", str(self.folder),
-                             f"cannot be created ({exc.strerror or exc})") from None  # fmt: skip
+                             f"cannot be created ({exc.strerror or exc})") from None
         self._created = not existed
         self._token = uuid.uuid4().hex
         me = {"pid": os.getpid(), "host": socket.gethostname(), "command": self.command,
-              "started": time.strftime("%Y-%m-%d %H:%M:%S"), "token": self._token}  # fmt: skip
+              "started": time.strftime("%Y-%m-%d %H:%M:%S"), "token": self._token}
         try:
             # the lock appears with its content at once: written aside, then hard-linked into
             # place (the link fails if a lock is there), so no reader sees a half-written lock
@@ -141,7 +141,7 @@ class output_lock:  # noqa: N801 - used as a context manager, like open()
                                 f"is in use by another rollmatch {holder.get('command')} (pid "
                                 f"{holder.get('pid')} on {holder.get('host')}, started "
                                 f"{holder.get('started')}); wait for it to finish or choose "
-                                "another --out") from None  # fmt: skip
+                                "another --out") from None
                         # stale: its process is gone. Move it aside (atomic: of two writers
                         # that both found it stale, one moves it, the other retries the link);
                         # if what was moved is not the stale lock read above but a new live
@@ -168,7 +168,7 @@ class output_lock:  # noqa: N801 - used as a context manager, like open()
         except OSError as exc:
             self._remove_folder()
             raise InputError("--out", str(self.folder),
-                             f"cannot be written ({exc.strerror or exc})") from None  # fmt: skip
+                             f"cannot be written ({exc.strerror or exc})") from None
         self._remove_folder()
         raise InputError("--out", str(self.folder), "could not take the folder's lock")
 
@@ -273,4 +273,4 @@ def provenance() -> dict:
         except PackageNotFoundError:
             versions[p] = None
     return {"versions": versions, "python": platform.python_version(),
-            "platform": platform.platform()}  # fmt: skip
+            "platform": platform.platform()}

@@ -107,10 +107,10 @@ class MetricSpec:
             raise InputError(f"MetricSpec({self.key!r}).sense", self.sense, "must be +1 or -1")
         if self.procedure not in PROCEDURES:
             raise InputError(f"MetricSpec({self.key!r}).procedure", self.procedure,
-                             f"must be one of {', '.join(PROCEDURES)}")  # fmt: skip
+                             f"must be one of {', '.join(PROCEDURES)}")
         if self.compute is not None and not callable(self.compute):
             raise InputError(f"MetricSpec({self.key!r}).compute", self.compute,
-                             "must be a function of a Response")  # fmt: skip
+                             "must be a function of a Response")
 
 
 _METRICS: dict[str, MetricSpec] = {}
@@ -137,10 +137,10 @@ def register_metric(spec: MetricSpec, replace: bool = False) -> MetricSpec:
     old = _METRICS.get(spec.key)
     if old is not None and (not replace or old.compute is None):
         raise InputError("MetricSpec.key", spec.key, "is registered already"
-                         + ("" if old.compute is None else " (replace=True)"))  # fmt: skip
+                         + ("" if old.compute is None else " (replace=True)"))
     if old is None and spec.compute is None and _BUILTIN_DONE:
         raise InputError(f"MetricSpec({spec.key!r}).compute", None,
-                         "an added metric needs a function of the response")  # fmt: skip
+                         "an added metric needs a function of the response")
     _METRICS[spec.key] = spec
     return spec
 
@@ -158,7 +158,7 @@ def metric_keys(objective: bool | None = None, added: bool | None = None) -> tup
     objectives only; ``added=True``: only metrics registered with a ``compute``."""
     return tuple(k for k, s in _METRICS.items()
                  if (objective is None or s.objective == objective)
-                 and (added is None or (s.compute is not None) == added))  # fmt: skip
+                 and (added is None or (s.compute is not None) == added))
 
 
 def added_metrics() -> tuple[MetricSpec, ...]:
@@ -189,7 +189,7 @@ _SIX = (
      "lag of a_y = v' + u·r (at the CG) behind δ_sw, −∠H/(2πf), phase unwrapped from 0"),
     ("yaw_ay_delay_s", "s", "f6 a_y after r [s]", 1.0, "f6",
      "lag of a_y behind r (positive: a_y after r)"),
-)  # fmt: skip
+)
 _COMPANIONS = (
     ("yaw_peak_ratio", "-", "yaw peak ratio [-]",
      "ISO 7401 resonance peak ratio: gain at f4 / steady-state gain"),
@@ -199,7 +199,7 @@ _COMPANIONS = (
      "steady-state body roll per lateral acceleration"),
     ("yaw_mode_hz", "Hz", "yaw mode [Hz]", "natural frequency of the yaw/sideslip poles"),
     ("yaw_mode_damping", "-", "yaw mode damping [-]", "damping ratio of the yaw/sideslip poles"),
-)  # fmt: skip
+)
 for _k, _u, _l, _s, _p, _d in _SIX:
     register_metric(MetricSpec(_k, _u, _l, _s, "sine", _p, _d, None, True))
 for _k, _u, _l, _d in _COMPANIONS:

@@ -268,11 +268,11 @@ class FRFEstimate:
             from rollmatch.core.errors import InputError
 
             raise InputError("frequency_hz", frequency_hz,
-                             f"must lie within the estimate's {f[0]:g}–{f[-1]:g} Hz")  # fmt: skip
+                             f"must lie within the estimate's {f[0]:g}–{f[-1]:g} Hz")
         j = int(np.clip(np.searchsorted(f, frequency_hz) - 1, 0, f.size - 2))
         w = (frequency_hz - f[j]) / (f[j + 1] - f[j])
         return {k: (1.0 - w) * getattr(self, k)[..., j] + w * getattr(self, k)[..., j + 1]
-                for k in OUTPUTS}  # fmt: skip
+                for k in OUTPUTS}
 
     def to_frame(self, design: int = 0):
         """Gain, unwrapped phase [deg] and coherence per output for one design.
@@ -284,7 +284,7 @@ class FRFEstimate:
         """
         df = _frf_frame(self.frequency_hz, {k: _pick(getattr(self, k), design) for k in OUTPUTS})
         stems = {"yaw_rate": "yaw_rate", "roll": "roll", "sideslip": "sideslip",
-                 "lateral_acceleration": "ay"}  # fmt: skip
+                 "lateral_acceleration": "ay"}
         for k, stem in stems.items():
             df[f"{stem}_coherence"] = _pick(self.coherence[k], design)
         return df
@@ -315,7 +315,7 @@ class SimulationResult:
 
     _SHARED = ("time", "steer")
     SIGNALS = ("lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration",
-               "sideslip")  # fmt: skip
+               "sideslip")
 
     def head(self, n: int) -> SimulationResult:
         """The first ``n`` samples.
@@ -326,7 +326,7 @@ class SimulationResult:
             Number of samples to keep [-].
         """
         return SimulationResult(time=self.time[:n], steer=self.steer[:n],
-                                **{k: getattr(self, k)[..., :n] for k in self.SIGNALS})  # fmt: skip
+                                **{k: getattr(self, k)[..., :n] for k in self.SIGNALS})
 
     def to_frame(self, design: int = 0):
         """pandas DataFrame of one design's time series in engineering units.
@@ -599,13 +599,13 @@ class SuspensionKinematics:
     def summary_rows(self):
         """The summary as (label, value text per axle) rows."""
         return [(label, [fmt.format(self.summary[ax][key]) if key in self.summary[ax] else "-"
-                         for ax in self.summary]) for label, key, fmt in self.SUMMARY_ROWS]  # fmt: skip
+                         for ax in self.summary]) for label, key, fmt in self.SUMMARY_ROWS]
 
     def summary_markdown(self) -> str:
         """The summary as a Markdown table (what ``docs/kinematics.md`` shows)."""
         head = [f"{ax} ({v['type']})" for ax, v in self.summary.items()]
         lines = ["| at design height | " + " | ".join(head) + " |",
-                 "|---|" + "---|" * len(head)]  # fmt: skip
+                 "|---|" + "---|" * len(head)]
         lines += [f"| {label} | " + " | ".join(vals) + " |" for label, vals in self.summary_rows()]
         return "\n".join(lines) + "\n"
 
@@ -772,5 +772,5 @@ def concat_stream(parts, n):
     if i0 != n:
         raise ValueError(f"concat_stream: the parts hold {i0} designs, not {n}")
     values = {f.name: getattr(first, f.name) if f.name in shared or getattr(first, f.name) is None
-              else store[f.name] for f in dataclasses.fields(kind)}  # fmt: skip
+              else store[f.name] for f in dataclasses.fields(kind)}
     return kind(**values)

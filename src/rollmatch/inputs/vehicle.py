@@ -60,7 +60,7 @@ _VEHICLE_KEYS = {
     "roll_yaw_product_kgm2": ("roll_yaw_product", 1.0,
                               Range(-1e5, 1e5, "small against the roll and yaw inertias")),
     "steering_ratio": ("steering_ratio", 1.0, Range(1, 60, "steering-wheel / road-wheel angle")),
-}  # fmt: skip
+}
 #: file unit deg/kN (or deg/(kN·m)) in rad/N (rad/(N·m))
 DEG_PER_KN = np.pi / 180.0 / 1e3
 _AXLE_KEYS = {
@@ -105,7 +105,7 @@ _AXLE_KEYS = {
     "pneumatic_trail_mm": ("pneumatic_trail", 1e-3,
                            Range(0, 200, "of the tyre at zero slip, for the aligning torque "
                                  "where the tyre file has no Mz coefficients; typical 20-50")),
-}  # fmt: skip
+}
 _AXLE_OPTIONAL = {
     "antiroll_bar_motion_ratio",
     "lateral_force_steer_deg_per_kn",
@@ -383,7 +383,7 @@ class Vehicle:
         if self.tire is not None:
             return tuple(self.tire if a.inflation_pressure is None
                          else self.tire.with_pressure(float(a.inflation_pressure))
-                         for a in (self.front, self.rear))  # fmt: skip
+                         for a in (self.front, self.rear))
         from rollmatch.physics.tires import LinearTire
 
         def lin(axle):
@@ -437,7 +437,7 @@ def _check_tire_at_static_loads(veh: Vehicle) -> None:
                     f"gives a {what} at the {axle} static wheel load ({fz / 1e3:.2f} kN) that "
                     f"{rng.text} (check PKY1, PKY2, PDY1 and the scaling factors; signs as in "
                     "Pacejka 2006)",
-                )  # fmt: skip
+                )
 
 
 #: how far a file's cg_height_mm may be from the derived height [-] (or 25 mm, the larger)
@@ -458,11 +458,11 @@ def derived_cg_height(veh: Vehicle):
 
     a, wb = veh.cg_to_front_axle, veh.wheelbase
     h_ra = veh.front.roll_center_height + (veh.rear.roll_center_height
-                                           - veh.front.roll_center_height) * a / wb  # fmt: skip
+                                           - veh.front.roll_center_height) * a / wb
     muf, mur = unsprung_masses(veh)
     huf, hur = unsprung_heights(veh)
     return (veh.sprung_mass * (veh.sprung_cg_above_roll_axis + h_ra) + muf * huf
-            + mur * hur) / veh.mass  # fmt: skip
+            + mur * hur) / veh.mass
 
 
 def tire_validity(veh: Vehicle) -> list[tuple[str, float, str]]:
@@ -497,16 +497,16 @@ def _check_compliance(veh: Vehicle) -> None:
         if axle.pneumatic_trail is not None and mz_file:
             raise InputError(f"{src}: {ax}.pneumatic_trail_mm", _fmt(axle.pneumatic_trail * 1e3),
                              f"must be absent: the tyre file {veh.tire.source} gives the aligning "
-                             "moment (QBZ*, QDZ*)")  # fmt: skip
+                             "moment (QBZ*, QDZ*)")
         if np.any(np.asarray(axle.aligning_torque_steer) != 0) and not mz_file \
-                and axle.pneumatic_trail is None:  # fmt: skip
+                and axle.pneumatic_trail is None:
             raise InputError(f"{src}: {ax}.aligning_torque_steer_deg_per_knm",
                              _fmt(np.max(axle.aligning_torque_steer) / DEG_PER_KN),
                              "needs an aligning torque: give pneumatic_trail_mm, or a tyre file "
-                             "with Mz coefficients")  # fmt: skip
+                             "with Mz coefficients")
     if all(np.all(np.asarray(getattr(veh, ax).lateral_force_steer) == 0)
            and np.all(np.asarray(getattr(veh, ax).aligning_torque_steer) == 0)
-           for ax in ("front", "rear")):  # fmt: skip
+           for ax in ("front", "rear")):
         return
     from rollmatch.physics.suspension import axle_parameters
 
@@ -517,7 +517,7 @@ def _check_compliance(veh: Vehicle) -> None:
                              _fmt(np.max(getattr(veh, ax).lateral_force_steer) / DEG_PER_KN),
                              f"with the tyre's cornering stiffness it steers the wheel by "
                              f"{float(np.max(1 - den)):.0%} of its own slip: the axle force "
-                             "runs away; use a smaller compliance")  # fmt: skip
+                             "runs away; use a smaller compliance")
 
 
 def validate_vehicle(veh: Vehicle) -> None:
@@ -552,10 +552,10 @@ def validate_vehicle(veh: Vehicle) -> None:
         axle = getattr(veh, ax)
         if axle.inflation_pressure is not None and (  # a Magic Formula 6.x feature
                 is_linear or model_of(veh.tire).name != "magic-formula"
-                or veh.tire.mf_version == "5.2"):  # fmt: skip
+                or veh.tire.mf_version == "5.2"):
             raise InputError(f"{src}: {ax}.tire_inflation_pressure_kpa",
                              _fmt(axle.inflation_pressure / 1e3),
-                             "needs an MF 6.1/6.2 tyre file (its pressure terms)")  # fmt: skip
+                             "needs an MF 6.1/6.2 tyre file (its pressure terms)")
         if is_linear and axle.tire_cornering_stiffness is None:
             raise InputError(
                 f"{src}: {ax}.tire_cornering_stiffness_n_per_rad",
@@ -621,10 +621,10 @@ def design_bounds(vehicle: Vehicle, bounds: dict | None = None):
                 and len(v) == 2
                 and all(isinstance(x, int | float) and not isinstance(x, bool)
                         and np.isfinite(x) for x in v)
-            )  # fmt: skip
+            )
             if not ok or not 0 < v[0] < v[1] or not rng.contains(np.asarray(v, dtype=float)):
                 raise InputError(f"bounds.{k}", v,
-                                 f"must be [low, high] with 0 < low < high, each {rng.text[8:]}")  # fmt: skip
+                                 f"must be [low, high] with 0 < low < high, each {rng.text[8:]}")
             lo[i], hi[i] = v
     if np.any(lo <= 0):
         raise InputError("bounds", lo.tolist(), "lower bounds must be > 0")
@@ -636,7 +636,7 @@ def _hardpoint_rows() -> list[str]:
     from rollmatch.physics.kinematics import SUSPENSION_TYPES
 
     return [f"| `{k}` | " + ", ".join(f"`{p}`" for p in cls.POINTS) + " |"
-            for k, cls in SUSPENSION_TYPES.items()]  # fmt: skip
+            for k, cls in SUSPENSION_TYPES.items()]
 
 
 def schema_markdown() -> str:
@@ -668,7 +668,7 @@ def schema_markdown() -> str:
              *_hardpoint_rows(), "",
              "### `[tire.scaling]`", "",
              "As in the `.tir` file: the ranges of `LFZO` ... `LKZC` below.", "",
-             "### `.tir` coefficients (book signs, SI)", "", "| key | range | why |", "|---|---|---|"]  # fmt: skip
+             "### `.tir` coefficients (book signs, SI)", "", "| key | range | why |", "|---|---|---|"]
     for key, (low, high, why, open_low) in TIR_RANGES.items():
         lines.append(f"| `{key}` | {'(' if open_low else '['}{low:g}, {high:g}] | {why} |")
     return "\n".join(lines) + "\n"
@@ -765,7 +765,7 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
     if not isinstance(name, str):
         raise InputError(f"{source}: name", name, "must be a string")
     top = _read_section(_table(data, "vehicle", source), _VEHICLE_KEYS, {"cg_height_mm"},
-                        f"{source}: vehicle")  # fmt: skip
+                        f"{source}: vehicle")
     given_cg = top.pop("cg_height", None)
     axles, geometry = {}, {}
     for ax in ("front", "rear"):
@@ -795,7 +795,7 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
             f"contradicts the height that h_s, the roll axis and the unsprung masses give: "
             f"{derived * 1e3:.0f} mm = (m_s·(h_s + roll axis at the CG) + m_u·h_u)/m; give "
             f"{derived * 1e3:.0f} (within {CG_TOLERANCE:.0%} or 25 mm) or leave the key out",
-        )  # fmt: skip
+        )
     veh = dataclasses.replace(veh, cg_height=derived if given_cg is None else given_cg)
     problems = tire_validity(veh)
     allow = isinstance(tire_table, dict) and tire_table.get("allow_extrapolation", False)
@@ -803,11 +803,11 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         key, value, msg = problems[0]
         raise InputError(f"{source}: tire.file ({tire.source}): {key}", round(value, 1),
                          f"{msg}; use a tyre file fitted for this load and pressure, or set "
-                         "[tire] allow_extrapolation = true to accept the extrapolation")  # fmt: skip
+                         "[tire] allow_extrapolation = true to accept the extrapolation")
     if problems:
         veh = dataclasses.replace(veh, warnings=tuple(
             f"{msg}: the tyre model extrapolates (allow_extrapolation = true)"
-            for _, _, msg in problems))  # fmt: skip
+            for _, _, msg in problems))
     return veh
 
 
@@ -833,18 +833,18 @@ def _derive_from_hardpoints(table: dict, ax: str, source: str):
     if given:
         raise InputError(f"{source}: {ax}.{given[0]}", table[given[0]],
                          f"must be absent with [{ax}.hardpoints]: the hardpoints give "
-                         + ", ".join(HARDPOINT_DERIVED) + " (remove them or the hardpoints)")  # fmt: skip
+                         + ", ".join(HARDPOINT_DERIVED) + " (remove them or the hardpoints)")
     corner = corner_from_mm(table.pop("hardpoints"), where)
     track = _check(f"{source}: {ax}.track_mm", table.get("track_mm"),
-                   _AXLE_KEYS["track_mm"][2]) * 1e-3  # fmt: skip
+                   _AXLE_KEYS["track_mm"][2]) * 1e-3
     y = float(corner.points["wheel_center"][1])
     if not y > 0:
         raise InputError(f"{where}.wheel_center", _fmt(y * 1e3),
-                         "y must be > 0: give the left corner (ISO 8855, y to the left)")  # fmt: skip
+                         "y must be > 0: give the left corner (ISO 8855, y to the left)")
     if abs(2 * y - track) > HARDPOINT_TRACK_TOLERANCE * track:
         raise InputError(f"{where}.wheel_center", _fmt(y * 1e3),
                          f"gives a track of {2 * y * 1e3:.1f} mm, but track_mm = {track * 1e3:g} "
-                         f"(they must agree within {HARDPOINT_TRACK_TOLERANCE:.0%})")  # fmt: skip
+                         f"(they must agree within {HARDPOINT_TRACK_TOLERANCE:.0%})")
     try:
         lumped = lumped_kinematics(corner, track, ax)
     except InputError as exc:
@@ -854,7 +854,7 @@ def _derive_from_hardpoints(table: dict, ax: str, source: str):
         rule = _AXLE_KEYS[key][2]
         if not np.isfinite(value) or not rule.contains(np.asarray(value)):
             raise InputError(f"{where} (derived {key})", round(value, 6),
-                             f"{rule.text}; move the hardpoints")  # fmt: skip
+                             f"{rule.text}; move the hardpoints")
         table[key] = value
     return table, corner
 
@@ -867,7 +867,7 @@ def _read_tire(t, source: str, folder: Path | None):
         raise InputError(where, t, "must be a table")
     if "allow_extrapolation" in t and not isinstance(t["allow_extrapolation"], bool):
         raise InputError(f"{where}.allow_extrapolation", t["allow_extrapolation"],
-                         "must be true or false")  # fmt: skip
+                         "must be true or false")
     model = tire_model(t.get("model", "linear"), f"{where}.model")
     rest = {k: v for k, v in t.items() if k not in ("model", "allow_extrapolation")}
     return model.read(rest, where, folder)
@@ -908,7 +908,7 @@ def dump_vehicle(veh: Vehicle, tire_file: str | None = None, comments: dict | No
         if corner is not None:  # the derived keys stay derived
             lines += ["", f"[{ax}.hardpoints]", f'type = "{corner.TYPE}"']
             lines += [f"{k} = [{', '.join(repr(float(x)) for x in v)}]"
-                      for k, v in corner.to_mm().items()]  # fmt: skip
+                      for k, v in corner.to_mm().items()]
     name = "linear" if veh.tire is None else model_of(veh.tire).name
     lines += ["", "[tire]", f'model = "{name}"']
     if veh.warnings:

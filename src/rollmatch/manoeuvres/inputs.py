@@ -157,7 +157,7 @@ class StepSteer:
         _positive("duration_s", self.duration_s)
         if self.start_s + self.ramp_s > self.duration_s:
             raise InputError("ramp_s", self.ramp_s, "the ramp must end within duration_s "
-                             f"({self.duration_s} s, from start_s = {self.start_s} s)")  # fmt: skip
+                             f"({self.duration_s} s, from start_s = {self.start_s} s)")
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples < 2:
             raise InputError("samples", self.samples, "must be an integer >= 2")
 
@@ -239,7 +239,7 @@ class SteppedSine:
         """Steering-wheel angle [rad], (N,) + the shape of ``t`` (one row per frequency)."""
         t = np.asarray(t, dtype=float)
         ramp = np.where(t < self.ramp_s, 0.5 - 0.5 * np.cos(np.pi * np.clip(t, 0, None)
-                                                             / self.ramp_s), 1.0)  # fmt: skip
+                                                             / self.ramp_s), 1.0)
         f = self.frequencies_hz
         if t.ndim == 0:
             return self.amplitude_rad * ramp * np.sin(2 * np.pi * f * t)

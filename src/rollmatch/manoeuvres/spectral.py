@@ -38,7 +38,7 @@ RESOLVED_BAND = 0.2
 
 
 def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4, f_max=None,
-                 coherence=True):  # fmt: skip
+                 coherence=True):
     """FRF estimate with coherence of each output against the steering-wheel angle.
 
     Parameters
@@ -235,7 +235,7 @@ def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
         res = kernel(np.ascontiguousarray(hh, dtype=complex), np.ascontiguousarray(s.imag),
                      n_num, n_den, iterations, np.geomspace(f_min, f_max, 24) ** 2, w0, grid,
                      np.ascontiguousarray((1j * 2 * np.pi * grid / w0).imag),
-                     (2 * np.pi) ** np.arange(max(n_num + 1, n_den + 1)))  # fmt: skip
+                     (2 * np.pi) ** np.arange(max(n_num + 1, n_den + 1)))
         f4, low, high, ripple, ratio = (r.reshape(shape) for r in res)
         return f4, low, high, ripple, ratio
     weight = np.ones_like(hh)
@@ -243,13 +243,13 @@ def yaw_peak_fit(f, h, f_max=2.0, n_num=3, n_den=4, iterations=6):
     powers_a = np.stack([s**k for k in range(1, n_den + 1)], -1)  # (F, na)
     for _ in range(iterations + 1):
         M = np.concatenate([np.broadcast_to(powers_b, hh.shape + powers_b.shape[-1:]),
-                            -hh[..., None] * powers_a], -1) / weight[..., None]  # fmt: skip
+                            -hh[..., None] * powers_a], -1) / weight[..., None]
         rhs = hh / weight
         Mr = np.concatenate([M.real, M.imag], axis=1)
         rr = np.concatenate([rhs.real, rhs.imag], axis=1)
         G = np.einsum("nfk,nfl->nkl", Mr, Mr)
         c = np.linalg.solve(G + 1e-14 * np.trace(G, axis1=1, axis2=2)[:, None, None]
-                            * np.eye(G.shape[-1]), np.einsum("nfk,nf->nk", Mr, rr)[..., None])[..., 0]  # fmt: skip
+                            * np.eye(G.shape[-1]), np.einsum("nfk,nf->nk", Mr, rr)[..., None])[..., 0]
         b = c[:, : n_num + 1]
         a = np.concatenate([np.ones((n, 1)), c[:, n_num + 1 :]], axis=1)
         weight = polyval(a, s)

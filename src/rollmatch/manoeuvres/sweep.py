@@ -90,7 +90,7 @@ def sine_sweep(
         size = chunk or max(1, int(np.ceil(n_designs / (2 * getattr(backend, "n_workers", 2)))))
         args = [(vehicle, X[i : i + size], amplitude_deg, speed_kmh, frequency_hz, sweep, step_s,
                  tail_s, relaxation_length_mm, None, None, None, coherence, metrics_only)
-                for i in range(0, n_designs, size)]  # fmt: skip
+                for i in range(0, n_designs, size)]
         return concat(backend.map(_sweep_chunk, args))
     if n_designs is not None and n_designs > CHUNK:
         parts = [
@@ -98,10 +98,10 @@ def sine_sweep(
                        frequency_hz, sweep, step_s, tail_s, relaxation_length_mm,
                        coherence=coherence, metrics_only=metrics_only)
             for i in range(0, n_designs, CHUNK)
-        ]  # fmt: skip
+        ]
         return concat(parts)
     sim = time_response(veh, sw, speed_kmh / 3.6, step_s=step_s,
-                        relaxation_length=relaxation_length_mm * 1e-3, progress=progress)  # fmt: skip
+                        relaxation_length=relaxation_length_mm * 1e-3, progress=progress)
     outputs = {
         "yaw_rate": sim.yaw_rate,
         "roll": sim.roll,
@@ -111,10 +111,10 @@ def sine_sweep(
     # the metrics need only the excited band: for them alone, the estimate ends there
     f_top = min(10.0, 0.5 / (sim.time[1] - sim.time[0]))
     est = estimate_frf(sim.time, sim.steer, outputs, coherence=coherence,
-                       f_max=min(f_top, base.f_end_hz + 0.05) if metrics_only else f_top)  # fmt: skip
+                       f_max=min(f_top, base.f_end_hz + 0.05) if metrics_only else f_top)
     met = metrics_from_frf(est, frequency_hz, f_low=base.f0_hz, f_high=base.f_end_hz)
     met = with_added_metrics(met, lambda: FunctionResponse(met.model, met.frequency_hz,
-                                                           est.interpolate))  # fmt: skip
+                                                           est.interpolate))
     outside = time_outside_slip_range(veh, sim, speed_kmh / 3.6)
     if outside is not None:
         met = dataclasses.replace(met, extra={**met.extra, "time_outside_slip_range_s": outside})
@@ -156,7 +156,7 @@ def _harmonics(t, y, f, t_end, n_periods):
     before ``t_end`` (E,) of each element's frequency f (E,)."""
     w = 2 * np.pi * f[:, None]
     win = (t[None, :] > t_end[:, None] - n_periods / f[:, None] - 1e-12) & (
-        t[None, :] <= t_end[:, None] + 1e-12)  # fmt: skip
+        t[None, :] <= t_end[:, None] + 1e-12)
     cols = [np.ones_like(w * t)]
     for k in range(1, HARMONICS + 1):
         cols += [np.cos(k * w * t), np.sin(k * w * t)]
@@ -170,7 +170,7 @@ def _harmonics(t, y, f, t_end, n_periods):
 
 def stepped_sine_response(vehicle, frequencies_hz, amplitude_deg=24.5, speed_kmh=100.0,
                           step_s=DEFAULT_STEP_S, tol=1e-4, n_periods=2, ramp_s=2.0,
-                          settle_s=6.0, max_s=160.0, samples_per_period=64):  # fmt: skip
+                          settle_s=6.0, max_s=160.0, samples_per_period=64):
     """First-harmonic FRFs of the nonlinear model under steady sines, batched.
 
     Every batch element of ``vehicle`` (designs repeated per frequency by the caller) is driven
@@ -242,14 +242,14 @@ def stepped_sine_response(vehicle, frequencies_hz, amplitude_deg=24.5, speed_kmh
             last[k] = _harmonics(t, y, ff, t_end, n_periods)
             before[k] = _harmonics(t, y, ff, t_end - n_periods / ff, n_periods)
         change = np.max([np.abs(last[k][:, 0] - before[k][:, 0])
-                         / (np.abs(last[k][:, 0]) + 1e-12 * amp) for k in OUTPUTS], axis=0)  # fmt: skip
+                         / (np.abs(last[k][:, 0]) + 1e-12 * amp) for k in OUTPUTS], axis=0)
         ok = change < tol
         done = ok | (span >= max_s - 1e-9)
         for k in OUTPUTS:
             h1 = last[k][:, 0] / (-1j * amp)  # the input A·sin(ωt) is the phasor −j·A
             H[k][todo[done]] = h1[done]
             dist[k][todo[done]] = (np.sqrt(np.sum(np.abs(last[k][:, 1:]) ** 2, axis=-1))
-                                   / np.maximum(np.abs(last[k][:, 0]), 1e-300))[done]  # fmt: skip
+                                   / np.maximum(np.abs(last[k][:, 0]), 1e-300))[done]
         settled[todo[done]] = ok[done]
         todo = todo[~done]
         duration = 2 * span

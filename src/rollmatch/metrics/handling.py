@@ -44,7 +44,7 @@ from rollmatch.physics.suspension import GRAVITY
 __all__ = [
     "METRIC_KEYS", "METRIC_SENSE", "METRIC_UNITS", "Metrics", "metrics_from_tf", "yaw_resonance",
     "unwrapped_phase", "companion_metrics", "COMPANION_UNITS", "six_metrics", "metrics_result",
-]  # fmt: skip
+]
 
 
 def six_metrics(frequency_hz, gains: dict, ay_phase, yaw_phase, yaw_resonance_hz) -> dict:
@@ -72,7 +72,7 @@ def six_metrics(frequency_hz, gains: dict, ay_phase, yaw_phase, yaw_resonance_hz
     w = _TWO_PI * frequency_hz
     return {"yaw_rate_gain": gains["yaw_rate"], "roll_gain": gains["roll"],
             "sideslip_gain": gains["sideslip"], "yaw_resonance_hz": yaw_resonance_hz,
-            "ay_delay_s": -ay_phase / w, "yaw_ay_delay_s": (yaw_phase - ay_phase) / w}  # fmt: skip
+            "ay_delay_s": -ay_phase / w, "yaw_ay_delay_s": (yaw_phase - ay_phase) / w}
 
 
 def metrics_result(values: dict, frequency_hz, model, stable=None, extra=None) -> Metrics:
@@ -101,7 +101,7 @@ def metrics_result(values: dict, frequency_hz, model, stable=None, extra=None) -
         for k in out:
             out[k] = np.where(st, out[k], np.nan)
     return Metrics(**out, status=status, model=model, frequency_hz=float(frequency_hz),
-                   extra=extra or {})  # fmt: skip
+                   extra=extra or {})
 
 _TWO_PI = 2.0 * np.pi
 
@@ -228,7 +228,7 @@ def _follow_phase(h, num, den, f, n_steps):
 
 
 def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None, extra=None,
-                    yaw_resonance_hz=None):  # fmt: skip
+                    yaw_resonance_hz=None):
     """The six metrics of :data:`METRIC_KEYS` from batched transfer functions.
 
     Parameters
@@ -269,7 +269,7 @@ def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None
     else:
         f4 = np.broadcast_to(np.asarray(yaw_resonance_hz, dtype=float), yaw.shape)
     out = six_metrics(frequency_hz, {"yaw_rate": yaw, "roll": roll, "sideslip": beta}, ph_ay,
-                      ph_r, f4)  # fmt: skip
+                      ph_r, f4)
     return metrics_result(out, frequency_hz, model, stable, extra)
 
 
@@ -287,16 +287,16 @@ def _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz):
     if kernel is None:
         return None
     rows = [np.ascontiguousarray(np.broadcast_to(p, batch + np.shape(p)[-1:]), dtype=float)
-            for p in polys]  # fmt: skip
+            for p in polys]
     width = max(rows[0].shape[-1], rows[1].shape[-1])
     scale = _TWO_PI ** np.arange(width)
     x = np.geomspace(0.02, f_max, 24) ** 2  # yaw_resonance's bracketing grid
     res = kernel(rows[0], rows[1], rows[2], rows[3], rows[4], float(frequency_hz), x, scale,
-                 n_steps, 40, yaw_resonance_hz is None)  # fmt: skip
+                 n_steps, 40, yaw_resonance_hz is None)
     f4 = res[3] if yaw_resonance_hz is None else np.broadcast_to(
-        np.asarray(yaw_resonance_hz, dtype=float), batch)  # fmt: skip
+        np.asarray(yaw_resonance_hz, dtype=float), batch)
     return {"yaw_rate_gain": res[0], "roll_gain": res[1], "sideslip_gain": res[2],
-            "yaw_resonance_hz": f4, "ay_delay_s": res[4], "yaw_ay_delay_s": res[5]}  # fmt: skip
+            "yaw_resonance_hz": f4, "ay_delay_s": res[4], "yaw_ay_delay_s": res[5]}
 
 
 #: the companion metrics of every fidelity (beside the six), with their units
@@ -328,7 +328,7 @@ def _yaw_mode_from_poles(den, w_roll, zeta_roll):
 
 
 def companion_metrics(tf, f4, wheelbase, steering_ratio, roll_mode_hz, roll_mode_damping,
-                      gravity=GRAVITY):  # fmt: skip
+                      gravity=GRAVITY):
     """What makes the six metrics readable: ISO 7401's resonance peak ratio, the steady-state
     gradients and the yaw mode from the poles (linear and quasi-linear models).
 
@@ -404,7 +404,7 @@ def _yaw_mode_bairstow(d, w_roll, zeta_roll):
             wn, zeta = kernel(np.ascontiguousarray(d, dtype=float),
                               np.ascontiguousarray(np.broadcast_to(w_roll, (n,)), dtype=float),
                               np.ascontiguousarray(np.broadcast_to(zeta_roll, (n,)),
-                                                   dtype=float))  # fmt: skip
+                                                   dtype=float))
             return wn, zeta
     a3, a2, a1, a0 = (d[..., k] / d[..., 4] for k in (3, 2, 1, 0))
     p = np.broadcast_to(2.0 * zeta_roll * w_roll, a0.shape).copy()
@@ -424,12 +424,12 @@ def _yaw_mode_bairstow(d, w_roll, zeta_roll):
             p = np.where(ok, p + dp, p)
             q = np.where(ok, q + dq, q)
             if np.all(~ok | ((np.abs(dp) <= 1e-13 * np.abs(p) + 1e-300)
-                             & (np.abs(dq) <= 1e-13 * np.abs(q) + 1e-300))):  # fmt: skip
+                             & (np.abs(dq) <= 1e-13 * np.abs(q) + 1e-300))):
                 break
         b1 = a3 - p
         b0 = a2 - p * b1 - q
         resid = (np.abs(a1 - p * b0 - q * b1) + np.abs(a0 - q * b0)) / (
-            np.abs(a1) + np.abs(a0) + 1e-300)  # fmt: skip
+            np.abs(a1) + np.abs(a0) + 1e-300)
     yaw_s, yaw_p = -b1, np.where(resid < 1e-8, b0, np.nan)  # s² + b1 s + b0: the yaw mode
     with np.errstate(invalid="ignore"):
         wn = np.sqrt(yaw_p)

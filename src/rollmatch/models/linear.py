@@ -172,7 +172,7 @@ class LinearModel:
                  poly(n_phi, z, -ixz)],
                 [poly(z, -ms * hs, z), poly(-ms * hs * u, -ixz, z),
                  poly(k_eff, self.roll_damping, self.roll_inertia_axis)],
-            ]  # fmt: skip
+            ]
             return A, [poly(cf), poly(a * cf), poly(z)]
         # with tyre relaxation, the two force rows term by term: the front force carries
         # 1/(1 + τ_f s), the rear 1/(1 + τ_r s); both rows are multiplied through by
@@ -201,7 +201,7 @@ class LinearModel:
                      lin(z, z, -ixz))],
             [poly(z, -ms * hs, z), poly(-ms * hs * u, -ixz, z),
              poly(k_eff, self.roll_damping, self.roll_inertia_axis)],
-        ]  # fmt: skip
+        ]
         return A, [polymul(lr, poly(cf)), polymul(lr, poly(a * cf)), poly(z)]
 
 
@@ -314,9 +314,9 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
         n = int(np.prod(shape))
         flat = [np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(model, k), dtype=float),
                                                      shape)).reshape(n)
-                for k in (*FIELDS, "cf", "cr", "gf", "gr")]  # fmt: skip
+                for k in (*FIELDS, "cf", "cr", "gf", "gr")]
         den, *nums = (x.reshape(shape + x.shape[1:])
-                      for x in kernel(np.stack(flat[:16]), *flat[16:], GRAVITY))  # fmt: skip
+                      for x in kernel(np.stack(flat[:16]), *flat[16:], GRAVITY))
         return _assemble(model, den, nums)
     A, B = model.matrix()
 
@@ -345,7 +345,7 @@ def transfer_functions(model: LinearModel) -> TransferFunctions:
     ]
     if lagged:
         q = (np.ones(np.shape(model.lag_f)), np.asarray(model.lag_f) + model.lag_r,
-             np.asarray(model.lag_f) * model.lag_r)  # fmt: skip
+             np.asarray(model.lag_f) * model.lag_r)
         den = _divide_out(den, q)
         nums = [_divide_out(n, q) for n in nums]
     return _assemble(model, den, nums)
@@ -357,7 +357,7 @@ def _coefficient_kernel(model):
     """The compiled coefficients for a large real batch without tyre lag, else None."""
     if (float(np.asarray(model.relaxation_time))
             or any(np.iscomplexobj(getattr(model, k)) for k in ("cf", "cr", "gf", "gr"))
-            or int(np.prod(model.shape)) < NUMBA_MIN["linear.coefficients"]):  # fmt: skip
+            or int(np.prod(model.shape)) < NUMBA_MIN["linear.coefficients"]):
         return None
     return compiled("linear", "coefficients")
 

@@ -83,7 +83,7 @@ class NonlinearVehicle:
         """
         axles = axle_parameters(vehicle)
         return cls(lm=linear_model(vehicle, speed, axles=axles), front=axles[0], rear=axles[1],
-                   relaxation_length=float(relaxation_length))  # fmt: skip
+                   relaxation_length=float(relaxation_length))
 
     @property
     def tire_front(self):
@@ -109,7 +109,7 @@ class NonlinearVehicle:
 
         def transfer(**unit):
             return side * per_axle(self.front.load_transfer(**unit),
-                                   self.rear.load_transfer(**unit))  # fmt: skip
+                                   self.rear.load_transfer(**unit))
 
         sf, sr = roll_steer_angles(1.0, lm.roll_steer_f, lm.roll_steer_r)
         return {
@@ -119,7 +119,7 @@ class NonlinearVehicle:
             "roll_steer": np.stack(np.broadcast_arrays(sf * one, sr * one)),
             "camber": per_axle(
                 roll_camber_angles(1.0, lm.roll_camber_f), roll_camber_angles(1.0, lm.roll_camber_r)
-            ),  # fmt: skip
+            ),
             "fz0": per_axle(self.front.static_load, self.rear.static_load),
             "dfz_phi": transfer(roll_angle=1.0),
             "dfz_p": transfer(roll_rate=1.0),
@@ -138,11 +138,6 @@ class NonlinearVehicle:
 
     #: secant-Newton steps of the compliance-steer slip (tyre evaluations per force: steps + 1)
     COMPLIANCE_STEPS = 2
-    #: in the time integration, warm-start the compliance steer from the previous RK stage and
-    #: take one secant step (two tyre evaluations per force instead of COMPLIANCE_STEPS + 1).
-    #: Off by default: measured on paper-sedan, 400 designs, it ran 265 against 178 sweeps/s
-    #: but moved the metrics by up to 2.3e-4 (against 9e-6 for the default two steps)
-    COMPLIANCE_LAG = False
 
 
     @cached_property
@@ -157,7 +152,7 @@ class NonlinearVehicle:
         return np.concatenate([
             self.tire_front.lateral_force_from_tangent(fz[:2], tan_alpha[:2], gam[:2], False),
             self.tire_rear.lateral_force_from_tangent(fz[2:], tan_alpha[2:], gam[2:], False),
-        ])  # fmt: skip
+        ])
 
     def _compliance_slip(self, fz, a_k, a1, gam, steps):
         """Tyre slip a = a_k + dc(F(a)) by ``steps`` secant-Newton steps from ``a1`` [rad]."""
@@ -169,7 +164,7 @@ class NonlinearVehicle:
             small = np.abs(a0) < 1e-7
             a0s = np.where(small, 1.0, a0)
             den = 1.0 - (w["sd"] * (f0 - w["g0"] * gam)
-                         + w["st"] * (ma0 - w["mg0"] * gam)) / a0s  # fmt: skip
+                         + w["st"] * (ma0 - w["mg0"] * gam)) / a0s
             den = np.where(small | (den < 0.2), w["den0"], den)
             a1 = a0 - (a0 - a_k - dc0) / den
         return a1
@@ -180,13 +175,13 @@ class NonlinearVehicle:
         w = self.wheel
         if np.any(w["st"] != 0):
             ma = np.concatenate([self.front.aligning_torque(fz[:2], alpha[:2], gam[:2], fy[:2]),
-                                 self.rear.aligning_torque(fz[2:], alpha[2:], gam[2:], fy[2:])])  # fmt: skip
+                                 self.rear.aligning_torque(fz[2:], alpha[2:], gam[2:], fy[2:])])
         else:
             ma = 0.0 * fy
         # compliance_steer with the sign folded into sd, st (one multiply per wheel)
         return compliance_steer(fy, ma, w["sd"], w["st"], 1.0), ma
 
-    def forces(self, x, delta_sw, ay_prev, steer_prev=None):
+    def forces(self, x, delta_sw, ay_prev):
         """Wheel forces and their resultants at state ``x`` (n_states, N).
 
         Returns
@@ -226,13 +221,6 @@ class NonlinearVehicle:
             fy = self._tire_forces(fz, np.tan(x[4:8]), gam)
             if self.compliance:
                 alpha = alpha + self._steer_of_compliance(fz, x[4:8], gam, fy)[0]
-        elif self.compliance and steer_prev is not None:
-            # warm start from the compliance steer of the previous RK stage, then one
-            # secant-Newton step: two tyre evaluations instead of three
-            a_k = np.arctan(tan_alpha)
-            a1 = self._compliance_slip(fz, a_k, a_k + steer_prev, gam, 1)
-            fy = self._tire_forces(fz, np.tan(a1), gam)
-            dc = a1 - a_k
         elif self.compliance:
             # tyre slip a = a_k + dc(F(a)): from the linear-range solution
             # a0 = (a_k + (sD G + sT M_g) gamma)/den0, secant-Newton steps (the slopes of F
@@ -251,22 +239,12 @@ class NonlinearVehicle:
         return fy_total, yaw, alpha, fz, dc
 
     def derivatives(self, x, delta_sw, ay_prev):
-        """State derivative and the lagged quantities of the next RK stage: a_y = v' + u·r, or,
-        with lagged compliance steer, ``(a_y, compliance steer of the four wheels)``."""
-        if isinstance(ay_prev, tuple):
-            dx, ay, dc = self._derivatives(x, delta_sw, ay_prev[0], ay_prev[1])
-        else:
-            dx, ay, dc = self._derivatives(x, delta_sw, ay_prev, None)
-        if dc is not None and self.COMPLIANCE_LAG:
-            return dx, (ay, dc)
-        return dx, ay
-
-    def _derivatives(self, x, delta_sw, ay_prev, steer_prev):
-        """State derivative and lateral acceleration a_y = v' + u·r."""
+        """State derivative and lateral acceleration a_y = v' + u·r (the next RK stage's
+        lagged a_y)."""
         lm = self.lm
         u = lm.speed
         r, phi, p = x[1], x[2], x[3]
-        fy, yaw, alpha, _, dc = self.forces(x, delta_sw, ay_prev, steer_prev)
+        fy, yaw, alpha, _, _ = self.forces(x, delta_sw, ay_prev)
         ms, hs = lm.sprung_mass, lm.h_s
         c = ms * hs * np.cos(phi)
         sn = np.sin(phi)
@@ -285,18 +263,12 @@ class NonlinearVehicle:
         out = [vd, rd, p, pd]
         if self.relaxation_length > 0:
             out.append((alpha - x[4:8]) * (np.abs(u) / self.relaxation_length))
-            return np.concatenate([np.stack(out[:4]), out[4]]), vd + u * r, dc
-        return np.stack(out), vd + u * r, dc
-
-
-#: the compiled integration takes the four wheels' forces in SIMD lanes where it can (no
-#: relaxation, both tyres of one formula variant: :func:`rollmatch._kernels.nonlinear.
-#: integrate_lanes`); False: one wheel at a time (the benchmarks compare both)
-WHEEL_LANES = True
+            return np.concatenate([np.stack(out[:4]), out[4]]), vd + u * r
+        return np.stack(out), vd + u * r
 
 
 def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, workers=None,
-                  progress=None, backend="auto"):  # fmt: skip
+                  progress=None, path="auto"):
     """Integrate the nonlinear model for a steering input, batched over designs.
 
     Fixed-step classical RK4 with internal step ``step_s``, independent of the output samples:
@@ -322,19 +294,21 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
         the GIL, two threads on two cores ran slower than one). Scale out with Dask instead.
     progress : callable, optional
         Called with the fraction done (0–1) now and then.
-    backend : {"auto", "numpy", "numba"}, optional
+    path : {"auto", "numpy", "numba", "numba-wheels"}, optional
         The compiled integration (:mod:`rollmatch._kernels.nonlinear`: the same equations and
         steps, designs in parallel on all cores) or the numpy reference it is tested against.
         "auto" (default) takes the compiled one when numba is installed and the model is one
         it covers (scalar Magic Formula tyres; aligning-torque steer only through a pneumatic
-        trail), else numpy.
+        trail), else numpy. The compiled one takes four designs' wheels in SIMD lanes where it
+        can (no relaxation, both tyres of one formula variant); "numba-wheels": one wheel at a
+        time (the benchmarks compare the two).
 
     Returns
     -------
     SimulationResult
     """
-    if backend not in ("auto", "numpy", "numba"):
-        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+    if path not in ("auto", "numpy", "numba", "numba-wheels"):
+        raise InputError("path", path, "must be 'auto', 'numpy', 'numba' or 'numba-wheels'")
     if not (isinstance(step_s, float | int) and 1e-5 <= step_s <= 0.1):
         raise InputError("step_s", step_s, "must be in [1e-5, 0.1] s")
     if not (isinstance(relaxation_length, float | int) and 0 <= relaxation_length <= 5):
@@ -345,7 +319,7 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
             f"too long for the tyre lag sigma/u = {relaxation_length / abs(float(speed)):.4g} s "
             "(explicit RK4 needs step_s <= 2 sigma/u); use a shorter step or a longer "
             "relaxation length",
-        )  # fmt: skip
+        )
     nv = NonlinearVehicle.from_vehicle(vehicle, speed, relaxation_length)
     shape = nv.lm.shape
     if len(shape) > 1:
@@ -355,11 +329,11 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
         raise InputError("steer.time()", "non-uniform", "output times must be uniformly spaced")
     n = shape[0] if shape else 1
     kernel = None
-    if backend != "numpy":
-        kernel = _compiled_integration(nv, steer, t)
-        if kernel is None and backend == "numba":
-            raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres and "
-                             "no Mz-based compliance steer")  # fmt: skip
+    if path != "numpy":
+        kernel = _compiled_integration(nv, steer, t, lanes=path != "numba-wheels")
+        if kernel is None and path in ("numba", "numba-wheels"):
+            raise InputError("path", path, "needs numba, scalar Magic Formula tyres and "
+                             "no Mz-based compliance steer")
     if workers is None:
         workers = 1
     if kernel is not None:
@@ -376,13 +350,13 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
                 ex.submit(time_response, pv, steer, speed, step_s, relaxation_length, 1,
                           progress if k == 0 else None)
                 for k, pv in enumerate(parts)
-            ]  # fmt: skip
+            ]
             res = [f.result() for f in futs]
         cat = {
             k: np.concatenate([getattr(r, k) for r in res], axis=0)
             for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate",
                       "lateral_acceleration", "sideslip")
-        }  # fmt: skip
+        }
         return SimulationResult(time=t, steer=res[0].steer, **cat)
     else:  # (T, 5, N...) → (5, N..., T)
         out = np.moveaxis(_integrate(nv, steer, t, float(step_s), progress), 0, -1)
@@ -394,7 +368,7 @@ def time_response(vehicle, steer, speed, step_s=0.025, relaxation_length=0.0, wo
     return SimulationResult(
         time=t, steer=steer(t), lateral_velocity=v, yaw_rate=r, roll=phi, roll_rate=p,
         lateral_acceleration=ay, sideslip=v / u,
-    )  # fmt: skip
+    )
 
 
 def _slice_vehicle(vehicle, i0, i1):
@@ -422,12 +396,12 @@ def _slice_vehicle_index(vehicle, index, n):
     return cut(vehicle)
 
 
-def _compiled_integration(nv, steer, t):
+def _compiled_integration(nv, steer, t, lanes=True):
     """``run(h, progress) -> (5, N..., T)`` through the compiled kernel, or None where numba
     is missing or the model is one it does not cover (then the numpy path runs)."""
     from rollmatch.physics.tires import kernel_family
 
-    if nv.COMPLIANCE_LAG or np.ndim(nv.lm.speed):
+    if np.ndim(nv.lm.speed):
         return None
     tires = (nv.tire_front, nv.tire_rear)
     if not all(kernel_family(tr) == "magic-formula" for tr in tires):
@@ -443,7 +417,7 @@ def _compiled_integration(nv, steer, t):
     if probe not in ((2,), (n, 2)):
         return None  # neither one steer for all designs nor one per design
     funcs = compiled("nonlinear", "integrate", "integrate_lanes", "WHEEL_FIELDS",
-                     "BODY_FIELDS")  # fmt: skip
+                     "BODY_FIELDS")
     if funcs is None:
         return None
     integrate, integrate_lanes, wheel_fields, body_fields = funcs
@@ -452,14 +426,14 @@ def _compiled_integration(nv, steer, t):
 
     one = np.ones(shape)
     trail = np.stack([np.broadcast_to((ax.pneumatic_trail if ax.pneumatic_trail is not None
-                                       else 0.0) * one, shape) for ax in (nv.front, nv.rear)])  # fmt: skip
+                                       else 0.0) * one, shape) for ax in (nv.front, nv.rear)])
     cols = dict(w, trail=trail[[0, 0, 1, 1]], roll_steer=w["roll_steer"][[0, 0, 1, 1]])
     W = np.stack([np.broadcast_to(np.asarray(cols[k], dtype=float).reshape((4,) + shape),
-                                  (4,) + shape).reshape(4, n) for k in wheel_fields])  # fmt: skip
+                                  (4,) + shape).reshape(4, n) for k in wheel_fields])
     W = np.ascontiguousarray(np.moveaxis(W, -1, 0))  # (N, fields, 4)
     B = np.ascontiguousarray(np.stack(
         [np.broadcast_to(np.asarray(getattr(lm, k), dtype=float), shape).reshape(n)
-         for k in body_fields], axis=-1))  # fmt: skip
+         for k in body_fields], axis=-1))
     packed = [pack(tr, _EPS_K) for tr in tires]
     P = np.stack([pk[0] for pk in packed])
     v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
@@ -470,7 +444,7 @@ def _compiled_integration(nv, steer, t):
     relax = nv.relaxation_length
     ns = 8 if relax > 0 else 4
     # the four wheels in SIMD lanes: without relaxation, both tyres of one formula variant
-    lanes = ns == 4 and var == var_rear and WHEEL_LANES
+    lanes = lanes and ns == 4 and var == var_rear
 
     def run(h, progress):
         # the numpy path's step times and sample placement, exactly
@@ -498,11 +472,11 @@ def _compiled_integration(nv, steer, t):
             d = delta if delta.shape[0] == 1 else delta[i0:i1]
             if lanes:
                 integrate_lanes(W[i0:i1], B[i0:i1], PW, var, u, GRAVITY, bool(nv.compliance), h,
-                                d, step_of, theta, out[:, i0:i1])  # fmt: skip
+                                d, step_of, theta, out[:, i0:i1])
             else:
                 integrate(W[i0:i1], B[i0:i1], P, v61, u, GRAVITY, bool(nv.compliance),
                           abs(u) / relax if relax > 0 else 0.0, ns, h, d, step_of, theta,
-                          out[:, i0:i1])  # fmt: skip
+                          out[:, i0:i1])
             if progress is not None:
                 progress(i1 / n)
         return out.reshape((5,) + shape + (T,))
@@ -524,7 +498,7 @@ def _integrate(nv, steer, t, h, progress):
     tk = t[0]
     f0, ay = nv.derivatives(x, steer(tk), ay)
     j = 1  # next output sample to fill (sample 0 is the rest state)
-    out[0, 4] = ay[0] if isinstance(ay, tuple) else ay
+    out[0, 4] = ay
     every = max(n_steps // 50, 1)
     for k in range(n_steps):
         dm, d1 = steer(tk + 0.5 * h), steer(tk + h)
@@ -546,7 +520,7 @@ def _integrate(nv, steer, t, h, progress):
             h11 = th**3 - th**2
             xs = h00 * x[:4] + h10 * h * f0[:4] + h01 * x1[:4] + h11 * h * f1[:4]
             dvs = ((6 * th**2 - 6 * th) * (x[0] - x1[0]) / h + (3 * th**2 - 4 * th + 1) * f0[0]
-                   + (3 * th**2 - 2 * th) * f1[0])[:, 0]  # fmt: skip
+                   + (3 * th**2 - 2 * th) * f1[0])[:, 0]
             out[j:j1, :4] = xs
             out[j:j1, 4] = dvs + u * xs[:, 1]
             j = j1
@@ -595,7 +569,7 @@ def steady_state(vehicle, steer_sw, speed):
 
     ss = transfer_functions(lin).steady_state()
     z0 = [float(ss["sideslip"]) * u * steer_sw, float(ss["yaw_rate"]) * steer_sw,
-          float(ss["roll"]) * steer_sw]  # fmt: skip
+          float(ss["roll"]) * steer_sw]
     sol = root(f, z0, tol=1e-12)
     if not sol.success:
         raise InputError("steer_sw", steer_sw, f"no steady state found ({sol.message})")

@@ -29,6 +29,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rollmatch._kernels.constants import (  # shared with the compiled twin
+    H_PEAK,
+    PEAK_TOL,
+    PEAK_TOL_FIRST,
+    STOP_FACTOR,
+    STOP_RATE,
+)
 from rollmatch._kernels.loader import compiled
 from rollmatch._kernels.policy import NUMBA_MIN
 from rollmatch.core.errors import InputError
@@ -42,7 +49,6 @@ __all__ = [
     "QuasiLinearAnalysis",
     "in_phase_model",
     "quasi_linear_analysis",
-    "quasi_linear_model",
     "quasi_linear_response",
     "single_frequency_response",
 ]
@@ -90,7 +96,7 @@ def single_frequency_response(model: LinearModel, frequency_hz):
             np.broadcast_to(np.asarray(x, dtype=dt), shape)).reshape(n)
         real = np.stack([flat(getattr(model, k)) for k in FIELDS])
         out = kernel(real, *(flat(getattr(model, k), complex) for k in ("cf", "cr", "gf", "gr")),
-                     flat(frequency_hz), GRAVITY)  # fmt: skip
+                     flat(frequency_hz), GRAVITY)
         return tuple(x.reshape(shape) for x in out)
     s = np.asarray(2j * np.pi * frequency_hz)
     A, B = model.matrix()
@@ -150,26 +156,8 @@ def _with_tires(lm, front, rear, cf, cr):
 DF_NODES = 6
 
 
-#: relative frequency step of the yaw-peak search's central differences (truncation about
-#: 2e-7 f; the noise from the fixed points' tolerance 1e-10 is below 1e-7 f)
-H_PEAK = 1e-3
-
 #: most Newton steps of the yaw-peak search before a design's f4 is NaN (:func:`_yaw_peak`)
 PEAK_MAX_STEPS = 20
-
-#: the fixed point's stopping rule (:meth:`_Problem.solve`): a pass whose change is below the
-#: tolerance, or below STOP_FACTOR times it while converging at least 1/STOP_RATE times faster
-#: than the pass before, is the last; the accelerated step after it is the result (its error
-#: about STOP_RATE times that pass's change: measured against a 1e-14 solve on 4000 designs at
-#: tol 1e-9, 3.5e-11 at most, against 1.2e-9 for the pass's own point, with 19 % fewer passes)
-STOP_FACTOR = 10.0
-STOP_RATE = 0.1
-
-#: tolerances of the yaw-peak search's fixed points: its first step (a coarse move), the others
-#: (with the stopping rule within about 2e-12 of a 1e-14 solve near the peak, the fixed points'
-#: noise floor, as at 1e-12)
-PEAK_TOL_FIRST = 1e-6
-PEAK_TOL = 1e-11
 
 
 class _Problem:
@@ -184,7 +172,7 @@ class _Problem:
         self.amp = np.asarray(amplitude_sw, dtype=float)
         self.shape = self.lm.shape
         self.c0 = (np.broadcast_to(2.0 * self.front.cornering_stiffness, self.shape).astype(float),
-                   np.broadcast_to(2.0 * self.rear.cornering_stiffness, self.shape).astype(float))  # fmt: skip
+                   np.broadcast_to(2.0 * self.rear.cornering_stiffness, self.shape).astype(float))
 
     def evaluate(self, frequency_hz, cf, cr):
         """One pass of the map (C_F, C_R) → describing-function stiffnesses at ``frequency_hz``.
@@ -211,13 +199,13 @@ class _Problem:
         new = []
         for ax, alpha, gam, dfz in ((front, alpha_f, gam_f, dfz_f), (rear, alpha_r, gam_r, dfz_r)):
             f1 = axle_force_harmonic(ax.tire, ax.static_load, dfz * amp, alpha * amp, gam * amp,
-                                     n=DF_NODES)  # fmt: skip
+                                     n=DF_NODES)
             # the model's tyre force is C·α + G·γ with G the static camber stiffness: the
             # rest of the first harmonic, over the slip, is the (complex) stiffness C
             new.append((f1 / amp - 2.0 * ax.camber_stiffness * gam) / alpha)
         phasors = dict(V=V, R=R, P=P, ay=ay, alpha_f=np.abs(alpha_f) * amp,
                        alpha_r=np.abs(alpha_r) * amp, dfz_f=np.abs(dfz_f) * amp,
-                       dfz_r=np.abs(dfz_r) * amp)  # fmt: skip
+                       dfz_r=np.abs(dfz_r) * amp)
         return new[0], new[1], phasors
 
     def take(self, idx):
@@ -278,7 +266,7 @@ class _Problem:
             r = g - x
             change = np.max(np.abs(r), axis=0) / np.min(np.abs(xc), axis=0)
             stop = (change < tol) | ((change < STOP_FACTOR * tol)
-                                     & (change < STOP_RATE * last_change))  # fmt: skip
+                                     & (change < STOP_RATE * last_change))
             last_change = change
             step = _anderson(r, g, hist[0]) if hist else g
             hist = [(r, g)]
@@ -343,35 +331,6 @@ def _anderson(r, g, last):
     return np.where(np.all(step[0::2] > 0.05, axis=0), step, g)
 
 
-def quasi_linear_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9, max_iter=60):
-    """Linear model with the effective cornering stiffness at the operating point.
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        The vehicle (parameters may be arrays over designs).
-    speed : float
-        Forward speed u [m/s].
-    amplitude_sw : float
-        Steering-wheel angle amplitude A [rad].
-    frequency_hz : float or array_like
-        Frequency of the operating point (the metric frequency) [Hz]; an array broadcasts
-        against the designs.
-    tol : float
-        Convergence tolerance on the relative change of C_F and C_R [-].
-    max_iter : int
-        Iteration limit.
-
-    Returns
-    -------
-    model : LinearModel
-        With the describing-function axle stiffnesses (complex: their imaginary part is the
-        force's quadrature to the slip; evaluate it with :func:`single_frequency_response`).
-    op : OperatingPoint
-        The converged operating point.
-    """
-    pb = _Problem(vehicle, speed, amplitude_sw)
-    return _model_and_point(pb, *pb.solve(frequency_hz, tol=tol, max_iter=max_iter))
 
 
 def in_phase_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9):
@@ -470,7 +429,7 @@ class QuasiLinearAnalysis:
 
 def _outputs(ph, u):
     return {"yaw_rate": ph["R"], "roll": ph["P"], "sideslip": ph["V"] / u,
-            "lateral_acceleration": ph["ay"]}  # fmt: skip
+            "lateral_acceleration": ph["ay"]}
 
 
 def _yaw_peak(pb, f_start, start, tol_final=PEAK_TOL, max_iter=PEAK_MAX_STEPS):
@@ -531,7 +490,7 @@ def _yaw_peak(pb, f_start, start, tol_final=PEAK_TOL, max_iter=PEAK_MAX_STEPS):
         c3f, c3r, ph, _, conv3 = sub.solve(fa + offsets * h,
                                            start=(cfa + offsets * h * sfa + e * qfa,
                                                   cra + offsets * h * sra + e * qra),
-                                           tol=PEAK_TOL_FIRST if k == 0 else tol_final)  # fmt: skip
+                                           tol=PEAK_TOL_FIRST if k == 0 else tol_final)
         g0, g1, g2 = np.abs(ph["R"])
         den = g0 - 2 * g1 + g2
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -567,12 +526,12 @@ def _yaw_peak(pb, f_start, start, tol_final=PEAK_TOL, max_iter=PEAK_MAX_STEPS):
 
 
 def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=4.0, tol=1e-9,
-                          relaxation_length=0.0, backend="auto"):  # fmt: skip
+                          relaxation_length=0.0, path="auto"):
     """The quasi-linear model's pieces of the metrics (what :func:`rollmatch.handling_metrics`
     uses).
 
     The five metrics at the metric frequency come from the describing function at that
-    frequency (:func:`quasi_linear_model`). f4 is the maximum of the *per-frequency* describing
+    frequency. f4 is the maximum of the *per-frequency* describing
     function's yaw-rate gain: every frequency has its own operating point (smaller slip and
     load-transfer amplitudes above the metric frequency, so stiffer tyres), as a stepped sine
     of the nonlinear model has. The search (:func:`_yaw_peak`) starts at the exact peak of the
@@ -597,7 +556,7 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     relaxation_length : float
         Tyre relaxation length σ [m]: each tyre's force lags its slip by 1/(1 + jω σ/u) (the
         first-order lag of the nonlinear model's option); 0 for none.
-    backend : {"auto", "numpy", "numba"}, optional
+    path : {"auto", "numpy", "numba"}, optional
         The compiled analysis (:mod:`rollmatch._kernels.quasilinear`: the same algorithm, one
         design per iteration, designs in parallel) or this module's numpy path, its reference
         (the six metrics agree to 1e-9, tests). "auto" (default) takes the compiled one for a
@@ -608,17 +567,17 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     -------
     QuasiLinearAnalysis
     """
-    if backend not in ("auto", "numpy", "numba"):
-        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+    if path not in ("auto", "numpy", "numba"):
+        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
 
     from rollmatch.metrics.handling import yaw_resonance
     from rollmatch.models.linear import transfer_functions
 
     pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
-    kernel = _analysis_kernel(pb, frequency_hz) if backend != "numpy" else None
-    if kernel is None and backend == "numba":
-        raise InputError("backend", backend, "needs numba, scalar Magic Formula tyres (both "
-                         "of one formula variant) and a one-dimensional batch of designs")  # fmt: skip
+    kernel = _analysis_kernel(pb, frequency_hz) if path != "numpy" else None
+    if kernel is None and path == "numba":
+        raise InputError("path", path, "needs numba, scalar Magic Formula tyres (both "
+                         "of one formula variant) and a one-dimensional batch of designs")
     if kernel is not None:
         return _compiled_analysis(pb, kernel, float(frequency_hz), float(f_max), float(tol))
     cf, cr, ph, it, conv = pb.solve(frequency_hz, tol=tol)
@@ -644,7 +603,7 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=
     u = pb.lm.speed
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
                                response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
-                               steady=_outputs(ph0, u), transfer_functions=tf)  # fmt: skip
+                               steady=_outputs(ph0, u), transfer_functions=tf)
 
 
 
@@ -655,7 +614,7 @@ def _analysis_kernel(pb, frequency_hz, minimum=None):
     if len(pb.shape) != 1 or pb.shape[0] < minimum or np.ndim(frequency_hz) or pb.amp.ndim:
         return None
     if np.ndim(pb.lm.speed) or not all(kernel_family(ax.tire) == "magic-formula"
-                                       for ax in (pb.front, pb.rear)):  # fmt: skip
+                                       for ax in (pb.front, pb.rear)):
         return None
     ft, rt = pb.front.tire, pb.rear.tire
     if (ft.mf_version == "5.2") != (rt.mf_version == "5.2") or (ft.pky4 == 2) != (rt.pky4 == 2):
@@ -671,7 +630,7 @@ def _exact_peak(tf, f_max, frequency_hz):
 
     out = _compiled_metrics(tf, frequency_hz, f_max, 8, None)
     f = out["yaw_resonance_hz"] if out is not None else yaw_resonance(tf.yaw_rate, tf.den,
-                                                                       f_max=f_max)  # fmt: skip
+                                                                       f_max=f_max)
     return np.ascontiguousarray(f, dtype=float), out
 
 
@@ -706,26 +665,26 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     var = variant(*packed)
     amp, tau = float(pb.amp), float(pb.relaxation_time)
     stiff, resp, amps, iters, conv = metric_point(real, A, P, var, amp, tau, frequency_hz, tol,
-                                                  60, DF_NODES, GRAVITY)  # fmt: skip
+                                                  60, DF_NODES, GRAVITY)
     cf, cr = stiff
     ph = dict(V=resp[0], R=resp[1], P=resp[2], ay=resp[3], alpha_f=amps[0], alpha_r=amps[1],
-              dfz_f=amps[2], dfz_r=amps[3])  # fmt: skip
+              dfz_f=amps[2], dfz_r=amps[3])
     model, op = _model_and_point(pb, cf, cr, ph, int(iters.max()), conv)
     in_phase = _in_phase(pb, cf, cr)
     tf = transfer_functions(in_phase)
     f_start, tf_metrics = _exact_peak(tf, f_max, frequency_hz)
     f4, g4, steady = peak_and_steady(real, A, P, var, amp, tau, frequency_hz, f_start, stiff, tol,
-                                     f_max, DF_NODES, GRAVITY, PEAK_MAX_STEPS)  # fmt: skip
+                                     f_max, DF_NODES, GRAVITY, PEAK_MAX_STEPS)
     u = lm.speed
     ph0 = dict(V=steady[0], R=steady[1], P=steady[2], ay=steady[3])
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,
                                response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
                                steady=_outputs(ph0, u), transfer_functions=tf,
-                               in_phase_metrics=tf_metrics)  # fmt: skip
+                               in_phase_metrics=tf_metrics)
 
 
 def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9,
-                          relaxation_length=0.0):  # fmt: skip
+                          relaxation_length=0.0):
     """FRFs of the per-frequency describing function: at each frequency, the linear model with
     the stiffnesses of that frequency's own operating point.
 
@@ -755,4 +714,4 @@ def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9
     _, _, ph, _, _ = pb.solve(f, tol=tol)
     out = _outputs(ph, pb.lm.speed)
     return {k: np.moveaxis(np.broadcast_to(v, f.shape[:1] + pb.shape), 0, -1)
-            for k, v in out.items()}  # fmt: skip
+            for k, v in out.items()}

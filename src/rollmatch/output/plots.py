@@ -35,7 +35,7 @@ def frf_figure(curves: dict, marker_hz: float = 0.5, title: str = ""):
     ]
     # an estimated FRF carries its coherence: shown in a third row (how far to trust the curve)
     coh = any(f"{panels[0][4]}_coherence" in df and df[f"{panels[0][4]}_coherence"].notna().any()
-              for df in curves.values())  # fmt: skip
+              for df in curves.values())
     rows = 3 if coh else 2
     fig, axes = plt.subplots(rows, 4, figsize=(15, 6.5 if rows == 2 else 9), sharex=True)
     for j, (g, p, name, unit, stem) in enumerate(panels):
@@ -166,7 +166,7 @@ def kinematics_figures(kin) -> dict:
          "toe against wheel travel (paper Fig. 13)"),
         ("camber_deg", "camber [deg] (+ top out)", "kinematics_camber.png",
          "camber against wheel travel (paper Fig. 16)"),
-    ]  # fmt: skip
+    ]
     for col, label, name, title in panels:
         fig, ax = plt.subplots(figsize=(6.0, 4.2))
         for axle, g in kin.curves.groupby("axle", sort=False):
@@ -182,12 +182,12 @@ def kinematics_figures(kin) -> dict:
         figs[name] = fig
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, (varied, unit, what) in zip(axes, [("bar", "N·m/rad", "anti-roll bar (Fig. 6)"),
-                                               ("spring", "N/mm", "spring (Fig. 7)")], strict=True):  # fmt: skip
+                                               ("spring", "N/mm", "spring (Fig. 7)")], strict=True):
         for axle, g in kin.roll_stiffness[kin.roll_stiffness["varied"] == varied].groupby(
-                "axle", sort=False):  # fmt: skip
+                "axle", sort=False):
             (line,) = ax.plot(g["value"], g["suspension_nm_per_rad"] / 1e3, label=f"{axle}")
             ax.plot(g["value"], g["axle_nm_per_rad"] / 1e3, ls="--", color=line.get_color(),
-                    label=f"{axle}, tyres in series")  # fmt: skip
+                    label=f"{axle}, tyres in series")
         ax.set_xlabel(f"{varied} stiffness [{unit}]")
         ax.set_ylabel("axle roll stiffness [kN·m/rad]")
         ax.set_title(f"roll stiffness against the {what}", fontsize=9)

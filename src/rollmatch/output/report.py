@@ -95,7 +95,7 @@ def _frf_overlay_figure(result, outdir):
     panels = panels_of(r, ay, phi, beta, f)
     st = result.stepped_frf
     st_panels = None if st is None else panels_of(st.yaw_rate, st.lateral_acceleration, st.roll,
-                                                  st.sideslip, st.frequency_hz)  # fmt: skip
+                                                  st.sideslip, st.frequency_hz)
     fig, axes = plt.subplots(2, 4, figsize=(17, 7.5))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for j, (ax, (title, ylabel, data)) in enumerate(zip(axes.flat, panels, strict=False)):
@@ -104,7 +104,7 @@ def _frf_overlay_figure(result, outdir):
             if st_panels is not None:
                 ax.plot(st.frequency_hz, st_panels[j][2][i], "o", mfc="none", ms=5,
                         color=colors[i % len(colors)],
-                        label="nonlinear stepped sine" if i == 0 else None)  # fmt: skip
+                        label="nonlinear stepped sine" if i == 0 else None)
         ax.axvline(0.5, color="0.5", ls="--", lw=0.8)
         ax.set_title(title, fontsize=9)
         ax.set_ylabel(ylabel)
@@ -113,7 +113,7 @@ def _frf_overlay_figure(result, outdir):
     axes.flat[0].legend(fontsize=8)
     axes.flat[-1].axis("off")
     fig.suptitle(f"{result.vehicle.name}: FRFs of the four designs ({H.model} model, lines; "
-                 "nonlinear stepped sine at 24.5°, circles), 0.5 Hz marked")  # fmt: skip
+                 "nonlinear stepped sine at 24.5°, circles), 0.5 Hz marked")
     fig.tight_layout()
     p = outdir / "frf_designs.png"
     save_figure(fig, p)
@@ -129,7 +129,7 @@ def _hv_figure(hv, outdir):
     ax.set_ylabel("hypervolume [-]")
     ax.set_title("Hypervolume of the front in the objective space normalised to [0, 1]\n"
                  "(dominated volume up to the reference point; grows as the front improves)",
-                 fontsize=8)  # fmt: skip
+                 fontsize=8)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     p = outdir / "hypervolume.png"
@@ -157,7 +157,7 @@ def _img(path: Path) -> str:
                "baseline (square) and the compromise (star).")
     return f'<figure{cls}><img alt="{html.escape(path.name)}" src="data:image/png;base64,{data}"/>' \
            f"<figcaption>{html.escape(cap or path.name)} <code>{html.escape(path.name)}</code>" \
-           "</figcaption></figure>"  # fmt: skip
+           "</figcaption></figure>"
 
 
 #: column headers of the report's tables: the shared labels, bars shown in kN·m/rad
@@ -187,11 +187,11 @@ def _table_html(df, floatfmt="{:.4g}", percent=False) -> str:
         names = {**HTML_NAMES, **_added_labels(d)}
     else:
         names = {k: (v.split(" [")[0] + " [%]" if "[" in v else v)
-                 for k, v in {**HTML_NAMES, **_added_labels(d)}.items()}  # fmt: skip
+                 for k, v in {**HTML_NAMES, **_added_labels(d)}.items()}
     body = d.rename(columns=names).to_html(
         index=False, float_format=lambda v: floatfmt.format(v), border=0, classes="tbl",
         na_rep="—",
-    )  # fmt: skip
+    )
     return f'<div class="scroll">{body}</div>'
 
 
@@ -250,7 +250,7 @@ def selected_summary(result) -> dict:
             for kind, picks in sel.get("sensitivity", {}).items()
         },
         "paper_designs": sel.get("paper_designs", {}),
-    }  # fmt: skip
+    }
 
 
 def _baseline_outputs(result, outdir):
@@ -260,7 +260,7 @@ def _baseline_outputs(result, outdir):
     curves = {m: h.to_frame() for m, h in result.baseline_frf.items()}
     write_csv(outdir / "frf.csv", curves["quasi-linear"])
     fig = frf_figure(curves, result.optimization.settings["frequency_hz"],
-                     f"{result.vehicle.name}: baseline FRF per SW degree")  # fmt: skip
+                     f"{result.vehicle.name}: baseline FRF per SW degree")
     save_figure(fig, outdir / "frf.png")
     close(fig)
     write_json(outdir / "baseline.json", result.baseline)
@@ -352,13 +352,13 @@ def _metrics_table(selected) -> str:
         ch = selected["percent_change"][k]
         rows.append(f"<tr><td style='text-align:left'>{html.escape(METRIC_LABELS[k])}</td>"
                     f"<td>{_sig(b)}</td><td>{_sig(c)}</td>"
-                    f"<td>{'—' if ch is None else f'{ch:+.1f}'}</td></tr>")  # fmt: skip
+                    f"<td>{'—' if ch is None else f'{ch:+.1f}'}</td></tr>")
     return f"<table class='tbl'>{''.join(rows)}</table>"
 
 
 def _design_table(selected) -> str:
     rows = ["<tr><th>variable</th><th>baseline</th><th>compromise</th><th>change [%]</th>"
-            "<th>flag</th></tr>"]  # fmt: skip
+            "<th>flag</th></tr>"]
     for k in DESIGN_KEYS:
         flag = selected["at_bounds"].get(k)
         rows.append(f"<tr><td style='text-align:left'>{html.escape(k.split('_n')[0].replace('_', ' '))}"
@@ -366,7 +366,7 @@ def _design_table(selected) -> str:
                     f"<td>{_design_value(k, selected['design'][k])}</td>"
                     f"<td>{selected['percent_change'][k]:+.1f}</td>"
                     + (f"<td class='flag'>at its {flag} bound</td>" if flag else "<td></td>")
-                    + "</tr>")  # fmt: skip
+                    + "</tr>")
     return f"<table class='tbl'>{''.join(rows)}</table>"
 
 
@@ -376,16 +376,16 @@ def _sensitivity_table(selected) -> str:
         return ""
     head = ("<tr><th>pick</th>" + "".join(f"<th>{html.escape(HTML_NAMES[k])}</th>"
                                           for k in list(DESIGN_KEYS) + list(METRIC_KEYS))
-            + "</tr>")  # fmt: skip
+            + "</tr>")
     rows = [head]
     for kind, label in (("methods", "method {}"), ("weights", "{} weight ×2")):
         for name, d in sens.get(kind, {}).items():
             if kind == "weights":
                 name = METRIC_LABELS[name].split(" [")[0]
             cells = "".join(f"<td>{(d[k] / 1e3 if k.endswith('_nm_per_rad') else d[k]):.4g}</td>"
-                            for k in list(DESIGN_KEYS) + list(METRIC_KEYS))  # fmt: skip
+                            for k in list(DESIGN_KEYS) + list(METRIC_KEYS))
             rows.append(f"<tr><td style='text-align:left'>{html.escape(label.format(name))}</td>"
-                        f"{cells}</tr>")  # fmt: skip
+                        f"{cells}</tr>")
     return f"<div class='scroll'><table class='tbl'>{''.join(rows)}</table></div>"
 
 
@@ -399,7 +399,7 @@ def _paper_designs_html(selected) -> str:
         rows.append(f"<tr><td style='text-align:left'>{html.escape(name)}</td>"
                     f"<td>{'yes' if d['feasible'] else 'no'}</td><td>{d['dominated_by']}</td>"
                     + "".join(f"<td>{_sig(d['metrics'][k])}</td>" for k in METRIC_KEYS)
-                    + "</tr>")  # fmt: skip
+                    + "</tr>")
     return f"<div class='scroll'><table class='tbl'>{''.join(rows)}</table></div>"
 
 
@@ -412,7 +412,7 @@ def _html_report(result, selected, sections, figs, title):
     cons = [n for n in s["constraints"] if n != "stable"]
     given = sorted({n.rsplit("_low", 1)[0].rsplit("_high", 1)[0] for n in cons})
     cons_txt = ("none but stability (the paper's formulation)" if not given else
-                "; ".join(_constraint_words(n, c) for n in given) + "; and stability")  # fmt: skip
+                "; ".join(_constraint_words(n, c) for n in given) + "; and stability")
     base = _vehicle_facts(vehicle, settings=s)
     comp = _vehicle_facts(vehicle, [selected["design"][k] for k in DESIGN_KEYS], settings=s)
     prov = provenance()
@@ -427,7 +427,7 @@ def _html_report(result, selected, sections, figs, title):
                 + ("Active constraints (within 1 % of the limit): " + ", ".join(
                     html.escape(_constraint_words(n, c)) for n in selected["active_constraints"])
                    + "." if selected["active_constraints"] else "")
-                + "</p>")  # fmt: skip
+                + "</p>")
     parts = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
         f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>",
@@ -485,7 +485,7 @@ def _html_report(result, selected, sections, figs, title):
         "<h2>Figures</h2>",
         *(_img(p) for p in figs),
         "</body></html>",
-    ]  # fmt: skip
+    ]
     return "\n".join(parts)
 
 
@@ -541,7 +541,7 @@ def write_study(result, out) -> list[str]:
             "peak ratio (gain at f4 over the steady-state gain) says how flat the yaw-rate peak is: "
             "near 1, f4 is ill-conditioned and its changes are the weakest numbers of the table. "
             "The paper's Solution 1 springs are taken from its Table 4 (paper-notes item 3).</p>"
-        )  # fmt: skip
+        )
     title = f"rollmatch — spring and anti-roll bar matching for {vehicle.name}"
     write_atomic(outdir / "report.html", _html_report(result, selected, sections, figs, title))
     info = {

@@ -77,13 +77,13 @@ __all__ = [
 DOUBLE_WISHBONE_POINTS = (
     "lower_front", "lower_rear", "lower_ball", "upper_front", "upper_rear", "upper_ball",
     "tie_rod_inner", "tie_rod_outer", "wheel_center", "spindle", "spring_lower", "spring_upper",
-)  # fmt: skip
+)
 _ML_LINKS = ("upper_front", "upper_rear", "lower_front", "lower_rear", "toe_link")
 #: hardpoint names of the five-link multilink (``damper_lower``, ``damper_upper`` optional)
 MULTILINK_POINTS = (
     *(f"{k}_{e}" for k in _ML_LINKS for e in ("inner", "outer")),
     "wheel_center", "spindle", "spring_lower", "spring_upper",
-)  # fmt: skip
+)
 _OPTIONAL = ("damper_lower", "damper_upper")
 #: a point closer than this to another is "coincident" [m]
 COINCIDENT_M = 1e-4
@@ -106,16 +106,16 @@ class _Corner:
         missing = [k for k in self.POINTS if k not in given]
         if missing:
             raise InputError("hardpoints", ", ".join(missing),
-                             f"missing (a {self.TYPE} needs " + ", ".join(self.POINTS) + ")")  # fmt: skip
+                             f"missing (a {self.TYPE} needs " + ", ".join(self.POINTS) + ")")
         extra = sorted(set(given) - set(self.POINTS) - set(_OPTIONAL))
         if extra:
             raise InputError("hardpoints", ", ".join(extra),
                              f"unknown point names for a {self.TYPE} (allowed: "
-                             + ", ".join(self.POINTS + _OPTIONAL) + ")")  # fmt: skip
+                             + ", ".join(self.POINTS + _OPTIONAL) + ")")
         if ("damper_lower" in given) != ("damper_upper" in given):
             raise InputError("hardpoints", "damper_lower/damper_upper",
                              "give both damper mounts or neither (then the damper acts along "
-                             "the spring)")  # fmt: skip
+                             "the spring)")
         pts = {}
         for k, v in given.items():
             p = np.asarray(v, dtype=float)
@@ -127,18 +127,18 @@ class _Corner:
         object.__setattr__(self, "points", pts)
         pairs = [*self.LINKS, ("wheel_center", "spindle"), ("wheel_center", self.STEER),
                  ("spindle", self.STEER), ("spring_lower", "spring_upper"),
-                 ("damper_lower", "damper_upper"), *self._extra_pairs()]  # fmt: skip
+                 ("damper_lower", "damper_upper"), *self._extra_pairs()]
         for a, b in pairs:
             d = np.linalg.norm(pts[a] - pts[b], axis=-1)
             if np.any(d < COINCIDENT_M):
                 raise InputError(f"hardpoints.{a}", _show(pts[a] * 1e3),
-                                 f"coincides with {b} (closer than {COINCIDENT_M * 1e3:g} mm)")  # fmt: skip
+                                 f"coincides with {b} (closer than {COINCIDENT_M * 1e3:g} mm)")
         axis = pts["wheel_center"] - pts["spindle"]
         off = np.cross(axis, pts[self.STEER] - pts["spindle"])
         if np.any(np.linalg.norm(off, axis=-1) < COINCIDENT_M * np.linalg.norm(axis, axis=-1)):
             raise InputError(f"hardpoints.{self.STEER}", _show(pts[self.STEER] * 1e3),
                              "lies on the spin axis (wheel_center–spindle): it must be off it "
-                             "to steer the upright")  # fmt: skip
+                             "to steer the upright")
 
     def _extra_pairs(self):
         return []
@@ -187,15 +187,15 @@ class DoubleWishbone(_Corner):
     POINTS = DOUBLE_WISHBONE_POINTS
     LINKS = (("lower_front", "lower_ball"), ("lower_rear", "lower_ball"),
              ("upper_front", "upper_ball"), ("upper_rear", "upper_ball"),
-             ("tie_rod_inner", "tie_rod_outer"))  # fmt: skip
+             ("tie_rod_inner", "tie_rod_outer"))
     STEER = "tie_rod_outer"
     ARM_POINTS = {"spring_lower": ("lower_front", "lower_rear", "lower_ball"),
-                  "damper_lower": ("lower_front", "lower_rear", "lower_ball")}  # fmt: skip
+                  "damper_lower": ("lower_front", "lower_rear", "lower_ball")}
 
     def _extra_pairs(self):
         return [("lower_front", "lower_rear"), ("upper_front", "upper_rear"),
                 ("upper_ball", "lower_ball"), ("tie_rod_outer", "lower_ball"),
-                ("tie_rod_outer", "upper_ball")]  # fmt: skip
+                ("tie_rod_outer", "upper_ball")]
 
 
 @dataclass(frozen=True)
@@ -236,13 +236,13 @@ def corner_from_mm(table: dict, where: str = "hardpoints"):
     kind = table.get("type")
     if kind not in SUSPENSION_TYPES:
         raise InputError(f"{where}.type", kind,
-                         f"must be one of {', '.join(map(repr, SUSPENSION_TYPES))}")  # fmt: skip
+                         f"must be one of {', '.join(map(repr, SUSPENSION_TYPES))}")
     pts = {}
     for k, v in table.items():
         if k == "type":
             continue
         ok = (isinstance(v, list) and len(v) == 3
-              and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v))  # fmt: skip
+              and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v))
         if not ok:
             raise InputError(f"{where}.{k}", v, "must be [x, y, z] in mm (numbers)")
         pts[k] = v
@@ -356,7 +356,7 @@ class KinematicCurves:
             "screw_direction_y": _unit(self.angular_velocity)[:, 1],
             "screw_direction_z": _unit(self.angular_velocity)[:, 2],
             "screw_pitch_mm_per_rad": self.screw_pitch * 1e3,
-        })  # fmt: skip
+        })
 
 
 def _unit(w):
@@ -405,7 +405,7 @@ class _Frame:
 
     def rate(self, abc):
         return (self.do + abc[..., 0:1] * self.du + abc[..., 1:2] * self.dv
-                + abc[..., 2:3] * self.dw)  # fmt: skip
+                + abc[..., 2:3] * self.dw)
 
 
 # -- the constraint system ------------------------------------------------------------------
@@ -432,9 +432,9 @@ def _system(geom) -> _System:
     rod2 = np.sum((outer - chassis) ** 2, axis=-1)
     o, p, q = tri
     side2 = np.stack([np.sum((p - o) ** 2, -1), np.sum((q - o) ** 2, -1),
-                      np.sum((q - p) ** 2, -1)], axis=-1)  # fmt: skip
+                      np.sum((q - p) ** 2, -1)], axis=-1)
     return _System(np.ascontiguousarray(x0), np.ascontiguousarray(chassis),
-                   np.ascontiguousarray(abc), rod2, side2)  # fmt: skip
+                   np.ascontiguousarray(abc), rod2, side2)
 
 
 def _residual_jacobian(sys_, X, s):
@@ -515,7 +515,7 @@ def _batched_solve(a, b):
 def _worst_rod(sys_, g, s, links):
     """The rod furthest from its length after Newton's failed attempt at one point."""
     one = _System(*(x[g : g + 1] for x in (sys_.x0, sys_.chassis, sys_.abc, sys_.rod2,
-                                             sys_.side2)))  # fmt: skip
+                                             sys_.side2)))
     X = one.x0[:, None].copy()
     X[..., 2] += s
     for _ in range(30):
@@ -533,16 +533,16 @@ def _worst_rod(sys_, g, s, links):
     return f"{inner}–{outer}"
 
 
-def _solve(geom, travel, backend="auto"):
+def _solve(geom, travel, path="auto"):
     sys_ = _system(geom)
     n = sys_.x0.shape[0] * travel.size
     kernel = None
-    if backend == "numba" or (backend == "auto" and n >= NUMBA_MIN["kinematics.solve_corners"]):
+    if path == "numba" or (path == "auto" and n >= NUMBA_MIN["kinematics.solve_corners"]):
         kernel = compiled("kinematics", "solve_corners")
-        if kernel is None and backend == "numba":
-            raise InputError("backend", backend, "needs numba installed (pip install numba)")
-    if backend not in ("auto", "numpy", "numba"):
-        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+        if kernel is None and path == "numba":
+            raise InputError("path", path, "needs numba installed (pip install numba)")
+    if path not in ("auto", "numpy", "numba"):
+        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
     if kernel is not None:
         X, dX, W, ok = kernel(sys_.x0, sys_.chassis, sys_.abc, sys_.rod2, sys_.side2, travel)
     else:
@@ -580,7 +580,7 @@ def _angular_velocity(o, p, q, do, dp, dq):
     det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02
     r0, r1, r2 = rhs[..., 0], rhs[..., 1], rhs[..., 2]
     return np.stack([c00 * r0 + c01 * r1 + c02 * r2, c01 * r0 + c11 * r1 + c12 * r2,
-                     c02 * r0 + c12 * r1 + c22 * r2], axis=-1) / det[..., None]  # fmt: skip
+                     c02 * r0 + c12 * r1 + c22 * r2], axis=-1) / det[..., None]
 
 
 def _roll_center(ic_h, wc_y, ground_z):
@@ -589,13 +589,13 @@ def _roll_center(ic_h, wc_y, ground_z):
     w = ic_h[..., 2]
     far = np.abs(w) <= 1e-12 * np.hypot(ic_h[..., 0], ic_h[..., 1])
     d = np.where(far[..., None], ic_h[..., :2],
-                 np.stack([ic_h[..., 0] - w * wc_y, ic_h[..., 1] - w * ground_z], axis=-1))  # fmt: skip
+                 np.stack([ic_h[..., 0] - w * wc_y, ic_h[..., 1] - w * ground_z], axis=-1))
     with np.errstate(divide="ignore", invalid="ignore"):
         t = -wc_y / d[..., 0]
     return t * d[..., 1]
 
 
-def solve_kinematics(geom, travel, backend: str = "auto") -> KinematicCurves:
+def solve_kinematics(geom, travel, path: str = "auto") -> KinematicCurves:
     """Camber, toe, track change, motion ratios, screw axis and roll centre over wheel travel.
 
     Parameters
@@ -604,7 +604,7 @@ def solve_kinematics(geom, travel, backend: str = "auto") -> KinematicCurves:
         Hardpoints [m] (a batch of geometries allowed).
     travel : array_like, shape (T,)
         Wheel-centre travel from design height, + bump [m].
-    backend : {"auto", "numpy", "numba"}, optional
+    path : {"auto", "numpy", "numba"}, optional
         The solve: the compiled kernel ("numba"), the numpy reference, or the kernel for
         batches of at least ``NUMBA_MIN["kinematics.solve_corners"]`` points when numba is installed (default).
 
@@ -624,7 +624,7 @@ def solve_kinematics(geom, travel, backend: str = "auto") -> KinematicCurves:
     if travel.size == 0 or not np.all(np.isfinite(travel)):
         raise InputError("travel", travel.tolist(), "must be finite [m], at least one point")
     shape = geom.batch_shape
-    sys_, X, dX, W, ok = _solve(geom, travel, backend)
+    sys_, X, dX, W, ok = _solve(geom, travel, path)
     if not np.all(ok):
         bad = np.argwhere(~ok)  # (geometry, travel) pairs
         g, t = bad[np.argmin(np.abs(travel[bad[:, 1]]))]  # the smallest travel that fails
@@ -633,7 +633,7 @@ def solve_kinematics(geom, travel, backend: str = "auto") -> KinematicCurves:
         raise InputError("travel", f"{travel[t] * 1e3:g} mm",
                          f"the linkage does not close{where}: the rod {rod} cannot keep its "
                          "length at this wheel travel; ask for less travel or check the "
-                         "hardpoints")  # fmt: skip
+                         "hardpoints")
     G, T = sys_.x0.shape[0], travel.size
     flat = {k: np.broadcast_to(v, shape + (3,)).reshape(G, 1, 3) for k, v in geom.points.items()}
     step = max(1, CHUNK_POINTS // T)  # outputs chunk by chunk: the temporaries stay in cache
@@ -641,7 +641,7 @@ def solve_kinematics(geom, travel, backend: str = "auto") -> KinematicCurves:
     for i in range(0, G, step):
         cut = slice(i, i + step)
         part = _curves(geom, {k: v[cut] for k, v in flat.items()}, X[cut], dX[cut],
-                       None if W is None else W[cut])  # fmt: skip
+                       None if W is None else W[cut])
         if out is None:  # the result arrays, written chunk by chunk
             out = {k: np.empty((G,) + v.shape[1:]) for k, v in part.items() if k != "points"}
             out["points"] = {n: np.empty((G,) + v.shape[1:]) for n, v in part["points"].items()}
@@ -652,7 +652,7 @@ def solve_kinematics(geom, travel, backend: str = "auto") -> KinematicCurves:
             else:
                 out[k][cut] = v
     out = {k: ({n: a.reshape(shape + a.shape[1:]) for n, a in v.items()} if k == "points"
-               else v.reshape(shape + v.shape[1:])) for k, v in out.items()}  # fmt: skip
+               else v.reshape(shape + v.shape[1:])) for k, v in out.items()}
     return KinematicCurves(travel=travel, **out)
 
 
@@ -711,7 +711,7 @@ def _curves(geom, P, X, dX, W):
         t_cut = (o[..., 0] - screw_point[..., 0])
         ax_h = np.stack([screw_point[..., 1] * omega[..., 0] + t_cut * omega[..., 1],
                          screw_point[..., 2] * omega[..., 0] + t_cut * omega[..., 2],
-                         omega[..., 0]], axis=-1)  # fmt: skip
+                         omega[..., 0]], axis=-1)
     # the contact point: the upright's point at the design contact patch (below the wheel
     # centre on the ground); the front-view instant centre of the motion: where the normals to
     # the front-view velocities of the wheel centre and the contact point meet
@@ -720,7 +720,7 @@ def _curves(geom, P, X, dX, W):
 
     def normal(x, v):  # the front-view line through x perpendicular to v (homogeneous)
         return np.stack([v[..., 1], v[..., 2], -(v[..., 1] * x[..., 1] + v[..., 2] * x[..., 2])],
-                        axis=-1)  # fmt: skip
+                        axis=-1)
 
     motion_h = _cross(normal(o, do), normal(cp, dcp))
     if isinstance(geom, DoubleWishbone):  # the classical construction from the arms' planes
@@ -743,7 +743,7 @@ def _curves(geom, P, X, dX, W):
         angular_velocity=omega, screw_axis_point=screw_point, screw_pitch=pitch,
         instant_center=ic, motion_instant_center=motion_ic, axis_instant_center=axis_ic,
         contact_point=cp, roll_center_height=rc, points=moving,
-    )  # fmt: skip
+    )
 
 
 
@@ -781,7 +781,7 @@ class RollCurves:
     roll_center: np.ndarray
 
 
-def roll_kinematics(geom, track, roll_deg, axle: str = "front", backend="auto") -> RollCurves:
+def roll_kinematics(geom, track, roll_deg, axle: str = "front", path="auto") -> RollCurves:
     """The axle of ``geom`` and its mirror image in opposite-wheel roll.
 
     Parameters
@@ -794,7 +794,7 @@ def roll_kinematics(geom, track, roll_deg, axle: str = "front", backend="auto") 
         Body roll angles [deg].
     axle : {"front", "rear"}
         Which axle (the sign of the roll steer that adds understeer).
-    backend : str, optional
+    path : str, optional
         As :func:`solve_kinematics`.
 
     Returns
@@ -807,7 +807,7 @@ def roll_kinematics(geom, track, roll_deg, axle: str = "front", backend="auto") 
     z = 0.5 * np.asarray(track, dtype=float)[..., None] * np.tan(phi)
     if z.ndim > 1 or np.ndim(track):
         raise InputError("track", track, "must be a scalar here (one axle)")
-    k = solve_kinematics(geom, np.concatenate([-z, z]), backend)
+    k = solve_kinematics(geom, np.concatenate([-z, z]), path)
     n = phi.size
     left = slice(0, n)  # the left wheel in rebound for φ > 0
     right = slice(n, 2 * n)  # the right wheel: the mirror of the left corner at +z
@@ -827,13 +827,13 @@ def roll_kinematics(geom, track, roll_deg, axle: str = "front", backend="auto") 
 
     def line(a, b):  # homogeneous line through two points
         return np.cross(np.concatenate([a, np.ones(a.shape[:-1] + (1,))], -1),
-                        np.concatenate([b, np.ones(b.shape[:-1] + (1,))], -1))  # fmt: skip
+                        np.concatenate([b, np.ones(b.shape[:-1] + (1,))], -1))
 
     m = np.cross(line(cp_l, ic_l), line(cp_r, ic_r))
     with np.errstate(divide="ignore", invalid="ignore"):
         rc = m[..., :2] / m[..., 2:3]
     return RollCurves(roll_angle=phi, steer=steer, roll_steer=rs, inclination=incl,
-                      roll_camber=rcam, roll_center=rc)  # fmt: skip
+                      roll_camber=rcam, roll_center=rc)
 
 
 def lumped_kinematics(geom, track, axle: str) -> dict:
@@ -859,7 +859,7 @@ def lumped_kinematics(geom, track, axle: str) -> dict:
     """
     if axle not in ("front", "rear"):
         raise InputError("axle", axle, "must be 'front' or 'rear'")
-    k = solve_kinematics(geom, np.array([0.0]), backend="numpy")
+    k = solve_kinematics(geom, np.array([0.0]), path="numpy")
     half = 0.5 * float(track)
     sign = -1.0 if axle == "front" else 1.0
     return {
@@ -933,9 +933,9 @@ def eq5_motion_ratio(geom: DoubleWishbone) -> Eq5Levers:
     path = np.cross(a, rc)  # the mount's motion direction
     spring = P["spring_upper"] - P["spring_lower"]
     cos_g = abs(float(np.dot(path, spring))) / (np.linalg.norm(path) * np.linalg.norm(spring))
-    k = solve_kinematics(geom, np.array([0.0]), backend="numpy")
+    k = solve_kinematics(geom, np.array([0.0]), path="numpy")
     ic = k.instant_center[0]
     n1 = float(np.hypot(*(P["lower_ball"][1:] - ic)))
     n2 = float(abs(P["wheel_center"][1] - ic[0]))
     return Eq5Levers(c=c, p=p, n1=n1, n2=n2, gamma=float(np.arccos(min(cos_g, 1.0))),
-                     motion_ratio=c * n1 / (p * n2) * cos_g)  # fmt: skip
+                     motion_ratio=c * n1 / (p * n2) * cos_g)

@@ -20,14 +20,12 @@ GRAVITY = 9.80665  # [m/s^2]
 
 __all__ = [
     "spring_roll_stiffness",
-    "bar_roll_stiffness_from_geometry",
     "tire_roll_stiffness",
     "series_stiffness",
     "roll_damping",
     "roll_gradient",
     "ride_frequency",
     "axle_load_transfer",
-    "longitudinal_load_transfer",
     "roll_steer_angles",
     "roll_camber_angles",
     "RollStiffness",
@@ -37,7 +35,6 @@ __all__ = [
     "sprung_masses",
     "unsprung_masses",
     "unsprung_heights",
-    "steady_load_transfer",
     "AxleParameters",
     "axle_parameters",
     "compliance_steer",
@@ -70,28 +67,6 @@ def spring_roll_stiffness(spring_rate, motion_ratio, track):
     return 0.5 * np.asarray(spring_rate) * np.asarray(motion_ratio) ** 2 * np.asarray(track) ** 2
 
 
-def bar_roll_stiffness_from_geometry(torsional_stiffness, lc, l0, le):
-    """Roll stiffness of an anti-roll bar from its geometry (paper eq. 1, body roll term).
-
-    M_AR = K_φw·(l_c·l_0/l_e²)·φ for a fixed axle (φ_u = 0).
-
-    Parameters
-    ----------
-    torsional_stiffness : array_like
-        Torsional stiffness of the bar's straight part K_φw [N·m/rad].
-    lc : array_like
-        Length of the straight rod part [m].
-    l0 : array_like
-        Distance between the two rubber bushes [m].
-    le : array_like
-        Lever (end) length of the bar [m].
-
-    Returns
-    -------
-    ndarray
-        Roll stiffness the bar adds at the axle [N·m/rad].
-    """
-    return np.asarray(torsional_stiffness) * np.asarray(lc) * np.asarray(l0) / np.asarray(le) ** 2
 
 
 def tire_roll_stiffness(tire_vertical_stiffness, track):
@@ -242,33 +217,6 @@ def axle_load_transfer(
     return moment / np.asarray(track)
 
 
-def longitudinal_load_transfer(mass, cg_height, wheelbase, longitudinal_acceleration):
-    """Front-to-rear load transfer under longitudinal acceleration (paper eq. 18).
-
-    ΔW = h·m·ẍ / l (positive: the rear axle gains, the front loses, when accelerating).
-
-    Parameters
-    ----------
-    mass : array_like
-        Total mass [kg].
-    cg_height : array_like
-        Centre-of-mass height [m].
-    wheelbase : array_like
-        Wheelbase [m].
-    longitudinal_acceleration : array_like
-        Longitudinal acceleration [m/s²].
-
-    Returns
-    -------
-    ndarray
-        Axle load transfer [N].
-    """
-    return (
-        np.asarray(cg_height)
-        * np.asarray(mass)
-        * np.asarray(longitudinal_acceleration)
-        / np.asarray(wheelbase)
-    )
 
 
 def roll_steer_angles(roll_angle, front_roll_steer, rear_roll_steer):
@@ -398,7 +346,7 @@ def unsprung_heights(vehicle):
 
 
 def ride_damping_ratio(damper_rate, damper_motion_ratio, spring_rate, spring_motion_ratio,
-                       corner_sprung_mass):  # fmt: skip
+                       corner_sprung_mass):
     """Ride damping ratio of one corner, ζ = c·MR_d² / (2·√(k·MR²·m)) (Gillespie 1992, ch. 6:
     the damper's wheel rate over the critical damping of the sprung corner on its suspension).
 
@@ -433,7 +381,7 @@ def ride_damping_ratios(vehicle):
     return (ride_damping_ratio(f.damper_rate, f.damper_motion_ratio, f.spring_rate,
                                f.spring_motion_ratio, msf / 2),
             ride_damping_ratio(r.damper_rate, r.damper_motion_ratio, r.spring_rate,
-                               r.spring_motion_ratio, msr / 2))  # fmt: skip
+                               r.spring_motion_ratio, msr / 2))
 
 
 def ride_frequencies(vehicle):
@@ -517,13 +465,13 @@ class AxleParameters:
     def has_compliance(self) -> bool:
         """Whether any compliance steer acts on this axle."""
         return bool(np.any(np.asarray(self.lateral_force_steer) != 0)
-                    or np.any(np.asarray(self.aligning_torque_steer) != 0))  # fmt: skip
+                    or np.any(np.asarray(self.aligning_torque_steer) != 0))
 
     @property
     def compliance_factor(self):
         """1 − σ(D·C + T·C_M) at the static load [-]: tyre slip per kinematic slip."""
         return 1.0 - self.steer_sign * (self.lateral_force_steer * self.cornering_stiffness
-                                        + self.aligning_torque_steer * self.aligning_stiffness)  # fmt: skip
+                                        + self.aligning_torque_steer * self.aligning_stiffness)
 
     def with_compliance(self, cornering_stiffness, camber_stiffness):
         """Per-tyre cornering and camber stiffness seen through the compliance steer
@@ -542,7 +490,7 @@ class AxleParameters:
         return compliance_stiffness(cornering_stiffness, camber_stiffness,
                                     trail * cornering_stiffness, self.lateral_force_steer,
                                     self.aligning_torque_steer, self.steer_sign,
-                                    self.aligning_camber_stiffness)  # fmt: skip
+                                    self.aligning_camber_stiffness)
 
     def tire_slip(self, kinematic_slip, gamma, cornering_stiffness):
         """The tyre's own slip angle with the compliance steer, linear range [rad]:
@@ -562,7 +510,7 @@ class AxleParameters:
         trail = self.aligning_stiffness / np.maximum(self.cornering_stiffness, 1e-300)
         den = 1.0 - (sd * cornering_stiffness + st * trail * cornering_stiffness)
         return (kinematic_slip + (sd * self.camber_stiffness
-                                  + st * self.aligning_camber_stiffness) * gamma) / den  # fmt: skip
+                                  + st * self.aligning_camber_stiffness) * gamma) / den
 
     def aligning_torque(self, fz, alpha, gamma, lateral_force):
         """Aligning torque on one wheel M_a [N·m], positive when it turns the wheel towards
@@ -601,11 +549,11 @@ class AxleParameters:
             self.roll_stiffness, roll_angle, self.sprung_mass, self.roll_center_height,
             self.unsprung_mass, self.unsprung_cg_height, lateral_acceleration, self.track,
             axle_roll_damping=self.roll_damping, roll_rate=roll_rate,
-        )  # fmt: skip
+        )
 
 
 def compliance_steer(lateral_force, aligning_torque, lateral_force_steer, aligning_torque_steer,
-                     sign):  # fmt: skip
+                     sign):
     """Compliance (deformation) steer of a road wheel, δ_c = σ·(D·F_y + T·M_a) (paper §6.2,
     eq. 25–29: the lateral force and the aligning torque deflect the steering and the links).
 
@@ -632,7 +580,7 @@ def compliance_steer(lateral_force, aligning_torque, lateral_force_steer, aligni
 
 def compliance_stiffness(cornering_stiffness, camber_stiffness, aligning_stiffness,
                          lateral_force_steer, aligning_torque_steer, sign,
-                         aligning_camber_stiffness=0.0):  # fmt: skip
+                         aligning_camber_stiffness=0.0):
     """Cornering and camber stiffness of a tyre seen through its compliance steer (linear range).
 
     With F = C·α + G·γ, M_a = C_M·α + M_γ·γ and α = θ + σ(D·F + T·M_a) for a kinematic slip
@@ -694,7 +642,7 @@ def axle_parameters(vehicle) -> tuple[AxleParameters, AxleParameters]:
             c_m = tire.aligning_stiffness(loads[i])
             h = 1e-4  # dM_a/dγ at zero slip by a central difference (M_a = −M_z)
             m_g = (tire.aligning_moment(loads[i], 0.0, -h, offsets=False)
-                   - tire.aligning_moment(loads[i], 0.0, h, offsets=False)) / (2 * h)  # fmt: skip
+                   - tire.aligning_moment(loads[i], 0.0, h, offsets=False)) / (2 * h)
         else:
             c_m, m_g = 0.0 * c0, 0.0 * c0
         out.append(AxleParameters(
@@ -717,26 +665,5 @@ def axle_parameters(vehicle) -> tuple[AxleParameters, AxleParameters]:
             pneumatic_trail=axle.pneumatic_trail,
             aligning_stiffness=c_m,
             aligning_camber_stiffness=m_g,
-        ))  # fmt: skip
+        ))
     return out[0], out[1]
-
-
-def steady_load_transfer(vehicle, lateral_acceleration):
-    """Steady-state per-wheel load transfer (front, rear) [N] at a lateral acceleration [m/s²].
-
-    Body roll from the roll gradient, then :func:`axle_load_transfer` per axle (paper eq. 16–17).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        The vehicle.
-    lateral_acceleration : array_like
-        Steady lateral acceleration a_y [m/s²].
-    """
-    front, rear = axle_parameters(vehicle)
-    k_total = front.roll_stiffness + rear.roll_stiffness
-    phi = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k_total) * (
-        np.asarray(lateral_acceleration)
-    )
-    return (front.load_transfer(phi, lateral_acceleration),
-            rear.load_transfer(phi, lateral_acceleration))  # fmt: skip

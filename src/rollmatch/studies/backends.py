@@ -78,7 +78,7 @@ class DaskBackend(Backend):
     name = "dask"
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None, retries: int = 3,
-                 processes: bool = True):  # fmt: skip
+                 processes: bool = True):
         try:
             from distributed import Client, LocalCluster
         except ImportError:
@@ -91,7 +91,7 @@ class DaskBackend(Backend):
             if not isinstance(workers, int) or workers < 1:
                 raise InputError("--workers", workers, "must be an integer >= 1")
             self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                         processes=processes, dashboard_address=":0")  # fmt: skip
+                                         processes=processes, dashboard_address=":0")
             self.n_workers = workers
             self.client = Client(self._cluster)
         else:

@@ -182,13 +182,13 @@ def calibrate(
         if k not in CHECK_UNITS:
             raise InputError(f"limits.{k}", v, f"unknown quantity (allowed: {', '.join(CHECK_UNITS)})")
         if not (len(v) == 2 and all(isinstance(x, int | float) and np.isfinite(x) for x in v)
-                and v[0] < v[1]):  # fmt: skip
+                and v[0] < v[1]):
             raise InputError(f"limits.{k}", list(v), "must be [low, high] with low < high")
     for k, v in priors.items():
         if k not in parameters:
             raise InputError(f"priors.{k}", v, "names no fitted parameter (list it in [parameters])")
         if not (isinstance(v, list | tuple) and len(v) == 2
-                and all(isinstance(x, int | float) and np.isfinite(x) for x in v) and v[1] > 0):  # fmt: skip
+                and all(isinstance(x, int | float) and np.isfinite(x) for x in v) and v[1] > 0):
             raise InputError(f"priors.{k}", v, "must be [typical, spread] with spread > 0")
     for k, v in target_sd.items():
         if k not in targets:
@@ -291,7 +291,7 @@ def calibrate(
     checks = vehicle_checks(best, speed_kmh)
     limit_report = {k: {"value": checks[k], "low": lo_, "high": hi_,
                         "ok": bool(lo_ - 1e-9 <= checks[k] <= hi_ + 1e-9)}
-                    for k, (lo_, hi_) in limits.items()}  # fmt: skip
+                    for k, (lo_, hi_) in limits.items()}
     held = []
     for h in holdout or []:
         m = handling_metrics(best.with_designs(np.asarray(h["design"], float)), **opts).to_dict()
@@ -304,7 +304,7 @@ def calibrate(
                 agree = bool(np.sign(t - base_t) == np.sign(got - base_m))
             rows[k] = {"target": t, "model": got,
                        "relative_error": None if got is None else (got - t) / abs(t),
-                       "sign_agrees": agree}  # fmt: skip
+                       "sign_agrees": agree}
         held.append({"name": h["name"], "design": list(map(float, h["design"])), "metrics": rows})
     return CalibrationResult(
         vehicle=best,
@@ -352,7 +352,7 @@ def load_targets(path) -> dict:
     allowed = {
         "targets", "parameters", "weights", "model", "speed_kmh", "frequency_hz",
         "amplitude_deg", "frf_file", "priors", "target_sd", "limits", "holdout",
-    }  # fmt: skip
+    }
     for k in data:
         if k not in allowed:
             raise InputError(
@@ -371,18 +371,18 @@ def load_targets(path) -> dict:
         "target_sd": data.get("target_sd", {}),
         "limits": {k: tuple(v) if isinstance(v, list) else v
                    for k, v in data.get("limits", {}).items()},
-    }  # fmt: skip
+    }
     held = data.get("holdout", [])
     if not isinstance(held, list) or not all(
-            isinstance(h, dict) and set(h) == {"name", "design", "targets"} for h in held):  # fmt: skip
+            isinstance(h, dict) and set(h) == {"name", "design", "targets"} for h in held):
         raise InputError(f"{path.name}: holdout", held,
-                         "must be [[holdout]] tables with name, design (4 numbers) and targets")  # fmt: skip
+                         "must be [[holdout]] tables with name, design (4 numbers) and targets")
     for h in held:
         d = h["design"]
         if not (isinstance(d, list) and len(d) == 4 and all(isinstance(x, int | float) and x > 0
-                                                            for x in d)):  # fmt: skip
+                                                            for x in d)):
             raise InputError(f"{path.name}: holdout.{h['name']}.design", d,
-                             "must be 4 positive numbers (springs N/mm, bars N·m/rad)")  # fmt: skip
+                             "must be 4 positive numbers (springs N/mm, bars N·m/rad)")
     if held:
         out["holdout"] = held
     for k in ("model", "speed_kmh", "frequency_hz", "amplitude_deg"):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["VehicleCharacteristics", "vehicle_characteristics", "CHARACTERISTICS",
-           "typical_ranges"]  # fmt: skip
+           "typical_ranges"]
 
 #: key -> (label, unit, model it comes from)
 CHARACTERISTICS = {
@@ -46,7 +46,7 @@ CHARACTERISTICS = {
     "roll_radius_of_gyration_m": ("roll radius of gyration", "m", "mass properties"),
     "friction_front": ("front tyre friction μ_y", "-", "tyre model at the static load"),
     "friction_rear": ("rear tyre friction μ_y", "-", "tyre model at the static load"),
-}  # fmt: skip
+}
 
 #: typical ranges of the quantities the default study does not constrain: (low, high, source)
 _TYPICAL = {
@@ -56,7 +56,7 @@ _TYPICAL = {
                                 "Milliken 1995, §18.4)"),
     "front_roll_share": (0.5, 0.75, "front-biased for understeer (Milliken & Milliken 1995, "
                          "§18.4)"),
-}  # fmt: skip
+}
 #: the default study's constraint that bounds a quantity: key -> (constraint, source)
 _FROM_STUDY = {
     "ride_frequency_front_hz": ("ride_frequency_front_hz", "passenger cars 1.0–1.5 Hz, sports "
@@ -67,7 +67,7 @@ _FROM_STUDY = {
     "roll_gradient_deg_per_g": ("roll_gradient_max_deg_per_g", None),
     "understeer_gradient_linear_deg_per_g": ("understeer_gradient_min_deg_per_g",
                                              "never near neutral steer (Gillespie 1992, ch. 6)"),
-}  # fmt: skip
+}
 
 
 def typical_ranges() -> dict:
@@ -137,7 +137,7 @@ class VehicleCharacteristics:
 
 def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=100.0, frequency_hz=0.5,
                             amplitude_deg=24.5, metrics=None,
-                            quasi_linear=True) -> VehicleCharacteristics:  # fmt: skip
+                            quasi_linear=True) -> VehicleCharacteristics:
     """The vehicle facts of ``vehicle`` or of ``designs`` on it.
 
     Parameters
@@ -172,7 +172,7 @@ def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=100.0, frequency
     v = vehicle if designs is None else vehicle.with_designs(np.asarray(designs, dtype=float))
     if metrics is None and quasi_linear:
         metrics = handling_metrics(vehicle, designs, speed_kmh=speed_kmh,
-                                   frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)  # fmt: skip
+                                   frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     ff, fr = ride_frequencies(v)
     zf, zr = ride_damping_ratios(v)
     k = roll_stiffness(v)
@@ -197,12 +197,12 @@ def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=100.0, frequency
         "dynamic_index": v.yaw_inertia / (v.mass * v.cg_to_front_axle * v.cg_to_rear_axle),
         "roll_radius_of_gyration_m": np.sqrt(v.roll_inertia / v.sprung_mass),
         "friction_front": mu[0], "friction_rear": mu[1],
-    }  # fmt: skip
+    }
     if quasi_linear:
         values["understeer_gradient_deg_per_g"] = metrics.extra["understeer_gradient_deg_per_g"]
         values["lateral_acceleration_g"] = np.asarray(metrics.extra["ay_amplitude_m_s2"]) / GRAVITY
     values = {key: b(x) for key, x in values.items()}
     return VehicleCharacteristics(values=values, conditions={
         "speed_kmh": float(speed_kmh), "frequency_hz": float(frequency_hz),
-        "amplitude_deg": float(amplitude_deg)})  # fmt: skip
+        "amplitude_deg": float(amplitude_deg)})
 

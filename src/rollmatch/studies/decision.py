@@ -74,7 +74,7 @@ def minmax(F, weights=None, reference=None) -> int:
         z = np.asarray(reference, dtype=float)
         if z.shape != (Fn.shape[1],) or not np.all(np.isfinite(z)):
             raise InputError("reference", z.tolist() if z.ndim else z,
-                             f"must be {Fn.shape[1]} finite numbers")  # fmt: skip
+                             f"must be {Fn.shape[1]} finite numbers")
         lo, hi = F.min(axis=0), F.max(axis=0)
         Fn = Fn - (z - lo) / np.where(hi > lo, hi - lo, 1.0)
     score = np.max(Fn * w, axis=1)
@@ -131,6 +131,6 @@ def select(F, method="minmax", weights=None, reference=None) -> int:
     if reference is not None:
         if method != "minmax":
             raise InputError("reference", list(np.ravel(reference)),
-                             f"applies to the minmax method, not {method}")  # fmt: skip
+                             f"applies to the minmax method, not {method}")
         return minmax(F, weights, reference)
     return {"minmax": minmax, "topsis": topsis, "knee": knee}[method](F, weights)

@@ -196,7 +196,7 @@ def explore(
     opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     parts = out.parent / f".{out.name}.parts"
     settings = {"n": n, "method": method, "model": model, "bounds": bounds, "seed": seed,
-                "chunk": chunk, "vehicle": vehicle.name, **opts}  # fmt: skip
+                "chunk": chunk, "vehicle": vehicle.name, **opts}
     meta = parts / "settings.json"
     if parts.exists() and not (
         resume and meta.is_file() and json.loads(meta.read_text()) == settings
@@ -267,7 +267,7 @@ def _log_metrics(vehicle, X, model, opts):
 
 
 def elasticities(vehicle, model="quasi-linear", h=1e-3, speed_kmh=100.0, frequency_hz=0.5,
-                 amplitude_deg=24.5):  # fmt: skip
+                 amplitude_deg=24.5):
     """Local elasticities d ln f / d ln k of every metric to every design variable at the
     vehicle's own design, by a 4th-order central difference in log space (one batched call).
 
@@ -303,7 +303,7 @@ def elasticities(vehicle, model="quasi-linear", h=1e-3, speed_kmh=100.0, frequen
 
 
 def sobol_indices(vehicle, n=512, model="quasi-linear", bounds=None, seed=0, backend=None,
-                  speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5):  # fmt: skip
+                  speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5):
     """First-order and total Sobol indices of every metric (SALib, Saltelli sampling).
 
     A design without a yaw-rate peak enters f4 as 0 Hz (the optimiser's rule); unstable designs
@@ -359,7 +359,7 @@ def sobol_indices(vehicle, n=512, model="quasi-linear", bounds=None, seed=0, bac
             r = sobol_analyze.analyze(problem, A[:, i], calc_second_order=False, seed=seed)
         for j, name in enumerate(DESIGN_KEYS):
             rows.append({"metric": k, "variable": name, "S1": r["S1"][j],
-                         "S1_conf": r["S1_conf"][j], "ST": r["ST"][j], "ST_conf": r["ST_conf"][j]})  # fmt: skip
+                         "S1_conf": r["S1_conf"][j], "ST": r["ST"][j], "ST_conf": r["ST_conf"][j]})
     return pd.DataFrame(rows)
 
 
@@ -393,7 +393,7 @@ def roll_stiffness_figures(vehicle, outdir):
           "bar roll stiffness [N·m/rad]"),
          ("Fig. 7 analogue: roll stiffness vs spring rate", "roll_stiffness_vs_spring.png",
           "spring rate [N/mm]")]
-    ):  # fmt: skip
+    ):
         fig, ax = plt.subplots(figsize=(6, 4.2))
         for axle, col in (("front", 0), ("rear", 1)):
             X = np.tile(base, (s.size, 1))
@@ -454,15 +454,15 @@ def exploration_figures(frame, elastic, sobol, outdir, max_points=5000, seed=0):
     plt.close(fig)
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     st = sobol.pivot(index="metric", columns="variable", values="ST").loc[list(METRIC_KEYS),
-                                                                           list(DESIGN_KEYS)]  # fmt: skip
+                                                                           list(DESIGN_KEYS)]
     for ax, data, title in ((axes[0], elastic, "elasticity d ln f / d ln k at the baseline"),
-                            (axes[1], st, "total Sobol index S_T")):  # fmt: skip
+                            (axes[1], st, "total Sobol index S_T")):
         vals = data.to_numpy(float)
         lim = np.nanmax(np.abs(vals)) or 1.0
         im = ax.imshow(vals, cmap="RdBu_r" if ax is axes[0] else "viridis",
-                       vmin=-lim if ax is axes[0] else 0, vmax=lim)  # fmt: skip
+                       vmin=-lim if ax is axes[0] else 0, vmax=lim)
         ax.set_xticks(range(4), [c.replace("_n_per_mm", "").replace("_nm_per_rad", "")
-                                 for c in DESIGN_KEYS], fontsize=8)  # fmt: skip
+                                 for c in DESIGN_KEYS], fontsize=8)
         ax.set_yticks(range(6), list(METRIC_KEYS), fontsize=8)
         for (r, c), v in np.ndenumerate(vals):
             ax.text(c, r, f"{v:.2f}", ha="center", va="center", fontsize=7)

@@ -102,16 +102,16 @@ class Constraints:
                 and all(isinstance(x, int | float) and not isinstance(x, bool)
                         and np.isfinite(x) for x in v)
                 and lo_ <= v[0] < v[1] <= hi_
-            )  # fmt: skip
+            )
             if not ok:
                 raise InputError(f"constraints.{name}", v,
-                                 f"must be [low, high] with {lo_:g} <= low < high <= {hi_:g}")  # fmt: skip
+                                 f"must be [low, high] with {lo_:g} <= low < high <= {hi_:g}")
         for name, (lo_, hi_) in _LIMIT_RANGES.items():
             v = getattr(self, name)
             if v is None:
                 continue
             if not (isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
-                    and lo_ <= v <= hi_):  # fmt: skip
+                    and lo_ <= v <= hi_):
                 raise InputError(f"constraints.{name}", v, f"must be a number in [{lo_:g}, {hi_:g}]")
 
     @property
@@ -119,7 +119,7 @@ class Constraints:
         """Names of the active constraint functions (``stable`` always first)."""
         out = ["stable"]
         for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
-                     "front_roll_share"):  # fmt: skip
+                     "front_roll_share"):
             if getattr(self, name) is not None:
                 out += [f"{name}_low", f"{name}_high"]
         for name in ("roll_gradient_max_deg_per_g", "understeer_gradient_min_deg_per_g"):
@@ -146,7 +146,7 @@ def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
         return [(lohi[0] - x) / max(lohi[0], 1e-9), (x - lohi[1]) / lohi[1]]
 
     for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
-                 "front_roll_share"):  # fmt: skip
+                 "front_roll_share"):
         if getattr(c, name) is not None:
             cols += band(v[name], getattr(c, name))
     if c.roll_gradient_max_deg_per_g is not None:
@@ -166,11 +166,11 @@ def _band_metrics(vehicle, designs, model, speed_kmh, band_hz, amplitude_deg, fr
 
     freqs = np.linspace(band_hz[0], band_hz[1], 9)
     ms = [handling_metrics(vehicle, designs, model=model, speed_kmh=speed_kmh, frequency_hz=f,
-                           amplitude_deg=amplitude_deg) for f in freqs]  # fmt: skip
+                           amplitude_deg=amplitude_deg) for f in freqs]
     arr = np.stack([m.as_array() for m in ms])
     out = {k: np.mean(arr[:, :, i], axis=0) for i, k in enumerate(METRIC_KEYS)}
     ref = handling_metrics(vehicle, designs, model=model, speed_kmh=speed_kmh,
-                           frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)  # fmt: skip
+                           frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     out["yaw_resonance_hz"] = ref.yaw_resonance_hz
     return Metrics(**out, status=ref.status, model=model, frequency_hz=frequency_hz)
 
@@ -195,7 +195,7 @@ def evaluate_objectives(
     X = np.asarray(designs, dtype=float).reshape(-1, 4)
     if band_hz is None:
         m = handling_metrics(vehicle, X, model=model, speed_kmh=speed_kmh,
-                             frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)  # fmt: skip
+                             frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     else:
         m = _band_metrics(vehicle, X, model, speed_kmh, band_hz, amplitude_deg, frequency_hz)
     A = m.as_array().copy()
@@ -224,7 +224,7 @@ class StiffnessProblem(Problem):
     def _evaluate(self, X, out, *args, **kwargs):
         if self.backend is None or getattr(self.backend, "name", "local") == "local":
             F, G, _ = evaluate_objectives(self.vehicle, X, constraints=self.constraints,
-                                          **self.opts)  # fmt: skip
+                                          **self.opts)
         else:
             n_parts = max(1, min(len(X), 2 * getattr(self.backend, "n_workers", 2)))
             parts = np.array_split(np.arange(len(X)), n_parts)
@@ -285,10 +285,10 @@ def _pop_to_arrays(pop, prefix: str) -> tuple[dict, dict]:
         has = np.array([k in ind.data for ind in pop])
         arrays[f"{prefix}has.{k}"] = has
         arrays[f"{prefix}data.{k}"] = np.asarray([float(ind.data[k]) if h else np.nan
-                                                  for ind, h in zip(pop, has, strict=True)])  # fmt: skip
+                                                  for ind, h in zip(pop, has, strict=True)])
     evaluated = sorted(set().union(*(ind.evaluated or set() for ind in pop))) if len(pop) else []
     ints = [k for k in keys if all(isinstance(ind.data[k], int | np.integer)
-                                   for ind in pop if k in ind.data)]  # fmt: skip
+                                   for ind in pop if k in ind.data)]
     return arrays, {"data_keys": keys, "int_keys": ints, "evaluated": evaluated}
 
 
@@ -358,7 +358,7 @@ def save_checkpoint(path, alg, hv, hv_ref, fingerprint) -> None:
         "pop": pop_meta, "hv_ref": hv_ref is not None,
         "termination": {"perc": float(alg.termination.perc),
                         "force": bool(alg.termination.force_termination)},
-    }  # fmt: skip
+    }
     if hv_ref is not None:
         arrays["hv_ref.lo"], arrays["hv_ref.hi"] = (np.asarray(x, float) for x in hv_ref)
     survival = getattr(alg.survival, "norm", None)
@@ -402,15 +402,15 @@ def load_checkpoint(path, alg, fingerprint):
         meta = json.loads(str(arrays.pop("meta")))
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
         raise InputError(where, str(path), f"is not a rollmatch checkpoint ({exc}); delete it or "
-                         "start without --resume") from None  # fmt: skip
+                         "start without --resume") from None
     if meta.get("format") != CHECKPOINT_FORMAT or meta.get("versions") != _versions():
         raise InputError(where, str(path),
                          f"was written by {meta.get('versions')} (format {meta.get('format')}), "
                          f"this is {_versions()} (format {CHECKPOINT_FORMAT}); start without "
-                         "--resume")  # fmt: skip
+                         "--resume")
     if meta.get("fingerprint") != fingerprint:
         raise InputError(where, str(path), "was written for other inputs (vehicle, settings or "
-                         "study file); start without --resume or use the same inputs")  # fmt: skip
+                         "study file); start without --resume or use the same inputs")
     alg.pop = _pop_from_arrays(arrays, "pop.", meta["pop"])
     alg.n_iter = meta["n_iter"]
     alg.evaluator.n_eval = meta["n_eval"]
@@ -511,7 +511,7 @@ def optimize(
         Minimum wall time between checkpoints [s] (0: every generation).
     """
     for name, v, lo_, hi_ in (("pop", pop, 4, 100000), ("gen", gen, 1, 100000),
-                              ("seed", seed, 0, 2**32 - 1)):  # fmt: skip
+                              ("seed", seed, 0, 2**32 - 1)):
         if not isinstance(v, int) or isinstance(v, bool) or not lo_ <= v <= hi_:
             raise InputError(f"--{name}", v, f"must be an integer in [{lo_}, {hi_}]")
     if model not in ("quasi-linear", "linear", "nonlinear"):
@@ -524,14 +524,14 @@ def optimize(
     constraints = constraints or Constraints()
     lo, hi = design_bounds(vehicle, bounds)
     opts = dict(model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
-                amplitude_deg=amplitude_deg, band_hz=band_hz)  # fmt: skip
+                amplitude_deg=amplitude_deg, band_hz=band_hz)
     settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed,
                 "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
                 "constraints": constraints.names,
                 "constraint_values": {f.name: (list(v) if isinstance(v, tuple) else v)
                                       for f in dataclasses.fields(constraints)
                                       if (v := getattr(constraints, f.name)) is not None},
-                **opts}  # fmt: skip
+                **opts}
     t0 = time.perf_counter()
     problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
     alg = _algorithm(algorithm, pop, seed)

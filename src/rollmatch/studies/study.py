@@ -77,7 +77,7 @@ DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
 STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
-         "amplitude_deg", "reference"}  # fmt: skip
+         "amplitude_deg", "reference"}
 
 
 #: the packaged studies: name -> file in rollmatch/presets
@@ -122,10 +122,10 @@ def load_study(path) -> dict:
         for k in c:
             if k not in allowed:
                 raise InputError(f"{p.name}: constraints.{k}", c[k],
-                                 f"unknown constraint (allowed: {sorted(allowed)})")  # fmt: skip
+                                 f"unknown constraint (allowed: {sorted(allowed)})")
         try:
             out["constraints"] = Constraints(**{k: (tuple(v) if isinstance(v, list) else v)
-                                                for k, v in c.items()})  # fmt: skip
+                                                for k, v in c.items()})
         except InputError as exc:
             raise InputError(f"{p.name}: {exc.field}", exc.value, exc.rule) from None
     if "bounds" in data:
@@ -136,7 +136,7 @@ def load_study(path) -> dict:
         b = data["band_hz"]
         if not (isinstance(b, list) and len(b) == 2
                 and all(isinstance(x, int | float) and not isinstance(x, bool) for x in b)
-                and 0 < b[0] < b[1] <= 4):  # fmt: skip
+                and 0 < b[0] < b[1] <= 4):
             raise InputError(
                 f"{p.name}: band_hz", b, "must be [low, high] with 0 < low < high <= 4"
             )
@@ -145,17 +145,17 @@ def load_study(path) -> dict:
         w = data["weights"]
         if not (isinstance(w, list) and len(w) == 6
                 and all(isinstance(x, int | float) and not isinstance(x, bool) and 0 <= x <= 1e6
-                        for x in w) and sum(w) > 0):  # fmt: skip
+                        for x in w) and sum(w) > 0):
             raise InputError(f"{p.name}: weights", w, "must be 6 numbers in [0, 1e6], not all 0")
         out["weights"] = [float(x) for x in w]
     if "reference" in data:
         z = data["reference"]
         if not (isinstance(z, list) and len(z) == 6
                 and all(isinstance(x, int | float) and not isinstance(x, bool) and np.isfinite(x)
-                        for x in z)):  # fmt: skip
+                        for x in z)):
             raise InputError(f"{p.name}: reference", z,
                              "must be 6 metric values f1..f6 (f4 in Hz), the compromise's "
-                             "aspiration levels (minmax)")  # fmt: skip
+                             "aspiration levels (minmax)")
         out["reference"] = [float(x) for x in z]
     for k, rng in STUDY_RANGES.items():
         if k in data:
@@ -178,7 +178,7 @@ def study_schema_markdown() -> str:
     lines.append("| `weights` | 6 numbers in [0, 1e6], not all 0 | compromise weights f1..f6 |")
     lines.append("| `reference` | 6 finite numbers | minmax aspiration levels f1..f6 (f4 in Hz) |")
     lines.append("| `[bounds]` | 0 < low < high, inside the key's range above | design bounds, "
-                 "file units |")  # fmt: skip
+                 "file units |")
     for key, (low, high) in _BAND_RANGES.items():
         lines.append(f"| `constraints.{key}` | {low:g} <= low < high <= {high:g} | band |")
     for key, (low, high) in _LIMIT_RANGES.items():
@@ -207,10 +207,10 @@ def _weak_points(vehicle, res, idx, constraints, opts):
             at[k] = "upper"
     _, G, _ = evaluate_objectives(vehicle, x[None], model=res.settings["model"],
                                   band_hz=res.settings["band_hz"], constraints=constraints,
-                                  **opts)  # fmt: skip
+                                  **opts)
     names = res.settings["constraints"]
     active = {n: float(g) for n, g in zip(names, G[0], strict=True)
-              if n != "stable" and g > -ACTIVE}  # fmt: skip
+              if n != "stable" and g > -ACTIVE}
     return {"at_bounds": at, "active_constraints": active}
 
 
@@ -233,11 +233,11 @@ def _paper_against_front(vehicle, res, constraints, opts):
     objectives, feasibility, and whether a design of the front dominates each."""
     base = vehicle.design()
     named = {"solution 1 (compromise)": np.asarray(PAPER["solution 1 (compromise)"][0]),
-             "solution 2 (x1.2)": 1.2 * base, "solution 3 (x0.8)": 0.8 * base}  # fmt: skip
+             "solution 2 (x1.2)": 1.2 * base, "solution 3 (x0.8)": 0.8 * base}
     X = np.stack(list(named.values()))
     F, G, M = evaluate_objectives(vehicle, X, model=res.settings["model"],
                                   band_hz=res.settings["band_hz"], constraints=constraints,
-                                  **opts)  # fmt: skip
+                                  **opts)
     P = np.asarray(res.objectives)
     out = {}
     for i, name in enumerate(named):
@@ -277,18 +277,18 @@ def _tables(names, X, metrics_by_model: dict):
                          **dict(zip(DESIGN_KEYS, X[i], strict=True)),
                          **dict(zip(METRIC_KEYS, A[i], strict=True)),
                          "yaw_peak_ratio": float(np.atleast_1d(ratio)[i]),
-                         **{k: float(v[i]) for k, v in added.items()}})  # fmt: skip
+                         **{k: float(v[i]) for k, v in added.items()}})
         for i, name in enumerate(names[1:], start=1):
             rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
                          **dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
                          **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True)),
-                         **{k: float(percent_change(v[i], v[0])) for k, v in added.items()}})  # fmt: skip
+                         **{k: float(percent_change(v[i], v[0])) for k, v in added.items()}})
     for name, (x, f) in PAPER.items():
         rows.append({"table": 3, "source": "paper", "design": name,
                      **dict(zip(DESIGN_KEYS, x, strict=True)),
-                     **dict(zip(METRIC_KEYS, f, strict=True))})  # fmt: skip
+                     **dict(zip(METRIC_KEYS, f, strict=True))})
     rows.append({"table": 4, "source": "paper", "design": "solution 1 (compromise)",
-                 **dict(zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True))})  # fmt: skip
+                 **dict(zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True))})
     return pd.DataFrame(rows)
 
 
@@ -302,7 +302,7 @@ def _baseline_summary(vehicle, opts, nonlinear_metrics):
     chain["front_share"] = float(k.front_share)
     grad = roll_gradient(vehicle.sprung_mass, vehicle.sprung_cg_above_roll_axis, k.total)
     metrics = {m: handling_metrics(vehicle, model=m, **opts).to_dict()
-               for m in ("linear", "quasi-linear")}  # fmt: skip
+               for m in ("linear", "quasi-linear")}
     metrics["nonlinear"] = None if nonlinear_metrics is None else nonlinear_metrics.to_dict()
     return {
         "vehicle": vehicle.name,
@@ -401,7 +401,7 @@ def run_study(
     opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
                    bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
-                   resume=resume, progress=progress, backend=backend, **opts)  # fmt: skip
+                   resume=resume, progress=progress, backend=backend, **opts)
     timings = {"optimize_s": res.seconds}
     if len(res.designs) == 0:
         raise InputError("constraints", res.settings["constraints"], "no feasible design found")
@@ -420,12 +420,12 @@ def run_study(
     }
     # the baseline evaluated exactly as the objectives (model, frequency, band)
     _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
-                                       band_hz=res.settings["band_hz"], **opts)  # fmt: skip
+                                       band_hz=res.settings["band_hz"], **opts)
     if not full:
         timings["total_s"] = time.perf_counter() - t0
         return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
                            selection=selection, baseline_metrics=base_m[0], timings=timings,
-                           study=study)  # fmt: skip
+                           study=study)
     from rollmatch.analysis import frequency_response, handling_metrics
 
     base = vehicle.design()
@@ -439,16 +439,16 @@ def run_study(
         from rollmatch.studies.optimization import _band_metrics
 
         by_model = {model: _band_metrics(vehicle, X, model, speed_kmh, band, amplitude_deg,
-                                         frequency_hz)}  # fmt: skip
+                                         frequency_hz)}
     if model != "nonlinear":
         from rollmatch.manoeuvres.sweep import sine_sweep
 
         if band is None:
             by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
-                                               metrics_only=True, **opts).metrics  # fmt: skip
+                                               metrics_only=True, **opts).metrics
         else:
             by_model["nonlinear"] = _band_metrics(vehicle, X, "nonlinear", speed_kmh, band,
-                                                  amplitude_deg, frequency_hz)  # fmt: skip
+                                                  amplitude_deg, frequency_hz)
     timings["reevaluate_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
     from rollmatch.analysis import stepped_sine
@@ -456,15 +456,15 @@ def run_study(
     if band is None:  # a band study has no band-averaged stepped sine: its rows are left out
         say("re-simulating the designs (nonlinear stepped sine, ISO 7401)")
         by_model["nonlinear-stepped"] = handling_metrics(vehicle, X, model="nonlinear",
-                                                         method="stepped", **opts)  # fmt: skip
+                                                         method="stepped", **opts)
     stepped_frf = stepped_sine(vehicle, STEPPED_FRF_HZ, X, speed_kmh=speed_kmh,
-                               amplitude_deg=amplitude_deg)  # fmt: skip
+                               amplitude_deg=amplitude_deg)
     timings["stepped_s"] = time.perf_counter() - t1
     say("frequency responses and tables")
     fr_model = "quasi-linear" if model == "nonlinear" else model
     design_frf = frequency_response(vehicle, DESIGN_FRF_HZ, designs=X, model=fr_model, **opts)
     baseline_frf = {m: frequency_response(vehicle, BASELINE_FRF_HZ, model=m, **opts)
-                    for m in ("linear", "quasi-linear")}  # fmt: skip
+                    for m in ("linear", "quasi-linear")}
     summary = _baseline_summary(vehicle, opts, by_model["nonlinear"][0])
     timings["total_s"] = time.perf_counter() - t0
     return StudyResult(
@@ -473,4 +473,4 @@ def run_study(
         tables=_tables(DESIGN_NAMES, X, by_model), design_frf=design_frf,
         baseline_frf=baseline_frf, baseline=summary, timings=timings, study=study,
         stepped_frf=stepped_frf,
-    )  # fmt: skip
+    )

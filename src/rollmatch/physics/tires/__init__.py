@@ -66,10 +66,10 @@ register_tire_model(TireModel(
     name="linear", cls=LinearTire, read=read_linear_table, dump=dump_linear_table,
     kernel="linear",
     description="Fy = C·α + C_γ·γ per tyre, from each axle's tire_cornering_stiffness_n_per_rad "
-                "and camber_stiffness_n_per_rad"))  # fmt: skip
+                "and camber_stiffness_n_per_rad"))
 register_tire_model(TireModel(
     name="magic-formula", cls=MagicFormulaTire, read=read_tire_table, dump=dump_tire_table,
     kernel="magic-formula", validity=static_validity,
     slip_range=lambda tire: (tire.limit("ALPMIN"), tire.limit("ALPMAX")),
     description="Magic Formula 5.2 / 6.1 / 6.2 lateral force and aligning moment from a .tir "
-                "file (tire.file), with its scaling factors and inflation pressure"))  # fmt: skip
+                "file (tire.file), with its scaling factors and inflation pressure"))

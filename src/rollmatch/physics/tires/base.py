@@ -128,10 +128,10 @@ class TireModel:
             raise InputError("TireModel.name", self.name, "must be a non-empty string")
         missing = [m for m in ("lateral_force", "lateral_force_from_tangent",
                                "cornering_stiffness", "camber_stiffness",
-                               "friction_coefficient") if not hasattr(self.cls, m)]  # fmt: skip
+                               "friction_coefficient") if not hasattr(self.cls, m)]
         if missing:
             raise InputError(f"TireModel({self.name!r}).cls", self.cls,
-                             f"lacks the Tire protocol's methods {missing}")  # fmt: skip
+                             f"lacks the Tire protocol's methods {missing}")
 
 
 _MODELS: dict[str, TireModel] = {}

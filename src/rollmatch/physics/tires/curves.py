@@ -38,14 +38,14 @@ def tire_curves(tire, loads=None, slips_deg=None):
         loads = np.linspace(max(lo, 0.5 * fz0), min(hi, 2.0 * fz0), 4)
     if slips_deg is None:
         amax = np.rad2deg(min(abs(tire.limit("ALPMIN") or np.deg2rad(15)),
-                              abs(tire.limit("ALPMAX") or np.deg2rad(15))))  # fmt: skip
+                              abs(tire.limit("ALPMAX") or np.deg2rad(15))))
         slips_deg = np.linspace(-amax, amax, 121)
     fz, a = np.meshgrid(np.asarray(loads, float), np.asarray(slips_deg, float), indexing="ij")
     alpha = np.deg2rad(a)
     mz = tire.aligning_moment(fz, alpha) if tire.mz_given else np.full(fz.shape, np.nan)
     curves = pd.DataFrame({"fz_n": fz.ravel(), "alpha_deg": a.ravel(),
                            "fy_n": np.asarray(tire.lateral_force(fz, alpha)).ravel(),
-                           "mz_nm": np.asarray(mz).ravel()})  # fmt: skip
+                           "mz_nm": np.asarray(mz).ravel()})
     f = np.linspace(lo, hi, 60)
     ks = np.asarray(tire.aligning_stiffness(f)) if tire.mz_given else np.full(f.shape, np.nan)
     load = pd.DataFrame({
@@ -55,5 +55,5 @@ def tire_curves(tire, loads=None, slips_deg=None):
         "camber_stiffness_n_per_rad": tire.camber_stiffness(f, offsets=False),
         "aligning_stiffness_nm_per_rad": ks,
         "pneumatic_trail_mm": ks / np.asarray(tire.cornering_stiffness(f)) * 1e3,
-    })  # fmt: skip
+    })
     return curves, load

@@ -17,7 +17,7 @@ __all__ = ["axle_force_harmonic"]
 # Describing function of an axle
 # ---------------------------------------------------------------------------------------------
 def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n: int = 12,
-                        backend: str = "auto"):  # fmt: skip
+                        path: str = "auto"):
     """First harmonic of an axle's lateral force (two tyres) under sinusoidal slip, inclination
     and load transfer of any phases (the describing function of paper eqs. 19-24 with phases).
 
@@ -55,7 +55,7 @@ def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n
         Complex amplitude of the inclination of both wheels [rad].
     n : int, optional
         Nodes on the half cycle, >= 2. Default 12.
-    backend : {"auto", "numpy", "numba"}, optional
+    path : {"auto", "numpy", "numba"}, optional
         The compiled kernel for a scalar Magic Formula tyre and at least
         ``NUMBA_MIN["tires.harmonic"]`` values ("auto", with numba installed), or the numpy
         reference; they agree to 1e-12.
@@ -69,22 +69,22 @@ def axle_force_harmonic(tire, fz_static, load_transfer, slip, inclination=0.0, n
         raise InputError("n", n, "must be an integer >= 2 (nodes on the half cycle)")
     fz_static = _as_float_array(fz_static)
     args = [np.asarray(x, dtype=complex) for x in (load_transfer, slip, inclination)]
-    if backend not in ("auto", "numpy", "numba"):
-        raise InputError("backend", backend, "must be 'auto', 'numpy' or 'numba'")
+    if path not in ("auto", "numpy", "numba"):
+        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
     shape = np.broadcast_shapes(fz_static.shape, *(x.shape for x in args))
     size = int(np.prod(shape))
     kernel = None
-    if (backend == "numba" or (backend == "auto" and size >= NUMBA_MIN["tires.harmonic"])) and (
-            kernel_family(tire) == "magic-formula"):  # fmt: skip
+    if (path == "numba" or (path == "auto" and size >= NUMBA_MIN["tires.harmonic"])) and (
+            kernel_family(tire) == "magic-formula"):
         kernel = compiled("tires", "harmonic", "pack", "variant")
-    if kernel is None and backend == "numba":
-        raise InputError("backend", backend, "needs numba and a scalar Magic Formula tyre")
+    if kernel is None and path == "numba":
+        raise InputError("path", path, "needs numba and a scalar Magic Formula tyre")
     if kernel is not None:
-        params, v61 = kernel[1](tire, _EPS_K)
-        var = kernel[2]((params, v61))
+        params, v61 = kernel.pack(tire, _EPS_K)
+        var = kernel.variant((params, v61))
         flat = [np.ascontiguousarray(np.broadcast_to(x, shape)).reshape(-1)
-                for x in (fz_static, *args)]  # fmt: skip
-        return kernel[0](params, var, *flat, int(n)).reshape(shape)
+                for x in (fz_static, *args)]
+        return kernel.harmonic(params, var, *flat, int(n)).reshape(shape)
     k = max(fz_static.ndim, *(x.ndim for x in args), param_ndim(tire))
     theta = (np.pi * (np.arange(n) + 0.5) / n).reshape((-1,) + (1,) * k)
     e = np.exp(1j * theta)

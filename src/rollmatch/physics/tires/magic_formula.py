@@ -123,7 +123,7 @@ FITTYP_VERSIONS = {6: "5.2", 21: "5.2", 52: "5.2", 61: "6.1", 62: "6.2"}
 
 #: The user scaling factors (lambda) of the lateral force, all 1 by default.
 SCALING_FACTORS = ("LFZO", "LCY", "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY", "LKYC", "LTR",
-                   "LRES", "LKZC")  # fmt: skip
+                   "LRES", "LKZC")
 
 #: Physical range of every coefficient the reader takes (book signs, SI). Generous: the
 #: published MF 5.2 lateral fits of passenger-car, truck and racing tyres lie well inside; a
@@ -177,7 +177,7 @@ TIR_RANGES = {
 _EPS_K = 1e-6
 
 _KNOWN_KEYS = (*REQUIRED_COEFFICIENTS, *_OPTIONAL_COEFFICIENTS, *SCALING_FACTORS, *LIMIT_KEYS,
-               "FITTYP")  # fmt: skip
+               "FITTYP")
 
 
 def _as_float_array(x) -> np.ndarray:
@@ -347,7 +347,7 @@ class MagicFormulaTire:
     def __post_init__(self):
         if self.mf_version not in ("5.2", "6.1", "6.2"):
             raise InputError(f"{self.source}: FITTYP", self.mf_version,
-                             "unknown Magic Formula version (rollmatch reads 5.2, 6.1, 6.2)")  # fmt: skip
+                             "unknown Magic Formula version (rollmatch reads 5.2, 6.1, 6.2)")
         object.__setattr__(self, "limits", tuple((str(k), float(v)) for k, v in self.limits))
         for f in dataclasses.fields(self):
             if f.name in ("source", "mf_version", "limits", "mz_given"):
@@ -368,7 +368,7 @@ class MagicFormulaTire:
             ("pky2", "must be > 0"),
             ("lfzo", "must be > 0"),
         ) + ((("nompres", "NOMPRES (nominal inflation pressure) must be > 0 for MF 6.x [Pa]"),)
-             if self.mf_version != "5.2" and self.inflpres else ()):  # fmt: skip
+             if self.mf_version != "5.2" and self.inflpres else ()):
             if not getattr(self, name) > 0:
                 raise InputError(f"{self.source}: {name.upper()}", getattr(self, name), rule)
 
@@ -409,7 +409,7 @@ class MagicFormulaTire:
         """
         if self.mf_version == "5.2":
             raise InputError(f"{self.source}: INFLPRES", pressure_pa,
-                             "an MF 5.2 tyre has no pressure terms; use an MF 6.1/6.2 file")  # fmt: skip
+                             "an MF 5.2 tyre has no pressure terms; use an MF 6.1/6.2 file")
         if not (np.isfinite(pressure_pa) and pressure_pa > 0):
             raise InputError(f"{self.source}: INFLPRES", pressure_pa, "must be > 0 [Pa]")
         return dataclasses.replace(self, inflpres=float(pressure_pa))
@@ -480,7 +480,7 @@ class MagicFormulaTire:
         """B = K_ya / (C D) (4.E26), 0 where C D = 0 (then D = 0 and the force is S_Vy)."""
         cd = c * d
         return np.divide(kya, cd, out=np.zeros(np.broadcast_shapes(np.shape(kya), np.shape(cd))),
-                         where=cd != 0)  # fmt: skip
+                         where=cd != 0)
 
     def lateral_force(self, fz, alpha, gamma=0.0, offsets: bool = True):
         """Lateral force of the tyre in pure side slip, rollmatch's sign convention.
@@ -689,7 +689,7 @@ class MagicFormulaTire:
         """
         if not self.mz_given:
             raise InputError(f"{self.source}: QBZ1", None, "the tyre file has no aligning-moment "
-                             "coefficients (QBZ*, QCZ1, QDZ*); give pneumatic_trail_mm instead")  # fmt: skip
+                             "coefficients (QBZ*, QCZ1, QDZ*); give pneumatic_trail_mm instead")
         alpha = _as_float_array(alpha)
         fz, dfz, gs, c, mu, d, kya = self._load_terms(fz, gamma)
         b = self._stiffness_factor(kya, c, d)
@@ -710,7 +710,7 @@ class MagicFormulaTire:
         # et al. 2010, A58 and A60: signed QBZ4·γ and QDZ3·γ; no QBZ6)
         bt = bt_load * (1.0 + self.qbz4 * gs + self.qbz5 * np.abs(gs)) * self.lky / self.lmuy
         dt = (fz * (r0 / fz0) * (self.qdz1 + self.qdz2 * dfz)
-              * (1.0 + self.qdz3 * gs + self.qdz4 * gs * gs) * self.ltr)  # fmt: skip
+              * (1.0 + self.qdz3 * gs + self.qdz4 * gs * gs) * self.ltr)
         if self.mf_version != "5.2":
             dt = dt * (1.0 - self.ppz1 * dpi)
             # MF 6.x: the trail multiplies the lateral force at zero camber (4.E32)
@@ -729,12 +729,12 @@ class MagicFormulaTire:
         br = self.qbz9 * self.lky / self.lmuy + self.qbz10 * b * c  # (4.E45)
         if self.mf_version == "5.2":
             dr = (fz * r0 * ((self.qdz6 + self.qdz7 * dfz) * self.lres
-                             + (self.qdz8 + self.qdz9 * dfz) * gs) * self.lmuy * cos_a)  # fmt: skip
+                             + (self.qdz8 + self.qdz9 * dfz) * gs) * self.lmuy * cos_a)
         else:  # (4.E47)
             dr = (fz * r0 * ((self.qdz6 + self.qdz7 * dfz) * self.lres
                              + ((self.qdz8 + self.qdz9 * dfz) * (1.0 + self.ppz2 * dpi)
                                 + (self.qdz10 + self.qdz11 * dfz) * np.abs(gs)) * gs * self.lkzc)
-                  * self.lmuy * cos_a)  # fmt: skip
+                  * self.lmuy * cos_a)
         if not offsets:
             dr = dr - fz * r0 * (self.qdz6 + self.qdz7 * dfz) * self.lres * self.lmuy * cos_a
         mzr = dr * np.cos(np.arctan(br * ar)) * cos_a  # (4.E36)
@@ -753,7 +753,7 @@ class MagicFormulaTire:
         """
         if not self.mz_given:
             raise InputError(f"{self.source}: QBZ1", None, "the tyre file has no aligning-moment "
-                             "coefficients (QBZ*, QCZ1, QDZ*)")  # fmt: skip
+                             "coefficients (QBZ*, QCZ1, QDZ*)")
         fz, dfz, _, _, _, _, kya = self._load_terms(fz, 0.0)
         fz0 = self.fnomin * self.lfzo
         dt = fz * (self.unloaded_radius / fz0) * (self.qdz1 + self.qdz2 * dfz) * self.ltr
@@ -771,7 +771,7 @@ class MagicFormulaTire:
         """
         fz = np.maximum(_as_float_array(fz), 0.0)
         return _out(np.asarray(self.aligning_stiffness(fz)) / np.maximum(
-            np.asarray(self.cornering_stiffness(fz)), 1e-300))  # fmt: skip
+            np.asarray(self.cornering_stiffness(fz)), 1e-300))
 
     def friction_coefficient(self, fz, gamma=0.0):
         """Peak lateral friction coefficient |mu_y| (4.E23).
@@ -790,23 +790,3 @@ class MagicFormulaTire:
         """
         mu = self._load_terms(fz, gamma)[4]
         return _out(np.abs(np.asarray(mu, dtype=float)))
-
-    def peak_force(self, fz, gamma=0.0):
-        """Peak factor |D| = |mu_y| Fz (4.E22): the peak of the symmetric curve.
-
-        The peak is reached only if C > 1; with offsets the curve's extreme is shifted by S_Vy.
-
-        Parameters
-        ----------
-        fz : array_like
-            Vertical wheel load [N]; ``<= 0`` gives 0.
-        gamma : array_like, optional
-            Inclination angle [rad]. Default 0.
-
-        Returns
-        -------
-        numpy.ndarray or numpy.float64
-            Peak lateral force [N], >= 0.
-        """
-        d = self._load_terms(fz, gamma)[5]
-        return _out(np.abs(np.asarray(d, dtype=float)))

@@ -141,22 +141,22 @@ def read_tir(path) -> MagicFormulaTire:
         if version is None:
             raise InputError(f"{name}: FITTYP", fittyp,
                              "unknown Magic Formula version (rollmatch reads FITTYP 6, 21, 52 = "
-                             "MF 5.2; 61 = MF 6.1; 62 = MF 6.2)")  # fmt: skip
+                             "MF 5.2; 61 = MF 6.1; 62 = MF 6.2)")
     limits = tuple((k, values.pop(k)) for k in LIMIT_KEYS if k in values)
     pressure_keys = ("PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2", "PKY6", "PKY7",
-                     "PEY5")  # fmt: skip
+                     "PEY5")
     if version == "5.2":
         given = [k for k in pressure_keys[:7] if values.get(k)]
         if given:  # pressure terms that the MF 5.2 equations would silently ignore
             raise InputError(f"{name}: {given[0]}", values[given[0]],
                              "is an MF 6.x pressure term, but FITTYP says MF 5.2 (no pressure "
-                             "terms); set FITTYP = 61 or 62 if the file is an MF 6.1/6.2 fit")  # fmt: skip
+                             "terms); set FITTYP = 61 or 62 if the file is an MF 6.1/6.2 fit")
         for k in pressure_keys:  # PKY6, PKY7, PEY5: MF 6.x camber terms, not in the 5.2 form
             values.pop(k, None)
     elif any(values.get(k) for k in ("PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "PPZ1", "PPZ2")) \
-            and not values.get("NOMPRES"):  # fmt: skip
+            and not values.get("NOMPRES"):
         raise InputError(f"{name}: NOMPRES", None, "an MF 6.x file with pressure terms (PPY*, "
-                         "PPZ*) must give the nominal pressure NOMPRES [Pa]")  # fmt: skip
+                         "PPZ*) must give the nominal pressure NOMPRES [Pa]")
     mz_given = all(k in values for k in ("QBZ1", "QCZ1", "QDZ1"))
     kwargs = {key.lower(): val for key, val in _OPTIONAL_COEFFICIENTS.items()}
     kwargs.update({key.lower(): val for key, val in values.items()})
@@ -213,7 +213,7 @@ def read_tire_table(t: dict, where: str, folder) -> MagicFormulaTire:
     for k in t:
         if k not in ("file", "scaling", "inflation_pressure_kpa"):
             raise InputError(f"{where}.{k}", t[k], "unknown key for model = 'magic-formula' "
-                             "(allowed: file, scaling, inflation_pressure_kpa)")  # fmt: skip
+                             "(allowed: file, scaling, inflation_pressure_kpa)")
     if "file" not in t or not isinstance(t["file"], str):
         raise InputError(f"{where}.file", t.get("file"), "a .tir file path is required")
     if folder is None:  # a preset: the file ships beside it in the package
@@ -226,7 +226,7 @@ def read_tire_table(t: dict, where: str, folder) -> MagicFormulaTire:
     if not tir_path.is_file():
         raise InputError(f"{where}.file", t["file"],
                          f"tyre file not found (looked beside the vehicle file and among the "
-                         f"packaged tyres: {', '.join(packaged_tires())})")  # fmt: skip
+                         f"packaged tyres: {', '.join(packaged_tires())})")
     tire = read_tir(tir_path)
     scaling = t.get("scaling", {})
     if not isinstance(scaling, dict):
@@ -239,11 +239,11 @@ def read_tire_table(t: dict, where: str, folder) -> MagicFormulaTire:
         raise InputError(f"{where}.scaling.{exc.field}", exc.value, exc.rule) from None
     if "inflation_pressure_kpa" in t:
         p = check_number(f"{where}.inflation_pressure_kpa", t["inflation_pressure_kpa"],
-                         TIRE_PRESSURE_RANGE)  # fmt: skip
+                         TIRE_PRESSURE_RANGE)
         if tire.mf_version == "5.2":
             raise InputError(f"{where}.inflation_pressure_kpa", p,
                              f"needs an MF 6.1/6.2 tyre file ({tire.source} is MF 5.2, without "
-                             "pressure terms)")  # fmt: skip
+                             "pressure terms)")
         tire = tire.with_pressure(p * 1e3)
     return tire
 
@@ -267,14 +267,14 @@ def static_validity(tire: MagicFormulaTire, fz, axle: str) -> list[tuple[str, fl
     lo, hi = tire.limit("FZMIN"), tire.limit("FZMAX")
     if lo is not None and fz < lo:
         out.append(("FZMIN", float(fz), f"the {axle} static wheel load {fz:.0f} N is below "
-                    f"the tyre file's FZMIN = {lo:g} N"))  # fmt: skip
+                    f"the tyre file's FZMIN = {lo:g} N"))
     if hi is not None and fz > hi:
         out.append(("FZMAX", float(fz), f"the {axle} static wheel load {fz:.0f} N is above "
-                    f"the tyre file's FZMAX = {hi:g} N"))  # fmt: skip
+                    f"the tyre file's FZMAX = {hi:g} N"))
     p = tire.inflation_pressure
     plo, phi = tire.limit("PRESMIN"), tire.limit("PRESMAX")
     if p and ((plo is not None and p < plo) or (phi is not None and p > phi)):
         out.append(("PRESMIN" if plo is not None and p < plo else "PRESMAX", float(p),
                     f"the {axle} inflation pressure {p / 1e3:g} kPa is outside the tyre "
-                    f"file's PRESMIN–PRESMAX = {(plo or 0) / 1e3:g}–{(phi or 0) / 1e3:g} kPa"))  # fmt: skip
+                    f"file's PRESMIN–PRESMAX = {(plo or 0) / 1e3:g}–{(phi or 0) / 1e3:g} kPa"))
     return out
