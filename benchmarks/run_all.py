@@ -62,7 +62,7 @@ class numpy_reference:
         self.thresholds = dict(NUMBA_MIN)
         NUMBA_MIN.update(dict.fromkeys(self.KERNELS, 10**15))
         self.saved = (nonlinear, nonlinear._compiled_integration)
-        nonlinear._compiled_integration = lambda *a: None
+        nonlinear._compiled_integration = lambda *a, **kw: None
         return self
 
     def __exit__(self, *exc):
@@ -315,7 +315,9 @@ def main(argv=None):
     ap.add_argument("--json", dest="json_file", default=None, help="also write it as JSON")
     args = ap.parse_args(argv)
     veh = rm.load_vehicle("paper-sedan")
-    rows = [("machine", f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")]
+    from _common import machine_line
+
+    rows = [("machine", machine_line())]
     rows += bench_cold()
     rows += bench_run()
     rows += bench_kinematics(args.quick)

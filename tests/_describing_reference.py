@@ -13,7 +13,7 @@ import functools
 import numpy as np
 
 from rollmatch.core.errors import InputError
-from rollmatch.physics.tires import param_ndim as _tire_param_ndim
+from rollmatch.physics.tires.base import param_ndim as _tire_param_ndim
 
 
 def _as_float_array(x):

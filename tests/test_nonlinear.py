@@ -299,7 +299,7 @@ def test_nonlinear_metrics_with_and_without_the_compiled_integration(veh, monkey
     rng = np.random.default_rng(8)
     X = veh.design() * 2.0 ** rng.uniform(-1, 1, (8, 4))
     fast = rm.handling_metrics(veh, X, model="nonlinear")
-    monkeypatch.setattr(nonlinear, "_compiled_integration", lambda *a: None)
+    monkeypatch.setattr(nonlinear, "_compiled_integration", lambda *a, **kw: None)
     ref = rm.handling_metrics(veh, X, model="nonlinear")
     for k in ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz", "ay_delay_s",
               "yaw_ay_delay_s"):

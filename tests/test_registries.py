@@ -22,7 +22,7 @@ import rollmatch as rm
 from rollmatch.core import registry
 from rollmatch.manoeuvres.inputs import STEERING_INPUTS
 from rollmatch.physics.tires import base as tire_base
-from rollmatch.physics.tires import tire_model, tire_model_names
+from rollmatch.physics.tires.base import tire_model, tire_model_names
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import OUTPUTS, FrequencyResponse, Metrics, concat_stream
 from rollmatch.metrics.added import FunctionResponse, with_added_metrics
@@ -38,8 +39,6 @@ __all__ = [
 ]
 
 MODELS = ("linear", "quasi-linear", "nonlinear")
-DEFAULT_SPEED_KMH = 100.0
-DEFAULT_AMPLITUDE_DEG = 24.5
 CHUNK = 8192  # designs per vectorised chunk (fits the cache; bounded memory)
 STEPPED_CHUNK = 256  # (design, frequency) pairs per stepped-sine integration
 
@@ -68,10 +67,11 @@ def _apply(vehicle, designs):
 
 def model_transfer_functions(
     vehicle,
+    *,
     model="quasi-linear",
-    speed_kmh=DEFAULT_SPEED_KMH,
-    frequency_hz=0.5,
-    amplitude_deg=DEFAULT_AMPLITUDE_DEG,
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     relaxation_length_mm=0.0,
 ):
     """Transfer functions of ``vehicle`` at the linear or quasi-linear fidelity (for the
@@ -104,11 +104,11 @@ def _operating_point_extra(op):
 def handling_metrics(
     vehicle,
     designs=None,
-    model="quasi-linear",
-    speed_kmh=DEFAULT_SPEED_KMH,
-    frequency_hz=0.5,
-    amplitude_deg=DEFAULT_AMPLITUDE_DEG,
     *,
+    model="quasi-linear",
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     method="sweep",
     sweep=None,
     step_s=None,
@@ -128,12 +128,9 @@ def handling_metrics(
         [N·m/rad]); None evaluates the vehicle as it is.
     model : {"quasi-linear", "linear", "nonlinear"}
         Fidelity (``docs/interfaces.md``).
-    speed_kmh : float
-        Forward speed [km/h].
-    frequency_hz : float
-        Metric frequency [Hz].
-    amplitude_deg : float
-        Steering-wheel amplitude of the manoeuvre [deg] (quasi-linear and nonlinear).
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg] (the
+        linear model has none).
     method : {"sweep", "stepped"}
         Nonlinear only: the paper's swept sine (its H1 estimate) or the stepped sine
         (:func:`stepped_sine`; f4 from a 0.1 Hz grid on 0.2–2 Hz refined by a parabola through
@@ -193,16 +190,18 @@ def handling_metrics(
         if x.ndim == 2 and x.shape[0] > CHUNK:
             # chunk by chunk into the final arrays: memory is the result plus one chunk
             parts = (
-                handling_metrics(vehicle, x[i : i + CHUNK], model, speed_kmh, frequency_hz,
-                                 amplitude_deg, relaxation_length_mm=relaxation_length_mm)
+                handling_metrics(vehicle, x[i : i + CHUNK], model=model, speed_kmh=speed_kmh,
+                                 frequency_hz=frequency_hz, amplitude_deg=amplitude_deg,
+                                 relaxation_length_mm=relaxation_length_mm)
                 for i in range(0, x.shape[0], CHUNK)
             )
             return concat_stream(parts, x.shape[0])
     veh = _apply(vehicle, designs)
     ql = None
     if model == "linear":
-        tf, extra = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg,
-                                             relaxation_length_mm)
+        tf, extra = model_transfer_functions(
+            veh, model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
+            amplitude_deg=amplitude_deg, relaxation_length_mm=relaxation_length_mm)
     else:
         ql = quasi_linear_analysis(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), frequency_hz,
                                    relaxation_length=relaxation_length_mm * 1e-3)
@@ -386,11 +385,11 @@ def frequency_response(
     vehicle,
     frequencies_hz,
     designs=None,
-    model="quasi-linear",
-    speed_kmh=DEFAULT_SPEED_KMH,
-    frequency_hz=0.5,
-    amplitude_deg=DEFAULT_AMPLITUDE_DEG,
     *,
+    model="quasi-linear",
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     relaxation_length_mm=0.0,
 ) -> FrequencyResponse:
     """Complex FRFs of r, φ, β, a_y per rad of steering-wheel angle, batched.
@@ -435,8 +434,9 @@ def frequency_response(
         h = quasi_linear_response(veh, speed_kmh / 3.6, np.deg2rad(amplitude_deg), f,
                                   relaxation_length=relaxation_length_mm * 1e-3)
         return FrequencyResponse(frequency_hz=f, model=model, **h)
-    tf, _ = model_transfer_functions(veh, model, speed_kmh, frequency_hz, amplitude_deg,
-                                     relaxation_length_mm)
+    tf, _ = model_transfer_functions(veh, model=model, speed_kmh=speed_kmh,
+                                     frequency_hz=frequency_hz, amplitude_deg=amplitude_deg,
+                                     relaxation_length_mm=relaxation_length_mm)
     h = tf.evaluate(2j * np.pi * f)
     return FrequencyResponse(frequency_hz=f, model=model, **h)
 
@@ -483,8 +483,9 @@ def stepped_sine(
     vehicle,
     frequencies_hz,
     designs=None,
-    amplitude_deg=DEFAULT_AMPLITUDE_DEG,
-    speed_kmh=DEFAULT_SPEED_KMH,
+    *,
+    speed_kmh=SPEED_KMH,
+    amplitude_deg=AMPLITUDE_DEG,
     step_s=0.025,
     tol=1e-4,
 ) -> FrequencyResponse:
@@ -506,10 +507,10 @@ def stepped_sine(
     designs : array_like, shape (N, 4), optional
         Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]); the result then has
         shape (N, F).
-    amplitude_deg : float
-        Steering-wheel amplitude [deg].
     speed_kmh : float
         Forward speed [km/h].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
     step_s : float
         Internal RK4 step [s] (capped at 1/20 of the shortest period).
     tol : float
@@ -548,7 +549,8 @@ def simulate(
     vehicle,
     steer,
     designs=None,
-    speed_kmh=DEFAULT_SPEED_KMH,
+    *,
+    speed_kmh=SPEED_KMH,
     step_s=0.025,
     relaxation_length_mm=0.0,
     progress=None,

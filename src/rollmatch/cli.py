@@ -16,6 +16,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 
 VEHICLE_HELP = "Preset name (paper-sedan) or path to a vehicle TOML file."
@@ -79,11 +80,11 @@ def _compile_notes():
 
 
 def _common(f):
-    f = click.option("--speed-kmh", type=float, default=100.0, show_default=True,
+    f = click.option("--speed-kmh", type=float, default=SPEED_KMH, show_default=True,
                      help="Forward speed [km/h].")(f)
-    f = click.option("--frequency-hz", type=float, default=0.5, show_default=True,
+    f = click.option("--frequency-hz", type=float, default=FREQUENCY_HZ, show_default=True,
                      help="Metric frequency [Hz].")(f)
-    f = click.option("--amplitude-deg", type=float, default=24.5, show_default=True,
+    f = click.option("--amplitude-deg", type=float, default=AMPLITUDE_DEG, show_default=True,
                      help="Steering-wheel amplitude [deg] (quasi-linear and nonlinear).")(f)
     return f
 
@@ -167,10 +168,10 @@ def frf(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, out, f_min, f_ma
 
 @cli.command()
 @click.argument("vehicle", default="paper-sedan")
-@click.option("--amplitude-deg", type=float, default=24.5, show_default=True,
+@click.option("--amplitude-deg", type=float, default=AMPLITUDE_DEG, show_default=True,
               help="Steering-wheel amplitude [deg].")
-@click.option("--speed-kmh", type=float, default=100.0, show_default=True, help="Speed [km/h].")
-@click.option("--frequency-hz", type=float, default=0.5, show_default=True,
+@click.option("--speed-kmh", type=float, default=SPEED_KMH, show_default=True, help="Speed [km/h].")
+@click.option("--frequency-hz", type=float, default=FREQUENCY_HZ, show_default=True,
               help="Metric frequency [Hz].")
 @click.option("--f0-hz", type=float, default=0.2, show_default=True, help="Sweep start [Hz].")
 @click.option("--rate-hz-per-s", type=float, default=0.2, show_default=True,

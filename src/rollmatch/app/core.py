@@ -7,6 +7,10 @@ beside the baseline's with the vehicle-level checks (:func:`evaluate_design`), i
 (:func:`frf_curves`), brushing of the parallel coordinates (:func:`update_ranges`,
 :func:`filter_designs`), the nonlinear verification (:func:`verify_design`) and the exports
 (:func:`design_toml`, :func:`design_json`).
+
+Every function takes the study as ``data`` (an :class:`AppData`) and a design as the row of
+front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad] (file units,
+:data:`rollmatch.DESIGN_KEYS`).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import (
     DESIGN_KEYS,
@@ -207,8 +212,9 @@ def load_study_dir(folder, vehicle=None) -> AppData:
                 continue
         if vehicle is None:
             raise InputError("VEHICLE", spec, "the study's vehicle was not found: give it as VEHICLE")
-    return _assemble(vehicle, str(d), s.get("model", "quasi-linear"), s.get("speed_kmh", 100.0),
-                     s.get("frequency_hz", 0.5), s.get("amplitude_deg", 24.5),
+    return _assemble(vehicle, str(d), s.get("model", "quasi-linear"),
+                     s.get("speed_kmh", SPEED_KMH), s.get("frequency_hz", FREQUENCY_HZ),
+                     s.get("amplitude_deg", AMPLITUDE_DEG),
                      pareto[cols].reset_index(drop=True), lower, upper, compromise,
                      sel.get("method", "minmax"), sel.get("at_bounds", {}), ())
 
@@ -312,9 +318,9 @@ def evaluate_design(data: AppData, design) -> dict:
     Parameters
     ----------
     data : AppData
-        The study.
+        The study the page explores.
     design : array_like (4,)
-        Front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
+        A design row [file units].
 
     Returns
     -------
@@ -369,9 +375,9 @@ def frf_curves(data: AppData, designs) -> dict:
     Parameters
     ----------
     data : AppData
-        The study.
+        The study (its vehicle and live model).
     designs : array_like (N, 4)
-        Rows of front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
+        Design rows [file units].
 
     Returns
     -------
@@ -452,9 +458,9 @@ def verify_design(data: AppData, design, progress=None) -> dict:
     Parameters
     ----------
     data : AppData
-        The study.
+        The study (its vehicle, speed and amplitude).
     design : array_like (4,)
-        Front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
+        The design to verify [file units].
     progress : callable, optional
         ``progress(fraction, message)``, fraction 0–1.
 
@@ -498,9 +504,9 @@ def design_toml(data: AppData, design) -> str:
     Parameters
     ----------
     data : AppData
-        The study.
+        The study (its vehicle file and tyre).
     design : array_like (4,)
-        Front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
+        The design to write [file units].
     """
     from rollmatch.inputs.vehicle import _DESIGN_TARGETS, dump_vehicle
 
@@ -520,9 +526,9 @@ def design_json(data: AppData, design) -> str:
     Parameters
     ----------
     data : AppData
-        The study.
+        The study (its model and conditions).
     design : array_like (4,)
-        Front spring [N/mm], rear spring [N/mm], front bar [N·m/rad], rear bar [N·m/rad].
+        The design to export [file units].
     """
     from rollmatch.core.io import json_ready, provenance
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch.core.conditions import FREQUENCY_HZ
 from rollmatch.core.registry import metric, metric_keys
 
 __all__ = [
@@ -111,7 +112,7 @@ class Metrics:
     yaw_ay_delay_s: np.ndarray
     status: np.ndarray
     model: str = "linear"
-    frequency_hz: float = 0.5
+    frequency_hz: float = FREQUENCY_HZ
     extra: dict = field(default_factory=dict)
 
     _SHARED = ("model", "frequency_hz")

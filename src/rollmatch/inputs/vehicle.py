@@ -24,7 +24,7 @@ import numpy as np
 from rollmatch.core.errors import InputError, Range, check_number
 from rollmatch.core.results import DESIGN_KEYS
 from rollmatch.physics.suspension import GRAVITY, total_roll_stiffness
-from rollmatch.physics.tires import Tire, model_of, tire_model
+from rollmatch.physics.tires.base import Tire, model_of, tire_model
 from rollmatch.physics.tires.tir import scaling_range
 from rollmatch.presets import PACKAGE as _PRESETS_PACKAGE
 
@@ -336,12 +336,7 @@ class Vehicle:
                 factor = name.rsplit(".", 1)[1]
                 scaling[factor] = _check(name, value, scaling_range(factor))
                 continue
-            section, _, key = name.rpartition(".")
-            section = section or "vehicle"
-            table = _VEHICLE_KEYS if section == "vehicle" else _AXLE_KEYS
-            if section not in ("vehicle", "front", "rear") or key not in table:
-                raise InputError(name, value, "is not a vehicle parameter")
-            attr, factor, rule = table[key]
+            section, attr, factor, rule = _parameter(name, value)
             v = _check(name, value, rule)
             (top if section == "vehicle" else axles[section])[attr] = v * factor
         front = dataclasses.replace(self.front, **axles["front"])
@@ -365,12 +360,7 @@ class Vehicle:
             raise InputError(
                 name, None, f"unknown scaling factor (allowed: {', '.join(self.tire.scaling())})"
             )
-        section, _, key = name.rpartition(".")
-        section = section or "vehicle"
-        table = _VEHICLE_KEYS if section == "vehicle" else _AXLE_KEYS
-        if section not in ("vehicle", "front", "rear") or key not in table:
-            raise InputError(name, None, "is not a vehicle parameter")
-        attr, factor, _ = table[key]
+        section, attr, factor, _ = _parameter(name, None)
         obj = self if section == "vehicle" else getattr(self, section)
         value = getattr(obj, attr)
         if value is None:
@@ -395,6 +385,17 @@ class Vehicle:
     def design(self) -> np.ndarray:
         """The vehicle's own design row (front/rear spring [N/mm], front/rear bar [N·m/rad])."""
         return np.array([self.get_param(f"{ax}.{key}") for ax, key in _DESIGN_TARGETS])
+
+
+def _parameter(name: str, value):
+    """(section, attribute, factor to SI, range) of a vehicle key named by its file path
+    (``"front.spring_rate_n_per_mm"``; ``[vehicle]`` keys may omit the section)."""
+    section, _, key = name.rpartition(".")
+    section = section or "vehicle"
+    table = _VEHICLE_KEYS if section == "vehicle" else _AXLE_KEYS
+    if section not in ("vehicle", "front", "rear") or key not in table:
+        raise InputError(name, value, "is not a vehicle parameter")
+    return (section, *table[key])
 
 
 def _scaled(tire) -> bool:

@@ -26,6 +26,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG
 from rollmatch.core.errors import InputError
 
 __all__ = ["SteeringInput", "SineSweep", "StepSteer", "ConstantSteer", "SteppedSine",
@@ -75,7 +76,7 @@ class SineSweep:
         the FRF estimator so that the response is complete (see :mod:`rollmatch.manoeuvres.spectral`).
     """
 
-    amplitude_deg: float = 24.5
+    amplitude_deg: float = AMPLITUDE_DEG
     f0_hz: float = 0.2
     rate_hz_per_s: float = 0.2
     start_s: float = 2.0

@@ -27,6 +27,7 @@ import numpy as np
 
 from rollmatch._kernels.loader import compiled
 from rollmatch._kernels.policy import NUMBA_MIN
+from rollmatch.core.conditions import FREQUENCY_HZ
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import OUTPUTS, FRFEstimate
 from rollmatch.metrics.handling import metrics_result, six_metrics
@@ -133,7 +134,7 @@ def estimate_frf(time, steer, outputs: dict, method="etfe", nperseg=1024, pad=4,
     )
 
 
-def metrics_from_frf(est: FRFEstimate, frequency_hz=0.5, f_low=0.2, f_high=3.8, model="nonlinear"):
+def metrics_from_frf(est: FRFEstimate, frequency_hz=FREQUENCY_HZ, f_low=0.2, f_high=3.8, model="nonlinear"):
     """The six metrics from an estimated FRF (same keys and definitions as the analytic ones).
 
     Gains and phases at ``frequency_hz`` are interpolated linearly (gain, unwrapped phase);

@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import OUTPUTS, SweepResult, concat
 from rollmatch.manoeuvres.inputs import SineSweep, SteppedSine
@@ -24,9 +25,10 @@ CHUNK = 4096  # designs per simulation chunk (bounded memory)
 def sine_sweep(
     vehicle,
     designs=None,
-    amplitude_deg=24.5,
-    speed_kmh=100.0,
-    frequency_hz=0.5,
+    *,
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     sweep: SineSweep | None = None,
     step_s=None,
     tail_s=DEFAULT_TAIL_S,
@@ -45,12 +47,9 @@ def sine_sweep(
         The vehicle.
     designs : array_like, shape (N, 4), optional
         Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
-    amplitude_deg : float
-        Steering-wheel amplitude [deg] (ignored when ``sweep`` is given).
-    speed_kmh : float
-        Forward speed [km/h].
-    frequency_hz : float
-        Metric frequency [Hz].
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg] (ignored when
+        ``sweep`` is given).
     sweep : SineSweep, optional
         The input; default the paper's Table 2 with ``amplitude_deg``.
     step_s : float, optional
@@ -88,14 +87,17 @@ def sine_sweep(
     if backend is not None and backend.name != "local" and n_designs is not None:
         X = np.asarray(designs, dtype=float).reshape(-1, 4)
         size = chunk or max(1, int(np.ceil(n_designs / (2 * getattr(backend, "n_workers", 2)))))
-        args = [(vehicle, X[i : i + size], amplitude_deg, speed_kmh, frequency_hz, sweep, step_s,
-                 tail_s, relaxation_length_mm, None, None, None, coherence, metrics_only)
-                for i in range(0, n_designs, size)]
+        opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg,
+                    sweep=sweep, step_s=step_s, tail_s=tail_s,
+                    relaxation_length_mm=relaxation_length_mm, coherence=coherence,
+                    metrics_only=metrics_only)
+        args = [(vehicle, X[i : i + size], opts) for i in range(0, n_designs, size)]
         return concat(backend.map(_sweep_chunk, args))
     if n_designs is not None and n_designs > CHUNK:
         parts = [
-            sine_sweep(vehicle, np.asarray(designs)[i : i + CHUNK], amplitude_deg, speed_kmh,
-                       frequency_hz, sweep, step_s, tail_s, relaxation_length_mm,
+            sine_sweep(vehicle, np.asarray(designs)[i : i + CHUNK], speed_kmh=speed_kmh,
+                       frequency_hz=frequency_hz, amplitude_deg=amplitude_deg, sweep=sweep,
+                       step_s=step_s, tail_s=tail_s, relaxation_length_mm=relaxation_length_mm,
                        coherence=coherence, metrics_only=metrics_only)
             for i in range(0, n_designs, CHUNK)
         ]
@@ -123,7 +125,7 @@ def sine_sweep(
     return SweepResult(simulation=sim.head(base.samples), frf=est, metrics=met, sweep=base)
 
 
-def default_step(relaxation_length_mm=0.0, speed_kmh=100.0):
+def default_step(relaxation_length_mm=0.0, speed_kmh=SPEED_KMH):
     """The default internal RK4 step [s]: :data:`DEFAULT_STEP_S`, or a quarter of the tyre
     lag's time constant σ/u where that is shorter.
 
@@ -142,7 +144,8 @@ def default_step(relaxation_length_mm=0.0, speed_kmh=100.0):
 
 def _sweep_chunk(args):
     """Worker function (picklable): the sweep of one chunk of designs."""
-    return sine_sweep(*args)
+    vehicle, designs, opts = args
+    return sine_sweep(vehicle, designs, **opts)
 
 
 # -- the stepped sine (ISO 7401 continuous sinusoidal input) ------------------------------------
@@ -168,8 +171,8 @@ def _harmonics(t, y, f, t_end, n_periods):
     return np.stack([c[:, 2 * k - 1] - 1j * c[:, 2 * k] for k in range(1, HARMONICS + 1)], -1)
 
 
-def stepped_sine_response(vehicle, frequencies_hz, amplitude_deg=24.5, speed_kmh=100.0,
-                          step_s=DEFAULT_STEP_S, tol=1e-4, n_periods=2, ramp_s=2.0,
+def stepped_sine_response(vehicle, frequencies_hz, *, speed_kmh=SPEED_KMH,
+                          amplitude_deg=AMPLITUDE_DEG, step_s=DEFAULT_STEP_S, tol=1e-4, n_periods=2, ramp_s=2.0,
                           settle_s=6.0, max_s=160.0, samples_per_period=64):
     """First-harmonic FRFs of the nonlinear model under steady sines, batched.
 
@@ -187,10 +190,10 @@ def stepped_sine_response(vehicle, frequencies_hz, amplitude_deg=24.5, speed_kmh
         Batched vehicle, one element per (design, frequency) pair.
     frequencies_hz : array_like, shape (E,)
         Each element's frequency [Hz].
-    amplitude_deg : float
-        Steering-wheel amplitude [deg].
     speed_kmh : float
         Forward speed [km/h].
+    amplitude_deg : float
+        Steering-wheel amplitude [deg].
     step_s : float
         Internal RK4 step [s] (capped at 1/20 of the highest frequency's period).
     tol : float

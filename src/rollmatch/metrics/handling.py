@@ -36,6 +36,7 @@ import numpy as np
 
 from rollmatch._kernels.loader import compiled
 from rollmatch._kernels.policy import NUMBA_MIN
+from rollmatch.core.conditions import FREQUENCY_HZ
 from rollmatch.core.polynomials import pad_to, polyadd, polyder, polymul, polyval
 from rollmatch.core.registry import metric, metric_keys
 from rollmatch.core.results import METRIC_KEYS, METRIC_SENSE, METRIC_UNITS, Metrics
@@ -227,7 +228,7 @@ def _follow_phase(h, num, den, f, n_steps):
     return ph
 
 
-def metrics_from_tf(tf, frequency_hz=0.5, f_max=4.0, model="linear", stable=None, extra=None,
+def metrics_from_tf(tf, frequency_hz=FREQUENCY_HZ, f_max=4.0, model="linear", stable=None, extra=None,
                     yaw_resonance_hz=None):
     """The six metrics of :data:`METRIC_KEYS` from batched transfer functions.
 

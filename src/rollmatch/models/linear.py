@@ -20,6 +20,11 @@ polynomial matrix system A(s)·[V, R, Φ]ᵀ = [C_F, a·C_F, 0]ᵀ·δ (the pape
 Cramer's rule (eq. 47–49) with the polynomial coefficients held as arrays over a batch axis of
 designs, so that any number of designs and frequencies evaluate without a Python loop over
 designs. Lateral acceleration a_y = v' + u·r (at the centre of mass, body-fixed), β = v/u.
+
+References
+----------
+.. [1] The paper (cited in full in ``docs/paper-notes.md``), §8, eqs. (35)-(49), derived anew
+   (``docs/paper-notes.md#item-7``).
 """
 
 from __future__ import annotations

@@ -399,7 +399,7 @@ def _slice_vehicle_index(vehicle, index, n):
 def _compiled_integration(nv, steer, t, lanes=True):
     """``run(h, progress) -> (5, N..., T)`` through the compiled kernel, or None where numba
     is missing or the model is one it does not cover (then the numpy path runs)."""
-    from rollmatch.physics.tires import kernel_family
+    from rollmatch.physics.tires.base import kernel_family
 
     if np.ndim(nv.lm.speed):
         return None
@@ -621,7 +621,7 @@ def time_outside_slip_range(vehicle, sim, speed):
     speed : float
         Forward speed u [m/s].
     """
-    from rollmatch.physics.tires import model_of
+    from rollmatch.physics.tires.base import model_of
 
     tire = vehicle.tire
     rng = None if tire is None else model_of(tire).slip_range

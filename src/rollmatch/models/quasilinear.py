@@ -38,11 +38,13 @@ from rollmatch._kernels.constants import (  # shared with the compiled twin
 )
 from rollmatch._kernels.loader import compiled
 from rollmatch._kernels.policy import NUMBA_MIN
+from rollmatch.core.conditions import FREQUENCY_HZ
 from rollmatch.core.errors import InputError
 from rollmatch.core.polynomials import polyval
 from rollmatch.models.linear import LinearModel, linear_model
 from rollmatch.physics.suspension import GRAVITY, axle_parameters
-from rollmatch.physics.tires import axle_force_harmonic, kernel_family, model_of
+from rollmatch.physics.tires import axle_force_harmonic
+from rollmatch.physics.tires.base import kernel_family, model_of
 
 __all__ = [
     "OperatingPoint",
@@ -333,22 +335,16 @@ def _anderson(r, g, last):
 
 
 
-def in_phase_model(vehicle, speed, amplitude_sw, frequency_hz=0.5, tol=1e-9):
+def in_phase_model(vehicle, speed, amplitude_sw, frequency_hz=FREQUENCY_HZ, tol=1e-9):
     """The real linear model with the in-phase part of the describing function at one
     frequency (one operating point for the whole curve): for transfer functions and poles.
 
     Parameters
     ----------
-    vehicle : Vehicle
-        The vehicle (parameters may be arrays over designs).
-    speed : float
-        Forward speed u [m/s].
-    amplitude_sw : float
-        Steering-wheel angle amplitude A [rad].
+    vehicle, speed, amplitude_sw, tol
+        As :func:`quasi_linear_analysis` (SI: [m/s], [rad], [-]).
     frequency_hz : float
         Frequency of the operating point [Hz].
-    tol : float
-        Fixed-point tolerance [-].
 
     Returns
     -------
@@ -525,7 +521,7 @@ def _yaw_peak(pb, f_start, start, tol_final=PEAK_TOL, max_iter=PEAK_MAX_STEPS):
     return np.where(ok, f, np.nan), np.where(ok, gain, np.nan), (cf, cr)
 
 
-def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=0.5, f_max=4.0, tol=1e-9,
+def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=FREQUENCY_HZ, f_max=4.0, tol=1e-9,
                           relaxation_length=0.0, path="auto"):
     """The quasi-linear model's pieces of the metrics (what :func:`rollmatch.handling_metrics`
     uses).

@@ -7,6 +7,11 @@ The ``vehicle``-level helpers at the bottom only pick the arguments out of a
 
 Sign conventions (ISO 8855, x forward, y left, z up): a left turn has positive steer, yaw rate
 and lateral acceleration; body roll φ > 0 is roll out of the turn (towards the outside wheel).
+
+References
+----------
+.. [1] The paper (cited in full in ``docs/paper-notes.md``), §2-§7, eqs. (1)-(34).
+.. [2] T. D. Gillespie, *Fundamentals of Vehicle Dynamics*. Warrendale: SAE, 1992, ch. 6.
 """
 
 from __future__ import annotations

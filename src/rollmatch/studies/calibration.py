@@ -27,6 +27,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from rollmatch.analysis import frequency_response, handling_metrics
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import METRIC_KEYS, CalibrationResult
 
@@ -51,7 +52,7 @@ CHECK_UNITS = {
 }
 
 
-def vehicle_checks(vehicle, speed_kmh=100.0) -> dict:
+def vehicle_checks(vehicle, *, speed_kmh=SPEED_KMH) -> dict:
     """Derived quantities that say whether a (calibrated) vehicle is a plausible car.
 
     ``dynamic_index`` I_z/(m·a·b); ``roll_radius_of_gyration_m`` √(I_x/m_s); ride frequency and
@@ -95,7 +96,7 @@ def _metric_residuals(vehicle, targets, weights, opts, target_sd=None):
 def _limit_residuals(vehicle, limits, speed_kmh):
     if not limits:
         return np.zeros(0), {}
-    c = vehicle_checks(vehicle, speed_kmh)
+    c = vehicle_checks(vehicle, speed_kmh=speed_kmh)
     res = []
     for k, (lo, hi) in limits.items():
         v = c[k]
@@ -126,14 +127,15 @@ JAC_STEP = 1e-5
 
 def calibrate(
     vehicle,
+    *,
     parameters: dict,
     targets: dict | None = None,
     frf=None,
     weights: dict | None = None,
     model: str = "quasi-linear",
-    speed_kmh: float = 100.0,
-    frequency_hz: float = 0.5,
-    amplitude_deg: float = 24.5,
+    speed_kmh: float = SPEED_KMH,
+    frequency_hz: float = FREQUENCY_HZ,
+    amplitude_deg: float = AMPLITUDE_DEG,
     max_nfev: int = 400,
     priors: dict | None = None,
     target_sd: dict | None = None,
@@ -288,7 +290,7 @@ def calibrate(
         cf[~np.isfinite(cf)] = np.nan
         sd[free] = sdf
         corr[np.ix_(free, free)] = cf
-    checks = vehicle_checks(best, speed_kmh)
+    checks = vehicle_checks(best, speed_kmh=speed_kmh)
     limit_report = {k: {"value": checks[k], "low": lo_, "high": hi_,
                         "ok": bool(lo_ - 1e-9 <= checks[k] <= hi_ + 1e-9)}
                     for k, (lo_, hi_) in limits.items()}

@@ -17,6 +17,12 @@ Two understeer gradients, both of the road-wheel angle in the steady state, both
 The typical ranges: where the default study (``presets/study-default.toml``) constrains a
 quantity, its limits are that file's (:func:`typical_ranges` reads them); the others are
 given here with their source.
+
+References
+----------
+.. [1] T. D. Gillespie, *Fundamentals of Vehicle Dynamics*. Warrendale: SAE, 1992, ch. 6.
+.. [2] W. F. Milliken and D. L. Milliken, *Race Car Vehicle Dynamics*. Warrendale: SAE, 1995,
+   §16.2 and §18.4.
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 
 __all__ = ["VehicleCharacteristics", "vehicle_characteristics", "CHARACTERISTICS",
            "typical_ranges"]
@@ -74,12 +82,16 @@ def typical_ranges() -> dict:
     """{key: (low, high, source)} of the quantities a production car keeps in a range: the
     default study's constraint limits where it has one (one place for both), else this
     module's table."""
-    from rollmatch.studies.study import load_study
+    import tomllib
+    from importlib import resources
 
-    limits = load_study("default")["constraints"]
+    from rollmatch.presets import PACKAGE
+
+    text = (resources.files(PACKAGE) / "study-default.toml").read_text(encoding="utf-8")
+    limits = tomllib.loads(text).get("constraints", {})  # validated by the study's own tests
     out = {k: v for k, v in _TYPICAL.items()}
     for key, (name, source) in _FROM_STUDY.items():
-        v = getattr(limits, name)
+        v = limits.get(name)
         if v is None:
             continue
         lo, hi, src = out.get(key, (None, None, ""))
@@ -135,8 +147,8 @@ class VehicleCharacteristics:
         return pd.DataFrame({k: np.atleast_1d(v) for k, v in self.values.items()})
 
 
-def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=100.0, frequency_hz=0.5,
-                            amplitude_deg=24.5, metrics=None,
+def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=SPEED_KMH,
+                            frequency_hz=FREQUENCY_HZ, amplitude_deg=AMPLITUDE_DEG, metrics=None,
                             quasi_linear=True) -> VehicleCharacteristics:
     """The vehicle facts of ``vehicle`` or of ``designs`` on it.
 
@@ -146,12 +158,8 @@ def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=100.0, frequency
         From :func:`rollmatch.load_vehicle`.
     designs : array_like, shape (N, 4), optional
         Design rows in file units (N/mm, N·m/rad); None: the vehicle as it is.
-    speed_kmh : float
-        Forward speed of the steady-state numbers [km/h].
-    frequency_hz : float
-        Metric frequency of the manoeuvre [Hz].
-    amplitude_deg : float
-        Steering-wheel amplitude of the manoeuvre [deg].
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
     metrics : Metrics, optional
         The quasi-linear metrics of the same designs and conditions, if already computed.
     quasi_linear : bool

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import DESIGN_KEYS, METRIC_KEYS, ExploreResult
 from rollmatch.inputs.vehicle import design_bounds
@@ -130,6 +131,7 @@ def _table(X, A, status):
 def explore(
     vehicle,
     n=10000,
+    *,
     method="sobol",
     model="quasi-linear",
     out="rollmatch-out/explore.parquet",
@@ -138,9 +140,9 @@ def explore(
     chunk=65536,
     backend=None,
     resume=False,
-    speed_kmh=100.0,
-    frequency_hz=0.5,
-    amplitude_deg=24.5,
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     progress=None,
 ) -> ExploreResult:
     """Evaluate an n-design sample and stream the table to Parquet or CSV.
@@ -266,8 +268,8 @@ def _log_metrics(vehicle, X, model, opts):
         return np.log(np.abs(A))
 
 
-def elasticities(vehicle, model="quasi-linear", h=1e-3, speed_kmh=100.0, frequency_hz=0.5,
-                 amplitude_deg=24.5):
+def elasticities(vehicle, *, model="quasi-linear", h=1e-3, speed_kmh=SPEED_KMH,
+                 frequency_hz=FREQUENCY_HZ, amplitude_deg=AMPLITUDE_DEG):
     """Local elasticities d ln f / d ln k of every metric to every design variable at the
     vehicle's own design, by a 4th-order central difference in log space (one batched call).
 
@@ -279,12 +281,8 @@ def elasticities(vehicle, model="quasi-linear", h=1e-3, speed_kmh=100.0, frequen
         Fidelity.
     h : float
         Step in ln k [-].
-    speed_kmh : float
-        Forward speed [km/h].
-    frequency_hz : float
-        Metric frequency [Hz].
-    amplitude_deg : float
-        Steering-wheel amplitude [deg].
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
 
     Returns
     -------
@@ -302,8 +300,8 @@ def elasticities(vehicle, model="quasi-linear", h=1e-3, speed_kmh=100.0, frequen
     return pd.DataFrame(e.T, index=list(METRIC_KEYS), columns=list(DESIGN_KEYS))
 
 
-def sobol_indices(vehicle, n=512, model="quasi-linear", bounds=None, seed=0, backend=None,
-                  speed_kmh=100.0, frequency_hz=0.5, amplitude_deg=24.5):
+def sobol_indices(vehicle, *, n=512, model="quasi-linear", bounds=None, seed=0, backend=None,
+                  speed_kmh=SPEED_KMH, frequency_hz=FREQUENCY_HZ, amplitude_deg=AMPLITUDE_DEG):
     """First-order and total Sobol indices of every metric (SALib, Saltelli sampling).
 
     A design without a yaw-rate peak enters f4 as 0 Hz (the optimiser's rule); unstable designs
@@ -323,12 +321,8 @@ def sobol_indices(vehicle, n=512, model="quasi-linear", bounds=None, seed=0, bac
         Sampling seed [-].
     backend : Backend, optional
         Where chunks are evaluated (default this process).
-    speed_kmh : float
-        Forward speed [km/h].
-    frequency_hz : float
-        Metric frequency [Hz].
-    amplitude_deg : float
-        Steering-wheel amplitude [deg].
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
 
     Returns
     -------

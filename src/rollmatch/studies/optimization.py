@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 from pymoo.core.problem import Problem
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import METRIC_KEYS, Metrics, OptimizationResult
 from rollmatch.inputs.vehicle import design_bounds
@@ -178,10 +179,11 @@ def _band_metrics(vehicle, designs, model, speed_kmh, band_hz, amplitude_deg, fr
 def evaluate_objectives(
     vehicle,
     designs,
+    *,
     model="quasi-linear",
-    speed_kmh=100.0,
-    frequency_hz=0.5,
-    amplitude_deg=24.5,
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     band_hz=None,
     constraints: Constraints | None = None,
 ):
@@ -458,6 +460,7 @@ def _hv(F, lo, hi):
 
 def optimize(
     vehicle,
+    *,
     pop=100,
     gen=200,
     seed=1,
@@ -466,9 +469,9 @@ def optimize(
     bounds=None,
     constraints: Constraints | None = None,
     band_hz=None,
-    speed_kmh=100.0,
-    frequency_hz=0.5,
-    amplitude_deg=24.5,
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     checkpoint=None,
     resume=False,
     progress=None,

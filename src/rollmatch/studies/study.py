@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError, Range
 from rollmatch.core.results import (
     DESIGN_KEYS,
@@ -315,6 +316,7 @@ def _baseline_summary(vehicle, opts, nonlinear_metrics):
 
 def run_study(
     vehicle,
+    *,
     pop=100,
     gen=200,
     seed=1,
@@ -325,9 +327,9 @@ def run_study(
     bounds=None,
     constraints=None,
     band_hz=None,
-    speed_kmh=100.0,
-    frequency_hz=0.5,
-    amplitude_deg=24.5,
+    speed_kmh=SPEED_KMH,
+    frequency_hz=FREQUENCY_HZ,
+    amplitude_deg=AMPLITUDE_DEG,
     full=True,
     checkpoint=None,
     resume=False,
@@ -364,12 +366,8 @@ def run_study(
         Design constraints (:class:`rollmatch.Constraints`).
     band_hz : tuple of float, optional
         Band objectives (low, high) [Hz]; the baseline is evaluated the same way.
-    speed_kmh : float
-        Forward speed [km/h].
-    frequency_hz : float
-        Metric frequency [Hz].
-    amplitude_deg : float
-        Steering-wheel amplitude [deg].
+    speed_kmh, frequency_hz, amplitude_deg : float
+        Manoeuvre: speed [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
     full : bool
         True: the whole study (``rollmatch run``); False: optimisation and compromise only
         (``rollmatch optimize``).

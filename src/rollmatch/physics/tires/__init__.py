@@ -5,20 +5,12 @@ linear tyres, the ``.tir`` reader, and the axle's describing function.
 (:class:`MagicFormulaTire`, its coefficient tables and sign convention), :mod:`~.tir` (the
 ``.tir`` reader and the vehicle file's ``[tire]`` table), :mod:`~.linear` (:class:`LinearTire`),
 :mod:`~.describing` (:func:`axle_force_harmonic`), :mod:`~.curves` (``rollmatch tire``).
-The two built-in models are registered here: ``linear`` (the axles' own stiffness keys) and
+The protocol and the registry's functions are in :mod:`~rollmatch.physics.tires.base`; the
+two built-in models are registered here: ``linear`` (the axles' own stiffness keys) and
 ``magic-formula`` (a ``.tir`` file; the compiled kernels' family).
 """
 
-from rollmatch.physics.tires.base import (
-    Tire,
-    TireModel,
-    kernel_family,
-    model_of,
-    param_ndim,
-    register_tire_model,
-    tire_model,
-    tire_model_names,
-)
+from rollmatch.physics.tires.base import Tire, TireModel, register_tire_model
 from rollmatch.physics.tires.curves import tire_curves
 from rollmatch.physics.tires.describing import axle_force_harmonic
 from rollmatch.physics.tires.linear import LinearTire
@@ -44,11 +36,6 @@ __all__ = [
     "Tire",
     "TireModel",
     "register_tire_model",
-    "tire_model",
-    "tire_model_names",
-    "model_of",
-    "kernel_family",
-    "param_ndim",
     "MagicFormulaTire",
     "LinearTire",
     "read_tir",

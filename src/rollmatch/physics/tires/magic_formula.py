@@ -61,6 +61,11 @@ A wheel with ``Fz <= 0`` (lifted) gives zero force: the load is clipped at 0, wh
 ``offsets=False`` gives the symmetric tyre that the linearised models use: SHy = SVy = 0 and
 the sign-dependent part of E (``PEY3``, ``PEY4``) dropped, so that ``Fy(-alpha) = -Fy(alpha)``
 exactly. Its slope at ``alpha = 0`` is ``K_ya`` and its peak ``|D|``; it has no camber thrust.
+
+References
+----------
+.. [1] H. B. Pacejka, *Tyre and Vehicle Dynamics*, 2nd ed. Oxford: Butterworth-Heinemann,
+   2006, ch. 4 (eqs. 4.E1-4.E28, 4.E31-4.E49) and Table A3.1.
 """
 
 from __future__ import annotations

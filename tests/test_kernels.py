@@ -1,0 +1,113 @@
+"""Every compiled kernel against its numpy reference path, through the call that uses it, in one
+table parametrised over the two paths (the kernel policy's contract).
+
+Each row of ``CASES`` runs a call once with the kernel's threshold out of reach (the numpy
+path) and once with it at 0 (the kernel), on random designs, and compares every output to a
+relative tolerance of its largest magnitude. ``test_every_kernel_has_a_case`` fails when a
+kernel enters ``_kernels/policy.py`` without a row here. The modules of the numpy paths test
+the finer points (MF 6.x tyres, relaxation, compliance, single designs) on their own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import rollmatch as rm
+from rollmatch._kernels.policy import NUMBA_MIN
+
+pytest.importorskip("numba")
+
+SEED = 31
+
+
+def _designs(veh, n, spread=1.0):
+    """``n`` random designs, each variable within 2^±spread of the baseline (fixed seed)."""
+    return veh.design() * 2.0 ** np.random.default_rng(SEED).uniform(-spread, spread, (n, 4))
+
+
+def _metrics(model, spread=1.0):
+    def run(veh):
+        m = rm.handling_metrics(veh, _designs(veh, 80, spread), model=model)
+        extra = {k: np.asarray(v, float) for k, v in m.extra.items()
+                 if np.asarray(v).dtype.kind == "f"}
+        return {"metrics": m.as_array(), **extra}
+    return run
+
+
+def _transfer(veh):
+    from rollmatch.models.linear import linear_model, transfer_functions
+
+    tf = transfer_functions(linear_model(veh.with_designs(_designs(veh, 2100)), 100 / 3.6))
+    return {k: getattr(tf, k) for k in ("den", "yaw_rate", "roll", "sideslip",
+                                        "lateral_acceleration")}
+
+
+def _response(veh):
+    f = np.linspace(0.1, 3.0, 30)
+    fr = rm.frequency_response(veh, f, _designs(veh, 80))
+    return {k: getattr(fr, k) for k in ("yaw_rate", "roll", "sideslip", "lateral_acceleration")}
+
+
+def _harmonic(veh):
+    from rollmatch.physics.tires import axle_force_harmonic
+
+    n, rng = 3000, np.random.default_rng(SEED)
+    fz = rng.uniform(2000, 6000, n)
+    dfz = rng.uniform(0, 1500, n) * np.exp(1j * rng.uniform(0, 1, n))
+    h = axle_force_harmonic(veh.tire, fz, dfz, rng.uniform(0, 0.1, n) + 0.01j, 0.0)
+    return {"harmonic": h}
+
+
+def _kinematics(veh):
+    from rollmatch.physics.kinematics import solve_kinematics
+
+    hp = rm.load_vehicle("paper-sedan-hardpoints")
+    k = solve_kinematics(hp.hardpoints["front"], np.linspace(-0.08, 0.08, 4100))
+    return {"camber": k.camber, "toe": k.toe, "roll_centre": k.roll_center_height}
+
+
+#: kernel (its NUMBA_MIN key) -> (the call through which it runs, relative tolerance)
+CASES = {
+    "quasilinear.metric_point": (_metrics("quasi-linear"), 1e-9),
+    "metrics.metrics": (_metrics("linear"), 1e-11),
+    # the swept sine's fit near the baseline: far off it, a flat peak's resolvability flips
+    # with rounding (docs/nonlinear.md)
+    "spectral.peak_fit": (_metrics("nonlinear", 0.3), 1e-9),
+    "linear.coefficients": (_transfer, 1e-12),
+    "linear.response": (_response, 1e-9),
+    "tires.harmonic": (_harmonic, 1e-12),
+    "kinematics.solve_corners": (_kinematics, 1e-10),
+}
+
+
+def test_every_kernel_has_a_case():
+    assert set(CASES) == set(NUMBA_MIN)
+
+
+@pytest.mark.parametrize("kernel", sorted(CASES))
+def test_kernel_equals_its_numpy_path(kernel, veh, monkeypatch):
+    run, rtol = CASES[kernel]
+    monkeypatch.setitem(NUMBA_MIN, kernel, 10**15)
+    ref = run(veh)
+    monkeypatch.setitem(NUMBA_MIN, kernel, 0)
+    fast = run(veh)
+    for k, a in ref.items():
+        a, b = np.asarray(a), np.asarray(fast[k])
+        assert a.shape == b.shape, k
+        scale = np.nanmax(np.abs(a))
+        assert np.array_equal(np.isnan(a), np.isnan(b)), k
+        assert np.nanmax(np.abs(a - b)) <= rtol * scale, (k, np.nanmax(np.abs(a - b)) / scale)
+
+
+@pytest.mark.parametrize("path", ["numba", "numba-wheels"])
+def test_nonlinear_integration_equals_its_numpy_path(path, veh):
+    from rollmatch.models.nonlinear import time_response
+
+    batch = veh.with_designs(_designs(veh, 6))
+    steer = rm.SineSweep(duration_s=6.0, samples=600)
+    ref = time_response(batch, steer, 100 / 3.6, path="numpy")
+    fast = time_response(batch, steer, 100 / 3.6, path=path)
+    for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration"):
+        a, b = getattr(ref, k), getattr(fast, k)
+        assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k
