@@ -6,7 +6,8 @@ For a change that must not move the speed (a refactoring): each round measures, 
 process per tree and per measurement, the default fidelity (``handling_metrics``, 20,000
 designs, best of 5), the linear fidelity (200,000 designs, best of 3), the nonlinear swept
 sine (``handling_metrics(model="nonlinear")``, 1,000 designs, best of 3) and a whole
-``rollmatch run`` (wall time), first this tree then the other, so that both see the same load.
+``rollmatch run`` (wall time), one tree then the other, each first in turn, so that both see the
+same load; the table gives the best of each and the median of the rounds' paired ratios.
 Each tree runs its own source (``PYTHONPATH=<tree>/src``) with its own numba cache (kernels
 compiled before the timed calls). Prints the CPU, the threading layer, the load and a table of
 both trees' best rates and their ratio.
@@ -76,33 +77,55 @@ def main(argv=None):
     ap.add_argument("other", type=Path, help="the other checkout (its src/ is imported)")
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--only", nargs="+", choices=("default", "linear", "nonlinear", "run"),
+                    default=("default", "linear", "nonlinear", "run"), help="what to measure")
+    ap.add_argument("--cache", type=Path, help="keep each tree's numba cache below this folder "
+                    "(a later run starts warm)")
     args = ap.parse_args(argv)
     trees = {"this": HERE.parent, "other": args.other.resolve()}
-    caches = {k: Path(tempfile.mkdtemp(prefix=f"numba-{k}-")) for k in trees}
+    if args.cache:
+        caches = {k: args.cache / k for k in trees}
+        for c in caches.values():
+            c.mkdir(parents=True, exist_ok=True)
+    else:
+        caches = {k: Path(tempfile.mkdtemp(prefix=f"numba-{k}-")) for k in trees}
+    probes = [w for w in ("default", "linear", "nonlinear") if w in args.only]
     from _common import machine_line
 
     print(machine_line())
     for k in trees:  # compile each tree's kernels into its own cache, untimed
-        for which in ("default", "linear", "nonlinear"):
+        for which in probes:
             _probe(trees[k], caches[k], which)
-        _run(trees[k], caches[k])
+        if "run" in args.only:
+            _run(trees[k], caches[k])
     best = {k: {} for k in trees}
+    ratios = {}
     for r in range(args.rounds):
-        for k in trees:
+        order = list(trees) if r % 2 == 0 else list(trees)[::-1]  # each tree first in turn
+        this_round = {}
+        for k in order:
             got = {}
-            for which in ("default", "linear", "nonlinear"):
+            for which in probes:
                 got.update(_probe(trees[k], caches[k], which))
-            got.update(_run(trees[k], caches[k]))
+            if "run" in args.only:
+                got.update(_run(trees[k], caches[k]))
             print(f"round {r + 1} {k}: " + ", ".join(f"{n} {v:,.1f}" for n, v in got.items()),
                   flush=True)
+            this_round[k] = got
             for n, v in got.items():
                 keep = min if n.endswith("[s]") else max
                 best[k][n] = keep(best[k].get(n, v), v)
-    print(f"\n| measurement | this | other | this / other | load {os.getloadavg()[0]:.2f} |")
-    print("|---|---|---|---|---|")
+        for n, v in this_round["this"].items():
+            ratios.setdefault(n, []).append(v / this_round["other"][n])
+    import statistics
+
+    print(f"\n| measurement | this (best) | other (best) | best / best | median of the rounds' "
+          f"ratios (min–max) | load {os.getloadavg()[0]:.2f} |")
+    print("|---|---|---|---|---|---|")
     for n in best["this"]:
-        a, b = best["this"][n], best["other"][n]
-        print(f"| {n} | {a:,.1f} | {b:,.1f} | {a / b:.3f} | |")
+        a, b, r = best["this"][n], best["other"][n], ratios[n]
+        print(f"| {n} | {a:,.1f} | {b:,.1f} | {a / b:.3f} | {statistics.median(r):.3f} "
+              f"({min(r):.3f}–{max(r):.3f}) | |")
     if args.json:
         args.json.write_text(json.dumps(best, indent=1) + "\n", encoding="utf-8")
 

@@ -17,10 +17,10 @@ import math
 import numba as nb
 import numpy as np
 
-from .tires import _fy_at, _fy_at_lanes, _load_terms, lane_constants
+from .tires import _fy_at, _fy_at_lanes, _load_terms, lane_constants, pack, variant
 from .vmath import vatan, vtan
 
-__all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes"]
+__all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes", "pack_inputs"]
 
 #: per-wheel coefficients, rows of the (N, len, 4) array (fl, fr, rl, rr)
 WHEEL_FIELDS = ("x", "y", "roll_steer", "camber", "fz0", "dfz_phi", "dfz_p", "dfz_ay", "sd",
@@ -31,6 +31,32 @@ BODY_FIELDS = ("steering_ratio", "mass", "sprung_mass", "h_s", "yaw_inertia",
 
 _SMALL = 1e-7  # |slip| below which the secant slope falls back to the linear one
 
+
+
+def pack_inputs(nv, tires, eps_k):
+    """The kernels' inputs from the numpy path's model ``nv`` (plain Python, beside the kernels
+    it feeds): ``W`` (N, WHEEL_FIELDS, 4) per wheel, ``B`` (N, BODY_FIELDS) per design, both
+    tyres' coefficients ``P`` (2, ·) with their MF 6.x flags ``v61``, ``PW`` the coefficients
+    per wheel column, and each tyre's formula variant (front, rear)."""
+    lm, w = nv.lm, nv.wheel
+    shape = lm.shape
+    n = int(np.prod(shape)) if shape else 1
+    one = np.ones(shape)
+    trail = np.stack([np.broadcast_to((ax.pneumatic_trail if ax.pneumatic_trail is not None
+                                       else 0.0) * one, shape) for ax in (nv.front, nv.rear)])
+    cols = dict(w, trail=trail[[0, 0, 1, 1]], roll_steer=w["roll_steer"][[0, 0, 1, 1]])
+    W = np.stack([np.broadcast_to(np.asarray(cols[k], dtype=float).reshape((4,) + shape),
+                                  (4,) + shape).reshape(4, n) for k in WHEEL_FIELDS])
+    W = np.ascontiguousarray(np.moveaxis(W, -1, 0))  # (N, fields, 4)
+    B = np.ascontiguousarray(np.stack(
+        [np.broadcast_to(np.asarray(getattr(lm, k), dtype=float), shape).reshape(n)
+         for k in BODY_FIELDS], axis=-1))
+    packed = [pack(tr, eps_k) for tr in tires]
+    P = np.stack([pk[0] for pk in packed])
+    v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
+    var, var_rear = (variant(pk) for pk in packed)  # each tyre's formula variant
+    PW = np.ascontiguousarray(P[[0, 0, 1, 1]].T)  # (coefficients, wheels)
+    return W, B, P, v61, PW, var, var_rear
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _tan_series(ta, de):

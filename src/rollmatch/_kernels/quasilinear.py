@@ -20,10 +20,10 @@ import numba as nb
 import numpy as np
 
 from .constants import H_PEAK, PEAK_TOL, PEAK_TOL_FIRST, STOP_FACTOR, STOP_RATE
-from .linear import response1
-from .tires import harmonic_pair, pair_constants, pair_nodes
+from .linear import FIELDS, response1
+from .tires import harmonic_pair, pack, pair_constants, pair_nodes, variant
 
-__all__ = ["AXLE_FIELDS", "metric_point", "peak_and_steady"]
+__all__ = ["AXLE_FIELDS", "metric_point", "peak_and_steady", "pack_inputs"]
 
 #: per-axle coefficients, rows of the (N, 2, len) array (front, rear)
 AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffness",
@@ -31,6 +31,31 @@ AXLE_FIELDS = ("sd", "st", "trail", "camber_stiffness", "aligning_camber_stiffne
                "roll_steer", "roll_camber", "c0")
 
 
+
+
+def pack_inputs(lm, front, rear, eps_k):
+    """The kernels' inputs from the numpy path's objects (plain Python, beside the kernels it
+    feeds): ``real`` (len(FIELDS), N) of the linear model ``lm``, ``A`` (N, 2, AXLE_FIELDS) of
+    the two axles' parameters, ``P`` both tyres' coefficients and their formula variant."""
+    n = lm.shape[0]
+    real = np.empty((len(FIELDS), n))  # filled in place (stacking copies twice)
+    for j, k in enumerate(FIELDS):
+        real[j] = getattr(lm, k)
+    A = np.empty((n, 2, len(AXLE_FIELDS)))  # (N, 2, fields)
+    for a, ax in enumerate((front, rear)):
+        vals = {
+            "sd": ax.steer_sign * ax.lateral_force_steer,
+            "st": ax.steer_sign * ax.aligning_torque_steer,
+            "trail": ax.aligning_stiffness / np.maximum(ax.cornering_stiffness, 1e-300),
+            "ms_hrc": ax.sprung_mass * ax.roll_center_height,
+            "mu_hu": ax.unsprung_mass * ax.unsprung_cg_height,
+            "c0": 2.0 * ax.cornering_stiffness,
+        }
+        for j, k in enumerate(AXLE_FIELDS):
+            A[:, a, j] = vals[k] if k in vals else getattr(ax, k)
+    packed = [pack(ax.tire, eps_k) for ax in (front, rear)]
+    P = np.stack([p[0] for p in packed])
+    return real, A, P, variant(*packed)
 
 @nb.njit(cache=True, inline="always", error_model="numpy")
 def _recip(z):

@@ -416,30 +416,13 @@ def _compiled_integration(nv, steer, t, lanes=True):
     probe = np.shape(steer(t[:2]))
     if probe not in ((2,), (n, 2)):
         return None  # neither one steer for all designs nor one per design
-    funcs = compiled("nonlinear", "integrate", "integrate_lanes", "WHEEL_FIELDS",
-                     "BODY_FIELDS")
+    funcs = compiled("nonlinear", "integrate", "integrate_lanes", "pack_inputs")
     if funcs is None:
         return None
-    integrate, integrate_lanes, wheel_fields, body_fields = funcs
-    pack = compiled("tires", "pack")
+    integrate, integrate_lanes, pack_inputs = funcs
     from rollmatch.physics.tires import _EPS_K
 
-    one = np.ones(shape)
-    trail = np.stack([np.broadcast_to((ax.pneumatic_trail if ax.pneumatic_trail is not None
-                                       else 0.0) * one, shape) for ax in (nv.front, nv.rear)])
-    cols = dict(w, trail=trail[[0, 0, 1, 1]], roll_steer=w["roll_steer"][[0, 0, 1, 1]])
-    W = np.stack([np.broadcast_to(np.asarray(cols[k], dtype=float).reshape((4,) + shape),
-                                  (4,) + shape).reshape(4, n) for k in wheel_fields])
-    W = np.ascontiguousarray(np.moveaxis(W, -1, 0))  # (N, fields, 4)
-    B = np.ascontiguousarray(np.stack(
-        [np.broadcast_to(np.asarray(getattr(lm, k), dtype=float), shape).reshape(n)
-         for k in body_fields], axis=-1))
-    packed = [pack(tr, _EPS_K) for tr in tires]
-    P = np.stack([pk[0] for pk in packed])
-    v61 = np.array([pk[1] for pk in packed], dtype=np.int64)
-    variant = compiled("tires", "variant")
-    var, var_rear = (variant(pk) for pk in packed)  # each tyre's formula variant
-    PW = np.ascontiguousarray(P[[0, 0, 1, 1]].T)  # (coefficients, wheels)
+    W, B, P, v61, PW, var, var_rear = pack_inputs(nv, tires, _EPS_K)
     u = float(lm.speed)
     relax = nv.relaxation_length
     ns = 8 if relax > 0 else 4

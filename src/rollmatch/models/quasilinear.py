@@ -615,7 +615,7 @@ def _analysis_kernel(pb, frequency_hz, minimum=None):
     ft, rt = pb.front.tire, pb.rear.tire
     if (ft.mf_version == "5.2") != (rt.mf_version == "5.2") or (ft.pky4 == 2) != (rt.pky4 == 2):
         return None  # the kernel runs both axles' nodes in one loop: one formula variant
-    return compiled("quasilinear", "metric_point", "peak_and_steady", "AXLE_FIELDS")
+    return compiled("quasilinear", "metric_point", "peak_and_steady", "pack_inputs")
 
 
 def _exact_peak(tf, f_max, frequency_hz):
@@ -632,33 +632,12 @@ def _exact_peak(tf, f_max, frequency_hz):
 
 def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     """:func:`quasi_linear_analysis` through the compiled kernels (same result object)."""
-    from rollmatch._kernels.linear import FIELDS
     from rollmatch.models.linear import transfer_functions
     from rollmatch.physics.tires import _EPS_K
 
-    metric_point, peak_and_steady, axle_fields = kernel
-    pack, variant = compiled("tires", "pack", "variant")
-    n = pb.shape[0]
+    metric_point, peak_and_steady, pack_inputs = kernel
     lm = pb.lm
-
-    real = np.empty((len(FIELDS), n))  # filled in place (stacking copies twice)
-    for j, k in enumerate(FIELDS):
-        real[j] = getattr(lm, k)
-    A = np.empty((n, 2, len(axle_fields)))  # (N, 2, fields)
-    for a, ax in enumerate((pb.front, pb.rear)):
-        vals = {
-            "sd": ax.steer_sign * ax.lateral_force_steer,
-            "st": ax.steer_sign * ax.aligning_torque_steer,
-            "trail": ax.aligning_stiffness / np.maximum(ax.cornering_stiffness, 1e-300),
-            "ms_hrc": ax.sprung_mass * ax.roll_center_height,
-            "mu_hu": ax.unsprung_mass * ax.unsprung_cg_height,
-            "c0": 2.0 * ax.cornering_stiffness,
-        }
-        for j, k in enumerate(axle_fields):
-            A[:, a, j] = vals[k] if k in vals else getattr(ax, k)
-    packed = [pack(ax.tire, _EPS_K) for ax in (pb.front, pb.rear)]
-    P = np.stack([p[0] for p in packed])
-    var = variant(*packed)
+    real, A, P, var = pack_inputs(lm, pb.front, pb.rear, _EPS_K)
     amp, tau = float(pb.amp), float(pb.relaxation_time)
     stiff, resp, amps, iters, conv = metric_point(real, A, P, var, amp, tau, frequency_hz, tol,
                                                   60, DF_NODES, GRAVITY)
