@@ -61,12 +61,16 @@ def test_every_subpackage_has_its_row():
     assert {s for s in subpackages if f"`{s}/`" not in text} == set()
 
 
-@pytest.mark.parametrize("pattern", ["INTERFACES.md", "LAYOUT.md", "the contract", "NOTES item",
-                                     "../shared/", "/work/shared"])
+#: names of files a clone does not contain (the developers' notes), spelled so that this file
+#: does not cite them itself
+ABSENT = ["INTERFACES" + ".md", "LAYOUT" + ".md", "the " + "contract", "NOTES" + " item",
+          "../" + "shared/", "/work/" + "shared"]
+
+
+@pytest.mark.parametrize("pattern", ABSENT)
 def test_nothing_cites_files_the_repository_lacks(pattern):
     files = subprocess.run(["git", "ls-files", "src", "tests", "docs", "README.md", "benchmarks"],
                            cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
-    me = Path(__file__).name
-    hits = [f for f in files if not f.endswith((me, ".png", ".tir")) and (ROOT / f).is_file()
+    hits = [f for f in files if not f.endswith((".png", ".tir")) and (ROOT / f).is_file()
             and pattern in (ROOT / f).read_text(encoding="utf-8", errors="ignore")]
     assert not hits, f"{pattern!r} cited in {hits}"
