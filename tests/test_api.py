@@ -170,12 +170,14 @@ def test_handling_metrics_rejects_a_misspelt_option():
 
 
 SI_NAMES = re.compile(r"^(speed|amplitude|relaxation_length|frequency)$|_(m|ms|rad|mps)$")
+#: names in SI units that are the engineering units too (ISO 4138 gives its radius in metres)
+SI_ALLOWED = {"radius_m"}
 
 
 @pytest.mark.parametrize("name", CALLABLES)
 def test_public_signatures_use_file_units(name):
     params = inspect.signature(getattr(rm, name)).parameters
-    bad = [p for p in params if SI_NAMES.search(p)]
+    bad = [p for p in params if SI_NAMES.search(p) and p not in SI_ALLOWED]
     assert not bad, f"{name}: SI-unit parameter names {bad} (public calls use speed_kmh, " \
                     "amplitude_deg, ..._mm)"
 

@@ -67,6 +67,13 @@ def _kinematics(veh):
     return {"camber": k.camber, "toe": k.toe, "roll_centre": k.roll_center_height}
 
 
+def _turns(veh):
+    res = rm.steady_state_circular(veh, _designs(veh, 80), points=6)
+    out = {k: np.asarray(v, float) for k, v in (res.values | res.series).items()}
+    return {k: v for k, v in out.items() if np.isfinite(v).any()}  # (no oversteerer: no
+    # critical speed)
+
+
 #: kernel (its NUMBA_MIN key) -> (the call through which it runs, relative tolerance)
 CASES = {
     "quasilinear.metric_point": (_metrics("quasi-linear"), 1e-9),
@@ -78,6 +85,7 @@ CASES = {
     "linear.response": (_response, 1e-9),
     "tires.harmonic": (_harmonic, 1e-12),
     "kinematics.solve_corners": (_kinematics, 1e-10),
+    "nonlinear.steady_turns": (_turns, 1e-9),
 }
 
 

@@ -281,6 +281,7 @@ EXAMPLES = {
     rm.SineSweep: lambda: rm.SineSweep(amplitude_deg=5.0, duration_s=6.0, samples=256),
     rm.StepSteer: lambda: rm.StepSteer(amplitude_deg=3.0),
     rm.ConstantSteer: lambda: rm.ConstantSteer(amplitude_deg=3.0),
+    rm.SineWithDwell: lambda: rm.SineWithDwell(amplitude_deg=50.0),
 }
 
 

@@ -19,7 +19,15 @@ from rollmatch.analysis import (
     suspension_kinematics,
 )
 from rollmatch.core.errors import InputError
-from rollmatch.core.registry import MetricSpec, register_metric
+from rollmatch.core.registry import (
+    MetricSpec,
+    ProcedureSpec,
+    metric,
+    metric_keys,
+    procedure_names,
+    register_metric,
+    register_procedure,
+)
 from rollmatch.core.results import (
     DESIGN_KEYS,
     METRIC_KEYS,
@@ -34,6 +42,7 @@ from rollmatch.core.results import (
     StudyResult,
     SuspensionKinematics,
     SweepResult,
+    TestResult,
 )
 from rollmatch.inputs.vehicle import (
     Axle,
@@ -43,7 +52,16 @@ from rollmatch.inputs.vehicle import (
     load_vehicle,
     preset_names,
 )
-from rollmatch.manoeuvres.inputs import ConstantSteer, SineSweep, SteeringInput, StepSteer
+from rollmatch.manoeuvres.circular import steady_state_circular
+from rollmatch.manoeuvres.dwell import sine_with_dwell
+from rollmatch.manoeuvres.inputs import (
+    ConstantSteer,
+    SineSweep,
+    SineWithDwell,
+    SteeringInput,
+    StepSteer,
+)
+from rollmatch.manoeuvres.step_steer import step_steer
 from rollmatch.physics.suspension import roll_stiffness
 from rollmatch.physics.tires import (
     LinearTire,
@@ -156,5 +174,15 @@ __all__ = [
     "TireModel",
     "register_metric",
     "register_tire_model",
+    "ProcedureSpec",
+    "register_procedure",
+    "procedure_names",
+    "metric",
+    "metric_keys",
+    "TestResult",
+    "SineWithDwell",
+    "step_steer",
+    "steady_state_circular",
+    "sine_with_dwell",
     "__version__",
 ]

@@ -1,5 +1,5 @@
 """Command-line interface: ``rollmatch metrics | frf | sweep | run | optimize | explore |
-calibrate | tire | app``.
+calibrate | tire | app | test step|circular|dwell``.
 
 A thin shell over the Python API. Every bad input ends with exit status 2 and one line on
 stderr, ``error: <where>: <what is wrong> (got <value>)``, before any output file is written.
@@ -680,8 +680,208 @@ def run(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resu
                full=True, command="run", workers=workers, scheduler=scheduler)
 
 
+# -- the standard handling tests -----------------------------------------------------------
+def _read_designs(path):
+    """Design rows (N, 4) from a CSV: the columns of ``pareto.csv`` (DESIGN_KEYS) or four
+    unnamed numeric columns."""
+    import pandas as pd
+
+    from rollmatch.core.results import DESIGN_KEYS
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError("--designs", str(p), "no such file (a CSV of design rows)")
+    try:
+        df = pd.read_csv(p)
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise InputError("--designs", str(p), f"not a readable CSV ({exc})") from None
+    if all(k in df.columns for k in DESIGN_KEYS):
+        df = df[list(DESIGN_KEYS)]
+    elif df.shape[1] != 4:
+        raise InputError("--designs", str(p), f"needs the columns {', '.join(DESIGN_KEYS)} "
+                         "(as in pareto.csv) or four numeric columns")
+    try:
+        x = df.to_numpy(dtype=float)
+    except ValueError:
+        raise InputError("--designs", str(p), "has non-numeric values") from None
+    if x.shape[0] == 0:
+        raise InputError("--designs", str(p), "has no design rows")
+    return x
+
+
+_TEST_FIGURES = {"step": "step.png", "circular": "handling_diagram.png", "dwell": "dwell.png"}
+
+
+def _run_test(name, vehicle, designs, as_json, out, **settings):
+    """One standard test: run it, print it, write values.csv/json, series.csv and its
+    figure to ``out``."""
+    from rollmatch.core.io import save_figure, write_csv, write_json
+    from rollmatch.core.registry import metric, procedure
+    from rollmatch.output import plots
+
+    out_dir = _out_dir(out)
+    veh = _vehicle(vehicle)
+    X = None if designs is None else _read_designs(designs)
+    res = procedure(name).run(veh, X, **settings)
+    n = len(res) if X is not None else 1
+    rows = [res.to_dict(i) if X is not None else _single_dict(res) for i in range(n)]
+    doc = {"vehicle": veh.name, "procedure": name, "model": res.model,
+           "settings": res.settings, "designs": rows if X is not None else None}
+    if X is None:
+        doc.update(rows[0])
+    frame = res.to_frame()
+    if X is not None:
+        from rollmatch.core.results import DESIGN_KEYS
+
+        for j, k in enumerate(DESIGN_KEYS):
+            frame.insert(j, k, X[:, j])
+    write_csv(out_dir / "values.csv", frame)
+    write_json(out_dir / "values.json", doc)
+    if res.series:
+        import pandas as pd
+
+        parts = []
+        for i in range(min(n, 2000)):
+            part = res.series_frame(i) if X is not None else res.series_frame()
+            part.insert(0, "design", i)
+            parts.append(part)
+        write_csv(out_dir / "series.csv", pd.concat(parts, ignore_index=True))
+        title = f"{veh.name} — {procedure(name).title}"
+        fig = (plots.handling_diagram(res, title=title) if name == "circular"
+               else plots.test_figure(res, title=title))
+        save_figure(fig, out_dir / _TEST_FIGURES[name])
+        plots.close(fig)
+    if as_json:
+        from rollmatch.core.io import json_ready
+
+        click.echo(json.dumps(json_ready(doc)))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"{veh.name} — {procedure(name).title} ({res.model})")
+    t.add_column("value")
+    show = min(n, 6)
+    for i in range(show):
+        t.add_column(f"design {i}" if X is not None else "", justify="right")
+    t.add_column("unit")
+    for key in res.values:
+        cells = []
+        for i in range(show):
+            v = rows[i]["values"][key]
+            note = rows[i]["notes"].get(key)
+            cells.append(("n/a" if v is None else f"{v:.4g}") + (" *" if note else ""))
+        t.add_row(key, *cells, metric(key).unit)
+    for key in res.labels:
+        t.add_row(key, *[str(rows[i]["labels"][key]) for i in range(show)], "")
+    Console().print(t)
+    notes = {(i, k, v) for i in range(show) for k, v in rows[i]["notes"].items()}
+    for i, k, v in sorted(notes):
+        click.echo(f"* {k}{f' (design {i})' if X is not None else ''}: {v}")
+    if n > show:
+        click.echo(f"... {n - show} more design(s) in {out_dir / 'values.csv'}")
+    click.echo(f"wrote {out_dir}/values.csv, values.json"
+               + (f", series.csv, {_TEST_FIGURES[name]}" if res.series else ""))
+
+
+def _single_dict(res):
+    """``to_dict`` of a single-design result (scalars)."""
+    from rollmatch.core.results import TestResult
+
+    wrap = TestResult(procedure=res.procedure, model=res.model,
+                      values={k: np.atleast_1d(v) for k, v in res.values.items()},
+                      labels={k: np.atleast_1d(v) for k, v in res.labels.items()},
+                      settings=res.settings,
+                      notes={k: np.atleast_1d(v) for k, v in res.notes.items()})
+    return wrap.to_dict(0)
+
+
+def _test_common(f):
+    f = click.option("--json", "as_json", is_flag=True,
+                     help="Print one JSON object on stdout.")(f)
+    f = click.option("--designs", default=None,
+                     help="CSV of design rows (the columns of pareto.csv, or four: front/rear "
+                          "spring [N/mm], front/rear bar [N·m/rad]); default: the vehicle's "
+                          "own.")(f)
+    f = click.argument("vehicle", default="paper-sedan")(f)
+    return f
+
+
+@cli.group("test")
+def test_group():
+    """The standard handling tests: ISO 7401 step steer, ISO 4138 steady-state circular,
+    the sine with dwell of FMVSS 126 / UN R13-H (docs/standard-tests.md)."""
+
+
+@test_group.command("step")
+@_test_common
+@click.option("--model", type=click.Choice(["linear", "nonlinear"]), default="nonlinear",
+              show_default=True, help="Model fidelity.")
+@click.option("--lateral-acceleration-g", type=float, default=0.4, show_default=True,
+              help="Steady-state lateral acceleration the amplitude is found for [g].")
+@click.option("--amplitude-deg", type=float, default=None,
+              help="Steering-wheel amplitude [deg] (instead of the target lateral "
+                   "acceleration).")
+@click.option("--speed-kmh", type=float, default=80.0, show_default=True,
+              help="Forward speed [km/h].")
+@click.option("--ramp-s", type=float, default=0.15, show_default=True,
+              help="Steering ramp [s].")
+@click.option("--duration-s", type=float, default=4.0, show_default=True,
+              help="Record after time zero [s].")
+@click.option("--out", default="rollmatch-out/test-step", show_default=True,
+              help="Output folder.")
+def test_step(vehicle, designs, as_json, model, lateral_acceleration_g, amplitude_deg,
+              speed_kmh, ramp_s, duration_s, out):
+    """ISO 7401 step steer of VEHICLE: response and peak times, overshoots, TB factor."""
+    _run_test("step", vehicle, designs, as_json, out, model=model,
+              lateral_acceleration_g=lateral_acceleration_g, amplitude_deg=amplitude_deg,
+              speed_kmh=speed_kmh, ramp_s=ramp_s, duration_s=duration_s)
+
+
+@test_group.command("circular")
+@_test_common
+@click.option("--radius-m", type=float, default=100.0, show_default=True,
+              help="Turn radius of the constant-radius method [m].")
+@click.option("--speed-kmh", type=float, default=None,
+              help="Constant-speed method at this speed [km/h] (instead of a constant "
+                   "radius).")
+@click.option("--points", type=int, default=20, show_default=True,
+              help="Points of the curve up to the limit.")
+@click.option("--gradient-at-mps2", type=float, default=2.0, show_default=True,
+              help="Lateral acceleration of the gradients [m/s²].")
+@click.option("--out", default="rollmatch-out/test-circular", show_default=True,
+              help="Output folder.")
+def test_circular(vehicle, designs, as_json, radius_m, speed_kmh, points, gradient_at_mps2,
+                  out):
+    """ISO 4138 steady-state circular test of VEHICLE: the handling diagram to the limit."""
+    _run_test("circular", vehicle, designs, as_json, out, radius_m=radius_m,
+              speed_kmh=speed_kmh, points=points, gradient_at_mps2=gradient_at_mps2)
+
+
+@test_group.command("dwell")
+@_test_common
+@click.option("--speed-kmh", type=float, default=80.0, show_default=True,
+              help="Forward speed [km/h] (constant).")
+@click.option("--amplitude-factor", type=float, default=None,
+              help="One run at this multiple of A (default: the regulation's series).")
+@click.option("--out", default="rollmatch-out/test-dwell", show_default=True,
+              help="Output folder.")
+def test_dwell(vehicle, designs, as_json, speed_kmh, amplitude_factor, out):
+    """Sine with dwell (FMVSS 126 / UN R13-H) of VEHICLE: yaw-rate ratios, lateral
+    displacement, pass/fail."""
+    _run_test("dwell", vehicle, designs, as_json, out, speed_kmh=speed_kmh,
+              amplitude_factor=amplitude_factor)
+
+
 _API_TO_OPTION = {
     "speed_kmh": "--speed-kmh",
+    "lateral_acceleration_g": "--lateral-acceleration-g",
+    "ramp_s": "--ramp-s",
+    "duration_s": "--duration-s",
+    "radius_m": "--radius-m",
+    "points": "--points",
+    "gradient_at_mps2": "--gradient-at-mps2",
+    "amplitude_factor": "--amplitude-factor",
     "frequency_hz": "--frequency-hz",
     "amplitude_deg": "--amplitude-deg",
     "model": "--model",

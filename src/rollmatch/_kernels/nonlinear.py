@@ -20,7 +20,8 @@ import numpy as np
 from .tires import _fy_at, _fy_at_lanes, _load_terms, lane_constants, pack, variant
 from .vmath import vatan, vtan
 
-__all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes", "pack_inputs"]
+__all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes", "pack_inputs",
+           "steady_turns"]
 
 #: per-wheel coefficients, rows of the (N, len, 4) array (fl, fr, rl, rr)
 WHEEL_FIELDS = ("x", "y", "roll_steer", "camber", "fz0", "dfz_phi", "dfz_p", "dfz_ay", "sd",
@@ -424,3 +425,101 @@ def integrate_lanes(W, B, PW, var, u, grav, comp, h, steer, sample_step, sample_
                     x[dd, s] = x1[dd, s]
                     f0[dd, s] = f1[dd, s]
     return out
+
+
+@nb.njit(cache=True, inline="always")
+def _turn_residual(z, r, u, W, B, P, v61, grav, comp, x, dx, res):
+    """v', r', p' of the steady turn (v, φ, δ_sw) = z at yaw rate r (p = 0, a_y = u r)."""
+    x[0] = z[0]
+    x[1] = r
+    x[2] = z[1]
+    x[3] = 0.0
+    _derivatives(x, dx, z[2], u * r, W, B, P, v61, u, grav, comp, 0.0, 4)
+    res[0] = dx[0]
+    res[1] = dx[1]
+    res[2] = dx[3]
+
+
+@nb.njit(parallel=True, cache=True)
+def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, damp, ok, sign):
+    """Newton's method with Broyden's updates on the steady turn of every active design
+    (rows of ``W``, ``B``), step for step as :func:`rollmatch.models.nonlinear._newton_turns`:
+    ``z`` (N, 3) of (v, φ, δ_sw) is the start and receives the solution, ``ok`` whether the
+    step fell below ``tol``, ``sign`` the sign of the Jacobian's determinant."""
+    N = W.shape[0]
+    for i in nb.prange(N):
+        if not active[i]:
+            ok[i] = False
+            sign[i] = 0.0
+            continue
+        x = np.zeros(4)
+        dx = np.zeros(4)
+        f = np.zeros(3)
+        fj = np.zeros(3)
+        zi = np.zeros(3)
+        zj = np.zeros(3)
+        dz = np.zeros(3)
+        J = np.zeros((3, 3))
+        for k in range(3):
+            zi[k] = z[i, k]
+        ok[i] = False
+        _turn_residual(zi, r[i], u[i], W[i], B[i], P, v61, grav, comp, x, dx, f)
+        for j in range(3):
+            for k in range(3):
+                zj[k] = zi[k]
+            zj[j] += fd[j]
+            _turn_residual(zj, r[i], u[i], W[i], B[i], P, v61, grav, comp, x, dx, fj)
+            for k in range(3):
+                J[k, j] = (fj[k] - f[k]) / fd[j]
+        det = _det3(J)
+        prev = np.inf
+        for it in range(max_iter):
+            if not (math.isfinite(det) and det != 0.0 and math.isfinite(f[0])
+                    and math.isfinite(f[1]) and math.isfinite(f[2])):
+                break
+            # dz = −J⁻¹ f by the adjugate
+            c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+            c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
+            c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
+            c10 = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
+            c11 = J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
+            c12 = J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]
+            c20 = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
+            c21 = J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]
+            c22 = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+            dz[0] = -(c00 * f[0] + c10 * f[1] + c20 * f[2]) / det
+            dz[1] = -(c01 * f[0] + c11 * f[1] + c21 * f[2]) / det
+            dz[2] = -(c02 * f[0] + c12 * f[1] + c22 * f[2]) / det
+            s = 1.0 / max(1.0, max(abs(dz[1]) / damp[0], abs(dz[2]) / damp[1]))
+            size = 0.0
+            for k in range(3):
+                dz[k] *= s
+                zi[k] += dz[k]
+                size = max(size, abs(dz[k]) / (1.0 + abs(zi[k])))
+            if size <= tol:
+                ok[i] = math.isfinite(zi[0]) and math.isfinite(zi[1]) and math.isfinite(zi[2])
+                break
+            if not math.isfinite(size) or (it >= 2 and size > 0.9 * prev):
+                break
+            prev = size
+            _turn_residual(zi, r[i], u[i], W[i], B[i], P, v61, grav, comp, x, dx, fj)
+            # Broyden: J += (Δf − J·Δz) Δzᵀ / (Δzᵀ Δz)
+            nrm = dz[0] * dz[0] + dz[1] * dz[1] + dz[2] * dz[2]
+            if nrm <= 0.0:
+                nrm = 1.0
+            for k in range(3):
+                c = fj[k] - f[k] - (J[k, 0] * dz[0] + J[k, 1] * dz[1] + J[k, 2] * dz[2])
+                for j in range(3):
+                    J[k, j] += c * dz[j] / nrm
+                f[k] = fj[k]
+            det = _det3(J)
+        sign[i] = 1.0 if det > 0 else (-1.0 if det < 0 else 0.0)
+        for k in range(3):
+            z[i, k] = zi[k]
+
+
+@nb.njit(cache=True, inline="always")
+def _det3(J):
+    return (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
+            + J[0, 1] * (J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2])
+            + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))

@@ -19,5 +19,6 @@ NUMBA_MIN = {
     "linear.coefficients": 2048,  # designs: transfer-function coefficients
     "linear.response": 2048,  # (design, frequency) values: the 3 × 3 response at a frequency
     "tires.harmonic": 2048,  # values: an axle's describing-function harmonic
-    "kinematics.solve_corners": 4096,  # travel points: the upright's pose on its rods
+    "kinematics.solve_corners": 4096,
+    "nonlinear.steady_turns": 64,  # designs per solve: the steady turns of the standard tests  # travel points: the upright's pose on its rods
 }

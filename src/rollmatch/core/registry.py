@@ -35,12 +35,95 @@ __all__ = [
     "metric_keys",
     "added_metrics",
     "metrics_markdown",
-    "PROCEDURES",
+    "ProcedureSpec",
+    "register_procedure",
+    "procedure",
+    "procedure_names",
 ]
 
-#: the procedures that produce metrics: the frequency response of a sinusoidal steer (the
-#: paper's; every fidelity)
-PROCEDURES = ("sine",)
+
+@dataclass(frozen=True)
+class ProcedureSpec:
+    """A test procedure that produces metrics: a manoeuvre and its evaluation.
+
+    Attributes
+    ----------
+    name : str
+        Its name in metric records, study files and the CLI (``rollmatch test NAME``).
+    title : str
+        Its title with the standard it follows.
+    run : callable or None
+        ``run(vehicle, designs, model=..., **settings) -> TestResult``; None for the sine,
+        whose metrics every fidelity computes in :func:`rollmatch.handling_metrics`.
+    settings : dict
+        Its settings and their defaults (file units); a study file's
+        ``[procedures.NAME]`` table may set them.
+    models : tuple of str
+        The fidelities it runs at.
+    description : str
+        One sentence on what it does.
+    """
+
+    name: str
+    title: str
+    run: Callable | None = None
+    settings: dict = None
+    models: tuple = ("nonlinear",)
+    description: str = ""
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise InputError("ProcedureSpec.name", self.name, "must be an identifier")
+        if self.run is not None and not callable(self.run):
+            raise InputError(f"ProcedureSpec({self.name!r}).run", self.run, "must be callable")
+
+
+_PROCEDURES: dict[str, ProcedureSpec] = {}
+
+
+def register_procedure(spec: ProcedureSpec, replace: bool = False) -> ProcedureSpec:
+    """Register a test procedure (its metrics are registered after it, naming it).
+
+    Parameters
+    ----------
+    spec : ProcedureSpec
+        The procedure's record.
+    replace : bool
+        Redefine a procedure of the same name [-].
+
+    Returns
+    -------
+    ProcedureSpec
+        ``spec``.
+    """
+    if not isinstance(spec, ProcedureSpec):
+        raise InputError("spec", spec, "must be a rollmatch.ProcedureSpec")
+    if spec.name in _PROCEDURES and not replace:
+        raise InputError("ProcedureSpec.name", spec.name, "is registered already")
+    _PROCEDURES[spec.name] = spec
+    return spec
+
+
+def procedure(name: str, where: str = "procedure") -> ProcedureSpec:
+    """The record of ``name``; an unknown name raises naming ``where`` and the known ones.
+
+    Parameters
+    ----------
+    name : str
+        The procedure's name [-].
+    where : str
+        Where the name was read, for the error message [-].
+    """
+    try:
+        return _PROCEDURES[name]
+    except (KeyError, TypeError):
+        raise InputError(where, name,
+                         f"unknown procedure (known: {', '.join(_PROCEDURES)})") from None
+
+
+def procedure_names() -> tuple[str, ...]:
+    """The registered procedures in registration order."""
+    return tuple(_PROCEDURES)
 
 
 @runtime_checkable
@@ -78,7 +161,7 @@ class MetricSpec:
     sense : float
         +1: smaller is better (minimised as an objective), -1: larger is better.
     procedure : str
-        Which test produces it (:data:`PROCEDURES`).
+        Which test produces it (:func:`procedure_names`).
     paper : str or None
         The paper's name for it (``f1`` … ``f6``), or None.
     description : str
@@ -105,9 +188,9 @@ class MetricSpec:
             raise InputError("MetricSpec.key", self.key, "must be a lower-case identifier")
         if self.sense not in (1.0, -1.0):
             raise InputError(f"MetricSpec({self.key!r}).sense", self.sense, "must be +1 or -1")
-        if self.procedure not in PROCEDURES:
+        if self.procedure not in _PROCEDURES:
             raise InputError(f"MetricSpec({self.key!r}).procedure", self.procedure,
-                             f"must be one of {', '.join(PROCEDURES)}")
+                             f"must be one of {', '.join(_PROCEDURES)}")
         if self.compute is not None and not callable(self.compute):
             raise InputError(f"MetricSpec({self.key!r}).compute", self.compute,
                              "must be a function of a Response")
@@ -138,7 +221,7 @@ def register_metric(spec: MetricSpec, replace: bool = False) -> MetricSpec:
     if old is not None and (not replace or old.compute is None):
         raise InputError("MetricSpec.key", spec.key, "is registered already"
                          + ("" if old.compute is None else " (replace=True)"))
-    if old is None and spec.compute is None and _BUILTIN_DONE:
+    if old is None and spec.compute is None and _BUILTIN_DONE and spec.procedure == "sine":
         raise InputError(f"MetricSpec({spec.key!r}).compute", None,
                          "an added metric needs a function of the response")
     _METRICS[spec.key] = spec
@@ -146,19 +229,38 @@ def register_metric(spec: MetricSpec, replace: bool = False) -> MetricSpec:
 
 
 def metric(key: str, where: str = "metric") -> MetricSpec:
-    """The record of ``key``; an unknown key raises naming ``where`` and the known keys."""
+    """The record of ``key``; an unknown key raises naming ``where`` and the known keys.
+
+    Parameters
+    ----------
+    key : str
+        The metric's key [-].
+    where : str
+        Where the key was read, for the error message [-].
+    """
     try:
         return _METRICS[key]
     except (KeyError, TypeError):
         raise InputError(where, key, f"unknown metric (known: {', '.join(_METRICS)})") from None
 
 
-def metric_keys(objective: bool | None = None, added: bool | None = None) -> tuple[str, ...]:
-    """Registered keys in registration order; ``objective=True``: the default study's
-    objectives only; ``added=True``: only metrics registered with a ``compute``."""
+def metric_keys(objective: bool | None = None, added: bool | None = None,
+                procedure: str | None = None) -> tuple[str, ...]:
+    """Registered keys in registration order.
+
+    Parameters
+    ----------
+    objective : bool, optional
+        True: the default study's objectives only; False: the others [-].
+    added : bool, optional
+        True: only metrics registered with a ``compute``; False: the others [-].
+    procedure : str, optional
+        Only that procedure's metrics [-].
+    """
     return tuple(k for k, s in _METRICS.items()
                  if (objective is None or s.objective == objective)
-                 and (added is None or (s.compute is not None) == added))
+                 and (added is None or (s.compute is not None) == added)
+                 and (procedure is None or s.procedure == procedure))
 
 
 def added_metrics() -> tuple[MetricSpec, ...]:
@@ -168,14 +270,20 @@ def added_metrics() -> tuple[MetricSpec, ...]:
 
 def metrics_markdown() -> str:
     """The registry as a markdown table (``docs/interfaces.md``)."""
-    rows = ["| key | paper | meaning | unit | sense |", "|---|---|---|---|---|"]
+    rows = ["| key | procedure | paper | meaning | unit | sense |",
+            "|---|---|---|---|---|---|"]
     for s in _METRICS.values():
         sense = "minimise" if s.sense > 0 else "maximise"
-        rows.append(f"| `{s.key}` | {s.paper or ''} | {s.description} | {s.unit} | {sense} |")
+        rows.append(f"| `{s.key}` | {s.procedure} | {s.paper or ''} | {s.description} "
+                    f"| {s.unit} | {sense} |")
     return "\n".join(rows) + "\n"
 
 
 _BUILTIN_DONE = False
+register_procedure(ProcedureSpec(
+    "sine", "sinusoidal steer (the paper's; ISO 7401 continuous sinusoidal input)",
+    models=("linear", "quasi-linear", "nonlinear", "nonlinear-stepped"),
+    description="the frequency response at the metric frequency and the yaw peak"))
 _SIX = (
     ("yaw_rate_gain", "1/s", "f1 yaw-rate gain [1/s]", 1.0, "f1",
      "abs(r/δ_sw) at the metric frequency, (deg/s)/deg"),

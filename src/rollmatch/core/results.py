@@ -37,6 +37,7 @@ __all__ = [
     "CalibrationResult",
     "ExploreResult",
     "StudyResult",
+    "TestResult",
     "concat",
     "concat_stream",
     "added_metric_keys",
@@ -350,6 +351,102 @@ class SimulationResult:
                 "lateral_velocity_m_s": _pick(self.lateral_velocity, design),
             }
         )
+
+
+@dataclass(frozen=True)
+class TestResult:
+    """The values of a standard handling test (a registered procedure) for a batch of designs.
+
+    Attributes
+    ----------
+    procedure : str
+        The procedure's name (``step``, ``circular``, ``dwell``).
+    model : str
+        The fidelity (``linear`` or ``nonlinear``).
+    values : dict
+        {metric key: ndarray (N,)}: the procedure's metrics (keys, units and senses in the
+        metric registry, :func:`rollmatch.core.registry.metric`).
+    labels : dict
+        {name: ndarray (N,) of str or bool}: per-design verdicts that are not numbers (e.g.
+        ``limit_axle``, ``passed``).
+    series : dict
+        {name: ndarray (N, T)}: the time histories or the curve the values come from,
+        sampled at ``axis``; units in the names.
+    axis : ndarray (T,) or (N, T)
+        Time [s] of the time histories, or the lateral acceleration [g] of the curve.
+    settings : dict
+        The procedure's settings as run (file units).
+    notes : dict
+        {metric key: ndarray (N,) of str}: why a value is weak or missing ("" where it is
+        not), printed beside it.
+    """
+
+    __test__ = False  # not a pytest class
+
+    procedure: str
+    model: str
+    values: dict
+    labels: dict = field(default_factory=dict)
+    series: dict = field(default_factory=dict)
+    axis: np.ndarray = None
+    settings: dict = field(default_factory=dict)
+    notes: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(np.size(next(iter(self.values.values())))) if self.values else 0
+
+    def to_frame(self):
+        """pandas DataFrame, one row per design: the values, then the labels, then a ``note``
+        column joining the notes."""
+        import pandas as pd
+
+        cols = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in self.values.items()}
+        cols.update({k: np.atleast_1d(v) for k, v in self.labels.items()})
+        n = len(self)
+        notes = [
+            "; ".join(f"{k}: {v[i]}" for k, v in self.notes.items() if np.atleast_1d(v)[i])
+            for i in range(n)
+        ]
+        cols["note"] = notes
+        return pd.DataFrame(cols)
+
+    def series_frame(self, design: int = 0):
+        """pandas DataFrame of one design's time histories (or curve).
+
+        Parameters
+        ----------
+        design : int
+            Design of the batch [-].
+        """
+        import pandas as pd
+
+        ax = np.asarray(self.axis)
+        first = "time_s" if self.procedure != "circular" else "lateral_acceleration_g"
+        cols = {first: ax if ax.ndim == 1 else ax[design]}
+        for k, v in self.series.items():
+            v = np.asarray(v)
+            cols[k] = v if v.ndim == 1 else v[design]
+        return pd.DataFrame(cols)
+
+    def to_dict(self, index: int = 0) -> dict:
+        """JSON-ready dict of one design: values (NaN → None), labels, notes, settings."""
+        def num(x):
+            x = float(np.atleast_1d(x)[index])
+            return x if np.isfinite(x) else None
+
+        def lab(x):
+            x = np.atleast_1d(x)[index]
+            return x.item() if hasattr(x, "item") else x
+
+        return {
+            "procedure": self.procedure,
+            "model": self.model,
+            "settings": dict(self.settings),
+            "values": {k: num(v) for k, v in self.values.items()},
+            "labels": {k: lab(v) for k, v in self.labels.items()},
+            "notes": {k: str(np.atleast_1d(v)[index]) for k, v in self.notes.items()
+                      if np.atleast_1d(v)[index]},
+        }
 
 
 @dataclass(frozen=True)

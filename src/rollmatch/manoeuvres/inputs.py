@@ -30,7 +30,27 @@ from rollmatch.core.conditions import AMPLITUDE_DEG
 from rollmatch.core.errors import InputError
 
 __all__ = ["SteeringInput", "SineSweep", "StepSteer", "ConstantSteer", "SteppedSine",
-           "STEERING_INPUTS"]
+           "SineWithDwell", "ScaledInput", "STEERING_INPUTS", "as_batch"]
+
+
+def as_batch(vehicle, designs):
+    """``(vehicle with a 1-D batch of designs, whether the caller gave a single design)``: a
+    single design becomes a batch of one, so that the standard tests run one code path.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (its own design, or a batch already).
+    designs : array_like, shape (N, 4) or (4,), optional
+        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
+    """
+    if designs is not None:
+        x = np.asarray(designs, dtype=float)
+        return vehicle.with_designs(np.atleast_2d(x)), x.ndim == 1
+    d = np.asarray(vehicle.design(), dtype=float)
+    if d.ndim == 1:
+        return vehicle.with_designs(d[None, :]), True
+    return vehicle, False
 
 
 @runtime_checkable
@@ -247,6 +267,94 @@ class SteppedSine:
         return self.amplitude_rad * ramp * np.sin(2 * np.pi * f[:, None] * t)
 
 
+@dataclass(frozen=True)
+class SineWithDwell:
+    """The sine with dwell of FMVSS 126 / UN R13-H: three quarters of a sine of
+    ``frequency_hz``, a dwell of ``dwell_s`` at its second peak, then its last quarter back to
+    zero; 0 before ``start_s`` and after.
+
+    Parameters
+    ----------
+    amplitude_deg : float
+        Steering-wheel amplitude [deg] (the first lobe's sign: > 0 first to the left).
+    frequency_hz : float
+        Frequency of the sine [Hz] (the regulation: 0.7).
+    dwell_s : float
+        Dwell at the second peak [s] (the regulation: 0.5).
+    start_s : float
+        Start of the steer [s].
+    after_s : float
+        Record after the steer's completion [s].
+    dt : float
+        Output sample interval [s].
+    """
+
+    amplitude_deg: float = 100.0
+    frequency_hz: float = 0.7
+    dwell_s: float = 0.5
+    start_s: float = 0.2
+    after_s: float = 2.0
+    dt: float = 0.005
+
+    def __post_init__(self):
+        a = self.amplitude_deg
+        if isinstance(a, bool) or not isinstance(a, int | float) or not np.isfinite(a):
+            raise InputError("amplitude_deg", a, "must be a finite number [deg]")
+        _positive("frequency_hz", self.frequency_hz)
+        _positive("dwell_s", self.dwell_s, allow_zero=True)
+        _positive("start_s", self.start_s, allow_zero=True)
+        _positive("after_s", self.after_s, allow_zero=True)
+        _positive("dt", self.dt)
+        if self.dt > 0.25 / self.frequency_hz:
+            raise InputError("dt", self.dt, "must resolve the sine (<= a quarter period)")
+
+    @property
+    def steer_s(self) -> float:
+        """Duration of the steer, from its beginning to its completion [s]."""
+        return 1.0 / self.frequency_hz + self.dwell_s
+
+    def time(self) -> np.ndarray:
+        """Output sample times [s]."""
+        end = self.start_s + self.steer_s + self.after_s
+        return np.arange(int(np.floor(end / self.dt + 1e-9)) + 1) * self.dt
+
+    def __call__(self, t):
+        """Steering-wheel angle [rad]."""
+        tau = np.asarray(t, dtype=float) - self.start_s
+        w = 2 * np.pi * self.frequency_hz
+        q3 = 0.75 / self.frequency_hz
+        shape = np.where(tau < q3, np.sin(w * tau),
+                         np.where(tau < q3 + self.dwell_s, -1.0,
+                                  np.sin(w * (tau - self.dwell_s))))
+        on = (tau >= 0) & (tau <= self.steer_s)
+        return np.where(on, np.deg2rad(self.amplitude_deg) * shape, 0.0)
+
+
+class ScaledInput:
+    """A steering input with one amplitude per design: ``unit``'s angle × ``scale`` (N,).
+
+    Parameters
+    ----------
+    unit : SteeringInput
+        The input's shape (an amplitude of 1 rad, or any: it is multiplied).
+    scale : array_like, shape (N,)
+        The factor of each design [-].
+    """
+
+    def __init__(self, unit, scale):
+        self.unit = unit
+        self.scale = np.asarray(scale, dtype=float).reshape(-1)
+
+    def time(self) -> np.ndarray:
+        """Output sample times [s]."""
+        return self.unit.time()
+
+    def __call__(self, t):
+        """Steering-wheel angle [rad], (N,) + the shape of ``t``."""
+        d = np.asarray(self.unit(t), dtype=float)
+        return self.scale * d if d.ndim == 0 else self.scale[:, None] * d[None, :]
+
+
 #: every steering input of the package (the protocol's contract test runs over them)
-STEERING_INPUTS = (SineSweep, StepSteer, ConstantSteer, SteppedSine)
+STEERING_INPUTS = (SineSweep, StepSteer, ConstantSteer, SteppedSine, SineWithDwell)
 

@@ -301,7 +301,8 @@ def _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz):
 
 
 #: the companion metrics of every fidelity (beside the six), with their units
-COMPANION_UNITS = {k: metric(k).unit for k in metric_keys(objective=False, added=False)}
+COMPANION_UNITS = {k: metric(k).unit for k in metric_keys(objective=False, added=False,
+                                                          procedure="sine")}
 
 
 def _yaw_mode_from_poles(den, w_roll, zeta_roll):

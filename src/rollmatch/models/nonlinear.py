@@ -55,8 +55,8 @@ from rollmatch.physics.suspension import (
     roll_steer_angles,
 )
 
-__all__ = ["NonlinearVehicle", "time_response", "steady_state", "wheel_slip_angles",
-           "time_outside_slip_range"]
+__all__ = ["NonlinearVehicle", "time_response", "steady_state", "steady_turns", "SteadyTurn",
+           "with_speed", "wheel_slip_angles", "time_outside_slip_range"]
 
 
 @dataclass(frozen=True)
@@ -196,6 +196,32 @@ class NonlinearVehicle:
             Compliance steer of the wheels [rad] (None without compliance, or with relaxation).
         """
         w = self.wheel
+        fy, td, alpha, fz, dc, _ = self.wheel_forces(x, delta_sw, ay_prev)
+        cos_d = 1.0 / np.sqrt(1.0 + td * td)  # cos δ, sin δ from tan δ (|δ| < π/2)
+        fy_x = fy * cos_d
+        fy_total = fy_x.sum(axis=0)
+        yaw = (w["x"] * fy_x + w["y"] * fy_x * td).sum(axis=0)  # x·F cos δ − y·(−F sin δ)
+        return fy_total, yaw, alpha, fz, dc
+
+    def wheel_forces(self, x, delta_sw, ay_prev):
+        """Per-wheel lateral forces at state ``x`` (n_states, N).
+
+        Returns
+        -------
+        fy : ndarray (4, N)
+            Lateral force of fl, fr, rl, rr in the wheel's axes [N].
+        tan_steer : ndarray (4, N)
+            Tangent of each wheel's steer angle (input and roll steer) [-].
+        alpha : ndarray (4, N) or None
+            Kinematic slip angles [rad] (computed only with relaxation).
+        fz : ndarray (4, N)
+            Wheel loads [N].
+        dc : ndarray (4, N) or None
+            Compliance steer [rad] (None without compliance, or with relaxation).
+        gamma : ndarray (4, N)
+            Inclination angles [rad].
+        """
+        w = self.wheel
         lm = self.lm
         u = lm.speed
         v, r, phi, p = x[0], x[1], x[2], x[3]
@@ -232,11 +258,7 @@ class NonlinearVehicle:
             dc = a1 - a_k
         else:
             fy = self._tire_forces(fz, tan_alpha, gam)
-        cos_d = 1.0 / np.sqrt(1.0 + td * td)  # cos δ, sin δ from tan δ (|δ| < π/2)
-        fy_x = fy * cos_d
-        fy_total = fy_x.sum(axis=0)
-        yaw = (w["x"] * fy_x + w["y"] * fy_x * td).sum(axis=0)  # x·F cos δ − y·(−F sin δ)
-        return fy_total, yaw, alpha, fz, dc
+        return fy, td, alpha, fz, dc, gam
 
     def derivatives(self, x, delta_sw, ay_prev):
         """State derivative and lateral acceleration a_y = v' + u·r (the next RK stage's
@@ -513,6 +535,207 @@ def _integrate(nv, steer, t, h, progress):
     if progress is not None:
         progress(1.0)
     return out
+
+
+def with_speed(nv, speed):
+    """``nv`` at another forward speed (an array over its designs allowed) [m/s]: only the
+    speed enters the equations, the per-wheel coefficients are kept."""
+    import dataclasses
+
+    out = dataclasses.replace(nv, lm=dataclasses.replace(nv.lm, speed=speed))
+    out.__dict__["wheel"] = nv.wheel  # the cached per-wheel coefficients do not depend on u
+    if "_packed" in nv.__dict__:  # nor the compiled solver's packed inputs
+        out.__dict__["_packed"] = nv.__dict__["_packed"]
+    return out
+
+
+@dataclass(frozen=True)
+class SteadyTurn:
+    """Steady turns of the nonlinear model, arrays (N,) over designs (SI units).
+
+    Attributes
+    ----------
+    lateral_velocity, yaw_rate, roll, steer_sw : ndarray
+        v [m/s], r [rad/s], φ [rad], steering-wheel angle [rad].
+    speed : ndarray
+        Forward speed u [m/s].
+    converged : ndarray of bool
+        Newton converged to a turn on the branch of small lateral accelerations (the sign of
+        the Jacobian's determinant is that of straight running: not past the limit).
+    """
+
+    lateral_velocity: np.ndarray
+    yaw_rate: np.ndarray
+    roll: np.ndarray
+    steer_sw: np.ndarray
+    speed: np.ndarray
+    converged: np.ndarray
+
+    @property
+    def lateral_acceleration(self):
+        """a_y = u·r [m/s²]."""
+        return self.speed * self.yaw_rate
+
+    @property
+    def unknowns(self):
+        """(v, φ, δ_sw) stacked (3, N): a start for the next solve."""
+        return np.stack([self.lateral_velocity, self.roll, self.steer_sw])
+
+
+#: Newton: iterations, step tolerance on (v [m/s], φ [rad], δ_sw [rad]), finite-difference steps
+STEADY_MAX_ITER = 12
+STEADY_TOL = 1e-11
+_FD_STEP = np.array([1e-6, 1e-7, 1e-6])
+#: the largest Newton step in roll and steer [rad]: longer ones are shortened to it
+_DAMP = np.array([0.1, 0.3])
+
+
+def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, path="numpy"):
+    """Steady turns at given yaw rates: solve v' = r' = p' = 0 (p = 0, a_y = u·r) for
+    (v, φ, δ_sw) by Newton's method, batched over designs.
+
+    Parameters
+    ----------
+    nv : NonlinearVehicle
+        The model (its speed may be an array over designs, :func:`with_speed`).
+    yaw_rate : ndarray (N,)
+        Yaw rate r [rad/s] of each design's turn (a_y = u·r).
+    start : ndarray (3, N), optional
+        Starting (v [m/s], φ [rad], δ_sw [rad]); default: the kinematic steer of the turn.
+    reference_sign : ndarray (N,), optional
+        Sign of the Jacobian's determinant on the branch of small turns (from a solve at a
+        small yaw rate); a solution of the other sign is past the limit (not converged).
+    active : ndarray (N,) of bool, optional
+        The designs to solve; the others keep their start and are not converged.
+    path : {"auto", "numpy", "numba"}
+        The compiled solver (:mod:`rollmatch._kernels.nonlinear`, the same iteration) or
+        this numpy one.
+
+    Returns
+    -------
+    SteadyTurn, ndarray
+        The turns and the sign of the Jacobian's determinant at each.
+    """
+    if path not in ("auto", "numpy", "numba"):
+        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
+    lm = nv.lm
+    u = np.broadcast_to(np.asarray(lm.speed, dtype=float), np.shape(yaw_rate))
+    r = np.asarray(yaw_rate, dtype=float)
+    n = r.shape
+    if start is None:
+        z = np.stack([np.zeros(n), np.zeros(n),
+                      np.broadcast_to(lm.steering_ratio * (lm.a + lm.b) * r / u, n)])
+    else:
+        z = np.array(start, dtype=float, copy=True)
+
+    def residual(z):
+        x = np.stack([z[0], r, z[1], np.zeros(n)])
+        d, _ = nv.derivatives(x, z[2], u * r)
+        return np.stack([d[0], d[1], d[3]])
+
+    active = np.ones(n, bool) if active is None else np.broadcast_to(active, n)
+    kernel = None if path == "numpy" else _compiled_turns(nv, n, path)
+    if kernel is not None:
+        ok, sign = kernel(r, u, z, active)
+    else:
+        ok, sign = _newton_turns(residual, z, active)
+    if reference_sign is not None:
+        ok &= sign == reference_sign
+    turn = SteadyTurn(lateral_velocity=z[0], yaw_rate=r, roll=z[1], steer_sw=z[2], speed=u,
+                      converged=ok)
+    return turn, sign
+
+
+def _newton_turns(residual, z, active):
+    """Newton's method with Broyden's updates on ``residual`` from ``z`` (3, N), in place,
+    for the ``active`` designs: (converged, sign of the Jacobian's determinant).
+
+    The Jacobian is taken by forward differences at the start, then updated by Broyden's
+    rank-one formula after each step; a step longer than :data:`_DAMP` is shortened; a solve
+    stops as failed when its step is not finite or, from the third step on, does not shrink
+    to 0.9 of the one before (no turn there: past the limit)."""
+    n = active.shape
+    done = ~active
+    ok = np.zeros(n, bool)
+    with np.errstate(all="ignore"):
+        f = residual(z)
+        jac = np.empty(n + (3, 3))
+        for j in range(3):
+            zj = z.copy()
+            zj[j] += _FD_STEP[j]
+            jac[..., :, j] = np.moveaxis((residual(zj) - f) / _FD_STEP[j], 0, -1)
+        prev = np.full(n, np.inf)
+        det = np.where(active, np.linalg.det(jac), 0.0)
+        for it in range(STEADY_MAX_ITER):
+            good = np.isfinite(det) & (det != 0) & np.all(np.isfinite(f), axis=0)
+            done |= ~good
+            jn = np.where(good[..., None, None], jac, np.eye(3))
+            dz = -np.linalg.solve(jn, np.moveaxis(f, 0, -1)[..., None])[..., 0]
+            dz = np.moveaxis(dz, -1, 0)
+            # a step of more than _DAMP in roll or steer is shortened (far from the solution)
+            big = np.maximum(np.abs(dz[1]) / _DAMP[0], np.abs(dz[2]) / _DAMP[1])
+            dz = np.where(done, 0.0, dz / np.maximum(1.0, big))
+            z += dz
+            size = np.max(np.abs(dz) / (1.0 + np.abs(z)), axis=0)
+            small = size <= STEADY_TOL
+            ok |= small & ~done & np.all(np.isfinite(z), axis=0)
+            done |= small | ~np.isfinite(size) | ((it >= 2) & (size > 0.9 * prev))
+            prev = size
+            if done.all():
+                break
+            f_new = residual(z)
+            # Broyden: J += (Δf − J·Δz) Δzᵀ / (Δzᵀ Δz)
+            dzt = np.moveaxis(dz, 0, -1)
+            corr = np.moveaxis(f_new - f, 0, -1) - np.einsum("...ij,...j->...i", jac, dzt)
+            nrm = np.sum(dzt * dzt, axis=-1)
+            upd = corr[..., :, None] * dzt[..., None, :] / np.where(nrm > 0, nrm, 1.0)[..., None, None]
+            jac = np.where(done[..., None, None], jac, jac + upd)
+            f = np.where(done, f, f_new)
+            det = np.where(done, det, np.linalg.det(jac))
+    return ok, np.sign(det)
+
+
+def _compiled_turns(nv, n, path):
+    """``run(r, u, z) -> (ok, sign)`` through the compiled Newton solver, or None where numba
+    is missing, the batch is below the policy's threshold (``path="auto"``) or the model is
+    one it does not cover (then the numpy path runs)."""
+    from rollmatch._kernels.policy import NUMBA_MIN
+    from rollmatch.physics.tires.base import kernel_family
+
+    size = int(np.prod(n)) if n else 1
+    if path == "auto" and size < NUMBA_MIN["nonlinear.steady_turns"]:
+        return None
+    tires = (nv.tire_front, nv.tire_rear)
+    w = nv.wheel
+    fits = all(kernel_family(tr) == "magic-formula" for tr in tires) and not any(
+        np.any(w["st"][rows] != 0) and ax.pneumatic_trail is None and tr.mz_given
+        for rows, ax, tr in ((slice(0, 2), nv.front, tires[0]), (slice(2, 4), nv.rear, tires[1])))
+    funcs = compiled("nonlinear", "steady_turns", "pack_inputs") if fits else None
+    if funcs is None:
+        if path == "numba":
+            raise InputError("path", path, "needs numba, Magic Formula tyres and no Mz-based "
+                             "compliance steer")
+        return None
+    kernel, pack_inputs = funcs
+    from rollmatch.physics.tires import _EPS_K
+
+    if "_packed" not in nv.__dict__:
+        nv.__dict__["_packed"] = pack_inputs(nv, tires, _EPS_K)
+    W, B, P, v61, _, _, _ = nv.__dict__["_packed"]
+
+    def run(r, u, z, active):
+        zz = np.ascontiguousarray(np.moveaxis(z, 0, -1).reshape(size, 3))
+        ok = np.zeros(size, bool)
+        sign = np.zeros(size)
+        kernel(W, B, P, v61, GRAVITY, bool(nv.compliance),
+               np.ascontiguousarray(np.broadcast_to(u, n).reshape(size)),
+               np.ascontiguousarray(np.broadcast_to(r, n).reshape(size)), zz,
+               np.ascontiguousarray(active.reshape(size)),
+               STEADY_MAX_ITER, STEADY_TOL, _FD_STEP, _DAMP, ok, sign)
+        z[...] = np.moveaxis(zz.reshape(n + (3,)), -1, 0)
+        return ok.reshape(n), sign.reshape(n)
+
+    return run
 
 
 def steady_state(vehicle, steer_sw, speed):

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-__all__ = ["frf_figure", "kinematics_figures", "time_figure", "tire_figures"]
+__all__ = ["frf_figure", "kinematics_figures", "time_figure", "tire_figures", "test_figure",
+           "handling_diagram"]
 
 
 def _plt():
@@ -196,3 +197,114 @@ def kinematics_figures(kin) -> dict:
     fig.tight_layout()
     figs["roll_stiffness.png"] = fig
     return figs
+
+
+def _design_labels(results, labels):
+    return labels if labels is not None else [f"design {i}" for i in range(len(results))]
+
+
+def test_figure(result, designs=None, labels=None, title: str = ""):
+    """Time histories of a step steer or a sine with dwell, the standard's reference times
+    marked (time zero and the response times of a step; BOS, COS, COS + 1 s, COS + 1.75 s and
+    BOS + 1.07 s of a dwell).
+
+    Parameters
+    ----------
+    result : TestResult
+        Of :func:`rollmatch.step_steer` or :func:`rollmatch.sine_with_dwell`, with its series.
+    designs : list of int, optional
+        Designs of the batch to draw (default: all, up to 6).
+    labels : list of str, optional
+        Their legend labels.
+    title : str
+        Figure title.
+    """
+    import numpy as np
+
+    plt = _plt()
+    series = {k: np.atleast_2d(v) for k, v in result.series.items()}
+    n = next(iter(series.values())).shape[0]
+    designs = list(range(min(n, 6))) if designs is None else list(designs)
+    labels = _design_labels(designs, labels)
+    panels = [("steer_deg", "steering-wheel angle [deg]"), ("yaw_rate_deg_s", "yaw rate [deg/s]"),
+              ("lateral_acceleration_mps2", "lateral acceleration [m/s²]"),
+              ("roll_deg", "roll angle [deg]")]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    ax_t = np.asarray(result.axis)
+    for ax, (key, name) in zip(axes.flat, panels, strict=True):
+        for i, lab in zip(designs, labels, strict=True):
+            t = ax_t if ax_t.ndim == 1 else ax_t[i]
+            ax.plot(t, series[key][i], label=lab)
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    marks = []
+    if result.procedure == "step":
+        marks = [(0.0, "time zero (50 % steer)")]
+        v = result.values
+        for key, name in (("step_yaw_rate_response_time_s", "yaw-rate response time"),
+                          ("step_yaw_rate_peak_time_s", "yaw-rate peak time")):
+            x = np.atleast_1d(v[key])[designs[0]]
+            if np.isfinite(x):
+                marks.append((float(x), f"{name} ({labels[0]})"))
+    elif result.procedure == "dwell":
+        bos, cos_ = result.settings.get("bos_s"), result.settings.get("cos_s")
+        if bos is not None and cos_ is not None:
+            marks = [(bos, "BOS"), (cos_, "COS"), (cos_ + 1.0, "COS + 1.00 s"),
+                     (cos_ + 1.75, "COS + 1.75 s"), (bos + 1.07, "BOS + 1.07 s")]
+    styles = ["--", ":", "-.", (0, (5, 1)), (0, (1, 1))]
+    for k, (x, name) in enumerate(marks):
+        for ax in axes.flat:
+            ax.axvline(x, color="0.4", ls=styles[k % len(styles)], lw=0.9,
+                       label=name if ax is axes.flat[1] else None)
+    for ax in axes[1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8, loc="lower right")
+    axes[0, 1].legend(fontsize=8, loc="lower right")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def handling_diagram(result, designs=None, labels=None, title: str = ""):
+    """The ISO 4138 handling diagram of a steady-state circular test: steering-wheel angle,
+    the road-wheel steer beyond the Ackermann angle, sideslip and roll against lateral
+    acceleration, the maximum marked.
+
+    Parameters
+    ----------
+    result : TestResult
+        Of :func:`rollmatch.steady_state_circular`.
+    designs : list of int, optional
+        Designs of the batch to draw (default: all, up to 6).
+    labels : list of str, optional
+        Their legend labels.
+    title : str
+        Figure title.
+    """
+    import numpy as np
+
+    plt = _plt()
+    series = {k: np.atleast_2d(v) for k, v in result.series.items()}
+    ax_g = np.atleast_2d(result.axis)
+    n = ax_g.shape[0]
+    designs = list(range(min(n, 6))) if designs is None else list(designs)
+    labels = _design_labels(designs, labels)
+    panels = [("steer_sw_deg", "steering-wheel angle [deg]"),
+              ("understeer_deg", "road-wheel steer − l/R [deg]"),
+              ("sideslip_deg", "sideslip at the CG [deg]"), ("roll_deg", "roll angle [deg]")]
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    amax = np.atleast_1d(result.values["max_lateral_acceleration_g"])
+    for ax, (key, name) in zip(axes.flat, panels, strict=True):
+        for i, lab in zip(designs, labels, strict=True):
+            line, = ax.plot(ax_g[i], series[key][i], marker=".", ms=3, label=lab)
+            ax.axvline(amax[i], color=line.get_color(), ls=":", lw=0.9)
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("lateral acceleration [g]")
+    axes[0, 0].legend(fontsize=8, title="dotted: max. steady a_y")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig

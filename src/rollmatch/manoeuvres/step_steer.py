@@ -1,0 +1,482 @@
+"""ISO 7401 step steer: the transient response to a steering-wheel ramp, batched over designs.
+
+The steering wheel is held at zero, turned in a linear ramp of ``ramp_s`` to the amplitude and
+held there. Times count from the instant the steering-wheel angle reaches 50 % of its final
+value (ISO 7401, time zero). For each of yaw rate, lateral acceleration and roll:
+
+* steady-state value and gain (per steering-wheel angle);
+* response time: time zero to the first instant the response reaches 90 % of its steady-state
+  value;
+* peak response time: time zero to the response's maximum (NaN, with a note, when the
+  response has no overshoot: its maximum is its steady state);
+* overshoot: (maximum − steady state) / steady state [%];
+
+and the TB factor, the yaw rate's peak response time × the steady-state sideslip angle at the
+centre of mass [s·deg] (smaller is better; passenger cars 0.3–1.0 s·deg).
+
+Linear model: the exact response of the transfer functions to the ramp, in closed form from
+their poles and residues (y(t) = (A/T)(g(t) − g(t − T)), g the integral of the step response
+H(0) + Σ c_i/p_i e^{p_i t}); the times are then found on a grid and refined on the closed
+form (regula falsi for the 90 % crossing, golden section for the peak). Nonlinear model: the
+time-domain model (:func:`rollmatch.models.nonlinear.time_response`), the same refinement on
+a cubic interpolant of its samples, the steady state that of the steady turn the amplitude
+gives (:func:`rollmatch.models.nonlinear.steady_turns`). When ``amplitude_deg`` is not given,
+it is the steering-wheel angle of the steady turn at ``lateral_acceleration_g`` (per design:
+linear, from the steady-state gain; nonlinear, from the steady turn).
+
+References
+----------
+.. [1] ISO 7401:2011, Road vehicles — Lateral transient response test methods — Open-loop
+   test methods, §8 (step input) and annex (TB factor).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rollmatch.core.errors import InputError, Range, check_number
+from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
+from rollmatch.core.results import TestResult
+from rollmatch.manoeuvres.inputs import ScaledInput, StepSteer, as_batch
+from rollmatch.physics.suspension import GRAVITY
+
+__all__ = ["step_steer", "STEP_SETTINGS", "step_values"]
+
+#: the procedure's settings, their defaults and ranges (file units)
+STEP_SETTINGS = {
+    "amplitude_deg": (None, Range(0.0, 720.0, "steering-wheel amplitude [deg]",
+                                  open_low=True)),
+    "lateral_acceleration_g": (0.4, Range(0.0, 1.5, "steady-state lateral acceleration "
+                                                    "[g] (ISO 7401: 4 m/s²)", open_low=True)),
+    "speed_kmh": (80.0, Range(5.0, 400.0, "forward speed [km/h] (ISO 7401: 80)")),
+    "ramp_s": (0.15, Range(0.0, 2.0, "steering ramp duration [s] (ISO 7401: <= 0.15 s "
+                                     "from 10 to 90 %)", open_low=True)),
+    "duration_s": (4.0, Range(0.5, 60.0, "record length after time zero [s]")),
+}
+#: time before the ramp starts [s]
+LEAD_S = 0.2
+#: sample interval of the nonlinear record [s] and of the linear model's search grid [s]
+SAMPLE_S = 0.005
+GRID_S = 0.025
+#: the response-time level (ISO 7401: 90 % of the steady state)
+RESPONSE_LEVEL = 0.9
+#: the record's last second must stay within this fraction of the steady state ("settled")
+SETTLED = 0.01
+#: designs above which the time histories are not kept in the result (memory)
+SERIES_MAX = 2000
+
+OUTPUTS = ("yaw_rate", "lateral_acceleration", "roll")
+_SHORT = {"yaw_rate": "yaw_rate", "lateral_acceleration": "lateral_acceleration",
+          "roll": "roll"}
+
+
+def _settings(**kw):
+    out = {}
+    for key, val in kw.items():
+        if val is None and STEP_SETTINGS[key][0] is None:
+            out[key] = None
+            continue
+        out[key] = float(check_number(key, val, STEP_SETTINGS[key][1]))
+    if out["ramp_s"] >= out["duration_s"]:
+        raise InputError("ramp_s", out["ramp_s"], f"must be shorter than the record "
+                         f"(duration_s = {out['duration_s']:g} s)")
+    return out
+
+
+def step_steer(
+    vehicle,
+    designs=None,
+    *,
+    model="nonlinear",
+    amplitude_deg=None,
+    lateral_acceleration_g=0.4,
+    speed_kmh=80.0,
+    ramp_s=0.15,
+    duration_s=4.0,
+    path="auto",
+):
+    """ISO 7401 step steer, batched over designs.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        From :func:`rollmatch.load_vehicle`.
+    designs : array_like, shape (N, 4), optional
+        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
+    model : {"nonlinear", "linear"}
+        The fidelity.
+    amplitude_deg : float, optional
+        Steering-wheel amplitude [deg]; default: per design, the angle of the steady turn
+        at ``lateral_acceleration_g``.
+    lateral_acceleration_g : float
+        Target steady-state lateral acceleration [g] (without ``amplitude_deg``).
+    speed_kmh : float
+        Forward speed [km/h].
+    ramp_s : float
+        Duration of the steering ramp [s].
+    duration_s : float
+        Record length after time zero [s].
+    path : {"auto", "numpy", "numba"}
+        The nonlinear model's kernels (:func:`rollmatch.simulate`).
+
+    Returns
+    -------
+    TestResult
+        ``values`` (N,): the metrics ``step_*`` of the metric registry; ``series`` (N, T)
+        against ``axis`` = time from time zero [s]: ``steer_deg``, ``yaw_rate_deg_s``,
+        ``lateral_acceleration_mps2``, ``roll_deg``, ``sideslip_deg`` (kept for up to
+        :data:`SERIES_MAX` designs).
+    """
+    if model not in ("linear", "nonlinear"):
+        raise InputError("model", model, "must be 'linear' or 'nonlinear'")
+    st = _settings(amplitude_deg=amplitude_deg, lateral_acceleration_g=lateral_acceleration_g,
+                   speed_kmh=speed_kmh, ramp_s=ramp_s, duration_s=duration_s)
+    if path not in ("auto", "numpy", "numba"):
+        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
+    veh, scalar = as_batch(vehicle, designs)
+    u = st["speed_kmh"] / 3.6
+    out = _linear(veh, u, st) if model == "linear" else _nonlinear(veh, u, st, path)
+    return _squeeze(out, scalar)
+
+
+# -- the evaluation, one for both fidelities ---------------------------------------------------
+def step_values(t, y, y_ss, fn, t0=0.0):
+    """Response time, peak response time and overshoot of step responses (ISO 7401).
+
+    Parameters
+    ----------
+    t : ndarray (T,)
+        Grid of times [s] on which ``y`` is sampled.
+    y : ndarray (N, T)
+        The responses on the grid.
+    y_ss : ndarray (N,)
+        Their steady-state values.
+    fn : callable
+        ``fn(tq)`` -> the responses at times ``tq`` (N,) [s], one per design: the refinement
+        between grid points (the closed form, or an interpolant of the samples).
+    t0 : float
+        Time zero (50 % of the steering input) [s].
+
+    Returns
+    -------
+    dict
+        ``response_time_s``, ``peak_time_s`` (NaN without overshoot), ``overshoot_pct``
+        (0 without overshoot), each (N,).
+    """
+    n = y.shape[0]
+    rows = np.arange(n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x = y / y_ss[:, None]
+    after = t >= t0
+    # 90 % crossing: the first grid point at or above, then regula falsi (Illinois) between
+    # it and the point before
+    above = (x >= RESPONSE_LEVEL) & after[None, :]
+    i1 = np.argmax(above, axis=1)
+    found = above[rows, i1]
+    i0 = np.maximum(i1 - 1, 0)
+    a, b = t[i0].copy(), t[i1].copy()
+    fa, fb = x[rows, i0] - RESPONSE_LEVEL, x[rows, i1] - RESPONSE_LEVEL
+    side = np.zeros(n)
+    for _ in range(40):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = np.where(fb != fa, b - fb * (b - a) / (fb - fa), 0.5 * (a + b))
+        c = np.clip(c, np.minimum(a, b), np.maximum(a, b))
+        fc = fn(c) / y_ss - RESPONSE_LEVEL
+        left = fc * fb < 0  # root in (c, b): a <- b
+        a = np.where(left, b, a)
+        fa = np.where(left, fb, np.where(side > 0, 0.5 * fa, fa))
+        side = np.where(left, 0.0, 1.0)
+        b, fb = c, fc
+    t_resp = np.where(found, b - t0, np.nan)
+    # peak: the grid's maximum, refined by golden section over the neighbouring points
+    xa = np.where(after[None, :], x, -np.inf)
+    ip = np.argmax(xa, axis=1)
+    interior = ip < t.size - 1
+    lo = t[np.maximum(ip - 1, 0)]
+    hi = t[np.minimum(ip + 1, t.size - 1)]
+    g = 0.5 * (np.sqrt(5.0) - 1.0)
+    c1, c2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = fn(c1) / y_ss, fn(c2) / y_ss
+    for _ in range(30):
+        right = f2 > f1
+        lo = np.where(right, c1, lo)
+        hi = np.where(right, hi, c2)
+        c1n = np.where(right, c2, hi - g * (hi - lo))
+        c2n = np.where(right, lo + g * (hi - lo), c1)
+        fnew = fn(np.where(right, c2n, c1n)) / y_ss
+        f1, f2 = np.where(right, f2, fnew), np.where(right, fnew, f1)
+        c1, c2 = c1n, c2n
+    tp = 0.5 * (c1 + c2)
+    peak = np.maximum(np.maximum(f1, f2), x[rows, ip])
+    over = interior & (peak > 1.0)
+    return {
+        "response_time_s": t_resp,
+        "peak_time_s": np.where(over, tp - t0, np.nan),
+        "overshoot_pct": np.where(over, 100.0 * (peak - 1.0), 0.0),
+    }
+
+
+def _assemble(st, model, amp, ss, times, fns, grids, t0, series, notes):
+    """The TestResult of either fidelity from the per-output evaluations."""
+    vals = {}
+    d = np.rad2deg
+    ev = {k: step_values(times, grids[k], ss[k], fns[k], t0) for k in OUTPUTS}
+    vals["step_steer_deg"] = d(amp)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vals["step_yaw_rate_gain"] = ss["yaw_rate"] / amp
+        vals["step_lateral_acceleration_gain"] = ss["lateral_acceleration"] / d(amp)
+    for k, name in (("yaw_rate", "yaw_rate"), ("lateral_acceleration", "lateral_acceleration")):
+        vals[f"step_{name}_response_time_s"] = ev[k]["response_time_s"]
+        vals[f"step_{name}_peak_time_s"] = ev[k]["peak_time_s"]
+        vals[f"step_{name}_overshoot_pct"] = ev[k]["overshoot_pct"]
+    vals["step_tb_factor_s_deg"] = ev["yaw_rate"]["peak_time_s"] * np.abs(d(ss["sideslip"]))
+    vals["step_sideslip_steady_deg"] = d(ss["sideslip"])
+    vals["step_roll_steady_deg"] = d(ss["roll"])
+    vals["step_roll_overshoot_pct"] = ev["roll"]["overshoot_pct"]
+    for k in ("yaw_rate", "lateral_acceleration"):
+        miss = np.isnan(ev[k]["peak_time_s"])
+        if miss.any():
+            msg = np.where(miss, "no overshoot: no peak", "")
+            notes[f"step_{k}_peak_time_s"] = msg
+            if k == "yaw_rate":
+                notes["step_tb_factor_s_deg"] = msg
+    return vals
+
+
+def _squeeze(res, scalar):
+    if not scalar:
+        return res
+    def pick(v):
+        return np.asarray(v)[0]
+
+    return TestResult(
+        procedure=res.procedure, model=res.model,
+        values={k: pick(v) for k, v in res.values.items()},
+        labels={k: pick(v) for k, v in res.labels.items()},
+        series={k: np.asarray(v)[0] for k, v in res.series.items()},
+        axis=res.axis, settings=res.settings,
+        notes={k: pick(v) for k, v in res.notes.items()})
+
+
+# -- linear: closed form -----------------------------------------------------------------------
+def _poles_residues(num, den):
+    """Poles p (N, n) of ``den`` and the residues c of num/den there, with the feedthrough
+    d = lim H (s → ∞) (N,), for increasing-power coefficient arrays (N, ·)."""
+    n = den.shape[-1] - 1
+    lead = den[:, -1:]
+    comp = np.zeros((den.shape[0], n, n))
+    comp[:, 1:, :-1] = np.eye(n - 1)
+    comp[:, :, -1] = -den[:, :-1] / lead
+    p = np.linalg.eigvals(comp)
+    k = np.arange(1, n + 1)
+    dden = den[:, 1:] * k  # the derivative's coefficients
+    powers = p[..., None] ** np.arange(n + 1)
+    numv = np.einsum("nk,nik->ni", num.astype(complex), powers[..., : num.shape[-1]])
+    ddv = np.einsum("nk,nik->ni", dden.astype(complex), powers[..., :n])
+    c = numv / ddv
+    d = np.where(num.shape[-1] == n + 1, num[:, -1] / den[:, -1], 0.0) if num.shape[-1] == n + 1 \
+        else np.zeros(den.shape[0])
+    return p, c, d
+
+
+def _ramp_response(p, c, h0, amp, ramp, tq):
+    """y(t) of a ramp of ``ramp`` s from 0 to ``amp`` starting at t = 0 (tq (N, K) [s])."""
+    def g(tau):
+        tau = np.maximum(tau, 0.0)[..., None]
+        e = np.exp(p[:, None, :] * tau) - 1.0
+        return h0[:, None] * tau[..., 0] + np.real(np.sum((c / p**2)[:, None, :] * e, axis=-1))
+
+    return (amp / ramp)[:, None] * (g(tq) - g(tq - ramp[:, None]))
+
+
+def _linear(veh, u, st):
+    from rollmatch.models.linear import is_stable, linear_model, transfer_functions
+
+    tf = transfer_functions(linear_model(veh, u))
+
+    def flat(x):
+        return np.atleast_2d(x)
+
+    den = flat(tf.den)
+    n = den.shape[0]
+    stable = np.atleast_1d(is_stable(tf.den))
+    if not stable.all():
+        bad = np.flatnonzero(~stable)
+        raise InputError("designs", f"design(s) {bad[:5].tolist()}",
+                         "unstable at this speed: no steady state to step to")
+    h0 = {k: flat(getattr(tf, k))[:, 0] / den[:, 0]
+          for k in ("yaw_rate", "lateral_acceleration", "roll", "sideslip")}
+    if st["amplitude_deg"] is None:
+        amp = st["lateral_acceleration_g"] * GRAVITY / h0["lateral_acceleration"]
+    else:
+        amp = np.full(n, np.deg2rad(st["amplitude_deg"]))
+    ramp = st["ramp_s"]
+    t0 = 0.5 * ramp  # time zero: 50 % of the ramp, from the ramp's start
+    times = np.arange(0.0, t0 + st["duration_s"] + 1e-9, GRID_S)
+    pr = {k: _poles_residues(flat(getattr(tf, k)), den) for k in OUTPUTS}
+    ss = {k: amp * h0[k] for k in h0}
+    grids, fns = {}, {}
+    rampv = np.full(n, ramp)
+    for k in OUTPUTS:
+        p, c, d = pr[k]
+        grids[k] = _ramp_response(p, c, h0[k], amp, rampv, np.broadcast_to(times, (n,) +
+                                                                             times.shape))
+        fns[k] = (lambda pk, ck, hk: (lambda tq: _ramp_response(pk, ck, hk, amp, rampv,
+                                                                tq[:, None])[:, 0]))(p, c, h0[k])
+    notes = {}
+    vals = _assemble(st, "linear", amp, ss, times, fns, grids, t0, None, notes)
+    series = {}
+    if n <= SERIES_MAX:
+        ts = np.arange(0.0, t0 + st["duration_s"] + 1e-9, SAMPLE_S)
+        tt = np.broadcast_to(ts, (n, ts.size))
+        series["steer_deg"] = np.rad2deg(amp[:, None] * np.clip(tt / ramp, 0.0, 1.0))
+        p, c, d = _poles_residues(flat(tf.yaw_rate), den)
+        series["yaw_rate_deg_s"] = np.rad2deg(_ramp_response(p, c, h0["yaw_rate"], amp, rampv,
+                                                             tt))
+        for k, name, f in (("lateral_acceleration", "lateral_acceleration_mps2", 1.0),
+                           ("roll", "roll_deg", np.rad2deg(1.0)),
+                           ("sideslip", "sideslip_deg", np.rad2deg(1.0))):
+            p, c, d = _poles_residues(flat(getattr(tf, k)), den)
+            series[name] = f * _ramp_response(p, c, h0[k], amp, rampv, tt)
+        axis = ts - t0
+    else:
+        axis = None
+    return TestResult(procedure="step", model="linear", values=vals, series=series, axis=axis,
+                      settings=dict(st), notes=notes)
+
+
+# -- nonlinear: the time-domain model ----------------------------------------------------------
+def _steady(veh, u, ay, path):
+    """The steady turns of each design at lateral accelerations ``ay`` (N,) [m/s²], continued
+    from straight running in steps of at most 1 m/s²; None where there is none."""
+    from rollmatch.models.nonlinear import NonlinearVehicle, steady_turns, with_speed
+
+    nv = NonlinearVehicle.from_vehicle(veh, u)
+    n = np.shape(ay)[0]
+    steps = max(1, int(np.ceil(np.max(np.abs(ay)) / 1.0)))
+    nvu = with_speed(nv, np.full(n, u))
+    first, ref = steady_turns(nvu, np.full(n, 0.05 / u), path=path)
+    z = first.unknowns
+    turn = first
+    ok = np.ones(n, bool)
+    for k in range(1, steps + 1):
+        turn, _ = steady_turns(nvu, ay * k / steps / u, z, reference_sign=ref, path=path)
+        ok &= turn.converged
+        z = turn.unknowns
+    return turn, ok
+
+
+def _nonlinear(veh, u, st, path):
+    from rollmatch.models.nonlinear import time_response
+
+    n = np.asarray(veh.design()).shape[-1]
+    if st["amplitude_deg"] is None:
+        ay = np.full(n, st["lateral_acceleration_g"] * GRAVITY)
+        turn, ok = _steady(veh, u, ay, path)
+        if not ok.all():
+            bad = np.flatnonzero(~ok)
+            raise InputError("lateral_acceleration_g", st["lateral_acceleration_g"],
+                             f"above the steady-state limit of design(s) {bad[:5].tolist()} "
+                             "at this speed (rollmatch test circular --speed-kmh gives it)")
+        amp = turn.steer_sw
+        ss_known = {"yaw_rate": turn.yaw_rate, "lateral_acceleration": ay, "roll": turn.roll,
+                    "sideslip": turn.lateral_velocity / u}
+    else:
+        amp = np.full(n, np.deg2rad(st["amplitude_deg"]))
+        ss_known = None
+    ramp = st["ramp_s"]
+    end = LEAD_S + 0.5 * ramp + st["duration_s"]
+    samples = int(round(end / SAMPLE_S)) + 1
+    unit = StepSteer(amplitude_deg=float(np.rad2deg(1.0)), start_s=LEAD_S, ramp_s=ramp,
+                     duration_s=(samples - 1) * SAMPLE_S, samples=samples)
+    steer = ScaledInput(unit, amp)
+    sim = time_response(veh, steer, u, path="numpy" if path == "numpy" else "auto")
+    t = sim.time
+    t0 = LEAD_S + 0.5 * ramp
+    rec = {"yaw_rate": sim.yaw_rate, "lateral_acceleration": sim.lateral_acceleration,
+           "roll": sim.roll, "sideslip": sim.sideslip}
+    rec = {k: np.atleast_2d(v) for k, v in rec.items()}
+    last = t >= t[-1] - 1.0
+    end = {k: v[:, last].mean(axis=1) for k, v in rec.items()}
+    ss = ss_known if ss_known is not None else end
+    notes = {}
+    drift = np.zeros(n, bool)
+    for k in ("yaw_rate", "lateral_acceleration"):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dev = np.max(np.abs(rec[k][:, last] - ss[k][:, None]), axis=1) / np.abs(ss[k])
+        drift |= ~(dev <= SETTLED)
+    fns = {k: _cubic(t, rec[k]) for k in OUTPUTS}
+    vals = _assemble(st, "nonlinear", amp, ss, t, fns, rec, t0, None, notes)
+    if drift.any():
+        notes["step_yaw_rate_gain"] = np.where(
+            drift, f"not settled: the record's last second departs > {SETTLED:.0%} from the "
+            "steady state (lengthen duration_s)", "")
+    series = {}
+    axis = None
+    if n <= SERIES_MAX:
+        axis = t - t0
+        series = {"steer_deg": np.rad2deg(np.atleast_2d(steer(t))),
+                  "yaw_rate_deg_s": np.rad2deg(rec["yaw_rate"]),
+                  "lateral_acceleration_mps2": rec["lateral_acceleration"],
+                  "roll_deg": np.rad2deg(rec["roll"]),
+                  "sideslip_deg": np.rad2deg(rec["sideslip"])}
+    return TestResult(procedure="step", model="nonlinear", values=vals, series=series,
+                      axis=axis, settings=dict(st), notes=notes)
+
+
+def _cubic(t, y):
+    """``fn(tq)``: each row of ``y`` (N, T) at its own time tq (N,) by the cubic through the
+    four samples around it (Catmull-Rom), t uniform."""
+    dt = t[1] - t[0]
+    rows = np.arange(y.shape[0])
+    T = t.size
+
+    def fn(tq):
+        s = (tq - t[0]) / dt
+        i = np.clip(np.floor(s).astype(int), 1, T - 3)
+        x = s - i
+        p0, p1, p2, p3 = (y[rows, i + k] for k in (-1, 0, 1, 2))
+        return p1 + 0.5 * x * (p2 - p0 + x * (2 * p0 - 5 * p1 + 4 * p2 - p3
+                                              + x * (3 * (p1 - p2) + p3 - p0)))
+
+    return fn
+
+
+# -- the procedure and its metrics in the registries -------------------------------------------
+def _run(vehicle, designs=None, model="nonlinear", **settings):
+    return step_steer(vehicle, designs, model=model, **settings)
+
+
+register_procedure(ProcedureSpec(
+    "step", "ISO 7401 step steer", _run,
+    settings={k: v[0] for k, v in STEP_SETTINGS.items()}, models=("linear", "nonlinear"),
+    description="the transient response to a steering-wheel ramp"))
+for _key, _unit, _label, _desc in (
+    ("step_steer_deg", "deg", "step: steering-wheel angle [deg]",
+     "the steering-wheel amplitude of the step (the steady turn's at the target a_y)"),
+    ("step_yaw_rate_gain", "1/s", "step: yaw-rate gain [1/s]",
+     "steady-state yaw rate per steering-wheel angle, (deg/s)/deg"),
+    ("step_lateral_acceleration_gain", "(m/s²)/deg", "step: a_y gain [(m/s²)/deg]",
+     "steady-state lateral acceleration per degree of steering-wheel angle"),
+    ("step_yaw_rate_response_time_s", "s", "step: yaw-rate response time [s]",
+     "time zero (50 % steer) to 90 % of the steady-state yaw rate"),
+    ("step_yaw_rate_peak_time_s", "s", "step: yaw-rate peak time [s]",
+     "time zero to the yaw rate's maximum (NaN without overshoot)"),
+    ("step_yaw_rate_overshoot_pct", "%", "step: yaw-rate overshoot [%]",
+     "(maximum − steady state)/steady state of the yaw rate"),
+    ("step_lateral_acceleration_response_time_s", "s", "step: a_y response time [s]",
+     "time zero to 90 % of the steady-state lateral acceleration"),
+    ("step_lateral_acceleration_peak_time_s", "s", "step: a_y peak time [s]",
+     "time zero to the lateral acceleration's maximum (NaN without overshoot)"),
+    ("step_lateral_acceleration_overshoot_pct", "%", "step: a_y overshoot [%]",
+     "(maximum − steady state)/steady state of the lateral acceleration"),
+    ("step_tb_factor_s_deg", "s·deg", "step: TB factor [s·deg]",
+     "yaw-rate peak time × abs(steady-state sideslip at the CG)"),
+    ("step_sideslip_steady_deg", "deg", "step: steady sideslip [deg]",
+     "steady-state sideslip angle at the CG"),
+    ("step_roll_steady_deg", "deg", "step: steady roll [deg]",
+     "steady-state roll angle (> 0 out of the turn)"),
+    ("step_roll_overshoot_pct", "%", "step: roll overshoot [%]",
+     "(maximum − steady state)/steady state of the roll angle"),
+):
+    register_metric(MetricSpec(_key, _unit, _label, 1.0, "step", None, _desc))

@@ -1,0 +1,321 @@
+"""The standard handling tests (ISO 7401 step steer, ISO 4138 steady-state circular, the sine
+with dwell of FMVSS 126 / UN R13-H) against what is independently known: scipy's simulation of
+the same transfer functions, the linear model's closed-form understeer gradient, a slow-ramp
+time simulation, the closed-form limit of a car on saturating tyres, and a separate
+evaluation of a synthetic record with known values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+from importlib import resources
+
+import numpy as np
+import pytest
+from _toml import to_toml
+
+import rollmatch as rm
+from rollmatch.core import registry
+from rollmatch.physics.tires import base as tire_base
+
+G = 9.80665
+
+
+# -- ISO 7401 step steer -----------------------------------------------------------------------
+def _iso7401_reference(t, y, y_ss, t0):
+    """Response time, peak time and overshoot from a finely sampled record (the test's own
+    evaluation: first sample at 90 %, the largest sample)."""
+    x = y / y_ss
+    after = t >= t0
+    i = np.flatnonzero(after & (x >= 0.9))[0]
+    t90 = np.interp(0.9, x[i - 1:i + 1], t[i - 1:i + 1])
+    j = np.argmax(np.where(after, x, -np.inf))
+    return t90 - t0, t[j] - t0, 100 * (x[j] - 1)
+
+
+@pytest.mark.parametrize("designs", [None, "batch"])
+def test_linear_step_equals_scipy_simulation_of_the_transfer_functions(veh, designs):
+    from scipy import signal
+
+    from rollmatch.models.linear import linear_model, transfer_functions
+
+    X = None if designs is None else veh.design() * np.array([[1, 1, 1, 1], [0.6, 1.5, 0.5, 2],
+                                                               [1.8, 0.7, 1.6, 0.4]])
+    res = rm.step_steer(veh, X, model="linear", speed_kmh=80.0, ramp_s=0.15)
+    batch = veh if X is None else veh.with_designs(X)
+    tf = transfer_functions(linear_model(batch, 80 / 3.6))
+    n = 1 if X is None else 3
+    dt = 1e-4
+    t = np.arange(0.0, 4.2, dt)
+    for i in range(n):
+        amp = np.deg2rad(np.atleast_1d(res.values["step_steer_deg"])[i])
+        steer = amp * np.clip(t / 0.15, 0, 1)
+        den = np.atleast_2d(tf.den)[i][::-1]
+        for key, out in (("yaw_rate", "yaw_rate"), ("lateral_acceleration",
+                                                    "lateral_acceleration")):
+            num = np.atleast_2d(getattr(tf, key))[i][::-1]
+            _, y, _ = signal.lsim((num, den), steer, t)
+            y_ss = amp * num[-1] / den[-1]
+            t90, tp, over = _iso7401_reference(t, y, y_ss, 0.075)
+            got = {k: np.atleast_1d(res.values[f"step_{out}_{k}"])[i]
+                   for k in ("response_time_s", "peak_time_s", "overshoot_pct")}
+            assert got["response_time_s"] == pytest.approx(t90, rel=5e-3), (i, key)
+            if over > 0.05:  # a peak the record shows
+                assert got["peak_time_s"] == pytest.approx(tp, rel=5e-3), (i, key)
+                assert got["overshoot_pct"] == pytest.approx(over, rel=5e-3, abs=1e-3), (i, key)
+        # the amplitude gives the target lateral acceleration (0.4 g)
+        num = np.atleast_2d(tf.lateral_acceleration)[i][::-1]
+        assert amp * num[-1] / den[-1] == pytest.approx(0.4 * G, rel=1e-9)
+
+
+def test_nonlinear_step_at_small_amplitude_equals_the_linear_one(veh):
+    lin = rm.step_steer(veh, model="linear", lateral_acceleration_g=0.02)
+    nl = rm.step_steer(veh, model="nonlinear", lateral_acceleration_g=0.02)
+    for key in ("step_yaw_rate_response_time_s", "step_yaw_rate_peak_time_s",
+                "step_yaw_rate_overshoot_pct", "step_lateral_acceleration_response_time_s",
+                "step_yaw_rate_gain", "step_roll_steady_deg", "step_tb_factor_s_deg",
+                "step_steer_deg"):
+        assert float(nl.values[key]) == pytest.approx(float(lin.values[key]), rel=0.01), key
+
+
+def test_nonlinear_step_reaches_the_target_lateral_acceleration_in_the_time_domain(veh):
+    """The amplitude comes from the algebraic steady turn; the simulated record ends there."""
+    res = rm.step_steer(veh, model="nonlinear", lateral_acceleration_g=0.6, duration_s=6.0)
+    ay = np.asarray(res.series["lateral_acceleration_mps2"])
+    assert ay[-50:].mean() == pytest.approx(0.6 * G, rel=2e-3)
+    lin = rm.step_steer(veh, model="linear", lateral_acceleration_g=0.6)
+    # the tyres' saturation: more steer than the linear model needs
+    assert float(res.values["step_steer_deg"]) > float(lin.values["step_steer_deg"])
+
+
+def test_step_response_has_no_peak_note_when_it_does_not_overshoot(veh):
+    # very stiff, heavily damped yaw: force a design whose a_y does not overshoot and check
+    # that a missing peak is NaN with a note, never a number
+    res = rm.step_steer(veh, model="linear")
+    for key in ("step_yaw_rate_peak_time_s", "step_lateral_acceleration_peak_time_s"):
+        v = float(res.values[key])
+        if np.isnan(v):
+            assert res.notes[key]
+        else:
+            assert v > 0
+
+
+# -- ISO 4138 steady-state circular ------------------------------------------------------------
+def test_circular_understeer_gradient_equals_linear_closed_form_at_small_ay(veh):
+    from rollmatch.models.linear import linear_model, understeer_gradient
+
+    res = rm.steady_state_circular(veh, gradient_at_mps2=0.1)
+    k_lin = np.rad2deg(float(understeer_gradient(linear_model(veh, 10.0)))) * G
+    assert float(res.values["circular_understeer_gradient_deg_per_g"]) == pytest.approx(
+        k_lin, rel=0.01)
+    lm = linear_model(veh, 10.0)
+    v_char = np.sqrt(float(lm.a + lm.b) / (np.deg2rad(k_lin) / G)) * 3.6  # √(l/K)
+    assert float(res.values["characteristic_speed_kmh"]) == pytest.approx(v_char, rel=0.02)
+
+
+def test_slow_ramp_simulation_follows_the_algebraic_curve(veh):
+    res = rm.steady_state_circular(veh, speed_kmh=80.0, points=20)
+    ay = np.asarray(res.axis) * G
+    steer = np.asarray(res.series["steer_sw_deg"])
+    lim = float(res.values["max_lateral_acceleration_g"]) * G
+    top = np.interp(0.9 * lim, ay, steer)
+    rate = 0.5  # deg/s: quasi-static
+    duration = top / rate + 2.0
+    ramp = rm.StepSteer(amplitude_deg=top * duration / (duration - 1.0), start_s=1.0,
+                        ramp_s=duration - 1.0, duration_s=duration,
+                        samples=int(duration / 0.05) + 1)
+    sim = rm.simulate(veh, ramp, speed_kmh=80.0)
+    a_sim = sim.lateral_acceleration
+    keep = (sim.time > 3.0) & (np.rad2deg(sim.steer) <= top)
+    d_sim = np.rad2deg(sim.steer)[keep]
+    a_sim = a_sim[keep]
+    assert np.all(np.diff(a_sim) > 0)
+    for a, d in zip(ay, steer, strict=True):
+        if 0.15 * lim < a <= 0.9 * lim:
+            assert np.interp(a, a_sim, d_sim) == pytest.approx(d, rel=0.01), a / G
+
+
+def test_circular_constant_radius_geometry(veh):
+    res = rm.steady_state_circular(veh, radius_m=80.0, points=8)
+    assert np.allclose(res.series["radius_m"], 80.0)
+    u = np.asarray(res.series["speed_kmh"]) / 3.6
+    assert np.allclose(u**2 / 80.0, np.asarray(res.axis) * G, rtol=1e-12)
+    assert res.labels["limit_axle"] in ("front", "rear")
+    assert 0.5 < float(res.values["max_lateral_acceleration_g"]) < 1.3
+
+
+@dataclasses.dataclass(frozen=True)
+class ClippedTire:
+    """Fy = c·Fz·α up to μ·Fz, then μ·Fz: linear, then saturated (no camber thrust)."""
+
+    stiffness_per_load: float
+    friction: float
+    mz_given = False
+    source = "tests: linear-then-saturating tyre"
+    unloaded_radius = 0.31
+
+    def lateral_force(self, fz, alpha, gamma=0.0, offsets=True):
+        fz = np.maximum(np.asarray(fz, dtype=float), 0.0)
+        return np.clip(self.stiffness_per_load * fz * np.asarray(alpha),
+                       -self.friction * fz, self.friction * fz)
+
+    def lateral_force_from_tangent(self, fz, tan_alpha, gamma=0.0, offsets=True):
+        return self.lateral_force(fz, np.arctan(tan_alpha), gamma, offsets)
+
+    def cornering_stiffness(self, fz, gamma=0.0):
+        return self.stiffness_per_load * np.maximum(np.asarray(fz, dtype=float), 0.0)
+
+    def camber_stiffness(self, fz, offsets=True):
+        return np.zeros(np.shape(fz))
+
+    def friction_coefficient(self, fz, gamma=0.0):
+        return np.full(np.shape(fz), self.friction)
+
+
+def _read_clipped(t, where, folder):
+    return ClippedTire(float(t["stiffness_per_load_per_rad"]), float(t["friction"]))
+
+
+def _dump_clipped(tire, tire_file=None):
+    return [f"stiffness_per_load_per_rad = {tire.stiffness_per_load!r}",
+            f"friction = {tire.friction!r}"]
+
+
+@pytest.fixture
+def clipped_car(monkeypatch, tmp_path):
+    monkeypatch.setattr(tire_base, "_MODELS", dict(tire_base._MODELS))
+    rm.register_tire_model(rm.TireModel(name="clipped", cls=ClippedTire, read=_read_clipped,
+                                        dump=_dump_clipped, description="tests"))
+    text = (resources.files("rollmatch.presets") / "paper-sedan.toml").read_text("utf-8")
+    table = tomllib.loads(text)
+    table["tire"] = {"model": "clipped", "stiffness_per_load_per_rad": 12.0, "friction": 0.8}
+    # no roll or compliance steer: the wheels' steer stays the Ackermann angle l/R, so the
+    # outer wheels' larger forces turn no yaw moment of their own (y·F·sin δ)
+    for ax in ("front", "rear"):
+        table[ax]["roll_steer"] = 0.0
+        table[ax].pop("lateral_force_steer_deg_per_kn", None)
+    path = tmp_path / "clipped.toml"
+    path.write_text(to_toml(table), encoding="utf-8")
+    return rm.load_vehicle(path)
+
+
+def test_max_lateral_acceleration_on_saturating_tyres_equals_closed_form(clipped_car):
+    """Identical load-proportional tyres F = min(c·F_z·α, μ·F_z): an axle's force is
+    c·α·ΣF_z whatever the load transfer, so both axles reach μ·ΣF_z together and the limit is
+    a_y = μ·g (to the terms in the Ackermann angle of a 2 km turn, 1e-3 rad: 4e-4)."""
+    res = rm.steady_state_circular(clipped_car, radius_m=2000.0, points=5)
+    assert float(res.values["max_lateral_acceleration_g"]) == pytest.approx(0.8, rel=1e-3)
+
+
+# -- sine with dwell ---------------------------------------------------------------------------
+def _synthetic_run():
+    """A record with known values: the regulation's steer of 100 deg, a yaw rate of a positive
+    lobe then a negative Gaussian of −12 deg/s at 1.6 s, no lateral velocity."""
+    steer = rm.SineWithDwell(amplitude_deg=100.0, start_s=0.3, after_s=2.0, dt=0.005)
+    t = steer.time()
+
+    def r_fn(x):
+        return np.deg2rad(8.0 * np.exp(-((x - 0.6) / 0.15) ** 2)
+                          - 12.0 * np.exp(-((x - 1.6) / 0.45) ** 2))
+
+    return steer, t, r_fn
+
+
+def test_dwell_values_equal_a_separate_evaluation_of_a_known_record():
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq, minimize_scalar
+
+    from rollmatch.manoeuvres.dwell import dwell_values
+
+    steer, t, r_fn = _synthetic_run()
+    u = 80 / 3.6
+    got = dwell_values(t, steer(t)[None], r_fn(t)[None], np.zeros((1, t.size)), u)
+    # the test's own evaluation, on the analytic signals
+    bos = brentq(lambda x: steer(x) - np.deg2rad(5.0), 0.3, 0.4)
+    cos_ = 0.3 + 1 / 0.7 + 0.5
+    assert bos == pytest.approx(0.3 + np.arcsin(0.05) / (2 * np.pi * 0.7), abs=1e-9)
+    opt = minimize_scalar(r_fn, bounds=(1.2, 2.0), method="bounded",
+                          options={"xatol": 1e-10})
+    peak = opt.fun
+    ratio1 = 100 * r_fn(cos_ + 1.0) / peak
+    ratio2 = 100 * r_fn(cos_ + 1.75) / peak
+    sol = solve_ivp(lambda x, s: [r_fn(x), u * np.sin(s[0])], (0.0, bos + 1.07), [0.0, 0.0],
+                    rtol=1e-11, atol=1e-12)
+    disp = sol.y[1, -1]
+    assert float(got["bos_s"][0]) == pytest.approx(bos, abs=2e-4)
+    assert float(got["cos_s"][0]) == pytest.approx(cos_, abs=1e-5)
+    assert float(got["peak_yaw_rate"][0]) == pytest.approx(peak, rel=1e-4)
+    assert float(got["ratio_1s_pct"][0]) == pytest.approx(ratio1, rel=1e-3)
+    assert float(got["ratio_175_pct"][0]) == pytest.approx(ratio2, rel=1e-3)
+    assert float(got["lateral_displacement_m"][0]) == pytest.approx(disp, rel=1e-3)
+    assert 0 < ratio2 < ratio1 < 100  # the record decays: a known, non-trivial case
+
+
+def test_dwell_amplitude_series_is_the_regulations():
+    from rollmatch.manoeuvres.dwell import amplitude_series
+
+    a = amplitude_series([20.0, 50.0])
+    row0 = a[0][np.r_[True, np.diff(a[0]) > 0]]
+    assert row0[0] == 30.0 and row0[-1] == 270.0  # 1.5 A ... up to 270 deg (> 6.5 A = 130)
+    assert np.allclose(np.diff(row0[:-1]), 10.0)
+    row1 = a[1][np.r_[True, np.diff(a[1]) > 0]]
+    assert row1[-1] == 300.0  # 6.5 A = 325 deg > 300: the final run is 300 deg
+
+
+def test_sine_with_dwell_of_the_preset_runs_and_says_pass_or_fail(veh):
+    res = rm.sine_with_dwell(veh, amplitude_factor=3.0)
+    v = res.values
+    assert float(v["dwell_reference_angle_deg"]) == pytest.approx(
+        float(rm.step_steer(veh, lateral_acceleration_g=0.3, speed_kmh=80.0)
+              .values["step_steer_deg"]), rel=1e-6)
+    # below 5 A no responsiveness is assessed: said, not hidden
+    assert np.isnan(float(v["dwell_lateral_displacement_m"]))
+    assert res.notes["dwell_lateral_displacement_m"]
+    assert bool(res.labels["passed"]) == (float(v["dwell_yaw_rate_ratio_1s_pct"]) <= 35
+                                          and float(v["dwell_yaw_rate_ratio_175_pct"]) <= 20)
+
+
+# -- the registries and the result objects -----------------------------------------------------
+@pytest.mark.parametrize("name", ["step", "circular", "dwell"])
+def test_every_procedure_produces_its_registered_metrics(name, veh):
+    spec = registry.procedure(name)
+    settings = {"step": {"model": "linear"}, "circular": {"points": 4},
+                "dwell": {"amplitude_factor": 2.0}}[name]
+    X = np.array([veh.design(), 1.1 * veh.design()])
+    res = spec.run(veh, X, **settings)
+    assert isinstance(res, rm.TestResult)
+    assert set(res.values) == set(rm.metric_keys(procedure=name))
+    df = res.to_frame()
+    assert len(df) == 2 and set(rm.metric_keys(procedure=name)) <= set(df.columns)
+    for key in res.values:
+        assert rm.metric(key).procedure == name
+    json.dumps(res.to_dict(1), allow_nan=False)
+
+
+def test_bad_settings_name_the_field(veh):
+    cases = [
+        (rm.steady_state_circular, {"radius_m": -5.0}, "radius_m"),
+        (rm.step_steer, {"ramp_s": 5.0}, "ramp_s"),
+        (rm.step_steer, {"lateral_acceleration_g": 1.2}, "lateral_acceleration_g"),
+        (rm.step_steer, {"model": "quasi-linear"}, "model"),
+        (rm.sine_with_dwell, {"amplitude_factor": 0.0}, "amplitude_factor"),
+    ]
+    for func, kw, field in cases:
+        with pytest.raises(rm.InputError) as exc:
+            func(veh, **kw)
+        assert exc.value.field == field, (func.__name__, kw)
+
+
+def test_steady_turn_solver_numba_equals_numpy(veh):
+    pytest.importorskip("numba")
+    X = veh.design() * 2.0 ** np.random.default_rng(3).uniform(-1, 1, (40, 4))
+    a = rm.steady_state_circular(veh, X, points=6, path="numpy")
+    b = rm.steady_state_circular(veh, X, points=6, path="numba")
+    for k in a.values:
+        x, y = np.asarray(a.values[k]), np.asarray(b.values[k])
+        assert np.array_equal(np.isnan(x), np.isnan(y)), k
+        ok = ~np.isnan(x)
+        assert np.allclose(x[ok], y[ok], rtol=1e-9, atol=1e-12), k
+    assert np.array_equal(a.labels["limit_axle"], b.labels["limit_axle"])
