@@ -607,6 +607,28 @@ CATALOGUE = {
     "targets-unknown-top-key": bad_targets(
         {"modle": "linear", "targets": GOOD_TARGETS, "parameters": GOOD_PARAMS}, "modle"
     ),
+    # rollmatch test
+    "test-circular-negative-radius": Bad(
+        lambda tmp: ["test", "circular", "--out", tmp / "out", "--radius-m", "-5"],
+        "--radius-m"),
+    "test-step-ramp-longer-than-record": Bad(
+        lambda tmp: ["test", "step", "--model", "linear", "--out", tmp / "out", "--ramp-s",
+                     "5"], "--ramp-s"),
+    "test-step-above-the-limit": Bad(
+        lambda tmp: ["test", "step", "--out", tmp / "out", "--lateral-acceleration-g", "1.2"],
+        "--lateral-acceleration-g"),
+    "test-designs-missing": Bad(
+        lambda tmp: ["test", "step", "--out", tmp / "out", "--designs", tmp / "none.csv"],
+        "--designs"),
+    "study-unknown-metric": Bad(
+        lambda tmp: _study_file(tmp, 'objectives = ["step_yaw_rate_respons_time_s"]\n'),
+        "objectives: step_yaw_rate_respons_time_s"),
+    "study-unknown-constraint-metric": Bad(
+        lambda tmp: _study_file(tmp, "[constraints]\nmax_lateral_accel_g = {min = 0.85}\n"),
+        "constraints.max_lateral_accel_g"),
+    "study-bad-procedure-setting": Bad(
+        lambda tmp: _study_file(tmp, "[procedures.step]\nramp_s = -1.0\n"),
+        "procedures.step.ramp_s"),
     "calibrate-out-not-toml": Bad(_calibrate_out_not_toml, "--out"),
     "calibrate-bounds-impossible-vehicle": Bad(
         _calibrate_bounds_make_vehicle_impossible, "vehicle.sprung_mass_kg"
@@ -615,6 +637,13 @@ CATALOGUE = {
 
 
 CATALOGUE_TEST = "test_bad_input_exits_2_with_one_error_line"
+
+
+def _study_file(tmp, text):
+    """``rollmatch optimize`` with a study file of ``text``."""
+    (tmp / "study.toml").write_text(text, encoding="utf-8")
+    return ["optimize", "--study", tmp / "study.toml", "--pop", "8", "--gen", "1", "--out",
+            tmp / "out"]
 
 
 def _case(name) -> Bad:

@@ -319,3 +319,126 @@ def test_steady_turn_solver_numba_equals_numpy(veh):
         ok = ~np.isnan(x)
         assert np.allclose(x[ok], y[ok], rtol=1e-9, atol=1e-12), k
     assert np.array_equal(a.labels["limit_axle"], b.labels["limit_axle"])
+
+
+# -- the command line and the study ------------------------------------------------------------
+def _cli(*args, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "rollmatch.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def test_cli_test_step_writes_its_outputs_for_a_designs_file(tmp_path, veh):
+    import pandas as pd
+
+    from rollmatch.core.results import DESIGN_KEYS
+
+    X = np.array([veh.design(), 1.3 * veh.design()])
+    pd.DataFrame(X, columns=list(DESIGN_KEYS)).to_csv(tmp_path / "d.csv", index=False)
+    proc = _cli("test", "step", "--model", "linear", "--designs", tmp_path / "d.csv", "--json",
+                "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert len(doc["designs"]) == 2
+    api = rm.step_steer(veh, X, model="linear")
+    got = doc["designs"][1]["values"]["step_yaw_rate_response_time_s"]
+    assert got == pytest.approx(float(api.values["step_yaw_rate_response_time_s"][1]), rel=1e-12)
+    values = pd.read_csv(tmp_path / "out" / "values.csv")
+    assert len(values) == 2 and set(DESIGN_KEYS) <= set(values.columns)
+    series = pd.read_csv(tmp_path / "out" / "series.csv")
+    assert set(series["design"]) == {0, 1}
+    assert (tmp_path / "out" / "step.png").stat().st_size > 10000
+
+
+def test_study_with_a_step_objective_and_a_dwell_constraint_runs_end_to_end(tmp_path):
+    import pandas as pd
+
+    study = tmp_path / "study.toml"
+    study.write_text(
+        'objectives = ["step_yaw_rate_response_time_s"]\n'
+        "[procedures.step]\nmodel = \"linear\"\n"
+        "[procedures.dwell]\namplitude_factor = 6.5\n"
+        "[constraints]\nride_frequency_front_hz = [0.9, 2.0]\n"
+        "dwell_yaw_rate_ratio_1s_pct = {max = 100.0}\n", encoding="utf-8")
+    out = tmp_path / "out"
+    proc = _cli("run", "--study", study, "--pop", "12", "--gen", "3", "--quiet", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    pareto = pd.read_csv(out / "pareto.csv")
+    # the extra objective and the limited metric are columns of the front; the limit holds
+    assert "step_yaw_rate_response_time_s" in pareto
+    assert (pareto["dwell_yaw_rate_ratio_1s_pct"] <= 100.0).all()
+    run = json.loads((out / "run.json").read_text())
+    assert run["settings"]["objectives"] == ["step_yaw_rate_response_time_s"]
+    assert "dwell_yaw_rate_ratio_1s_pct_max" in run["settings"]["constraints"]
+    tests = pd.read_csv(out / "standard_tests.csv")
+    assert set(tests["procedure"]) == {"step", "circular", "dwell"}
+    assert set(tests["design"]) == {"baseline", "compromise"}
+    report = (out / "report.html").read_text(encoding="utf-8")
+    assert "Standard tests" in report and "standard_handling_diagram.png" in report
+    assert "Sine with dwell:</b> the baseline" in report
+    # the compromise's step value in the report's table is the one the API gives
+    sel = json.loads((out / "selected.json").read_text())
+    comp = np.array([sel["design"][k] for k in ("front_spring_n_per_mm", "rear_spring_n_per_mm",
+                                                "front_bar_nm_per_rad", "rear_bar_nm_per_rad")])
+    veh = rm.load_vehicle("paper-sedan")
+    api = rm.step_steer(veh, comp[None], model="linear")
+    row = tests[(tests["design"] == "compromise")
+                & (tests["metric"] == "step_yaw_rate_response_time_s")]
+    assert float(row["value"].iloc[0]) == pytest.approx(
+        float(api.values["step_yaw_rate_response_time_s"][0]), rel=1e-9)
+
+
+def test_default_study_stays_the_papers_six(tmp_path):
+    from rollmatch.studies.study import load_study
+
+    kw = load_study("default")
+    assert "objectives" not in kw and not kw["constraints"].metrics
+
+
+# -- docs/standard-tests.md --------------------------------------------------------------------
+def _doc():
+    from pathlib import Path
+
+    return (Path(__file__).resolve().parents[1] / "docs" / "standard-tests.md").read_text(
+        encoding="utf-8")
+
+
+def test_doc_table_is_what_the_library_gives(veh):
+    import re
+
+    from rollmatch.output.report import standard_tests_markdown
+    from rollmatch.studies.study import standard_tests
+
+    block = re.search(r"<!-- generated: standard tests of paper-sedan -->\n(.*?)"
+                      r"<!-- end generated -->", _doc(), re.S).group(1)
+    assert block == standard_tests_markdown(standard_tests(veh, veh.design()[None]))
+
+
+def test_doc_study_example_is_a_valid_study_file(tmp_path):
+    import re
+
+    from rollmatch.studies.study import load_study
+
+    toml = re.search(r"```toml\n(.*?)```", _doc(), re.S).group(1)
+    (tmp_path / "s.toml").write_text(toml, encoding="utf-8")
+    kw = load_study(tmp_path / "s.toml")
+    assert kw["objectives"] == ("step_yaw_rate_response_time_s",)
+    assert {k for k, _, _ in kw["constraints"].metrics} == {"dwell_yaw_rate_ratio_1s_pct",
+                                                            "max_lateral_acceleration_g"}
+
+
+def test_doc_commands_run(tmp_path):
+    import re
+
+    block = re.search(r"```\n(rollmatch test.*?)```", _doc(), re.S).group(1)
+    for line in block.strip().splitlines():
+        args = line.split("#")[0].split()[1:]
+        if "--designs" in args:
+            continue  # needs a front; the --designs path has its own test
+        if args[:2] == ["test", "dwell"]:
+            args += ["--amplitude-factor", "2"]  # the series is the slow part; one run here
+        proc = _cli(*args, "--json", "--out", tmp_path / "-".join(args[:2]), cwd=tmp_path)
+        assert proc.returncode == 0, (line, proc.stderr)
+        json.loads(proc.stdout)

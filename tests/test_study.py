@@ -310,10 +310,10 @@ def test_report_is_self_contained_and_complete(study):
     assert all(i["src"].startswith("data:image/png;base64,") for i in p.imgs)
     assert {i["alt"] for i in p.imgs} == set(pngs)
     # baseline facts, design, metrics, vehicle consequences, sensitivity, paper designs,
-    # Table 3 and Table 4
-    assert p.tables == 8
+    # Table 3 and Table 4, the standard tests
+    assert p.tables == 9
     for h in ("The baseline vehicle", "What was optimised", "The compromise",
-              "Comparison with the paper (Table 3: values)"):
+              "Comparison with the paper (Table 3: values)", "Standard tests"):
         assert h in p.h2
     assert "http://" not in text and "https://" not in text  # no external assets
 

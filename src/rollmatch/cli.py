@@ -763,7 +763,7 @@ def _run_test(name, vehicle, designs, as_json, out, **settings):
     t.add_column("value")
     show = min(n, 6)
     for i in range(show):
-        t.add_column(f"design {i}" if X is not None else "", justify="right")
+        t.add_column(f"design {i}" if X is not None else veh.name, justify="right")
     t.add_column("unit")
     for key in res.values:
         cells = []

@@ -62,6 +62,9 @@ class ProcedureSpec:
         The fidelities it runs at.
     description : str
         One sentence on what it does.
+    check : callable or None
+        ``check(**settings)`` raises :class:`InputError` naming a bad setting (a study file's
+        are checked when it is read).
     """
 
     name: str
@@ -70,6 +73,7 @@ class ProcedureSpec:
     settings: dict = None
     models: tuple = ("nonlinear",)
     description: str = ""
+    check: Callable | None = None
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier():

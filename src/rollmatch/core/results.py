@@ -41,6 +41,7 @@ __all__ = [
     "concat",
     "concat_stream",
     "added_metric_keys",
+    "test_metric_keys",
 ]
 
 #: the design variables, file units (``pareto.csv`` columns, ``designs`` rows)
@@ -69,6 +70,12 @@ METRIC_SENSE = {k: metric(k).sense for k in METRIC_KEYS}
 
 #: the responses of every frequency response, per rad of steering-wheel angle
 OUTPUTS = ("yaw_rate", "roll", "sideslip", "lateral_acceleration")
+
+
+def test_metric_keys(m: Metrics) -> list[str]:
+    """The keys of ``m.extra`` that are metrics of the standard tests (an optimisation's extra
+    objectives and limited metrics), in registration order."""
+    return [k for k in metric_keys() if k in m.extra and metric(k).procedure != "sine"]
 
 
 def added_metric_keys(m: Metrics) -> list[str]:
@@ -515,7 +522,7 @@ class OptimizationResult:
         df = pd.DataFrame(self.designs, columns=list(DESIGN_KEYS))
         for i, k in enumerate(METRIC_KEYS):
             df[k] = np.asarray(self.metrics.as_array())[:, i]
-        for k in added_metric_keys(self.metrics):
+        for k in added_metric_keys(self.metrics) + test_metric_keys(self.metrics):
             df[k] = np.asarray(self.metrics.extra[k], dtype=float)
         return df
 
@@ -747,6 +754,9 @@ class StudyResult:
         The study the options came from (``"default"``, ``"paper"``, a file, or ``"custom"``).
     stepped_frf : FrequencyResponse or None
         Stepped-sine FRF points of the compared designs (nonlinear model).
+    standard_tests : dict
+        ``{procedure: TestResult}`` of the baseline and the compromise (step steer,
+        steady-state circular, sine with dwell); empty for ``"optimize"``.
     """
 
     vehicle: object
@@ -764,6 +774,7 @@ class StudyResult:
     timings: dict = field(default_factory=dict)
     study: str = "custom"
     stepped_frf: FrequencyResponse | None = None
+    standard_tests: dict = field(default_factory=dict)
 
     @property
     def compromise(self) -> np.ndarray:

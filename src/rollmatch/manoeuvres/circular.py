@@ -38,6 +38,7 @@ from rollmatch.core.errors import InputError, Range, check_number
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import as_batch
+from rollmatch.manoeuvres.step_steer import blank
 from rollmatch.physics.suspension import GRAVITY
 
 __all__ = ["steady_state_circular", "CIRCULAR_SETTINGS", "MARCH_STEP", "BISECTIONS"]
@@ -83,6 +84,7 @@ def steady_state_circular(
     points=20,
     gradient_at_mps2=2.0,
     path="auto",
+    strict=True,
 ):
     """ISO 4138 steady-state circular test of the nonlinear model, batched over designs.
 
@@ -102,6 +104,9 @@ def steady_state_circular(
         Lateral acceleration at which the gradients are taken [m/s²].
     path : {"auto", "numpy", "numba"}
         The compiled Newton solver or the numpy one it is tested against.
+    strict : bool
+        True: a design without a steady turn at the first lateral acceleration (it cannot
+        corner) is an error; False: its values are NaN with a note.
 
     Returns
     -------
@@ -123,7 +128,10 @@ def steady_state_circular(
     nv = NonlinearVehicle.from_vehicle(veh, 20.0)
     n = nv.lm.shape[0]
     solver = _Solver(nv, st["radius_m"], st["speed_kmh"], path)
-    lim, top = _limit(solver, n)
+    lim, top, bad = _limit(solver, n)
+    if bad.any() and strict:
+        raise InputError("designs", f"design(s) {np.flatnonzero(bad)[:5].tolist()}",
+                         f"no steady turn at {MARCH_STEP:g} m/s²: the car cannot corner")
     P = st["points"]
     levels = lim[:, None] * np.linspace(1.0 / P, 1.0, P)[None, :]
     levels[:, -1] = lim  # the last point: the limit's own solution
@@ -148,6 +156,7 @@ def steady_state_circular(
         notes["max_lateral_acceleration_g"] = np.where(
             hit_cap, f"no limit up to {AY_CAP / GRAVITY:g} g (a tyre that never saturates?)", "")
     labels = {"limit_axle": _limit_axle(solver, top)}
+    blank(values, notes, bad, f"no steady turn at {MARCH_STEP:g} m/s²: the car cannot corner")
 
     def squeeze(a):
         return a[0] if scalar else a
@@ -229,11 +238,9 @@ def _limit(solver, n):
         best = turn if best is None else _pick(ok, turn, best)
         live &= ok
         ay += MARCH_STEP
-    if best is None or np.any(lo == 0):
-        bad = np.flatnonzero(lo == 0)
-        raise InputError("vehicle", f"design(s) {bad[:5].tolist()}",
-                         f"no steady turn at {MARCH_STEP} m/s²: the car cannot corner")
-    cap = np.isnan(hi)
+    bad = lo == 0
+    lo = np.where(bad, MARCH_STEP, lo)  # (their values are blanked)
+    cap = np.isnan(hi) | bad
     hi = np.where(cap, lo, hi)
     for _ in range(BISECTIONS):
         todo = ~cap
@@ -249,7 +256,7 @@ def _limit(solver, n):
         hi = np.where(todo & ~ok, mid, hi)
         z_lo = np.where(ok, turn.unknowns, z_lo)
         best = _pick(ok, turn, best)
-    return lo, best
+    return lo, best, bad
 
 
 def _pick(mask, a, b):
@@ -353,16 +360,17 @@ def _limit_axle(solver, turn):
 
 
 # -- the procedure and its metrics in the registries -------------------------------------------
-def _run(vehicle, designs=None, model="nonlinear", **settings):
+def _run(vehicle, designs=None, model="nonlinear", strict=True, **settings):
     if model != "nonlinear":
         raise InputError("model", model, "the steady-state circular test is 'nonlinear' only")
-    return steady_state_circular(vehicle, designs, **settings)
+    return steady_state_circular(vehicle, designs, strict=strict, **settings)
 
 
 register_procedure(ProcedureSpec(
     "circular", "ISO 4138 steady-state circular driving", _run,
     settings={k: v[0] for k, v in CIRCULAR_SETTINGS.items()}, models=("nonlinear",),
-    description="steady turns from 0 to the limit (the handling diagram)"))
+    description="steady turns from 0 to the limit (the handling diagram)",
+    check=lambda **kw: _settings(**({k: v[0] for k, v in CIRCULAR_SETTINGS.items()} | kw))))
 for _key, _unit, _label, _sense, _desc in (
     ("circular_understeer_gradient_deg_per_g", "deg/g", "understeer gradient (ISO 4138) "
      "[deg/g]", 1.0, "d(δ_sw/i_s − l/R)/da_y at the gradient's lateral acceleration"),

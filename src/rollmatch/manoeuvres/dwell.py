@@ -39,6 +39,7 @@ from rollmatch.core.errors import InputError, Range, check_number
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import ScaledInput, SineWithDwell, as_batch
+from rollmatch.manoeuvres.step_steer import blank, steady_turns_at
 from rollmatch.physics.suspension import GRAVITY
 
 __all__ = ["sine_with_dwell", "dwell_values", "amplitude_series", "DWELL_SETTINGS",
@@ -202,6 +203,7 @@ def sine_with_dwell(
     frequency_hz=0.7,
     dwell_s=0.5,
     path="auto",
+    strict=True,
 ):
     """Sine with dwell (FMVSS 126 / UN R13-H) of the nonlinear model, batched over designs.
 
@@ -221,6 +223,9 @@ def sine_with_dwell(
         The steer's frequency [Hz] and dwell [s].
     path : {"auto", "numpy", "numba"}
         The nonlinear model's kernels.
+    strict : bool
+        True: a design without a steady turn at ``reference_g`` is an error; False: its
+        values are NaN with a note and it fails.
 
     Returns
     -------
@@ -231,7 +236,6 @@ def sine_with_dwell(
         ``labels``: ``passed`` (bool); ``series`` (N, T) of the largest run against ``axis``
         = time [s].
     """
-    from rollmatch.manoeuvres.step_steer import _steady
     from rollmatch.models.nonlinear import time_response
 
     st = _settings(speed_kmh=speed_kmh, reference_g=reference_g,
@@ -242,12 +246,12 @@ def sine_with_dwell(
     veh, scalar = as_batch(vehicle, designs)
     u = st["speed_kmh"] / 3.6
     n = np.asarray(veh.design()).shape[-1]
-    turn, ok = _steady(veh, u, np.full(n, st["reference_g"] * GRAVITY), path)
-    if not ok.all():
+    turn, ok = steady_turns_at(veh, u, np.full(n, st["reference_g"] * GRAVITY), path)
+    if not ok.all() and strict:
         bad = np.flatnonzero(~ok)
         raise InputError("reference_g", st["reference_g"],
                          f"above the steady-state limit of design(s) {bad[:5].tolist()}")
-    a_deg = np.rad2deg(turn.steer_sw)
+    a_deg = np.rad2deg(np.where(ok, turn.steer_sw, np.deg2rad(10.0)))
     if st["amplitude_factor"] is None:
         amps = amplitude_series(a_deg)
     else:
@@ -293,7 +297,8 @@ def sine_with_dwell(
         notes["dwell_lateral_displacement_m"] = np.where(
             np.isnan(disp), f"no run at >= {RESPONSIVE_FROM:g} A: responsiveness not "
             "assessed", "")
-    labels = {"passed": stable & responsive_ok & ~nopeak}
+    blank(values, notes, ~ok, f"no steady turn at {st['reference_g']:g} g: A undefined")
+    labels = {"passed": stable & responsive_ok & ~nopeak & ok}
     big = np.argmax(amps, axis=1) + np.arange(n) * k
     series = {}
     if n <= 2000:
@@ -323,16 +328,17 @@ def _mass(veh):
 
 
 # -- the procedure and its metrics in the registries -------------------------------------------
-def _run(vehicle, designs=None, model="nonlinear", **settings):
+def _run(vehicle, designs=None, model="nonlinear", strict=True, **settings):
     if model != "nonlinear":
         raise InputError("model", model, "the sine with dwell is 'nonlinear' only")
-    return sine_with_dwell(vehicle, designs, **settings)
+    return sine_with_dwell(vehicle, designs, strict=strict, **settings)
 
 
 register_procedure(ProcedureSpec(
     "dwell", "sine with dwell (FMVSS 126 / UN R13-H)", _run,
     settings={k: v[0] for k, v in DWELL_SETTINGS.items()}, models=("nonlinear",),
-    description="lateral stability and responsiveness after a 0.7 Hz sine with a dwell"))
+    description="lateral stability and responsiveness after a 0.7 Hz sine with a dwell",
+    check=lambda **kw: _settings(**({k: v[0] for k, v in DWELL_SETTINGS.items()} | kw))))
 for _key, _unit, _label, _sense, _desc in (
     ("dwell_reference_angle_deg", "deg", "dwell: A [deg]", 1.0,
      "steering-wheel angle of the steady turn at 0.3 g (the series' unit)"),

@@ -40,7 +40,7 @@ from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import ScaledInput, StepSteer, as_batch
 from rollmatch.physics.suspension import GRAVITY
 
-__all__ = ["step_steer", "STEP_SETTINGS", "step_values"]
+__all__ = ["step_steer", "STEP_SETTINGS", "step_values", "steady_turns_at", "blank"]
 
 #: the procedure's settings, their defaults and ranges (file units)
 STEP_SETTINGS = {
@@ -94,6 +94,7 @@ def step_steer(
     ramp_s=0.15,
     duration_s=4.0,
     path="auto",
+    strict=True,
 ):
     """ISO 7401 step steer, batched over designs.
 
@@ -118,6 +119,9 @@ def step_steer(
         Record length after time zero [s].
     path : {"auto", "numpy", "numba"}
         The nonlinear model's kernels (:func:`rollmatch.simulate`).
+    strict : bool
+        True: a design the test cannot run (unstable; above its steady-state limit) is an
+        error; False: its values are NaN with a note (an optimiser's population).
 
     Returns
     -------
@@ -135,8 +139,20 @@ def step_steer(
         raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
     veh, scalar = as_batch(vehicle, designs)
     u = st["speed_kmh"] / 3.6
-    out = _linear(veh, u, st) if model == "linear" else _nonlinear(veh, u, st, path)
+    out = (_linear(veh, u, st, strict) if model == "linear"
+           else _nonlinear(veh, u, st, path, strict))
     return _squeeze(out, scalar)
+
+
+def blank(values, notes, bad, why):
+    """Set the values of the designs ``bad`` to NaN and say ``why`` in their notes."""
+    if not np.any(bad):
+        return
+    for k, v in values.items():
+        values[k] = np.where(bad, np.nan, v)
+    for k in values:
+        old = notes.get(k, np.full(bad.shape, "", dtype=object))
+        notes[k] = np.where(bad, why, old)
 
 
 # -- the evaluation, one for both fidelities ---------------------------------------------------
@@ -289,7 +305,7 @@ def _ramp_response(p, c, h0, amp, ramp, tq):
     return (amp / ramp)[:, None] * (g(tq) - g(tq - ramp[:, None]))
 
 
-def _linear(veh, u, st):
+def _linear(veh, u, st, strict=True):
     from rollmatch.models.linear import is_stable, linear_model, transfer_functions
 
     tf = transfer_functions(linear_model(veh, u))
@@ -300,7 +316,7 @@ def _linear(veh, u, st):
     den = flat(tf.den)
     n = den.shape[0]
     stable = np.atleast_1d(is_stable(tf.den))
-    if not stable.all():
+    if not stable.all() and strict:
         bad = np.flatnonzero(~stable)
         raise InputError("designs", f"design(s) {bad[:5].tolist()}",
                          "unstable at this speed: no steady state to step to")
@@ -324,7 +340,9 @@ def _linear(veh, u, st):
         fns[k] = (lambda pk, ck, hk: (lambda tq: _ramp_response(pk, ck, hk, amp, rampv,
                                                                 tq[:, None])[:, 0]))(p, c, h0[k])
     notes = {}
-    vals = _assemble(st, "linear", amp, ss, times, fns, grids, t0, None, notes)
+    with np.errstate(all="ignore"):
+        vals = _assemble(st, "linear", amp, ss, times, fns, grids, t0, None, notes)
+    blank(vals, notes, ~stable, "unstable at this speed")
     series = {}
     if n <= SERIES_MAX:
         ts = np.arange(0.0, t0 + st["duration_s"] + 1e-9, SAMPLE_S)
@@ -346,9 +364,21 @@ def _linear(veh, u, st):
 
 
 # -- nonlinear: the time-domain model ----------------------------------------------------------
-def _steady(veh, u, ay, path):
+def steady_turns_at(veh, u, ay, path):
     """The steady turns of each design at lateral accelerations ``ay`` (N,) [m/s²], continued
-    from straight running in steps of at most 1 m/s²; None where there is none."""
+    from straight running in steps of at most 1 m/s², and whether each converged.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        A batch of designs.
+    u : float
+        Forward speed [m/s].
+    ay : ndarray (N,)
+        Lateral acceleration of each design's turn [m/s²].
+    path : {"auto", "numpy", "numba"}
+        The steady-turn solver's path.
+    """
     from rollmatch.models.nonlinear import NonlinearVehicle, steady_turns, with_speed
 
     nv = NonlinearVehicle.from_vehicle(veh, u)
@@ -366,24 +396,25 @@ def _steady(veh, u, ay, path):
     return turn, ok
 
 
-def _nonlinear(veh, u, st, path):
+def _nonlinear(veh, u, st, path, strict=True):
     from rollmatch.models.nonlinear import time_response
 
     n = np.asarray(veh.design()).shape[-1]
     if st["amplitude_deg"] is None:
         ay = np.full(n, st["lateral_acceleration_g"] * GRAVITY)
-        turn, ok = _steady(veh, u, ay, path)
-        if not ok.all():
+        turn, ok = steady_turns_at(veh, u, ay, path)
+        if not ok.all() and strict:
             bad = np.flatnonzero(~ok)
             raise InputError("lateral_acceleration_g", st["lateral_acceleration_g"],
                              f"above the steady-state limit of design(s) {bad[:5].tolist()} "
                              "at this speed (rollmatch test circular --speed-kmh gives it)")
-        amp = turn.steer_sw
+        amp = np.where(ok, turn.steer_sw, 0.0)
         ss_known = {"yaw_rate": turn.yaw_rate, "lateral_acceleration": ay, "roll": turn.roll,
                     "sideslip": turn.lateral_velocity / u}
     else:
         amp = np.full(n, np.deg2rad(st["amplitude_deg"]))
         ss_known = None
+        ok = np.ones(n, bool)
     ramp = st["ramp_s"]
     end = LEAD_S + 0.5 * ramp + st["duration_s"]
     samples = int(round(end / SAMPLE_S)) + 1
@@ -406,7 +437,10 @@ def _nonlinear(veh, u, st, path):
             dev = np.max(np.abs(rec[k][:, last] - ss[k][:, None]), axis=1) / np.abs(ss[k])
         drift |= ~(dev <= SETTLED)
     fns = {k: _cubic(t, rec[k]) for k in OUTPUTS}
-    vals = _assemble(st, "nonlinear", amp, ss, t, fns, rec, t0, None, notes)
+    with np.errstate(all="ignore"):
+        vals = _assemble(st, "nonlinear", amp, ss, t, fns, rec, t0, None, notes)
+    blank(vals, notes, ~ok, "above the steady-state limit: no steady turn at this lateral "
+          "acceleration")
     if drift.any():
         notes["step_yaw_rate_gain"] = np.where(
             drift, f"not settled: the record's last second departs > {SETTLED:.0%} from the "
@@ -443,14 +477,20 @@ def _cubic(t, y):
 
 
 # -- the procedure and its metrics in the registries -------------------------------------------
-def _run(vehicle, designs=None, model="nonlinear", **settings):
-    return step_steer(vehicle, designs, model=model, **settings)
+def _run(vehicle, designs=None, model="nonlinear", strict=True, **settings):
+    return step_steer(vehicle, designs, model=model, strict=strict, **settings)
+
+
+def _check(model="nonlinear", **settings):
+    if model not in ("linear", "nonlinear"):
+        raise InputError("model", model, "must be 'linear' or 'nonlinear'")
+    _settings(**({k: v[0] for k, v in STEP_SETTINGS.items()} | settings))
 
 
 register_procedure(ProcedureSpec(
     "step", "ISO 7401 step steer", _run,
     settings={k: v[0] for k, v in STEP_SETTINGS.items()}, models=("linear", "nonlinear"),
-    description="the transient response to a steering-wheel ramp"))
+    description="the transient response to a steering-wheel ramp", check=_check))
 for _key, _unit, _label, _desc in (
     ("step_steer_deg", "deg", "step: steering-wheel angle [deg]",
      "the steering-wheel amplitude of the step (the steady turn's at the target a_y)"),

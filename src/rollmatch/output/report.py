@@ -139,6 +139,14 @@ def _hv_figure(hv, outdir):
 
 
 CAPTIONS = {
+    "standard_step.png": "ISO 7401 step steer of the baseline and the compromise (nonlinear "
+                         "model): time zero at 50 % of the steer, the response and peak times "
+                         "of the baseline marked.",
+    "standard_handling_diagram.png": "ISO 4138 handling diagram of the baseline and the "
+                                     "compromise: steady turns of the nonlinear model up to "
+                                     "the maximum lateral acceleration (dotted).",
+    "standard_dwell.png": "Sine with dwell (FMVSS 126 / UN R13-H), the largest run of each "
+                          "design: BOS, COS and the regulation's evaluation times marked.",
     "frf_designs.png": "Frequency responses of the baseline, the compromise and the paper's ±20 % "
                        "designs (paper Fig. 27–33): lines from the objective model, circles from "
                        "the nonlinear model's stepped sine at the paper's 24.5° steer.",
@@ -279,7 +287,16 @@ CONSTRAINT_TEXT = {
 
 
 def _constraint_words(name, values) -> str:
-    """``ride_frequency_front_hz_low`` → "front ride frequency ≥ 0.9 Hz" (or the band)."""
+    """``ride_frequency_front_hz_low`` → "front ride frequency ≥ 0.9 Hz" (or the band); a
+    registered metric's ``<key>_min`` → "<its label> ≥ <min>"."""
+    for suffix, op, j in (("_min", "≥", 0), ("_max", "≤", 1)):
+        key = name[: -len(suffix)]
+        if name.endswith(suffix) and isinstance(values.get(key), list | tuple):
+            from rollmatch.core.registry import metric
+
+            spec = metric(key)
+            unit = "" if spec.unit in ("-", "") else f" {spec.unit}"
+            return f"{spec.label.split(' [')[0]} {op} {values[key][j]:g}{unit}"
     side = "low" if name.endswith("_low") else "high" if name.endswith("_high") else ""
     base = name[: -len(side) - 1] if side else name
     text, unit = CONSTRAINT_TEXT.get(base, (base.replace("_", " "), ""))
@@ -381,7 +398,9 @@ def _sensitivity_table(selected) -> str:
     for kind, label in (("methods", "method {}"), ("weights", "{} weight ×2")):
         for name, d in sens.get(kind, {}).items():
             if kind == "weights":
-                name = METRIC_LABELS[name].split(" [")[0]
+                from rollmatch.core.registry import metric
+
+                name = metric(name).label.split(" [")[0]
             cells = "".join(f"<td>{(d[k] / 1e3 if k.endswith('_nm_per_rad') else d[k]):.4g}</td>"
                             for k in list(DESIGN_KEYS) + list(METRIC_KEYS))
             rows.append(f"<tr><td style='text-align:left'>{html.escape(label.format(name))}</td>"
@@ -489,6 +508,108 @@ def _html_report(result, selected, sections, figs, title):
     return "\n".join(parts)
 
 
+def standard_tests_markdown(results: dict, names=("baseline",)) -> str:
+    """The values of standard tests as a Markdown table (``docs/standard-tests.md``).
+
+    Parameters
+    ----------
+    results : dict
+        ``{procedure: TestResult}``, e.g. of :func:`rollmatch.studies.study.standard_tests`.
+    names : sequence of str
+        Names of the designs of the results, one column each [-].
+    """
+    from rollmatch.core.registry import metric, procedure
+
+    lines = ["| test | key | " + " | ".join(names) + " | unit |",
+             "|---|---|" + "---|" * len(names) + "---|"]
+    for name, res in results.items():
+        title = f"{procedure(name).title} ({res.model})"
+        for key, v in res.values.items():
+            v = np.atleast_1d(np.asarray(v, dtype=float))
+            cells = " | ".join("—" if not np.isfinite(x) else f"{x:.4g}" for x in v)
+            lines.append(f"| {title} | `{key}` | {cells} | {metric(key).unit} |")
+        for key, v in res.labels.items():
+            cells = " | ".join(str(x) for x in np.atleast_1d(v))
+            lines.append(f"| {title} | `{key}` | {cells} | |")
+    return "\n".join(lines) + "\n"
+
+
+#: the standard tests' figures in the report, by procedure
+TEST_FIGURES = {"step": "standard_step.png", "circular": "standard_handling_diagram.png",
+                "dwell": "standard_dwell.png"}
+
+
+def _standard_tests_outputs(result, outdir):
+    """``standard_tests.csv``, the figures of the three tests (baseline and compromise) and
+    the report's section."""
+    import pandas as pd
+
+    from rollmatch.core.registry import metric, procedure
+    from rollmatch.output import plots
+
+    names = ("baseline", "compromise")
+    rows, figs, html_rows = [], [], []
+    verdict = ""
+    for name, res in result.standard_tests.items():
+        spec = procedure(name)
+        for key, v in res.values.items():
+            v = np.atleast_1d(np.asarray(v, dtype=float))
+            notes = res.notes.get(key)
+            note = ["" if notes is None else str(np.atleast_1d(notes)[i]) for i in range(2)]
+            for i, d in enumerate(names):
+                rows.append({"procedure": name, "design": d, "metric": key, "value": v[i],
+                             "unit": metric(key).unit, "note": note[i]})
+            change = 100 * (v[1] / v[0] - 1) if v[0] != 0 and np.isfinite(v).all() else np.nan
+            html_rows.append((f"{spec.title} ({res.model})", metric(key).label, *v[:2], change,
+                              "; ".join(dict.fromkeys(n for n in note if n))))
+        for key, v in res.labels.items():
+            v = np.atleast_1d(v)
+            for i, d in enumerate(names):
+                rows.append({"procedure": name, "design": d, "metric": key, "value": v[i],
+                             "unit": "", "note": ""})
+            html_rows.append((f"{spec.title} ({res.model})", key.replace("_", " "), str(v[0]),
+                              str(v[1]), np.nan,
+                              ""))
+        if name == "dwell" and "passed" in res.labels:
+            p = np.atleast_1d(res.labels["passed"])
+            verdict = ("<p><b>Sine with dwell:</b> the baseline "
+                       f"{'passes' if p[0] else 'fails'} and the compromise "
+                       f"{'passes' if p[1] else 'fails'} the regulation's limits (yaw-rate "
+                       "ratios 35 % / 20 %, lateral displacement 1.83 m), without an ESC, at "
+                       "constant speed (the test coasts: an approximation, docs/standard-tests"
+                       ".md).</p>")
+        if res.series:
+            fig = (plots.handling_diagram(res, labels=list(names), title=spec.title)
+                   if name == "circular" else plots.test_figure(res, labels=list(names),
+                                                                 title=spec.title))
+            save_figure(fig, outdir / TEST_FIGURES[name])
+            plots.close(fig)
+            figs.append(outdir / TEST_FIGURES[name])
+    write_csv(outdir / "standard_tests.csv", pd.DataFrame(rows))
+
+    def cell(x):
+        if isinstance(x, str):
+            return html.escape(x)
+        return "—" if not np.isfinite(x) else f"{x:.4g}"
+
+    body = "".join(
+        f"<tr><td>{html.escape(t)}</td><td>{html.escape(label)}</td><td>{cell(a)}</td>"
+        f"<td>{cell(b)}</td><td>{'—' if not np.isfinite(c) else f'{c:+.1f}'}</td>"
+        f"<td class=\"flag\">{html.escape(n)}</td></tr>"
+        for t, label, a, b, c, n in html_rows)
+    table = ('<div class="scroll"><table class="tbl"><tr><th>source</th><th>quantity</th>'
+             "<th>baseline</th><th>compromise</th><th>change [%]</th><th>flag</th></tr>"
+             f"{body}</table></div>")
+    section = ("<h2>Standard tests</h2>" + verdict + table
+               + "<p>ISO 7401 step steer, ISO 4138 steady-state circular (constant radius), "
+               "the sine with dwell of FMVSS 126 / UN R13-H, for the baseline and the "
+               "compromise (<code>standard_tests.csv</code>; definitions in "
+               "docs/standard-tests.md). The compromise was chosen on the objectives above; "
+               "these values are a check, not an objective, unless the study file names "
+               "them.</p>")
+    return section, figs
+
+
 def write_study(result, out) -> list[str]:
     """Write every output of a study into folder ``out`` (atomically, file by file).
 
@@ -542,6 +663,10 @@ def write_study(result, out) -> list[str]:
             "near 1, f4 is ill-conditioned and its changes are the weakest numbers of the table. "
             "The paper's Solution 1 springs are taken from its Table 4 (paper-notes item 3).</p>"
         )
+        if result.standard_tests:
+            extra, tfigs = _standard_tests_outputs(result, outdir)
+            sections += extra
+            figs += tfigs
     title = f"rollmatch — spring and anti-roll bar matching for {vehicle.name}"
     write_atomic(outdir / "report.html", _html_report(result, selected, sections, figs, title))
     info = {

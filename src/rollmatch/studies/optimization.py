@@ -39,6 +39,7 @@ __all__ = [
     "Constraints",
     "OptimizationResult",
     "evaluate_objectives",
+    "procedure_values",
     "optimize",
     "ALGORITHMS",
     "UNSTABLE_PENALTY",
@@ -83,6 +84,10 @@ class Constraints:
         linear model, a property of the chassis) [deg/g] (> 0: understeer).
     front_roll_share : tuple of float, optional
         Allowed (low, high) front share of the total roll stiffness [-].
+    metrics : tuple, optional
+        Limits on any registered metric, ``((key, low, high), ...)`` with ``low`` or ``high``
+        None where open, in the metric's unit (e.g. ``("max_lateral_acceleration_g", 0.85,
+        None)``): a standard test's value is computed by its procedure for every design.
     """
 
     ride_frequency_front_hz: tuple | None = None
@@ -91,6 +96,7 @@ class Constraints:
     roll_gradient_max_deg_per_g: float | None = None
     understeer_gradient_min_deg_per_g: float | None = None
     front_roll_share: tuple | None = None
+    metrics: tuple = ()
 
     def __post_init__(self):
         for name, (lo_, hi_) in _BAND_RANGES.items():
@@ -114,6 +120,26 @@ class Constraints:
             if not (isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
                     and lo_ <= v <= hi_):
                 raise InputError(f"constraints.{name}", v, f"must be a number in [{lo_:g}, {hi_:g}]")
+        from rollmatch.core.registry import metric
+
+        clean = []
+        for entry in self.metrics:
+            if not (isinstance(entry, list | tuple) and len(entry) == 3):
+                raise InputError("constraints.metrics", entry, "must be (key, low, high)")
+            key, low, high = entry
+            metric(key, f"constraints.{key}")
+            for v in (low, high):
+                if v is not None and not (isinstance(v, int | float) and not isinstance(v, bool)
+                                          and np.isfinite(v)):
+                    raise InputError(f"constraints.{key}", [low, high],
+                                     "limits must be finite numbers (or open)")
+            if low is None and high is None:
+                raise InputError(f"constraints.{key}", [low, high], "needs a min or a max")
+            if low is not None and high is not None and not low < high:
+                raise InputError(f"constraints.{key}", [low, high], "must have min < max")
+            clean.append((key, None if low is None else float(low),
+                          None if high is None else float(high)))
+        object.__setattr__(self, "metrics", tuple(clean))
 
     @property
     def names(self) -> list[str]:
@@ -126,10 +152,18 @@ class Constraints:
         for name in ("roll_gradient_max_deg_per_g", "understeer_gradient_min_deg_per_g"):
             if getattr(self, name) is not None:
                 out.append(name)
+        for key, low, high in self.metrics:
+            out += ([f"{key}_min"] if low is not None else []) + (
+                [f"{key}_max"] if high is not None else [])
         return out
 
+    @property
+    def metric_keys(self) -> tuple:
+        """The registered metrics that the constraints limit."""
+        return tuple(k for k, _, _ in self.metrics)
 
-def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
+
+def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh, values=None):
     """G (N, n_constr), feasible where all <= 0; the constrained quantities are those of
     :func:`rollmatch.studies.characteristics.vehicle_characteristics` (the understeer gradient
     its small-amplitude one, a property of the chassis)."""
@@ -138,6 +172,9 @@ def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
     c = constraints
     if len(c.names) == 1:
         return np.stack(cols, axis=1)
+    if not any(getattr(c, f.name) is not None for f in dataclasses.fields(c)
+               if f.name != "metrics"):
+        return np.stack(cols + _metric_limits(c, values, n), axis=1)
     from rollmatch.studies.characteristics import vehicle_characteristics
 
     v = vehicle_characteristics(vehicle, speed_kmh=speed_kmh, quasi_linear=False).values
@@ -158,7 +195,55 @@ def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh):
         lim = c.understeer_gradient_min_deg_per_g
         ku = np.broadcast_to(v["understeer_gradient_linear_deg_per_g"], (n,))
         cols.append((lim - ku) / max(abs(lim), 0.1))
+    cols += _metric_limits(c, values, n)
     return np.stack([np.broadcast_to(x, (n,)) for x in cols], axis=1)
+
+
+def _metric_limits(c, values, n):
+    """G columns of the limits on registered metrics (NaN: the test could not run: violated)."""
+    cols = []
+    for key, low, high in c.metrics:
+        x = np.broadcast_to(np.asarray(values[key], dtype=float), (n,))
+        for lim, sign in ((low, -1.0), (high, 1.0)):
+            if lim is None:
+                continue
+            g = sign * (x - lim) / max(abs(lim), 1e-9)
+            cols.append(np.where(np.isfinite(g), np.minimum(g, 1e6), 1.0))
+    return cols
+
+
+def procedure_values(vehicle, designs, keys, procedures=None):
+    """The values of registered metrics of the standard tests for N designs, each procedure
+    run once (the sine's metrics are :func:`rollmatch.handling_metrics`' and not here).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    designs : ndarray (N, 4)
+        Design rows (file units).
+    keys : sequence of str
+        Metric keys (registered, of procedures other than the sine).
+    procedures : dict, optional
+        ``{procedure: {setting: value}}``, the study file's ``[procedures.NAME]`` tables.
+
+    Returns
+    -------
+    dict
+        ``{key: ndarray (N,)}``; NaN where a design cannot run the test.
+    """
+    from rollmatch.core.registry import metric, procedure
+
+    by = {}
+    for k in keys:
+        by.setdefault(metric(k).procedure, []).append(k)
+    out = {}
+    for name, ks in by.items():
+        res = procedure(name).run(vehicle, designs, strict=False,
+                                  **dict((procedures or {}).get(name, {})))
+        for k in ks:
+            out[k] = np.asarray(res.values[k], dtype=float)
+    return out
 
 
 def _band_metrics(vehicle, designs, model, speed_kmh, band_hz, amplitude_deg, frequency_hz):
@@ -186,11 +271,16 @@ def evaluate_objectives(
     amplitude_deg=AMPLITUDE_DEG,
     band_hz=None,
     constraints: Constraints | None = None,
+    objectives=(),
+    procedures=None,
 ):
-    """Objective matrix F (N, 6), constraint matrix G (N, k) and the metrics of N designs.
+    """Objective matrix F (N, 6 + k), constraint matrix G (N, c) and the metrics of N designs.
 
     F has f4 negated (all minimised) with the module's rules for designs without a peak and
-    unstable designs: never NaN.
+    unstable designs: never NaN. ``objectives`` names k more registered metrics (of the
+    standard tests, run with the settings of ``procedures``): their columns are metric ×
+    sense, ``UNSTABLE_PENALTY`` where the test cannot run; their values, and those of the
+    metrics the constraints limit, are in the metrics' ``extra``.
     """
     from rollmatch.analysis import handling_metrics
 
@@ -205,7 +295,19 @@ def evaluate_objectives(
     A[:, 3] = -np.nan_to_num(A[:, 3], nan=0.0)  # no peak -> f4 = 0 Hz (worst)
     A[~stable] = UNSTABLE_PENALTY
     A = np.where(np.isfinite(A), A, UNSTABLE_PENALTY)
-    G = _constraint_values(vehicle.with_designs(X), constraints or Constraints(), stable, speed_kmh)
+    constraints = constraints or Constraints()
+    keys = tuple(dict.fromkeys((*objectives, *constraints.metric_keys)))
+    values = procedure_values(vehicle, X, keys, procedures) if keys else {}
+    if objectives:
+        from rollmatch.core.registry import metric
+
+        extra = np.stack([metric(k).sense * values[k] for k in objectives], axis=1)
+        extra = np.where(np.isfinite(extra), extra, UNSTABLE_PENALTY)
+        extra[~stable] = UNSTABLE_PENALTY
+        A = np.concatenate([A, extra], axis=1)
+    if values:
+        m = dataclasses.replace(m, extra={**m.extra, **values})
+    G = _constraint_values(vehicle.with_designs(X), constraints, stable, speed_kmh, values)
     return A, G, m
 
 
@@ -214,7 +316,8 @@ class StiffnessProblem(Problem):
     for checkpoints)."""
 
     def __init__(self, vehicle, lo, hi, opts, constraints, backend=None):
-        super().__init__(n_var=4, n_obj=6, n_ieq_constr=len(constraints.names), xl=lo, xu=hi)
+        n_obj = 6 + len(opts.get("objectives", ()))
+        super().__init__(n_var=4, n_obj=n_obj, n_ieq_constr=len(constraints.names), xl=lo, xu=hi)
         self.vehicle, self.opts, self.constraints = vehicle, opts, constraints
         self.backend = backend
 
@@ -251,7 +354,7 @@ def _make_problem(vehicle, lo, hi, opts, constraints, backend=None):
     return StiffnessProblem(vehicle, lo, hi, opts, constraints, backend)
 
 
-def _algorithm(name, pop, seed):
+def _algorithm(name, pop, seed, n_obj=6):
     if name == "nsga2":
         from pymoo.algorithms.moo.nsga2 import NSGA2
 
@@ -260,7 +363,7 @@ def _algorithm(name, pop, seed):
         from pymoo.algorithms.moo.nsga3 import NSGA3
         from pymoo.util.ref_dirs import get_reference_directions
 
-        ref = get_reference_directions("energy", 6, pop, seed=seed)
+        ref = get_reference_directions("energy", n_obj, pop, seed=seed)
         alg = NSGA3(ref_dirs=ref, pop_size=pop, seed=seed)
         return alg
     raise InputError("algorithm", name, f"must be one of {', '.join(ALGORITHMS)}")
@@ -477,8 +580,10 @@ def optimize(
     progress=None,
     backend=None,
     checkpoint_interval_s=0.5,
+    objectives=(),
+    procedures=None,
 ) -> OptimizationResult:
-    """Optimise the four stiffnesses for the six metrics (paper eq. 61).
+    """Optimise the four stiffnesses for the six metrics (paper eq. 61), and any more.
 
     Parameters
     ----------
@@ -512,6 +617,12 @@ def optimize(
         Where each generation is evaluated (default: this process); results do not depend on it.
     checkpoint_interval_s : float
         Minimum wall time between checkpoints [s] (0: every generation).
+    objectives : sequence of str
+        More objectives beside the six: registered metrics of the standard tests (e.g.
+        ``"step_yaw_rate_response_time_s"``), each minimised × its sense.
+    procedures : dict, optional
+        Settings of the standard tests those objectives and the constraints use,
+        ``{procedure: {setting: value}}`` (e.g. ``{"step": {"model": "linear"}}``).
     """
     for name, v, lo_, hi_ in (("pop", pop, 4, 100000), ("gen", gen, 1, 100000),
                               ("seed", seed, 0, 2**32 - 1)):
@@ -526,18 +637,30 @@ def optimize(
         band_hz = (float(band_hz[0]), float(band_hz[1]))
     constraints = constraints or Constraints()
     lo, hi = design_bounds(vehicle, bounds)
+    objectives = tuple(objectives or ())
+    from rollmatch.core.registry import metric
+
+    for k in objectives:
+        if metric(k, f"objectives: {k}").procedure == "sine":
+            raise InputError(f"objectives: {k}", k, "is one of the sine's metrics; the six "
+                             "are objectives already (added metrics: rm.register_metric)")
+    procedures = {k: dict(v) for k, v in (procedures or {}).items()}
     opts = dict(model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
                 amplitude_deg=amplitude_deg, band_hz=band_hz)
+    if objectives or procedures:
+        opts.update(objectives=objectives, procedures=procedures)
     settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed,
                 "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
                 "constraints": constraints.names,
                 "constraint_values": {f.name: (list(v) if isinstance(v, tuple) else v)
                                       for f in dataclasses.fields(constraints)
-                                      if (v := getattr(constraints, f.name)) is not None},
+                                      if (v := getattr(constraints, f.name)) is not None
+                                      and f.name != "metrics"}
+                | {k: [lo_, hi_] for k, lo_, hi_ in constraints.metrics},
                 **opts}
     t0 = time.perf_counter()
     problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
-    alg = _algorithm(algorithm, pop, seed)
+    alg = _algorithm(algorithm, pop, seed, problem.n_obj)
     alg.setup(problem, termination=("n_gen", gen), verbose=False)
     hv, hv_ref = [], None
     fingerprint = _inputs_fingerprint(vehicle, settings)

@@ -37,6 +37,7 @@ import numpy as np
 
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError, Range
+from rollmatch.core.registry import metric
 from rollmatch.core.results import (
     DESIGN_KEYS,
     METRIC_KEYS,
@@ -49,7 +50,8 @@ from rollmatch.studies.optimization import Constraints, evaluate_objectives, opt
 #: objective = metric × sense (f4 is maximised: its objective is −f4)
 METRIC_SENSE_ARRAY = np.array([METRIC_SENSE[k] for k in METRIC_KEYS])
 
-__all__ = ["load_study", "run_study", "study_schema_markdown", "percent_change", "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
+__all__ = ["load_study", "run_study", "standard_tests", "study_schema_markdown", "percent_change",
+           "PAPER", "PAPER_TABLE4", "DESIGN_NAMES"]
 
 #: The paper's Table 3 rows (rear spring of the original car 32 N/mm, paper-notes item 2) and
 #: Table 4 (Solution 1 springs from Table 4's percentages, paper-notes item 3; f2 −25 %, item 4).
@@ -78,7 +80,7 @@ DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
 STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
-         "amplitude_deg", "reference"}
+         "amplitude_deg", "reference", "objectives", "procedures"}
 
 
 #: the packaged studies: name -> file in rollmatch/presets
@@ -115,18 +117,49 @@ def load_study(path) -> dict:
         if k not in _KEYS:
             raise InputError(f"{p.name}: {k}", data[k], f"unknown key (allowed: {sorted(_KEYS)})")
     out = {}
+    n_extra = 0
+    if "objectives" in data:
+        obj = data["objectives"]
+        if not (isinstance(obj, list) and all(isinstance(k, str) for k in obj)):
+            raise InputError(f"{p.name}: objectives", obj,
+                             "must be a list of metric keys (docs/interfaces.md)")
+        for k in obj:
+            spec = metric(k, f"{p.name}: objectives: {k}")
+            if spec.procedure == "sine":
+                raise InputError(f"{p.name}: objectives: {k}", k,
+                                 "is a sine metric; the paper's six are objectives already")
+        if len(set(obj)) != len(obj):
+            raise InputError(f"{p.name}: objectives", obj, "names a metric twice")
+        out["objectives"] = tuple(obj)
+        n_extra = len(obj)
+    if "procedures" in data:
+        out["procedures"] = _load_procedures(data["procedures"], p.name)
     if "constraints" in data:
         c = data["constraints"]
         if not isinstance(c, dict):
             raise InputError(f"{p.name}: constraints", c, "must be a table")
-        allowed = set(Constraints.__dataclass_fields__)
-        for k in c:
-            if k not in allowed:
-                raise InputError(f"{p.name}: constraints.{k}", c[k],
-                                 f"unknown constraint (allowed: {sorted(allowed)})")
+        allowed = set(Constraints.__dataclass_fields__) - {"metrics"}
+        fixed, limits = {}, []
+        for k, v in c.items():
+            if k in allowed:
+                fixed[k] = tuple(v) if isinstance(v, list) else v
+                continue
+            try:
+                metric(k, f"{p.name}: constraints.{k}")
+            except InputError:
+                raise InputError(f"{p.name}: constraints.{k}", v,
+                                 f"unknown constraint or metric (constraints: {sorted(allowed)}; "
+                                 "or a registered metric with {min = ..., max = ...})") from None
+            if isinstance(v, dict) and set(v) <= {"min", "max"} and v:
+                limits.append((k, v.get("min"), v.get("max")))
+            elif isinstance(v, list) and len(v) == 2:
+                limits.append((k, v[0], v[1]))
+            else:
+                raise InputError(f"{p.name}: constraints.{k}", v,
+                                 "a metric's limit is {min = low}, {max = high}, both, or "
+                                 "[low, high]")
         try:
-            out["constraints"] = Constraints(**{k: (tuple(v) if isinstance(v, list) else v)
-                                                for k, v in c.items()})
+            out["constraints"] = Constraints(**fixed, metrics=tuple(limits))
         except InputError as exc:
             raise InputError(f"{p.name}: {exc.field}", exc.value, exc.rule) from None
     if "bounds" in data:
@@ -142,21 +175,24 @@ def load_study(path) -> dict:
                 f"{p.name}: band_hz", b, "must be [low, high] with 0 < low < high <= 4"
             )
         out["band_hz"] = tuple(b)
+    n_obj = 6 + n_extra
     if "weights" in data:
         w = data["weights"]
-        if not (isinstance(w, list) and len(w) == 6
+        if not (isinstance(w, list) and len(w) in (6, n_obj)
                 and all(isinstance(x, int | float) and not isinstance(x, bool) and 0 <= x <= 1e6
                         for x in w) and sum(w) > 0):
-            raise InputError(f"{p.name}: weights", w, "must be 6 numbers in [0, 1e6], not all 0")
+            raise InputError(f"{p.name}: weights", w,
+                             f"must be {n_obj} numbers in [0, 1e6] (f1..f6, then the "
+                             "objectives'; 6: the others weigh 1), not all 0")
         out["weights"] = [float(x) for x in w]
     if "reference" in data:
         z = data["reference"]
-        if not (isinstance(z, list) and len(z) == 6
+        if not (isinstance(z, list) and len(z) == n_obj
                 and all(isinstance(x, int | float) and not isinstance(x, bool) and np.isfinite(x)
                         for x in z)):
             raise InputError(f"{p.name}: reference", z,
-                             "must be 6 metric values f1..f6 (f4 in Hz), the compromise's "
-                             "aspiration levels (minmax)")
+                             f"must be {n_obj} metric values f1..f6 (f4 in Hz) and the "
+                             "objectives', the compromise's aspiration levels (minmax)")
         out["reference"] = [float(x) for x in z]
     for k, rng in STUDY_RANGES.items():
         if k in data:
@@ -165,6 +201,36 @@ def load_study(path) -> dict:
                 raise InputError(f"{p.name}: {k}", v, rng.text)
             out[k] = float(v)
     out["study"] = name if name in STUDIES and not Path(name).exists() else str(p)
+    return out
+
+
+def _load_procedures(table, where):
+    """``{procedure: {setting: value}}`` of a study file, each setting checked."""
+    from rollmatch.core.registry import procedure
+
+    if not isinstance(table, dict):
+        raise InputError(f"{where}: procedures", table, "must be a table of tables")
+    out = {}
+    for name, settings in table.items():
+        spec = procedure(name, f"{where}: procedures.{name}")
+        if spec.run is None:
+            raise InputError(f"{where}: procedures.{name}", name,
+                             "the sine's settings are the study's speed_kmh, frequency_hz, "
+                             "amplitude_deg")
+        if not isinstance(settings, dict):
+            raise InputError(f"{where}: procedures.{name}", settings, "must be a table")
+        allowed = set(spec.settings) | ({"model"} if len(spec.models) > 1 else set())
+        for k in settings:
+            if k not in allowed:
+                raise InputError(f"{where}: procedures.{name}.{k}", settings[k],
+                                 f"unknown setting (allowed: {sorted(allowed)})")
+        if spec.check is not None:
+            try:
+                spec.check(**settings)
+            except InputError as exc:
+                raise InputError(f"{where}: procedures.{name}.{exc.field}", exc.value,
+                                 exc.rule) from None
+        out[name] = dict(settings)
     return out
 
 
@@ -215,14 +281,15 @@ def _weak_points(vehicle, res, idx, constraints, opts):
     return {"at_bounds": at, "active_constraints": active}
 
 
-def _sensitivity(F, method, weights):
+def _sensitivity(F, method, weights, objectives=()):
     """How the pick moves: each method with the given weights, and the chosen method with each
     objective's weight doubled in turn."""
     from rollmatch.studies.decision import METHODS, select
 
-    w = np.ones(6) if weights is None else np.asarray(weights, float)
+    keys = (*METRIC_KEYS, *objectives)
+    w = np.ones(len(keys)) if weights is None else np.asarray(weights, float)
     out = {"methods": {m: int(select(F, m, weights)) for m in METHODS}, "weights": {}}
-    for k, key in enumerate(METRIC_KEYS):
+    for k, key in enumerate(keys):
         wk = w.copy()
         wk[k] *= 2.0
         out["weights"][key] = int(select(F, method, wk))
@@ -338,6 +405,8 @@ def run_study(
     backend=None,
     study="custom",
     reference=None,
+    objectives=(),
+    procedures=None,
 ) -> StudyResult:
     """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
     the optimiser's checkpoint).
@@ -387,6 +456,12 @@ def run_study(
     study : str
         Name of the study these options came from (``"default"``, ``"paper"`` or a file), for
         the outputs.
+    objectives : sequence of str
+        More objectives beside the six: registered metrics of the standard tests
+        (:func:`rollmatch.optimize`).
+    procedures : dict, optional
+        Settings of the standard tests, ``{procedure: {setting: value}}``; also those of the
+        report's standard-tests section.
 
     Returns
     -------
@@ -399,12 +474,19 @@ def run_study(
     opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
                    bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
-                   resume=resume, progress=progress, backend=backend, **opts)
+                   resume=resume, progress=progress, backend=backend, objectives=objectives,
+                   procedures=procedures, **opts)
     timings = {"optimize_s": res.seconds}
     if len(res.designs) == 0:
         raise InputError("constraints", res.settings["constraints"], "no feasible design found")
     say("choosing the compromise")
-    z = None if reference is None else np.asarray(reference, float) * METRIC_SENSE_ARRAY
+    objectives = tuple(objectives or ())
+    if objectives or procedures:  # the extra objectives: evaluated wherever the six are
+        opts = dict(opts, objectives=objectives, procedures=procedures or {})
+    sense = np.concatenate([METRIC_SENSE_ARRAY, [metric(k).sense for k in objectives]])
+    if weights is not None and len(weights) == 6 and objectives:
+        weights = list(weights) + [1.0] * len(objectives)
+    z = None if reference is None else np.asarray(reference, float) * sense
     idx = int(select(res.objectives, method, weights, z))
     selection = {
         "method": method,
@@ -413,17 +495,19 @@ def run_study(
         "index": idx,
         "alternatives": {m: int(select(res.objectives, m, weights)) for m in METHODS},
         **_weak_points(vehicle, res, idx, constraints, opts),
-        "sensitivity": _sensitivity(res.objectives, method, weights),
+        "sensitivity": _sensitivity(res.objectives, method, weights, objectives),
         "paper_designs": _paper_against_front(vehicle, res, constraints, opts),
     }
     # the baseline evaluated exactly as the objectives (model, frequency, band)
     _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
-                                       band_hz=res.settings["band_hz"], **opts)
+                                       band_hz=res.settings["band_hz"], constraints=constraints,
+                                       **opts)
     if not full:
         timings["total_s"] = time.perf_counter() - t0
         return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
                            selection=selection, baseline_metrics=base_m[0], timings=timings,
                            study=study)
+    opts = {k: v for k, v in opts.items() if k not in ("objectives", "procedures")}
     from rollmatch.analysis import frequency_response, handling_metrics
 
     base = vehicle.design()
@@ -464,11 +548,41 @@ def run_study(
     baseline_frf = {m: frequency_response(vehicle, BASELINE_FRF_HZ, model=m, **opts)
                     for m in ("linear", "quasi-linear")}
     summary = _baseline_summary(vehicle, opts, by_model["nonlinear"][0])
+    t1 = time.perf_counter()
+    say("standard tests of the baseline and the compromise")
+    tests = standard_tests(vehicle, X[:2], procedures)
+    timings["standard_tests_s"] = time.perf_counter() - t1
     timings["total_s"] = time.perf_counter() - t0
     return StudyResult(
         vehicle=vehicle, command="run", optimization=res, selection=selection,
         baseline_metrics=base_m[0], design_names=DESIGN_NAMES, designs=X, metrics=by_model,
         tables=_tables(DESIGN_NAMES, X, by_model), design_frf=design_frf,
         baseline_frf=baseline_frf, baseline=summary, timings=timings, study=study,
-        stepped_frf=stepped_frf,
+        stepped_frf=stepped_frf, standard_tests=tests,
     )
+
+
+def standard_tests(vehicle, designs, procedures=None) -> dict:
+    """Every registered standard test (not the sine) of ``designs``, with the settings of
+    ``procedures``: ``{procedure: TestResult}`` (a design the test cannot run has NaN values
+    and a note).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    designs : ndarray (D, 4)
+        Design rows (file units).
+    procedures : dict, optional
+        ``{procedure: {setting: value}}``.
+    """
+    from rollmatch.core.registry import procedure, procedure_names
+
+    out = {}
+    for name in procedure_names():
+        spec = procedure(name)
+        if spec.run is None:
+            continue
+        out[name] = spec.run(vehicle, np.asarray(designs, dtype=float), strict=False,
+                             **dict((procedures or {}).get(name, {})))
+    return out
