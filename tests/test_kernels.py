@@ -74,6 +74,11 @@ def _turns(veh):
     # critical speed)
 
 
+def _linear_step(veh):
+    res = rm.step_steer(veh, _designs(veh, 600), model="linear")
+    return {k: np.asarray(v, float) for k, v in res.values.items()}
+
+
 #: kernel (its NUMBA_MIN key) -> (the call through which it runs, relative tolerance)
 CASES = {
     "quasilinear.metric_point": (_metrics("quasi-linear"), 1e-9),
@@ -86,6 +91,7 @@ CASES = {
     "tires.harmonic": (_harmonic, 1e-12),
     "kinematics.solve_corners": (_kinematics, 1e-10),
     "nonlinear.steady_turns": (_turns, 1e-9),
+    "step.linear_step": (_linear_step, 1e-10),
 }
 
 

@@ -20,5 +20,6 @@ NUMBA_MIN = {
     "linear.response": 2048,  # (design, frequency) values: the 3 × 3 response at a frequency
     "tires.harmonic": 2048,  # values: an axle's describing-function harmonic
     "kinematics.solve_corners": 4096,
-    "nonlinear.steady_turns": 64,  # designs per solve: the steady turns of the standard tests  # travel points: the upright's pose on its rods
+    "nonlinear.steady_turns": 64,
+    "step.linear_step": 256,  # designs: the linear step steer's values  # designs per solve: the steady turns of the standard tests  # travel points: the upright's pose on its rods
 }

@@ -60,6 +60,13 @@ SAMPLE_S = 0.005
 GRID_S = 0.025
 #: the response-time level (ISO 7401: 90 % of the steady state)
 RESPONSE_LEVEL = 0.9
+#: Newton steps refining the crossing and the peak from the grid (quadratic from a start
+#: within 1e-4 s of the root: 1e-12 s after three)
+NEWTON_STEPS = 3
+#: the linear model's search grid: fine up to this time after time zero, then FAR_S [s]
+NEAR_S = 1.5
+FAR_S = 0.1
+
 #: the record's last second must stay within this fraction of the steady state ("settled")
 SETTLED = 0.01
 #: designs above which the time histories are not kept in the result (memory)
@@ -159,17 +166,21 @@ def blank(values, notes, bad, why):
 def step_values(t, y, y_ss, fn, t0=0.0):
     """Response time, peak response time and overshoot of step responses (ISO 7401).
 
+    The grid brackets the 90 % crossing and the maximum; Newton's method on the response (the
+    crossing) and on its derivative (the peak) then refines them, with the derivatives that
+    ``fn`` gives.
+
     Parameters
     ----------
     t : ndarray (T,)
-        Grid of times [s] on which ``y`` is sampled.
+        Increasing grid of times [s] on which ``y`` is sampled.
     y : ndarray (N, T)
         The responses on the grid.
     y_ss : ndarray (N,)
         Their steady-state values.
     fn : callable
-        ``fn(tq)`` -> the responses at times ``tq`` (N,) [s], one per design: the refinement
-        between grid points (the closed form, or an interpolant of the samples).
+        ``fn(tq)`` -> (y, dy/dt, d²y/dt²) at times ``tq`` (N,) [s], one per design: the closed
+        form, or the cubic interpolant of the samples.
     t0 : float
         Time zero (50 % of the steering input) [s].
 
@@ -184,46 +195,38 @@ def step_values(t, y, y_ss, fn, t0=0.0):
     with np.errstate(invalid="ignore", divide="ignore"):
         x = y / y_ss[:, None]
     after = t >= t0
-    # 90 % crossing: the first grid point at or above, then regula falsi (Illinois) between
-    # it and the point before
+    # 90 % crossing: bracketed by the first grid point at or above and the one before
     above = (x >= RESPONSE_LEVEL) & after[None, :]
     i1 = np.argmax(above, axis=1)
     found = above[rows, i1]
     i0 = np.maximum(i1 - 1, 0)
-    a, b = t[i0].copy(), t[i1].copy()
-    fa, fb = x[rows, i0] - RESPONSE_LEVEL, x[rows, i1] - RESPONSE_LEVEL
-    side = np.zeros(n)
-    for _ in range(40):
-        with np.errstate(invalid="ignore", divide="ignore"):
-            c = np.where(fb != fa, b - fb * (b - a) / (fb - fa), 0.5 * (a + b))
-        c = np.clip(c, np.minimum(a, b), np.maximum(a, b))
-        fc = fn(c) / y_ss - RESPONSE_LEVEL
-        left = fc * fb < 0  # root in (c, b): a <- b
-        a = np.where(left, b, a)
-        fa = np.where(left, fb, np.where(side > 0, 0.5 * fa, fa))
-        side = np.where(left, 0.0, 1.0)
-        b, fb = c, fc
-    t_resp = np.where(found, b - t0, np.nan)
-    # peak: the grid's maximum, refined by golden section over the neighbouring points
-    xa = np.where(after[None, :], x, -np.inf)
-    ip = np.argmax(xa, axis=1)
-    interior = ip < t.size - 1
-    lo = t[np.maximum(ip - 1, 0)]
-    hi = t[np.minimum(ip + 1, t.size - 1)]
-    g = 0.5 * (np.sqrt(5.0) - 1.0)
-    c1, c2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f1, f2 = fn(c1) / y_ss, fn(c2) / y_ss
-    for _ in range(30):
-        right = f2 > f1
-        lo = np.where(right, c1, lo)
-        hi = np.where(right, hi, c2)
-        c1n = np.where(right, c2, hi - g * (hi - lo))
-        c2n = np.where(right, lo + g * (hi - lo), c1)
-        fnew = fn(np.where(right, c2n, c1n)) / y_ss
-        f1, f2 = np.where(right, f2, fnew), np.where(right, fnew, f1)
-        c1, c2 = c1n, c2n
-    tp = 0.5 * (c1 + c2)
-    peak = np.maximum(np.maximum(f1, f2), x[rows, ip])
+    a, b = t[i0], t[i1]
+    xa, xb = x[rows, i0], x[rows, i1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tc = np.where(xb != xa, a + (RESPONSE_LEVEL - xa) * (b - a) / (xb - xa), b)
+        for _ in range(NEWTON_STEPS):
+            v, dv, _ = fn(tc)
+            step = (v / y_ss - RESPONSE_LEVEL) / (dv / y_ss)
+            tc = np.clip(tc - np.where(np.isfinite(step), step, 0.0), a, b)
+    t_resp = np.where(found, tc - t0, np.nan)
+    # peak: the grid's maximum, from the vertex of the parabola through it and its neighbours
+    xm = np.where(after[None, :], x, -np.inf)
+    ip = np.argmax(xm, axis=1)
+    interior = (ip > 0) & (ip < t.size - 1)
+    j0, j2 = np.maximum(ip - 1, 0), np.minimum(ip + 1, t.size - 1)
+    lo, hi = t[j0], t[j2]
+    y0, y1, y2 = x[rows, j0], x[rows, ip], x[rows, j2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        h1, h2 = t[ip] - lo, hi - t[ip]
+        num = h1**2 * (y1 - y2) - h2**2 * (y1 - y0)
+        den = h1 * (y1 - y2) + h2 * (y1 - y0)
+        tp = np.clip(np.where(den != 0, t[ip] - 0.5 * num / den, t[ip]), lo, hi)
+        for _ in range(NEWTON_STEPS):
+            _, dv, d2v = fn(tp)
+            step = np.where(d2v < 0, dv / d2v, 0.0)  # a maximum only
+            tp = np.clip(tp - np.where(np.isfinite(step), step, 0.0), lo, hi)
+        v, _, _ = fn(tp)
+    peak = np.maximum(v / y_ss, y1)
     over = interior & (peak > 1.0)
     return {
         "response_time_s": t_resp,
@@ -232,11 +235,11 @@ def step_values(t, y, y_ss, fn, t0=0.0):
     }
 
 
-def _assemble(st, model, amp, ss, times, fns, grids, t0, series, notes):
-    """The TestResult of either fidelity from the per-output evaluations."""
+def _assemble(amp, ss, ev, notes):
+    """The values of either fidelity from the steady states and the per-output evaluations
+    (:func:`step_values`)."""
     vals = {}
     d = np.rad2deg
-    ev = {k: step_values(times, grids[k], ss[k], fns[k], t0) for k in OUTPUTS}
     vals["step_steer_deg"] = d(amp)
     with np.errstate(invalid="ignore", divide="ignore"):
         vals["step_yaw_rate_gain"] = ss["yaw_rate"] / amp
@@ -275,34 +278,69 @@ def _squeeze(res, scalar):
 
 
 # -- linear: closed form -----------------------------------------------------------------------
-def _poles_residues(num, den):
-    """Poles p (N, n) of ``den`` and the residues c of num/den there, with the feedthrough
-    d = lim H (s → ∞) (N,), for increasing-power coefficient arrays (N, ·)."""
+def _poles(den):
+    """Poles (N, n) of denominators (N, n + 1) in increasing powers (companion matrices)."""
     n = den.shape[-1] - 1
-    lead = den[:, -1:]
     comp = np.zeros((den.shape[0], n, n))
     comp[:, 1:, :-1] = np.eye(n - 1)
-    comp[:, :, -1] = -den[:, :-1] / lead
-    p = np.linalg.eigvals(comp)
-    k = np.arange(1, n + 1)
-    dden = den[:, 1:] * k  # the derivative's coefficients
+    comp[:, :, -1] = -den[:, :-1] / den[:, -1:]
+    return np.linalg.eigvals(comp)
+
+
+def _residues(num, den, p):
+    """Residues (N, n) of num/den at its simple poles p: num(p)/den'(p)."""
+    n = den.shape[-1] - 1
     powers = p[..., None] ** np.arange(n + 1)
     numv = np.einsum("nk,nik->ni", num.astype(complex), powers[..., : num.shape[-1]])
-    ddv = np.einsum("nk,nik->ni", dden.astype(complex), powers[..., :n])
-    c = numv / ddv
-    d = np.where(num.shape[-1] == n + 1, num[:, -1] / den[:, -1], 0.0) if num.shape[-1] == n + 1 \
-        else np.zeros(den.shape[0])
-    return p, c, d
+    ddv = np.einsum("nk,nik->ni", (den[:, 1:] * np.arange(1, n + 1)).astype(complex),
+                    powers[..., :n])
+    return numv / ddv
 
 
-def _ramp_response(p, c, h0, amp, ramp, tq):
-    """y(t) of a ramp of ``ramp`` s from 0 to ``amp`` starting at t = 0 (tq (N, K) [s])."""
-    def g(tau):
-        tau = np.maximum(tau, 0.0)[..., None]
-        e = np.exp(p[:, None, :] * tau) - 1.0
-        return h0[:, None] * tau[..., 0] + np.real(np.sum((c / p**2)[:, None, :] * e, axis=-1))
+class _Ramp:
+    """The closed-form response of transfer functions with the poles ``p`` (N, n) to a ramp
+    of ``ramp`` s from 0 to ``amp`` (N,) starting at t = 0: y = (A/T)(g(t) − g(t − T)) with
+    g(τ) = H(0)·τ + Σ c/p² (e^{pτ} − 1) for τ > 0 (its derivatives: the step and the impulse
+    response)."""
 
-    return (amp / ramp)[:, None] * (g(tq) - g(tq - ramp[:, None]))
+    def __init__(self, p, amp, ramp):
+        self.p, self.k = p, amp / ramp
+        self.ramp = ramp
+
+    def exps(self, tq):
+        """e^{pτ} at τ = tq and tq − T (1 before the ramp's start / end), (N, K, n) each: the
+        second from the first (e^{p(τ−T)} = e^{pτ}·e^{−pT})."""
+        tau1 = np.maximum(tq, 0.0)
+        tau2 = np.maximum(tq - self.ramp, 0.0)
+        e1 = np.exp(self.p[:, None, :] * tau1[..., None])
+        e2 = np.where((tq > self.ramp)[..., None],
+                      e1 * np.exp(-self.p * self.ramp)[:, None, :], 1.0)
+        return (e1, tau1, tq > 0), (e2, tau2, tq > self.ramp)
+
+    def response(self, e, c, h0, orders=3):
+        """(y, y', y'')[:orders] (·, N, K) of the output of residues c (N, n), H(0) = h0."""
+        out = np.zeros((orders,) + e[0][1].shape)
+        coef = [c / self.p**2, c / self.p, c][:orders]
+        for sign, (E, tau, on) in zip((1.0, -1.0), e, strict=True):
+            for j, cj in enumerate(coef):
+                v = (cj[:, None, :] * (E - 1.0 if j < 2 else E)).real.sum(axis=-1)
+                if j == 0:
+                    v = v + h0[:, None] * tau
+                elif j == 1:
+                    v = np.where(on, v + h0[:, None], 0.0)
+                else:
+                    v = np.where(on, v, 0.0)
+                out[j] += sign * v
+        return out * self.k[None, :, None]
+
+
+def _linear_kernel(n):
+    """The compiled step values (:mod:`rollmatch._kernels.step`) from the policy's batch size
+    on, else None (the numpy path)."""
+    from rollmatch._kernels.loader import compiled
+    from rollmatch._kernels.policy import NUMBA_MIN
+
+    return compiled("step", "linear_step") if n >= NUMBA_MIN["step.linear_step"] else None
 
 
 def _linear(veh, u, st, strict=True):
@@ -320,45 +358,77 @@ def _linear(veh, u, st, strict=True):
         bad = np.flatnonzero(~stable)
         raise InputError("designs", f"design(s) {bad[:5].tolist()}",
                          "unstable at this speed: no steady state to step to")
-    h0 = {k: flat(getattr(tf, k))[:, 0] / den[:, 0]
-          for k in ("yaw_rate", "lateral_acceleration", "roll", "sideslip")}
+    keys = ("yaw_rate", "lateral_acceleration", "roll", "sideslip")
+    h0 = {k: flat(getattr(tf, k))[:, 0] / den[:, 0] for k in keys}
     if st["amplitude_deg"] is None:
         amp = st["lateral_acceleration_g"] * GRAVITY / h0["lateral_acceleration"]
     else:
         amp = np.full(n, np.deg2rad(st["amplitude_deg"]))
     ramp = st["ramp_s"]
     t0 = 0.5 * ramp  # time zero: 50 % of the ramp, from the ramp's start
-    times = np.arange(0.0, t0 + st["duration_s"] + 1e-9, GRID_S)
-    pr = {k: _poles_residues(flat(getattr(tf, k)), den) for k in OUTPUTS}
+    end = t0 + st["duration_s"]
+    times = np.unique(np.concatenate([np.arange(0.0, min(end, t0 + NEAR_S), GRID_S),
+                                      np.arange(t0 + NEAR_S, end, FAR_S), [end]]))
     ss = {k: amp * h0[k] for k in h0}
-    grids, fns = {}, {}
-    rampv = np.full(n, ramp)
-    for k in OUTPUTS:
-        p, c, d = pr[k]
-        grids[k] = _ramp_response(p, c, h0[k], amp, rampv, np.broadcast_to(times, (n,) +
-                                                                             times.shape))
-        fns[k] = (lambda pk, ck, hk: (lambda tq: _ramp_response(pk, ck, hk, amp, rampv,
-                                                                tq[:, None])[:, 0]))(p, c, h0[k])
-    notes = {}
+    kernel = _linear_kernel(n)
+    ev = None
+    todo = np.ones(n, bool)
+    if kernel is not None:
+        deg = den.shape[-1]
+        nums = np.stack([np.pad(flat(getattr(tf, k)), ((0, 0), (0, deg - flat(getattr(
+            tf, k)).shape[-1]))) for k in OUTPUTS], axis=1)
+        out = np.empty((n, len(OUTPUTS), 3))
+        conv = np.zeros(n, bool)
+        with np.errstate(all="ignore"):
+            kernel(np.ascontiguousarray(den), np.ascontiguousarray(nums),
+                   np.stack([h0[k] for k in OUTPUTS], 1), np.stack([ss[k] for k in OUTPUTS], 1),
+                   amp / ramp, ramp, t0, times, RESPONSE_LEVEL, NEWTON_STEPS, out, conv)
+        ev = {k: dict(zip(("response_time_s", "peak_time_s", "overshoot_pct"),
+                          out[:, j].T.copy(), strict=True)) for j, k in enumerate(OUTPUTS)}
+        todo = ~conv
+    model = None
     with np.errstate(all="ignore"):
-        vals = _assemble(st, "linear", amp, ss, times, fns, grids, t0, None, notes)
+        if todo.any():  # the numpy path (all designs below the kernel's batch, else the rest)
+            sub = np.flatnonzero(todo)
+            p = _poles(den[sub])
+            res = {k: _residues(flat(getattr(tf, k))[sub], den[sub], p) for k in keys}
+            model = _Ramp(p, amp[sub], ramp)
+            e = model.exps(np.broadcast_to(times, (sub.size, times.size)))
+
+            def fn_of(k):
+                def fn(tq):
+                    y = model.response(model.exps(tq[:, None]), res[k], h0[k][sub])
+                    return y[0, :, 0], y[1, :, 0], y[2, :, 0]
+                return fn
+
+            part = {k: step_values(times, model.response(e, res[k], h0[k][sub], orders=1)[0],
+                                   ss[k][sub], fn_of(k), t0) for k in OUTPUTS}
+            if ev is None:
+                ev = part
+            else:
+                for k in OUTPUTS:
+                    for q in ev[k]:
+                        ev[k][q][sub] = part[k][q]
+        notes = {}
+        vals = _assemble(amp, ss, ev, notes)
     blank(vals, notes, ~stable, "unstable at this speed")
     series = {}
+    axis = None
     if n <= SERIES_MAX:
-        ts = np.arange(0.0, t0 + st["duration_s"] + 1e-9, SAMPLE_S)
+        ts = np.arange(0.0, end + 1e-9, SAMPLE_S)
         tt = np.broadcast_to(ts, (n, ts.size))
-        series["steer_deg"] = np.rad2deg(amp[:, None] * np.clip(tt / ramp, 0.0, 1.0))
-        p, c, d = _poles_residues(flat(tf.yaw_rate), den)
-        series["yaw_rate_deg_s"] = np.rad2deg(_ramp_response(p, c, h0["yaw_rate"], amp, rampv,
-                                                             tt))
-        for k, name, f in (("lateral_acceleration", "lateral_acceleration_mps2", 1.0),
-                           ("roll", "roll_deg", np.rad2deg(1.0)),
-                           ("sideslip", "sideslip_deg", np.rad2deg(1.0))):
-            p, c, d = _poles_residues(flat(getattr(tf, k)), den)
-            series[name] = f * _ramp_response(p, c, h0[k], amp, rampv, tt)
+        with np.errstate(all="ignore"):
+            p = _poles(den)
+            res = {k: _residues(flat(getattr(tf, k)), den, p) for k in keys}
+            model = _Ramp(p, amp, ramp)
+            e = model.exps(tt)
+            series["steer_deg"] = np.rad2deg(amp[:, None] * np.clip(tt / ramp, 0.0, 1.0))
+            for k, name, f in (("yaw_rate", "yaw_rate_deg_s", np.rad2deg(1.0)),
+                               ("lateral_acceleration", "lateral_acceleration_mps2", 1.0),
+                               ("roll", "roll_deg", np.rad2deg(1.0)),
+                               ("sideslip", "sideslip_deg", np.rad2deg(1.0))):
+                series[name] = f * model.response(e, res[k], h0[k], orders=1)[0]
         axis = ts - t0
-    else:
-        axis = None
     return TestResult(procedure="step", model="linear", values=vals, series=series, axis=axis,
                       settings=dict(st), notes=notes)
 
@@ -436,9 +506,9 @@ def _nonlinear(veh, u, st, path, strict=True):
         with np.errstate(invalid="ignore", divide="ignore"):
             dev = np.max(np.abs(rec[k][:, last] - ss[k][:, None]), axis=1) / np.abs(ss[k])
         drift |= ~(dev <= SETTLED)
-    fns = {k: _cubic(t, rec[k]) for k in OUTPUTS}
     with np.errstate(all="ignore"):
-        vals = _assemble(st, "nonlinear", amp, ss, t, fns, rec, t0, None, notes)
+        ev = {k: step_values(t, rec[k], ss[k], _cubic(t, rec[k]), t0) for k in OUTPUTS}
+        vals = _assemble(amp, ss, ev, notes)
     blank(vals, notes, ~ok, "above the steady-state limit: no steady turn at this lateral "
           "acceleration")
     if drift.any():
@@ -459,19 +529,24 @@ def _nonlinear(veh, u, st, path, strict=True):
 
 
 def _cubic(t, y):
-    """``fn(tq)``: each row of ``y`` (N, T) at its own time tq (N,) by the cubic through the
-    four samples around it (Catmull-Rom), t uniform."""
+    """``fn(tq)``: each row of ``y`` (N, T) at its own time tq (N,), with its first two
+    derivatives, by the cubic through the four samples around it (Catmull-Rom), t uniform."""
     dt = t[1] - t[0]
     rows = np.arange(y.shape[0])
     T = t.size
 
     def fn(tq):
-        s = (tq - t[0]) / dt
-        i = np.clip(np.floor(s).astype(int), 1, T - 3)
-        x = s - i
+        s_ = (tq - t[0]) / dt
+        i = np.clip(np.floor(s_).astype(int), 1, T - 3)
+        x = s_ - i
         p0, p1, p2, p3 = (y[rows, i + k] for k in (-1, 0, 1, 2))
-        return p1 + 0.5 * x * (p2 - p0 + x * (2 * p0 - 5 * p1 + 4 * p2 - p3
-                                              + x * (3 * (p1 - p2) + p3 - p0)))
+        a1 = 0.5 * (p2 - p0)
+        a2 = 0.5 * (2 * p0 - 5 * p1 + 4 * p2 - p3)
+        a3 = 0.5 * (3 * (p1 - p2) + p3 - p0)
+        v = p1 + x * (a1 + x * (a2 + x * a3))
+        dv = (a1 + x * (2 * a2 + 3 * x * a3)) / dt
+        d2v = (2 * a2 + 6 * x * a3) / dt**2
+        return v, dv, d2v
 
     return fn
 
