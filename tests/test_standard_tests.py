@@ -442,3 +442,21 @@ def test_doc_commands_run(tmp_path):
         proc = _cli(*args, "--json", "--out", tmp_path / "-".join(args[:2]), cwd=tmp_path)
         assert proc.returncode == 0, (line, proc.stderr)
         json.loads(proc.stdout)
+
+
+def test_a_sine_companion_can_be_an_objective_and_a_constraint(veh):
+    from rollmatch.studies.optimization import Constraints, evaluate_objectives
+
+    X = np.array([veh.design(), 1.4 * veh.design()])
+    c = Constraints(metrics=(("understeer_gradient_deg_per_g", 1.0, None),
+                             ("max_lateral_acceleration_g", 0.8, None)))
+    F, G, m = evaluate_objectives(veh, X, model="linear", constraints=c,
+                                  objectives=("yaw_peak_ratio",))
+    assert F.shape == (2, 7)
+    assert np.allclose(F[:, 6], m.extra["yaw_peak_ratio"])  # sense +1: the value itself
+    ku = np.asarray(m.extra["understeer_gradient_deg_per_g"])
+    assert np.allclose(G[:, -2], (1.0 - ku) / 1.0)
+    amax = np.asarray(rm.steady_state_circular(veh, X).values["max_lateral_acceleration_g"])
+    assert np.allclose(G[:, -1], (0.8 - amax) / 0.8)
+    with pytest.raises(rm.InputError, match="objectives: yaw_rate_gain"):
+        rm.optimize(veh, pop=8, gen=1, objectives=("yaw_rate_gain",))

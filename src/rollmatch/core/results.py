@@ -522,7 +522,11 @@ class OptimizationResult:
         df = pd.DataFrame(self.designs, columns=list(DESIGN_KEYS))
         for i, k in enumerate(METRIC_KEYS):
             df[k] = np.asarray(self.metrics.as_array())[:, i]
-        for k in added_metric_keys(self.metrics) + test_metric_keys(self.metrics):
+        named = [k for k in (*self.settings.get("objectives", ()),
+                             *self.settings.get("constraint_values", {}))
+                 if k in self.metrics.extra]
+        for k in dict.fromkeys(added_metric_keys(self.metrics) + test_metric_keys(self.metrics)
+                               + named):
             df[k] = np.asarray(self.metrics.extra[k], dtype=float)
         return df
 

@@ -297,7 +297,16 @@ def evaluate_objectives(
     A = np.where(np.isfinite(A), A, UNSTABLE_PENALTY)
     constraints = constraints or Constraints()
     keys = tuple(dict.fromkeys((*objectives, *constraints.metric_keys)))
-    values = procedure_values(vehicle, X, keys, procedures) if keys else {}
+    from rollmatch.core.registry import metric as _metric
+
+    sine = [k for k in keys if _metric(k).procedure == "sine"]
+    tests = [k for k in keys if k not in sine]
+    values = procedure_values(vehicle, X, tests, procedures) if tests else {}
+    for k in sine:  # the sine's metrics: from the handling metrics just computed
+        v = getattr(m, k) if k in METRIC_KEYS else m.extra.get(k)
+        if v is None:
+            raise InputError(f"constraints.{k}", k, "is not computed at this fidelity")
+        values[k] = np.asarray(v, dtype=float)
     if objectives:
         from rollmatch.core.registry import metric
 
@@ -305,8 +314,8 @@ def evaluate_objectives(
         extra = np.where(np.isfinite(extra), extra, UNSTABLE_PENALTY)
         extra[~stable] = UNSTABLE_PENALTY
         A = np.concatenate([A, extra], axis=1)
-    if values:
-        m = dataclasses.replace(m, extra={**m.extra, **values})
+    if tests:
+        m = dataclasses.replace(m, extra={**m.extra, **{k: values[k] for k in tests}})
     G = _constraint_values(vehicle.with_designs(X), constraints, stable, speed_kmh, values)
     return A, G, m
 
@@ -641,9 +650,10 @@ def optimize(
     from rollmatch.core.registry import metric
 
     for k in objectives:
-        if metric(k, f"objectives: {k}").procedure == "sine":
-            raise InputError(f"objectives: {k}", k, "is one of the sine's metrics; the six "
-                             "are objectives already (added metrics: rm.register_metric)")
+        metric(k, f"objectives: {k}")
+        if k in METRIC_KEYS:
+            raise InputError(f"objectives: {k}", k, "is one of the paper's six, an objective "
+                             "already")
     procedures = {k: dict(v) for k, v in (procedures or {}).items()}
     opts = dict(model=model, speed_kmh=speed_kmh, frequency_hz=frequency_hz,
                 amplitude_deg=amplitude_deg, band_hz=band_hz)

@@ -124,10 +124,10 @@ def load_study(path) -> dict:
             raise InputError(f"{p.name}: objectives", obj,
                              "must be a list of metric keys (docs/interfaces.md)")
         for k in obj:
-            spec = metric(k, f"{p.name}: objectives: {k}")
-            if spec.procedure == "sine":
+            metric(k, f"{p.name}: objectives: {k}")
+            if k in METRIC_KEYS:
                 raise InputError(f"{p.name}: objectives: {k}", k,
-                                 "is a sine metric; the paper's six are objectives already")
+                                 "is one of the paper's six, an objective already")
         if len(set(obj)) != len(obj):
             raise InputError(f"{p.name}: objectives", obj, "names a metric twice")
         out["objectives"] = tuple(obj)
