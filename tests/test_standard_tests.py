@@ -460,3 +460,25 @@ def test_a_sine_companion_can_be_an_objective_and_a_constraint(veh):
     assert np.allclose(G[:, -1], (0.8 - amax) / 0.8)
     with pytest.raises(rm.InputError, match="objectives: yaw_rate_gain"):
         rm.optimize(veh, pop=8, gen=1, objectives=("yaw_rate_gain",))
+
+
+def test_a_design_that_cannot_run_the_test_is_nan_with_a_note_when_not_strict(veh):
+    """A design unstable at the speed (very soft springs and bars at 350 km/h): strict raises
+    naming the designs; strict=False (an optimiser's population) gives NaN and says why, the
+    others unchanged."""
+    from rollmatch.models.linear import is_stable, linear_model, transfer_functions
+
+    X = np.array([veh.design(), [6.6, 12.1, 4840.0, 1902.0], 1.2 * veh.design()])
+    speed = 350.0
+    stable = is_stable(transfer_functions(linear_model(veh.with_designs(X), speed / 3.6)).den)
+    assert stable.tolist() == [True, False, True]
+    with pytest.raises(rm.InputError, match="unstable"):
+        rm.step_steer(veh, X, model="linear", speed_kmh=speed)
+    res = rm.step_steer(veh, X, model="linear", speed_kmh=speed, strict=False)
+    bad = ~stable
+    for k, v in res.values.items():
+        assert np.all(np.isnan(np.asarray(v)[bad])), k
+        assert np.all(np.asarray(res.notes[k])[bad] != ""), k
+    ok = rm.step_steer(veh, X[stable], model="linear", speed_kmh=speed)
+    for k, v in ok.values.items():
+        assert np.allclose(np.asarray(res.values[k])[stable], v, equal_nan=True), k

@@ -778,6 +778,9 @@ def _run_test(name, vehicle, designs, as_json, out, **settings):
     notes = {(i, k, v) for i in range(show) for k, v in rows[i]["notes"].items()}
     for i, k, v in sorted(notes):
         click.echo(f"* {k}{f' (design {i})' if X is not None else ''}: {v}")
+    if name == "dwell":
+        click.echo("note: at constant speed (the regulation's test coasts from 80 km/h): an "
+                   "approximation, docs/standard-tests.md")
     if n > show:
         click.echo(f"... {n - show} more design(s) in {out_dir / 'values.csv'}")
     click.echo(f"wrote {out_dir}/values.csv, values.json"
