@@ -308,11 +308,12 @@ def test_bad_settings_name_the_field(veh):
         assert exc.value.field == field, (func.__name__, kw)
 
 
-def test_steady_turn_solver_numba_equals_numpy(veh):
+@pytest.mark.parametrize("path", ["numba", "numba-scalar"])
+def test_steady_turn_solver_numba_equals_numpy(veh, path):
     pytest.importorskip("numba")
     X = veh.design() * 2.0 ** np.random.default_rng(3).uniform(-1, 1, (40, 4))
     a = rm.steady_state_circular(veh, X, points=6, path="numpy")
-    b = rm.steady_state_circular(veh, X, points=6, path="numba")
+    b = rm.steady_state_circular(veh, X, points=6, path=path)
     for k in a.values:
         x, y = np.asarray(a.values[k]), np.asarray(b.values[k])
         assert np.array_equal(np.isnan(x), np.isnan(y)), k

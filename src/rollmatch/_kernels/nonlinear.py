@@ -21,7 +21,7 @@ from .tires import _fy_at, _fy_at_lanes, _load_terms, lane_constants, pack, vari
 from .vmath import vatan, vtan
 
 __all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes", "pack_inputs",
-           "steady_turns"]
+           "steady_turns", "steady_turns_lanes"]
 
 #: per-wheel coefficients, rows of the (N, len, 4) array (fl, fr, rl, rr)
 WHEEL_FIELDS = ("x", "y", "roll_steer", "camber", "fz0", "dfz_phi", "dfz_p", "dfz_ay", "sd",
@@ -523,3 +523,196 @@ def _det3(J):
     return (J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1])
             + J[0, 1] * (J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2])
             + J[0, 2] * (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]))
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F):
+    """:func:`_turn_residual` of ``m`` states (rows of ``Z``, each with its own yaw rate
+    ``R`` and speed ``U``), their wheels in SIMD lanes (:func:`_lane_forces`, lane 4 d + j):
+    the slips from v/u and r/u (the kinematics depend on them only), the body equations per
+    state at its own speed. ``Wl``, ``PWl`` the states' wheel columns, ``Bl`` their body rows,
+    ``L`` (15, 4 m) scratch; ``F`` (m, 3) receives v', r', p'."""
+    m = Z.shape[0]
+    for dd in range(m):
+        phi = Z[dd, 1]
+        L[9, dd] = math.tan(Z[dd, 2] / Bl[dd, 0] + Wl[2, 4 * dd] * phi)
+        L[10, dd] = math.tan(Wl[2, 4 * dd + 2] * phi)
+        L[11, dd] = math.sin(Wl[3, 4 * dd] * phi)
+        L[12, dd] = math.sin(Wl[3, 4 * dd + 2] * phi)
+        L[13, dd] = math.sin(phi)
+        L[14, dd] = math.cos(phi)
+    for dd in range(m):
+        for j in range(4):
+            lane = 4 * dd + j
+            L[0, lane] = Z[dd, 0] / U[dd]
+            L[1, lane] = R[dd] / U[dd]
+            L[2, lane] = Z[dd, 1]
+            L[3, lane] = 0.0
+            L[4, lane] = L[9, dd] if j < 2 else L[10, dd]
+            L[5, lane] = L[11, dd] if j < 2 else L[12, dd]
+            L[6, lane] = U[dd] * R[dd]
+    if _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, True):
+        _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, False)
+    x = np.zeros(4)
+    dx = np.zeros(4)
+    for dd in range(m):
+        k = 4 * dd
+        fy_tot = ((L[7, k] + L[7, k + 1]) + L[7, k + 2]) + L[7, k + 3]
+        yaw = ((L[8, k] + L[8, k + 1]) + L[8, k + 2]) + L[8, k + 3]
+        x[0] = Z[dd, 0]
+        x[1] = R[dd]
+        x[2] = Z[dd, 1]
+        x[3] = 0.0
+        _body_sc(x, dx, fy_tot, yaw, Bl[dd], U[dd], grav, L[13, dd], L[14, dd])
+        F[dd, 0] = dx[0]
+        F[dd, 1] = dx[1]
+        F[dd, 2] = dx[3]
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol, fd, damp,
+                       ok, sign):
+    """:func:`steady_turns` of :data:`LANES` designs at a time in lockstep, their wheels in
+    SIMD lanes (:func:`_turn_residual_lanes`): the forward-difference Jacobian's four states
+    of the four designs in one evaluation of 64 lanes, each Broyden step's four in one of 16.
+    Each design follows the scalar kernel's iteration step for step (its own convergence,
+    damping and failure); the last block overlaps the one before where ``N`` is not a
+    multiple of the block. Both tyres of one formula variant ``var``."""
+    N = W.shape[0]
+    nf = W.shape[1]
+    nb_ = B.shape[1]
+    D = LANES
+    n_blocks = (N + D - 1) // D
+    bits = (len(var) - 1) & 3
+    v61 = bits & 1
+    pk2 = (bits >> 1) & 1
+    for blk in nb.prange(n_blocks):
+        b0 = min(blk * D, N - D) if N >= D else 0
+        nd = D if N >= D else N
+        m16 = 4 * nd
+        W4 = np.empty((nf, 4 * nd))
+        W16 = np.empty((nf, 4 * m16))
+        B4 = np.empty((nd, nb_))
+        B16 = np.empty((m16, nb_))
+        PW4 = np.empty((PW.shape[0], 4 * nd))
+        PW16 = np.empty((PW.shape[0], 4 * m16))
+        U4 = np.empty(nd)
+        R4 = np.empty(nd)
+        U16 = np.empty(m16)
+        R16 = np.empty(m16)
+        for dd in range(nd):
+            i = b0 + dd
+            W4[:, 4 * dd:4 * dd + 4] = W[i]
+            PW4[:, 4 * dd:4 * dd + 4] = PW
+            B4[dd] = B[i]
+            U4[dd] = u[i]
+            R4[dd] = r[i]
+            for q in range(4):
+                s = 4 * dd + q
+                W16[:, 4 * s:4 * s + 4] = W[i]
+                PW16[:, 4 * s:4 * s + 4] = PW
+                B16[s] = B[i]
+                U16[s] = u[i]
+                R16[s] = r[i]
+        L4 = np.zeros((15, 4 * nd))
+        L16 = np.zeros((15, 4 * m16))
+        Z = np.empty((nd, 3))
+        Z16 = np.empty((m16, 3))
+        F = np.empty((nd, 3))
+        Fn = np.empty((nd, 3))
+        F16 = np.empty((m16, 3))
+        J = np.zeros((nd, 3, 3))
+        det = np.zeros(nd)
+        prev = np.full(nd, np.inf)
+        done = np.zeros(nd, np.bool_)
+        okb = np.zeros(nd, np.bool_)
+        dz = np.zeros(3)
+        DZ = np.zeros((nd, 3))  # each design's last step, for Broyden's update
+        for dd in range(nd):
+            done[dd] = not active[b0 + dd]
+            for k in range(3):
+                Z[dd, k] = z[b0 + dd, k]
+            for q in range(4):
+                for k in range(3):
+                    Z16[4 * dd + q, k] = Z[dd, k]
+                if q > 0:
+                    Z16[4 * dd + q, q - 1] += fd[q - 1]
+        _turn_residual_lanes(Z16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16, F16)
+        for dd in range(nd):
+            for k in range(3):
+                F[dd, k] = F16[4 * dd, k]
+            for j in range(3):
+                for k in range(3):
+                    J[dd, k, j] = (F16[4 * dd + 1 + j, k] - F[dd, k]) / fd[j]
+            det[dd] = _det3(J[dd])
+        for it in range(max_iter):
+            for dd in range(nd):
+                if done[dd]:
+                    continue
+                Jd = J[dd]
+                f = F[dd]
+                dt = det[dd]
+                if not (math.isfinite(dt) and dt != 0.0 and math.isfinite(f[0])
+                        and math.isfinite(f[1]) and math.isfinite(f[2])):
+                    done[dd] = True
+                    continue
+                c00 = Jd[1, 1] * Jd[2, 2] - Jd[1, 2] * Jd[2, 1]
+                c01 = Jd[1, 2] * Jd[2, 0] - Jd[1, 0] * Jd[2, 2]
+                c02 = Jd[1, 0] * Jd[2, 1] - Jd[1, 1] * Jd[2, 0]
+                c10 = Jd[0, 2] * Jd[2, 1] - Jd[0, 1] * Jd[2, 2]
+                c11 = Jd[0, 0] * Jd[2, 2] - Jd[0, 2] * Jd[2, 0]
+                c12 = Jd[0, 1] * Jd[2, 0] - Jd[0, 0] * Jd[2, 1]
+                c20 = Jd[0, 1] * Jd[1, 2] - Jd[0, 2] * Jd[1, 1]
+                c21 = Jd[0, 2] * Jd[1, 0] - Jd[0, 0] * Jd[1, 2]
+                c22 = Jd[0, 0] * Jd[1, 1] - Jd[0, 1] * Jd[1, 0]
+                dz[0] = -(c00 * f[0] + c10 * f[1] + c20 * f[2]) / dt
+                dz[1] = -(c01 * f[0] + c11 * f[1] + c21 * f[2]) / dt
+                dz[2] = -(c02 * f[0] + c12 * f[1] + c22 * f[2]) / dt
+                s = 1.0 / max(1.0, max(abs(dz[1]) / damp[0], abs(dz[2]) / damp[1]))
+                size = 0.0
+                for k in range(3):
+                    dz[k] *= s
+                    Z[dd, k] += dz[k]
+                    size = max(size, abs(dz[k]) / (1.0 + abs(Z[dd, k])))
+                for k in range(3):
+                    DZ[dd, k] = dz[k]
+                if size <= tol:
+                    okb[dd] = (math.isfinite(Z[dd, 0]) and math.isfinite(Z[dd, 1])
+                               and math.isfinite(Z[dd, 2]))
+                    done[dd] = True
+                    continue
+                if not math.isfinite(size) or (it >= 2 and size > 0.9 * prev[dd]):
+                    done[dd] = True
+                    continue
+                prev[dd] = size
+            all_done = True
+            for dd in range(nd):
+                all_done = all_done and done[dd]
+            if all_done:
+                break
+            _turn_residual_lanes(Z, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn)
+            for dd in range(nd):
+                if done[dd]:
+                    continue
+                d0, d1, d2 = DZ[dd, 0], DZ[dd, 1], DZ[dd, 2]
+                nrm = d0 * d0 + d1 * d1 + d2 * d2
+                if nrm <= 0.0:
+                    nrm = 1.0
+                for k in range(3):
+                    c = Fn[dd, k] - F[dd, k] - (J[dd, k, 0] * d0 + J[dd, k, 1] * d1
+                                                + J[dd, k, 2] * d2)
+                    J[dd, k, 0] += c * d0 / nrm
+                    J[dd, k, 1] += c * d1 / nrm
+                    J[dd, k, 2] += c * d2 / nrm
+                    F[dd, k] = Fn[dd, k]
+                det[dd] = _det3(J[dd])
+        for dd in range(nd):
+            i = b0 + dd
+            if not active[i]:
+                ok[i] = False
+                sign[i] = 0.0
+                continue
+            ok[i] = okb[dd]
+            sign[i] = 1.0 if det[dd] > 0 else (-1.0 if det[dd] < 0 else 0.0)
+            for k in range(3):
+                z[i, k] = Z[dd, k]

@@ -102,8 +102,9 @@ def steady_state_circular(
         Points of the curve from 0 to the maximum lateral acceleration [-].
     gradient_at_mps2 : float
         Lateral acceleration at which the gradients are taken [m/s²].
-    path : {"auto", "numpy", "numba"}
-        The compiled Newton solver or the numpy one it is tested against.
+    path : {"auto", "numpy", "numba", "numba-scalar"}
+        The compiled Newton solver (four designs in SIMD lanes; ``"numba-scalar"``: one at a
+        time) or the numpy one it is tested against.
     strict : bool
         True: a design without a steady turn at the first lateral acceleration (it cannot
         corner) is an error; False: its values are NaN with a note.
@@ -122,8 +123,8 @@ def steady_state_circular(
     from rollmatch.models.nonlinear import NonlinearVehicle
 
     st = _settings(radius_m, speed_kmh, points, gradient_at_mps2)
-    if path not in ("auto", "numpy", "numba"):
-        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
+    if path not in ("auto", "numpy", "numba", "numba-scalar"):
+        raise InputError("path", path, "must be 'auto', 'numpy', 'numba' or 'numba-scalar'")
     veh, scalar = as_batch(vehicle, designs)
     nv = NonlinearVehicle.from_vehicle(veh, 20.0)
     n = nv.lm.shape[0]

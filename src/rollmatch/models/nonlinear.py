@@ -607,17 +607,18 @@ def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, pat
         small yaw rate); a solution of the other sign is past the limit (not converged).
     active : ndarray (N,) of bool, optional
         The designs to solve; the others keep their start and are not converged.
-    path : {"auto", "numpy", "numba"}
-        The compiled solver (:mod:`rollmatch._kernels.nonlinear`, the same iteration) or
-        this numpy one.
+    path : {"auto", "numpy", "numba", "numba-scalar"}
+        The compiled solver (:mod:`rollmatch._kernels.nonlinear`, the same iteration: four
+        designs' wheels in SIMD lanes where both tyres are of one formula variant,
+        ``"numba-scalar"`` one design at a time) or this numpy one.
 
     Returns
     -------
     SteadyTurn, ndarray
         The turns and the sign of the Jacobian's determinant at each.
     """
-    if path not in ("auto", "numpy", "numba"):
-        raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
+    if path not in ("auto", "numpy", "numba", "numba-scalar"):
+        raise InputError("path", path, "must be 'auto', 'numpy', 'numba' or 'numba-scalar'")
     lm = nv.lm
     u = np.broadcast_to(np.asarray(lm.speed, dtype=float), np.shape(yaw_rate))
     r = np.asarray(yaw_rate, dtype=float)
@@ -634,7 +635,8 @@ def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, pat
         return np.stack([d[0], d[1], d[3]])
 
     active = np.ones(n, bool) if active is None else np.broadcast_to(active, n)
-    kernel = None if path == "numpy" else _compiled_turns(nv, n, path)
+    kernel = None if path == "numpy" else _compiled_turns(nv, n, path,
+                                                          lanes_off=path == "numba-scalar")
     if kernel is not None:
         ok, sign = kernel(r, u, z, active)
     else:
@@ -695,7 +697,7 @@ def _newton_turns(residual, z, active):
     return ok, np.sign(det)
 
 
-def _compiled_turns(nv, n, path):
+def _compiled_turns(nv, n, path, lanes_off=False):
     """``run(r, u, z) -> (ok, sign)`` through the compiled Newton solver, or None where numba
     is missing, the batch is below the policy's threshold (``path="auto"``) or the model is
     one it does not cover (then the numpy path runs)."""
@@ -710,28 +712,35 @@ def _compiled_turns(nv, n, path):
     fits = all(kernel_family(tr) == "magic-formula" for tr in tires) and not any(
         np.any(w["st"][rows] != 0) and ax.pneumatic_trail is None and tr.mz_given
         for rows, ax, tr in ((slice(0, 2), nv.front, tires[0]), (slice(2, 4), nv.rear, tires[1])))
-    funcs = compiled("nonlinear", "steady_turns", "pack_inputs") if fits else None
+    funcs = (compiled("nonlinear", "steady_turns", "steady_turns_lanes", "pack_inputs")
+             if fits else None)
     if funcs is None:
-        if path == "numba":
+        if path in ("numba", "numba-scalar"):
             raise InputError("path", path, "needs numba, Magic Formula tyres and no Mz-based "
                              "compliance steer")
         return None
-    kernel, pack_inputs = funcs
+    scalar, lanes, pack_inputs = funcs
     from rollmatch.physics.tires import _EPS_K
 
     if "_packed" not in nv.__dict__:
         nv.__dict__["_packed"] = pack_inputs(nv, tires, _EPS_K)
-    W, B, P, v61, _, _, _ = nv.__dict__["_packed"]
+    W, B, P, v61, PW, var, var_rear = nv.__dict__["_packed"]
+    # four designs' wheels in SIMD lanes where both tyres are of one formula variant
+    use_lanes = var == var_rear and not lanes_off
 
     def run(r, u, z, active):
         zz = np.ascontiguousarray(np.moveaxis(z, 0, -1).reshape(size, 3))
         ok = np.zeros(size, bool)
         sign = np.zeros(size)
-        kernel(W, B, P, v61, GRAVITY, bool(nv.compliance),
-               np.ascontiguousarray(np.broadcast_to(u, n).reshape(size)),
-               np.ascontiguousarray(np.broadcast_to(r, n).reshape(size)), zz,
-               np.ascontiguousarray(active.reshape(size)),
-               STEADY_MAX_ITER, STEADY_TOL, _FD_STEP, _DAMP, ok, sign)
+        args = (GRAVITY, bool(nv.compliance),
+                np.ascontiguousarray(np.broadcast_to(u, n).reshape(size)),
+                np.ascontiguousarray(np.broadcast_to(r, n).reshape(size)), zz,
+                np.ascontiguousarray(active.reshape(size)),
+                STEADY_MAX_ITER, STEADY_TOL, _FD_STEP, _DAMP, ok, sign)
+        if use_lanes:
+            lanes(W, B, PW, var, *args)
+        else:
+            scalar(W, B, P, v61, *args)
         z[...] = np.moveaxis(zz.reshape(n + (3,)), -1, 0)
         return ok.reshape(n), sign.reshape(n)
 
