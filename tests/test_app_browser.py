@@ -139,6 +139,9 @@ def test_export_toml_loads_with_the_typed_design(page, tmp_path):
 
 
 def test_verify_runs_the_nonlinear_model_and_overlays_it(page):
+    # the FRF plot is drawn by a callback after the page loads: wait for it (a busy machine)
+    page.wait_for_function("() => { const g = document.querySelector('#frf-plot .js-plotly-plot');"
+                           " return g && g.data && g.data.length > 0; }", timeout=60000)
     n_traces = page.evaluate("() => document.querySelector('#frf-plot .js-plotly-plot')"
                              ".data.length")
     page.click("#verify-button")
