@@ -477,25 +477,7 @@ def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, d
             if not (math.isfinite(det) and det != 0.0 and math.isfinite(f[0])
                     and math.isfinite(f[1]) and math.isfinite(f[2])):
                 break
-            # dz = −J⁻¹ f by the adjugate
-            c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
-            c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
-            c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
-            c10 = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
-            c11 = J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
-            c12 = J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]
-            c20 = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
-            c21 = J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]
-            c22 = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-            dz[0] = -(c00 * f[0] + c10 * f[1] + c20 * f[2]) / det
-            dz[1] = -(c01 * f[0] + c11 * f[1] + c21 * f[2]) / det
-            dz[2] = -(c02 * f[0] + c12 * f[1] + c22 * f[2]) / det
-            s = 1.0 / max(1.0, max(abs(dz[1]) / damp[0], abs(dz[2]) / damp[1]))
-            size = 0.0
-            for k in range(3):
-                dz[k] *= s
-                zi[k] += dz[k]
-                size = max(size, abs(dz[k]) / (1.0 + abs(zi[k])))
+            size = _newton_step(J, f, det, damp, zi, dz)
             if size <= tol:
                 ok[i] = math.isfinite(zi[0]) and math.isfinite(zi[1]) and math.isfinite(zi[2])
                 break
@@ -516,6 +498,32 @@ def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, d
         sign[i] = 1.0 if det > 0 else (-1.0 if det < 0 else 0.0)
         for k in range(3):
             z[i, k] = zi[k]
+
+
+@nb.njit(cache=True, inline="always")
+def _newton_step(J, f, det, damp, z, dz):
+    """One step of the steady-turn Newton: dz = −J⁻¹ f (by the adjugate, ``det`` = det J),
+    shortened to ``damp`` in roll and steer, added to ``z``; returns the step's size relative
+    to 1 + |z| (the largest of the three)."""
+    c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+    c01 = J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]
+    c02 = J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]
+    c10 = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
+    c11 = J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]
+    c12 = J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]
+    c20 = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
+    c21 = J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]
+    c22 = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
+    dz[0] = -(c00 * f[0] + c10 * f[1] + c20 * f[2]) / det
+    dz[1] = -(c01 * f[0] + c11 * f[1] + c21 * f[2]) / det
+    dz[2] = -(c02 * f[0] + c12 * f[1] + c22 * f[2]) / det
+    s = 1.0 / max(1.0, max(abs(dz[1]) / damp[0], abs(dz[2]) / damp[1]))
+    size = 0.0
+    for k in range(3):
+        dz[k] *= s
+        z[k] += dz[k]
+        size = max(size, abs(dz[k]) / (1.0 + abs(z[k])))
+    return size
 
 
 @nb.njit(cache=True, inline="always")
@@ -656,24 +664,7 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
                         and math.isfinite(f[1]) and math.isfinite(f[2])):
                     done[dd] = True
                     continue
-                c00 = Jd[1, 1] * Jd[2, 2] - Jd[1, 2] * Jd[2, 1]
-                c01 = Jd[1, 2] * Jd[2, 0] - Jd[1, 0] * Jd[2, 2]
-                c02 = Jd[1, 0] * Jd[2, 1] - Jd[1, 1] * Jd[2, 0]
-                c10 = Jd[0, 2] * Jd[2, 1] - Jd[0, 1] * Jd[2, 2]
-                c11 = Jd[0, 0] * Jd[2, 2] - Jd[0, 2] * Jd[2, 0]
-                c12 = Jd[0, 1] * Jd[2, 0] - Jd[0, 0] * Jd[2, 1]
-                c20 = Jd[0, 1] * Jd[1, 2] - Jd[0, 2] * Jd[1, 1]
-                c21 = Jd[0, 2] * Jd[1, 0] - Jd[0, 0] * Jd[1, 2]
-                c22 = Jd[0, 0] * Jd[1, 1] - Jd[0, 1] * Jd[1, 0]
-                dz[0] = -(c00 * f[0] + c10 * f[1] + c20 * f[2]) / dt
-                dz[1] = -(c01 * f[0] + c11 * f[1] + c21 * f[2]) / dt
-                dz[2] = -(c02 * f[0] + c12 * f[1] + c22 * f[2]) / dt
-                s = 1.0 / max(1.0, max(abs(dz[1]) / damp[0], abs(dz[2]) / damp[1]))
-                size = 0.0
-                for k in range(3):
-                    dz[k] *= s
-                    Z[dd, k] += dz[k]
-                    size = max(size, abs(dz[k]) / (1.0 + abs(Z[dd, k])))
+                size = _newton_step(Jd, f, dt, damp, Z[dd], dz)
                 for k in range(3):
                     DZ[dd, k] = dz[k]
                 if size <= tol:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["InputError", "Range"]
+__all__ = ["InputError", "Range", "check_number", "check_settings"]
 
 
 class InputError(ValueError):
@@ -76,3 +76,22 @@ def check_number(where: str, value, rule: Range):
         raise InputError(where, value, rule.text)
     return float(arr) if arr.ndim == 0 else arr
 
+
+
+def check_settings(table: dict, **values) -> dict:
+    """Validate a procedure's settings against ``table`` ({name: (default, Range)}): each a
+    float in its range, or None where the default is None (an optional setting).
+
+    Parameters
+    ----------
+    table : dict
+        The procedure's settings table.
+    **values
+        The settings as given, by name.
+    """
+    out = {}
+    for key, val in values.items():
+        default, rule = table[key]
+        out[key] = None if (val is None and default is None) else float(
+            check_number(key, val, rule))
+    return out

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_number
+from rollmatch.core.errors import InputError, Range, check_settings
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import as_batch
@@ -62,13 +62,8 @@ CIRCULAR_SETTINGS = {
 
 
 def _settings(radius_m, speed_kmh, points, gradient_at_mps2):
-    out = {}
-    for key, val in (("radius_m", radius_m), ("speed_kmh", speed_kmh), ("points", points),
-                     ("gradient_at_mps2", gradient_at_mps2)):
-        if val is None and key == "speed_kmh":
-            out[key] = None
-            continue
-        out[key] = float(check_number(key, val, CIRCULAR_SETTINGS[key][1]))
+    out = check_settings(CIRCULAR_SETTINGS, radius_m=radius_m, speed_kmh=speed_kmh,
+                         points=points, gradient_at_mps2=gradient_at_mps2)
     if not float(points).is_integer():
         raise InputError("points", points, "must be an integer")
     out["points"] = int(points)

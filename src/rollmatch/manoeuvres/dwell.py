@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_number
+from rollmatch.core.errors import InputError, Range, check_settings
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import ScaledInput, SineWithDwell, as_batch
@@ -68,12 +68,7 @@ DWELL_SETTINGS = {
 
 
 def _settings(**kw):
-    out = {}
-    for key, val in kw.items():
-        if val is None and DWELL_SETTINGS[key][0] is None:
-            out[key] = None
-            continue
-        out[key] = float(check_number(key, val, DWELL_SETTINGS[key][1]))
+    out = check_settings(DWELL_SETTINGS, **kw)
     return out
 
 

@@ -65,6 +65,11 @@ class SteeringInput(Protocol):
         shape for one input per design."""
 
 
+def _finite(name, v):
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+        raise InputError(name, v, "must be a finite number [deg]")
+
+
 def _positive(name, v, allow_zero=False):
     ok = isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
     if not ok or (v < 0 if allow_zero else v <= 0):
@@ -170,9 +175,7 @@ class StepSteer:
     samples: int = 601
 
     def __post_init__(self):
-        a = self.amplitude_deg
-        if isinstance(a, bool) or not isinstance(a, int | float) or not np.isfinite(a):
-            raise InputError("amplitude_deg", a, "must be a finite number [deg]")
+        _finite("amplitude_deg", self.amplitude_deg)
         _positive("start_s", self.start_s, allow_zero=True)
         _positive("ramp_s", self.ramp_s)
         _positive("duration_s", self.duration_s)
@@ -297,9 +300,7 @@ class SineWithDwell:
     dt: float = 0.005
 
     def __post_init__(self):
-        a = self.amplitude_deg
-        if isinstance(a, bool) or not isinstance(a, int | float) or not np.isfinite(a):
-            raise InputError("amplitude_deg", a, "must be a finite number [deg]")
+        _finite("amplitude_deg", self.amplitude_deg)
         _positive("frequency_hz", self.frequency_hz)
         _positive("dwell_s", self.dwell_s, allow_zero=True)
         _positive("start_s", self.start_s, allow_zero=True)

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_number
+from rollmatch.core.errors import InputError, Range, check_settings
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import ScaledInput, StepSteer, as_batch
@@ -78,12 +78,7 @@ _SHORT = {"yaw_rate": "yaw_rate", "lateral_acceleration": "lateral_acceleration"
 
 
 def _settings(**kw):
-    out = {}
-    for key, val in kw.items():
-        if val is None and STEP_SETTINGS[key][0] is None:
-            out[key] = None
-            continue
-        out[key] = float(check_number(key, val, STEP_SETTINGS[key][1]))
+    out = check_settings(STEP_SETTINGS, **kw)
     if out["ramp_s"] >= out["duration_s"]:
         raise InputError("ramp_s", out["ramp_s"], f"must be shorter than the record "
                          f"(duration_s = {out['duration_s']:g} s)")
