@@ -114,7 +114,7 @@ def _loop_circular(veh, X, points=20):
         z = np.array([0.0, 0.0, 0.5])
         lo, hi = 0.5, None
         ay = 0.5
-        while hi is None and ay < 20:  # march, then bisect, as the package does
+        while hi is None and ay < 20:  # the obvious way: march in a_y, then bisect
             sol = solve(nv, ay, z)
             if sol.success:
                 lo, z = ay, sol.x

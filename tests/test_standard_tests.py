@@ -146,6 +146,94 @@ def test_circular_constant_radius_geometry(veh):
     assert 0.5 < float(res.values["max_lateral_acceleration_g"]) < 1.3
 
 
+def _scipy_limit(nv, radius, steer0, z0):
+    """The test's own maximum lateral acceleration of one design on a circle: a_y(δ_sw) of the
+    model's steady turn at a given steer by ``scipy.optimize.root`` (unknowns v, φ, a_y),
+    maximised over the steer by ``minimize_scalar`` around ``steer0`` [rad]."""
+    from scipy.optimize import minimize_scalar, root
+
+    from rollmatch.models.nonlinear import with_speed
+
+    state = {"z": np.array(z0, dtype=float)}
+
+    def a_of(steer):
+        def f(z):
+            u = np.sqrt(max(z[2], 1e-9) * radius)
+            d, _ = with_speed(nv, u).derivatives(np.array([z[0], u / radius, z[1], 0.0]),
+                                                 steer, z[2])
+            return [d[0], d[1], d[3]]
+
+        sol = root(f, state["z"], tol=1e-12)
+        assert np.max(np.abs(f(sol.x))) < 1e-9  # (converged: "no good progress" at 1e-12)
+        state["z"] = sol.x
+        return -sol.x[2]
+
+    half = max(0.3 * abs(steer0), 0.05)
+    opt = minimize_scalar(a_of, bounds=(steer0 - half, steer0 + half), method="bounded",
+                          options={"xatol": 1e-7})
+    return -opt.fun
+
+
+@pytest.mark.parametrize("path", ["numpy", "numba"])
+def test_circular_limit_is_the_maximum_over_the_steer_of_a_separate_solver(veh, path):
+    """Random designs (0.5–2× the stiffnesses, both limit axles among them): the package's
+    limit equals the maximum over the steer of scipy's steady turns (1e-4 m/s² asked, 5e-4
+    allowed), where the march-and-bisect of a_y it replaced stopped up to 0.37 m/s² short
+    (a Newton solve that fails near the fold, where a turn still exists)."""
+    if path == "numba":
+        pytest.importorskip("numba")
+    from rollmatch.models.nonlinear import NonlinearVehicle
+
+    X = veh.design() * 2.0 ** np.random.default_rng(11).uniform(-1, 1, (40, 4))
+    res = rm.steady_state_circular(veh, X, points=4, path=path)
+    lim = np.asarray(res.values["max_lateral_acceleration_g"]) * G
+    steer = np.deg2rad(np.asarray(res.series["steer_sw_deg"])[:, -1])
+    rear = np.flatnonzero(res.labels["limit_axle"] == "rear")
+    pick = np.r_[np.arange(4), rear[:2]]
+    assert rear.size  # (the seed gives both kinds)
+    for i in pick:
+        nv = NonlinearVehicle.from_vehicle(veh.with_designs(X[i]), 20.0)
+        u = np.asarray(res.series["speed_kmh"])[i, -1] / 3.6
+        z0 = [np.deg2rad(res.series["sideslip_deg"][i, -1]) * u,
+              np.deg2rad(res.series["roll_deg"][i, -1]), lim[i]]
+        assert lim[i] == pytest.approx(_scipy_limit(nv, 100.0, steer[i], z0), abs=5e-4), i
+
+
+def test_steady_turn_at_steer_inverts_the_turn_at_lateral_acceleration(veh):
+    """A turn solved for its steer at a given a_y, then for its a_y at that steer, returns
+    the a_y (constant radius and constant speed), on every path."""
+    from rollmatch.models.nonlinear import (
+        NonlinearVehicle,
+        steady_turns,
+        steady_turns_at_steer,
+        with_speed,
+    )
+
+    X = veh.design() * 2.0 ** np.random.default_rng(5).uniform(-1, 1, (70, 4))
+    nv = NonlinearVehicle.from_vehicle(veh.with_designs(X), 20.0)
+    ay = np.linspace(2.0, 7.0, 70)
+    paths = ["numpy"] + (["numba", "numba-scalar"] if _has_numba() else [])
+    for path in paths:
+        for radius, u in ((100.0, np.sqrt(ay * 100.0)), (None, np.full(70, 25.0))):
+            nvu = with_speed(nv, u)
+            turn, _ = steady_turns(nvu, ay / u, path=path)
+            assert turn.converged.all()
+            start = np.stack([turn.lateral_velocity * 0.98, turn.roll * 1.02, ay + 0.3])
+            back = steady_turns_at_steer(nvu if radius is None else nv, turn.steer_sw, start,
+                                         radius=radius, path=path)
+            assert back.converged.all(), (path, radius)
+            assert np.allclose(back.lateral_acceleration, ay, rtol=0, atol=1e-9), (path, radius)
+            assert np.allclose(back.roll, turn.roll, rtol=0, atol=1e-11)
+
+
+def _has_numba():
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 @dataclasses.dataclass(frozen=True)
 class ClippedTire:
     """Fy = c·Fz·α up to μ·Fz, then μ·Fz: linear, then saturated (no camber thrust)."""
@@ -428,6 +516,18 @@ def test_doc_study_example_is_a_valid_study_file(tmp_path):
     assert kw["objectives"] == ("step_yaw_rate_response_time_s",)
     assert {k for k, _, _ in kw["constraints"].metrics} == {"dwell_yaw_rate_ratio_1s_pct",
                                                             "max_lateral_acceleration_g"}
+
+
+def test_doc_states_the_circular_continuations_constants():
+    """The numbers of docs/standard-tests.md's description of the limit are the module's."""
+    from rollmatch.manoeuvres import circular as c
+
+    doc = " ".join(_doc().split())
+    for text in (f"({c.FIRST_STEP:g} m/s², then steps of {c.MAX_STEP:g} m/s²",
+                 f"{c.SWITCH:g} times as fast", f"less than {c.LIMIT_TOL:g} m/s²",
+                 f"bisection in a_y to {c.BISECT_TOL:g} m/s²",
+                 f"bracketed in {c.MAX_STEER_STEPS} steer steps"):
+        assert text in doc, text
 
 
 def test_doc_commands_run(tmp_path):

@@ -251,6 +251,8 @@ def _dense(out, i, j, x, x1, f0, f1, h, th, u):
 #: designs per SIMD block of :func:`integrate_lanes` (their 4 wheels each: 16 lanes, four
 #: independent chains of dependent polynomials for the core to overlap)
 LANES = 4
+#: designs per block of the steady-turn solver (its Broyden steps in 4·TURN_LANES lanes)
+TURN_LANES = 4
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -269,8 +271,9 @@ def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, d
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
-    """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6);
+def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series, store):
+    """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6),
+    with ``store`` its tyre's slip angle too (row 15: the compliance-steered slip);
     with ``series`` (a constant) the compliance-steered slips' tangents come from the
     kinematic slip's by :func:`_tan_series`, and the count of lanes whose compliance steer
     exceeds its range (0.05 rad) is returned (the caller then repeats with ``vtan``)."""
@@ -298,8 +301,12 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series):
             else:
                 t1 = vtan(a1)
             fy = _fy_at_lanes(t1, d, c, b, e, shy, svy)
+            if store:  # uniform, as comp
+                L[15, lane] = a1
         else:
             fy = _fy_at_lanes(ta, d, c, b, e, shy, svy)
+            if store:
+                L[15, lane] = vatan(ta)
         fyx = fy / math.sqrt(1.0 + td * td)
         L[7, lane] = fyx
         L[8, lane] = W8[0, lane] * fyx + W8[1, lane] * fyx * td
@@ -336,8 +343,8 @@ def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, 
     bits = (len(var) - 1) & 3
     v61 = bits & 1
     pk2 = (bits >> 1) & 1
-    if _lane_forces(L, W8, PW8, v61, pk2, u, comp, 4 * nd, True):
-        _lane_forces(L, W8, PW8, v61, pk2, u, comp, 4 * nd, False)  # a large compliance steer
+    if _lane_forces(L, W8, PW8, v61, pk2, u, comp, 4 * nd, True, False):
+        _lane_forces(L, W8, PW8, v61, pk2, u, comp, 4 * nd, False, False)  # a large compliance steer
     for dd in range(nd):
         k = 4 * dd
         fy_tot = ((L[7, k] + L[7, k + 1]) + L[7, k + 2]) + L[7, k + 3]
@@ -440,12 +447,34 @@ def _turn_residual(z, r, u, W, B, P, v61, grav, comp, x, dx, res):
     res[2] = dx[3]
 
 
+@nb.njit(cache=True, inline="always")
+def _turn_inputs(zk, mode, steer, radius, r, u, zr):
+    """The residual's (v, φ, δ_sw) in ``zr`` and its yaw rate and speed, from the unknowns
+    ``zk``: mode 0 (v, φ, δ_sw) at yaw rate ``r`` and speed ``u``; mode 1 (v, φ, a_y) at the
+    steer ``steer``, on a circle of ``radius`` (u = √(a_y R)) or, with radius 0, at the
+    speed ``u``."""
+    zr[0] = zk[0]
+    zr[1] = zk[1]
+    if mode == 0:
+        zr[2] = zk[2]
+        return r, u
+    zr[2] = steer
+    if radius > 0.0:
+        uu = math.sqrt(max(zk[2], 0.0) * radius)
+        return uu / radius, uu
+    return zk[2] / u, u
+
+
 @nb.njit(parallel=True, cache=True)
-def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, damp, ok, sign):
+def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, damp, ok, sign,
+                 jac, reuse, mode, steer, radius):
     """Newton's method with Broyden's updates on the steady turn of every active design
     (rows of ``W``, ``B``), step for step as :func:`rollmatch.models.nonlinear._newton_turns`:
     ``z`` (N, 3) of (v, φ, δ_sw) is the start and receives the solution, ``ok`` whether the
-    step fell below ``tol``, ``sign`` the sign of the Jacobian's determinant."""
+    step fell below ``tol``, ``sign`` the sign of the Jacobian's determinant, ``jac`` (N, 3, 3)
+    the last Jacobian (with ``reuse``, its contents are the start instead of forward
+    differences). ``mode`` 1: the unknowns are (v, φ, a_y) at the steer ``steer`` (N,) on a
+    circle of ``radius`` (0: at the speed ``u``), :func:`_turn_inputs`."""
     N = W.shape[0]
     for i in nb.prange(N):
         if not active[i]:
@@ -458,17 +487,24 @@ def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, d
         fj = np.zeros(3)
         zi = np.zeros(3)
         zj = np.zeros(3)
+        zr = np.zeros(3)
         dz = np.zeros(3)
         J = np.zeros((3, 3))
         for k in range(3):
             zi[k] = z[i, k]
         ok[i] = False
-        _turn_residual(zi, r[i], u[i], W[i], B[i], P, v61, grav, comp, x, dx, f)
+        rr, uu = _turn_inputs(zi, mode, steer[i], radius, r[i], u[i], zr)
+        _turn_residual(zr, rr, uu, W[i], B[i], P, v61, grav, comp, x, dx, f)
         for j in range(3):
+            if reuse:
+                for k in range(3):
+                    J[k, j] = jac[i, k, j]
+                continue
             for k in range(3):
                 zj[k] = zi[k]
             zj[j] += fd[j]
-            _turn_residual(zj, r[i], u[i], W[i], B[i], P, v61, grav, comp, x, dx, fj)
+            rr, uu = _turn_inputs(zj, mode, steer[i], radius, r[i], u[i], zr)
+            _turn_residual(zr, rr, uu, W[i], B[i], P, v61, grav, comp, x, dx, fj)
             for k in range(3):
                 J[k, j] = (fj[k] - f[k]) / fd[j]
         det = _det3(J)
@@ -481,10 +517,11 @@ def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, d
             if size <= tol:
                 ok[i] = math.isfinite(zi[0]) and math.isfinite(zi[1]) and math.isfinite(zi[2])
                 break
-            if not math.isfinite(size) or (it >= 2 and size > 0.9 * prev):
+            if not math.isfinite(size) or (mode == 0 and it >= 2 and size > 0.9 * prev):
                 break
             prev = size
-            _turn_residual(zi, r[i], u[i], W[i], B[i], P, v61, grav, comp, x, dx, fj)
+            rr, uu = _turn_inputs(zi, mode, steer[i], radius, r[i], u[i], zr)
+            _turn_residual(zr, rr, uu, W[i], B[i], P, v61, grav, comp, x, dx, fj)
             # Broyden: J += (Δf − J·Δz) Δzᵀ / (Δzᵀ Δz)
             nrm = dz[0] * dz[0] + dz[1] * dz[1] + dz[2] * dz[2]
             if nrm <= 0.0:
@@ -498,6 +535,8 @@ def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, d
         sign[i] = 1.0 if det > 0 else (-1.0 if det < 0 else 0.0)
         for k in range(3):
             z[i, k] = zi[k]
+            for j in range(3):
+                jac[i, k, j] = J[k, j]
 
 
 @nb.njit(cache=True, inline="always")
@@ -534,12 +573,13 @@ def _det3(J):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F):
+def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F, store=False):
     """:func:`_turn_residual` of ``m`` states (rows of ``Z``, each with its own yaw rate
     ``R`` and speed ``U``), their wheels in SIMD lanes (:func:`_lane_forces`, lane 4 d + j):
     the slips from v/u and r/u (the kinematics depend on them only), the body equations per
     state at its own speed. ``Wl``, ``PWl`` the states' wheel columns, ``Bl`` their body rows,
-    ``L`` (15, 4 m) scratch; ``F`` (m, 3) receives v', r', p'."""
+    ``L`` (15, 4 m) scratch (16 rows with ``store``: row 15 the tyres' slip angles); ``F``
+    (m, 3) receives v', r', p'."""
     m = Z.shape[0]
     for dd in range(m):
         phi = Z[dd, 1]
@@ -559,8 +599,8 @@ def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F):
             L[4, lane] = L[9, dd] if j < 2 else L[10, dd]
             L[5, lane] = L[11, dd] if j < 2 else L[12, dd]
             L[6, lane] = U[dd] * R[dd]
-    if _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, True):
-        _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, False)
+    if _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, True, store):
+        _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, False, store)
     x = np.zeros(4)
     dx = np.zeros(4)
     for dd in range(m):
@@ -577,19 +617,35 @@ def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F):
         F[dd, 2] = dx[3]
 
 
+@nb.njit(cache=True, inline="always")
+def _map_states(Zs, per, b0, mode, steer, radius, u, r, Zr, R, U):
+    """:func:`_turn_inputs` of each state (row) of ``Zs``, of design ``b0 + row // per``."""
+    zk = np.empty(3)
+    zr = np.empty(3)
+    for q in range(Zs.shape[0]):
+        i = b0 + q // per
+        for k in range(3):
+            zk[k] = Zs[q, k]
+        R[q], U[q] = _turn_inputs(zk, mode, steer[i], radius, r[i], u[i], zr)
+        for k in range(3):
+            Zr[q, k] = zr[k]
+
+
 @nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol, fd, damp,
-                       ok, sign):
+                       ok, sign, jac, reuse, mode, steer, radius):
     """:func:`steady_turns` of :data:`LANES` designs at a time in lockstep, their wheels in
     SIMD lanes (:func:`_turn_residual_lanes`): the forward-difference Jacobian's four states
     of the four designs in one evaluation of 64 lanes, each Broyden step's four in one of 16.
     Each design follows the scalar kernel's iteration step for step (its own convergence,
     damping and failure); the last block overlaps the one before where ``N`` is not a
-    multiple of the block. Both tyres of one formula variant ``var``."""
+    multiple of the block. Both tyres of one formula variant ``var``. With ``reuse``, the
+    start Jacobians are ``jac``'s (one evaluation of 16 lanes instead of 64); ``mode``,
+    ``steer``, ``radius`` as :func:`steady_turns`'."""
     N = W.shape[0]
     nf = W.shape[1]
     nb_ = B.shape[1]
-    D = LANES
+    D = TURN_LANES
     n_blocks = (N + D - 1) // D
     bits = (len(var) - 1) & 3
     v61 = bits & 1
@@ -597,35 +653,46 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
     for blk in nb.prange(n_blocks):
         b0 = min(blk * D, N - D) if N >= D else 0
         nd = D if N >= D else N
+        any_active = False
+        for dd in range(nd):
+            any_active = any_active or active[b0 + dd]
+        if not any_active:
+            for dd in range(nd):
+                ok[b0 + dd] = False
+                sign[b0 + dd] = 0.0
+            continue
         m16 = 4 * nd
         W4 = np.empty((nf, 4 * nd))
-        W16 = np.empty((nf, 4 * m16))
         B4 = np.empty((nd, nb_))
-        B16 = np.empty((m16, nb_))
         PW4 = np.empty((PW.shape[0], 4 * nd))
-        PW16 = np.empty((PW.shape[0], 4 * m16))
         U4 = np.empty(nd)
         R4 = np.empty(nd)
-        U16 = np.empty(m16)
-        R16 = np.empty(m16)
         for dd in range(nd):
             i = b0 + dd
             W4[:, 4 * dd:4 * dd + 4] = W[i]
             PW4[:, 4 * dd:4 * dd + 4] = PW
             B4[dd] = B[i]
-            U4[dd] = u[i]
-            R4[dd] = r[i]
-            for q in range(4):
-                s = 4 * dd + q
-                W16[:, 4 * s:4 * s + 4] = W[i]
-                PW16[:, 4 * s:4 * s + 4] = PW
-                B16[s] = B[i]
-                U16[s] = u[i]
-                R16[s] = r[i]
+        # the forward differences' sixteen states (built only when they are taken)
+        m = 1 if reuse else m16
+        W16 = np.empty((nf, 4 * m))
+        B16 = np.empty((m, nb_))
+        PW16 = np.empty((PW.shape[0], 4 * m))
+        U16 = np.empty(m)
+        R16 = np.empty(m)
+        if not reuse:
+            for dd in range(nd):
+                i = b0 + dd
+                for q in range(4):
+                    s = 4 * dd + q
+                    W16[:, 4 * s:4 * s + 4] = W[i]
+                    PW16[:, 4 * s:4 * s + 4] = PW
+                    B16[s] = B[i]
         L4 = np.zeros((15, 4 * nd))
-        L16 = np.zeros((15, 4 * m16))
+        L16 = np.zeros((15, 4 * m))
         Z = np.empty((nd, 3))
         Z16 = np.empty((m16, 3))
+        Zr = np.empty((nd, 3))  # the residual's (v, φ, δ_sw) of the unknowns (mode)
+        Zr16 = np.empty((m16, 3))
         F = np.empty((nd, 3))
         Fn = np.empty((nd, 3))
         F16 = np.empty((m16, 3))
@@ -645,14 +712,25 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
                     Z16[4 * dd + q, k] = Z[dd, k]
                 if q > 0:
                     Z16[4 * dd + q, q - 1] += fd[q - 1]
-        _turn_residual_lanes(Z16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16, F16)
-        for dd in range(nd):
-            for k in range(3):
-                F[dd, k] = F16[4 * dd, k]
-            for j in range(3):
+        if reuse:
+            _map_states(Z, 1, b0, mode, steer, radius, u, r, Zr, R4, U4)
+            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, F)
+            for dd in range(nd):
+                for j in range(3):
+                    for k in range(3):
+                        J[dd, k, j] = jac[b0 + dd, k, j]
+                det[dd] = _det3(J[dd])
+        else:
+            _map_states(Z16, 4, b0, mode, steer, radius, u, r, Zr16, R16, U16)
+            _turn_residual_lanes(Zr16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16,
+                                 F16)
+            for dd in range(nd):
                 for k in range(3):
-                    J[dd, k, j] = (F16[4 * dd + 1 + j, k] - F[dd, k]) / fd[j]
-            det[dd] = _det3(J[dd])
+                    F[dd, k] = F16[4 * dd, k]
+                for j in range(3):
+                    for k in range(3):
+                        J[dd, k, j] = (F16[4 * dd + 1 + j, k] - F[dd, k]) / fd[j]
+                det[dd] = _det3(J[dd])
         for it in range(max_iter):
             for dd in range(nd):
                 if done[dd]:
@@ -672,7 +750,8 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
                                and math.isfinite(Z[dd, 2]))
                     done[dd] = True
                     continue
-                if not math.isfinite(size) or (it >= 2 and size > 0.9 * prev[dd]):
+                if not math.isfinite(size) or (mode == 0 and it >= 2
+                                               and size > 0.9 * prev[dd]):
                     done[dd] = True
                     continue
                 prev[dd] = size
@@ -681,7 +760,8 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
                 all_done = all_done and done[dd]
             if all_done:
                 break
-            _turn_residual_lanes(Z, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn)
+            _map_states(Z, 1, b0, mode, steer, radius, u, r, Zr, R4, U4)
+            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn)
             for dd in range(nd):
                 if done[dd]:
                     continue
@@ -707,3 +787,46 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
             sign[i] = 1.0 if det[dd] > 0 else (-1.0 if det[dd] < 0 else 0.0)
             for k in range(3):
                 z[i, k] = Z[dd, k]
+                for j in range(3):
+                    jac[i, k, j] = J[dd, k, j]
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+def turn_slips(W, B, PW, var, grav, comp, u, r, z, design, out):
+    """The tyre slip angles (M, 4) [rad] of fl, fr, rl, rr (with their compliance steer) of
+    the steady turns ``z`` (M, 3) of (v, φ, δ_sw) at yaw rates ``r`` and speeds ``u`` of the
+    designs ``design`` (M,) (rows of ``W``, ``B``): one evaluation of
+    :func:`_turn_residual_lanes` per block of :data:`TURN_LANES` turns."""
+    M = z.shape[0]
+    nf = W.shape[1]
+    nb_ = B.shape[1]
+    D = TURN_LANES
+    n_blocks = (M + D - 1) // D
+    bits = (len(var) - 1) & 3
+    v61 = bits & 1
+    pk2 = (bits >> 1) & 1
+    for blk in nb.prange(n_blocks):
+        b0 = min(blk * D, M - D) if M >= D else 0
+        nd = D if M >= D else M
+        W4 = np.empty((nf, 4 * nd))
+        B4 = np.empty((nd, nb_))
+        PW4 = np.empty((PW.shape[0], 4 * nd))
+        Z = np.empty((nd, 3))
+        U4 = np.empty(nd)
+        R4 = np.empty(nd)
+        for dd in range(nd):
+            q = b0 + dd
+            i = design[q]
+            W4[:, 4 * dd:4 * dd + 4] = W[i]
+            PW4[:, 4 * dd:4 * dd + 4] = PW
+            B4[dd] = B[i]
+            U4[dd] = u[q]
+            R4[dd] = r[q]
+            for k in range(3):
+                Z[dd, k] = z[q, k]
+        L = np.zeros((16, 4 * nd))
+        F = np.empty((nd, 3))
+        _turn_residual_lanes(Z, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L, F, True)
+        for dd in range(nd):
+            for j in range(4):
+                out[b0 + dd, j] = L[15, 4 * dd + j]

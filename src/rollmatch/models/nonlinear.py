@@ -55,7 +55,8 @@ from rollmatch.physics.suspension import (
     roll_steer_angles,
 )
 
-__all__ = ["NonlinearVehicle", "time_response", "steady_state", "steady_turns", "SteadyTurn",
+__all__ = ["NonlinearVehicle", "time_response", "steady_state", "steady_turns",
+           "steady_turns_at_steer", "turn_slip_angles", "SteadyTurn",
            "with_speed", "wheel_slip_angles", "time_outside_slip_range"]
 
 
@@ -544,8 +545,8 @@ def with_speed(nv, speed):
 
     out = dataclasses.replace(nv, lm=dataclasses.replace(nv.lm, speed=speed))
     out.__dict__["wheel"] = nv.wheel  # the cached per-wheel coefficients do not depend on u
-    if "_packed" in nv.__dict__:  # nor the compiled solver's packed inputs
-        out.__dict__["_packed"] = nv.__dict__["_packed"]
+    # nor the compiled solver's packed inputs: one cache shared by all speeds
+    out.__dict__["_shared"] = nv.__dict__.setdefault("_shared", {})
     return out
 
 
@@ -588,9 +589,12 @@ STEADY_TOL = 1e-11
 _FD_STEP = np.array([1e-6, 1e-7, 1e-6])
 #: the largest Newton step in roll and steer [rad]: longer ones are shortened to it
 _DAMP = np.array([0.1, 0.3])
+#: the same for the turns at a given steer: roll [rad] and lateral acceleration [m/s²]
+_DAMP_AT_STEER = np.array([0.1, 2.0])
 
 
-def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, path="numpy"):
+def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, path="numpy",
+                 jacobian=None, reuse_jacobian=False, tol=None):
     """Steady turns at given yaw rates: solve v' = r' = p' = 0 (p = 0, a_y = u·r) for
     (v, φ, δ_sw) by Newton's method, batched over designs.
 
@@ -611,6 +615,14 @@ def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, pat
         The compiled solver (:mod:`rollmatch._kernels.nonlinear`, the same iteration: four
         designs' wheels in SIMD lanes where both tyres are of one formula variant,
         ``"numba-scalar"`` one design at a time) or this numpy one.
+    jacobian : ndarray (N, 3, 3), optional
+        Receives each active design's last Jacobian (Broyden's, at its solution).
+    reuse_jacobian : bool
+        Start from ``jacobian``'s contents (a nearby solve's) instead of forward differences:
+        three evaluations fewer per design, for a start close to the solution.
+    tol : float, optional
+        The Newton step's relative size at which a solve has converged [-]; default
+        :data:`STEADY_TOL`.
 
     Returns
     -------
@@ -628,19 +640,8 @@ def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, pat
                       np.broadcast_to(lm.steering_ratio * (lm.a + lm.b) * r / u, n)])
     else:
         z = np.array(start, dtype=float, copy=True)
-
-    def residual(z):
-        x = np.stack([z[0], r, z[1], np.zeros(n)])
-        d, _ = nv.derivatives(x, z[2], u * r)
-        return np.stack([d[0], d[1], d[3]])
-
-    active = np.ones(n, bool) if active is None else np.broadcast_to(active, n)
-    kernel = None if path == "numpy" else _compiled_turns(nv, n, path,
-                                                          lanes_off=path == "numba-scalar")
-    if kernel is not None:
-        ok, sign = kernel(r, u, z, active)
-    else:
-        ok, sign = _newton_turns(residual, z, active)
+    ok, sign = _solve_turns(nv, 0, u, r, None, 0.0, z, active, path, jacobian,
+                            reuse_jacobian, tol)
     if reference_sign is not None:
         ok &= sign == reference_sign
     turn = SteadyTurn(lateral_velocity=z[0], yaw_rate=r, roll=z[1], steer_sw=z[2], speed=u,
@@ -648,11 +649,96 @@ def steady_turns(nv, yaw_rate, start=None, reference_sign=None, active=None, pat
     return turn, sign
 
 
-def _newton_turns(residual, z, active):
-    """Newton's method with Broyden's updates on ``residual`` from ``z`` (3, N), in place,
-    for the ``active`` designs: (converged, sign of the Jacobian's determinant).
+def steady_turns_at_steer(nv, steer_sw, start, radius=None, active=None, path="numpy",
+                          jacobian=None, reuse_jacobian=False, tol=None):
+    """Steady turns at given steering-wheel angles: solve v' = r' = p' = 0 (p = 0) for
+    (v, φ, a_y) by the Newton iteration of :func:`steady_turns`, on a circle of constant
+    radius (u = √(a_y R), r = u/R) or at ``nv``'s constant speed (r = a_y/u).
 
-    The Jacobian is taken by forward differences at the start, then updated by Broyden's
+    Near the maximum lateral acceleration, where the turn at a given a_y is a fold of
+    the equations in (v, φ, δ_sw) (its Jacobian singular), the turn at a given steer is
+    regular: the maximum is a smooth maximum of a_y(δ_sw).
+
+    Parameters
+    ----------
+    nv : NonlinearVehicle
+        The model (its speed is the constant speed of ``radius=None``).
+    steer_sw : ndarray (N,)
+        Steering-wheel angle of each design's turn [rad].
+    start : ndarray (3, N)
+        Starting (v [m/s], φ [rad], a_y [m/s²]).
+    radius : float, optional
+        Turn radius [m]; None: constant speed.
+    active, path, jacobian, reuse_jacobian, tol
+        As :func:`steady_turns`.
+
+    Returns
+    -------
+    SteadyTurn
+        The turns (``converged``: the Newton step fell below ``tol``).
+    """
+    if path not in ("auto", "numpy", "numba", "numba-scalar"):
+        raise InputError("path", path, "must be 'auto', 'numpy', 'numba' or 'numba-scalar'")
+    steer = np.asarray(steer_sw, dtype=float)
+    n = steer.shape
+    z = np.array(start, dtype=float, copy=True)
+    u0 = np.broadcast_to(np.asarray(nv.lm.speed, dtype=float), n)
+    R = 0.0 if radius is None else float(radius)
+    ok, _ = _solve_turns(nv, 1, u0, np.zeros(n), steer, R, z, active, path, jacobian,
+                         reuse_jacobian, tol)
+    u, r = _speed_of(z[2], R, u0)
+    return SteadyTurn(lateral_velocity=z[0], yaw_rate=r, roll=z[1], steer_sw=steer, speed=u,
+                      converged=ok)
+
+
+def _speed_of(ay, radius, u):
+    """Speed [m/s] and yaw rate [rad/s] of turns at lateral acceleration ``ay`` on a circle
+    of ``radius`` (0: at the speed ``u``)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if radius > 0:
+            uu = np.sqrt(np.maximum(ay, 0.0) * radius)
+            return uu, uu / radius
+        return u, ay / u
+
+
+def _solve_turns(nv, mode, u, r, steer, radius, z, active, path, jacobian, reuse, tol):
+    """The Newton iteration of the steady turns (mode 0: unknowns (v, φ, δ_sw) at yaw rate
+    ``r`` and speed ``u``; mode 1: (v, φ, a_y) at ``steer``), compiled or numpy; ``z`` in
+    place: (converged, sign of the Jacobian's determinant)."""
+    n = z.shape[1:]
+
+    def residual(z):
+        if mode == 0:
+            uu, rr, dsw, nvu = u, r, z[2], nv
+        else:
+            uu, rr = _speed_of(z[2], radius, u)
+            dsw, nvu = steer, with_speed(nv, uu)
+        x = np.stack([z[0], rr, z[1], np.zeros(n)])
+        d, _ = nvu.derivatives(x, dsw, uu * rr)
+        return np.stack([d[0], d[1], d[3]])
+
+    active = np.ones(n, bool) if active is None else np.broadcast_to(active, n)
+    tol = STEADY_TOL if tol is None else float(tol)
+    if reuse and jacobian is None:
+        raise InputError("reuse_jacobian", True, "needs the jacobian to start from")
+    jac = np.zeros(n + (3, 3)) if jacobian is None else jacobian
+    kernel = None if path == "numpy" else _compiled_turns(nv, n, path,
+                                                          lanes_off=path == "numba-scalar")
+    if kernel is not None:
+        st = np.zeros(n) if steer is None else steer
+        return kernel(r, u, z, active, jac, reuse, tol, mode, st, radius)
+    return _newton_turns(residual, z, active, jac, reuse, tol,
+                         _DAMP if mode == 0 else _DAMP_AT_STEER, early_fail=mode == 0)
+
+
+def _newton_turns(residual, z, active, jac_out, reuse=False, tol=STEADY_TOL, damp=_DAMP,
+                  early_fail=True):
+    """Newton's method with Broyden's updates on ``residual`` from ``z`` (3, N), in place,
+    for the ``active`` designs: (converged, sign of the Jacobian's determinant); ``jac_out``
+    (N, 3, 3) receives the last Jacobians (with ``reuse``, its contents are the start).
+
+    The Jacobian is taken by forward differences at the start (or reused), then updated by
+    Broyden's
     rank-one formula after each step; a step longer than :data:`_DAMP` is shortened; a solve
     stops as failed when its step is not finite or, from the third step on, does not shrink
     to 0.9 of the one before (no turn there: past the limit)."""
@@ -663,6 +749,9 @@ def _newton_turns(residual, z, active):
         f = residual(z)
         jac = np.empty(n + (3, 3))
         for j in range(3):
+            if reuse:
+                jac[..., :, j] = jac_out[..., :, j]
+                continue
             zj = z.copy()
             zj[j] += _FD_STEP[j]
             jac[..., :, j] = np.moveaxis((residual(zj) - f) / _FD_STEP[j], 0, -1)
@@ -674,14 +763,14 @@ def _newton_turns(residual, z, active):
             jn = np.where(good[..., None, None], jac, np.eye(3))
             dz = -np.linalg.solve(jn, np.moveaxis(f, 0, -1)[..., None])[..., 0]
             dz = np.moveaxis(dz, -1, 0)
-            # a step of more than _DAMP in roll or steer is shortened (far from the solution)
-            big = np.maximum(np.abs(dz[1]) / _DAMP[0], np.abs(dz[2]) / _DAMP[1])
+            # a step of more than ``damp`` in roll or steer is shortened (far from the solution)
+            big = np.maximum(np.abs(dz[1]) / damp[0], np.abs(dz[2]) / damp[1])
             dz = np.where(done, 0.0, dz / np.maximum(1.0, big))
             z += dz
             size = np.max(np.abs(dz) / (1.0 + np.abs(z)), axis=0)
-            small = size <= STEADY_TOL
+            small = size <= tol
             ok |= small & ~done & np.all(np.isfinite(z), axis=0)
-            done |= small | ~np.isfinite(size) | ((it >= 2) & (size > 0.9 * prev))
+            done |= small | ~np.isfinite(size) | (early_fail & (it >= 2) & (size > 0.9 * prev))
             prev = size
             if done.all():
                 break
@@ -694,7 +783,27 @@ def _newton_turns(residual, z, active):
             jac = np.where(done[..., None, None], jac, jac + upd)
             f = np.where(done, f, f_new)
             det = np.where(done, det, np.linalg.det(jac))
+    jac_out[active] = jac[active]
     return ok, np.sign(det)
+
+
+def _pack_turns(nv):
+    """The compiled steady-turn kernels and their packed inputs, or None where numba is
+    missing or the model is one they do not cover."""
+    from rollmatch.physics.tires import _EPS_K
+    from rollmatch.physics.tires.base import kernel_family
+
+    tires = (nv.tire_front, nv.tire_rear)
+    w = nv.wheel
+    fits = all(kernel_family(tr) == "magic-formula" for tr in tires) and not any(
+        np.any(w["st"][rows] != 0) and ax.pneumatic_trail is None and tr.mz_given
+        for rows, ax, tr in ((slice(0, 2), nv.front, tires[0]), (slice(2, 4), nv.rear, tires[1])))
+    funcs = (compiled("nonlinear", "steady_turns", "steady_turns_lanes", "turn_slips",
+                      "pack_inputs") if fits else None)
+    if funcs is None:
+        return None
+    scalar, lanes, slips, pack_inputs = funcs
+    return (scalar, lanes, slips), pack_inputs(nv, tires, _EPS_K)
 
 
 def _compiled_turns(nv, n, path, lanes_off=False):
@@ -702,49 +811,94 @@ def _compiled_turns(nv, n, path, lanes_off=False):
     is missing, the batch is below the policy's threshold (``path="auto"``) or the model is
     one it does not cover (then the numpy path runs)."""
     from rollmatch._kernels.policy import NUMBA_MIN
-    from rollmatch.physics.tires.base import kernel_family
 
     size = int(np.prod(n)) if n else 1
     if path == "auto" and size < NUMBA_MIN["nonlinear.steady_turns"]:
         return None
-    tires = (nv.tire_front, nv.tire_rear)
-    w = nv.wheel
-    fits = all(kernel_family(tr) == "magic-formula" for tr in tires) and not any(
-        np.any(w["st"][rows] != 0) and ax.pneumatic_trail is None and tr.mz_given
-        for rows, ax, tr in ((slice(0, 2), nv.front, tires[0]), (slice(2, 4), nv.rear, tires[1])))
-    funcs = (compiled("nonlinear", "steady_turns", "steady_turns_lanes", "pack_inputs")
-             if fits else None)
-    if funcs is None:
+    shared = nv.__dict__.setdefault("_shared", {})
+    if "packed" not in shared:  # (the checks and packing once per vehicle, not per solve)
+        shared["packed"] = _pack_turns(nv)
+    packed = shared["packed"]
+    if packed is None:
         if path in ("numba", "numba-scalar"):
             raise InputError("path", path, "needs numba, Magic Formula tyres and no Mz-based "
                              "compliance steer")
         return None
-    scalar, lanes, pack_inputs = funcs
-    from rollmatch.physics.tires import _EPS_K
-
-    if "_packed" not in nv.__dict__:
-        nv.__dict__["_packed"] = pack_inputs(nv, tires, _EPS_K)
-    W, B, P, v61, PW, var, var_rear = nv.__dict__["_packed"]
+    (scalar, lanes, _), (W, B, P, v61, PW, var, var_rear) = packed
     # four designs' wheels in SIMD lanes where both tyres are of one formula variant
     use_lanes = var == var_rear and not lanes_off
 
-    def run(r, u, z, active):
+    def run(r, u, z, active, jac, reuse, tol, mode, steer, radius):
         zz = np.ascontiguousarray(np.moveaxis(z, 0, -1).reshape(size, 3))
+        jj = np.ascontiguousarray(jac.reshape(size, 3, 3))
         ok = np.zeros(size, bool)
         sign = np.zeros(size)
         args = (GRAVITY, bool(nv.compliance),
                 np.ascontiguousarray(np.broadcast_to(u, n).reshape(size)),
                 np.ascontiguousarray(np.broadcast_to(r, n).reshape(size)), zz,
                 np.ascontiguousarray(active.reshape(size)),
-                STEADY_MAX_ITER, STEADY_TOL, _FD_STEP, _DAMP, ok, sign)
+                STEADY_MAX_ITER, tol, _FD_STEP, _DAMP if mode == 0 else _DAMP_AT_STEER, ok,
+                sign, jj, bool(reuse), int(mode),
+                np.ascontiguousarray(np.broadcast_to(steer, n).reshape(size)), float(radius))
         if use_lanes:
             lanes(W, B, PW, var, *args)
         else:
             scalar(W, B, P, v61, *args)
         z[...] = np.moveaxis(zz.reshape(n + (3,)), -1, 0)
+        jac[...] = jj.reshape(n + (3, 3))
         return ok.reshape(n), sign.reshape(n)
 
     return run
+
+
+def turn_slip_angles(nv, turn, path="numpy"):
+    """The tyre slip angles (4, ...) [rad] of fl, fr, rl, rr (with their compliance steer)
+    of steady turns (p = 0, a_y = u·r), compiled (the wheels of blocks of turns in SIMD
+    lanes, where :func:`steady_turns`' lanes kernel runs) or numpy.
+
+    Parameters
+    ----------
+    nv : NonlinearVehicle
+        The model of N designs (its speed is replaced by the turns').
+    turn : SteadyTurn
+        The turns, arrays (N,) or (K, N) (K turns of each design).
+    path : {"auto", "numpy", "numba", "numba-scalar"}
+        As :func:`steady_turns` (``"numba-scalar"`` runs the numpy evaluation).
+    """
+    shape = np.shape(turn.speed)
+    n = shape[-1:] if shape else ()
+    size = int(np.prod(shape)) if shape else 1
+    if path in ("auto", "numba"):
+        from rollmatch._kernels.policy import NUMBA_MIN
+
+        shared = nv.__dict__.setdefault("_shared", {})
+        if "packed" not in shared:
+            shared["packed"] = _pack_turns(nv)
+        packed = shared["packed"]
+        big = path == "numba" or size >= NUMBA_MIN["nonlinear.steady_turns"]
+        if packed is not None and big and packed[1][5] == packed[1][6]:
+            (_, _, slips), (W, B, _, _, PW, var, _) = packed
+            out = np.zeros((size, 4))
+            z = np.stack([turn.lateral_velocity, turn.roll, turn.steer_sw], axis=-1)
+            design = np.broadcast_to(np.arange(n[0] if n else 1), shape).reshape(size)
+            slips(W, B, PW, var, GRAVITY, bool(nv.compliance),
+                  np.ascontiguousarray(np.broadcast_to(turn.speed, shape).reshape(size)),
+                  np.ascontiguousarray(np.broadcast_to(turn.yaw_rate, shape).reshape(size)),
+                  np.ascontiguousarray(z.reshape(size, 3)), np.ascontiguousarray(design), out)
+            return np.moveaxis(out.reshape(shape + (4,)), -1, 0)
+    out = []
+    rows = [turn] if len(shape) <= 1 else [
+        SteadyTurn(**{k: getattr(turn, k)[j] for k in SteadyTurn.__dataclass_fields__})
+        for j in range(shape[0])]
+    for t in rows:
+        nvu = with_speed(nv, t.speed)
+        x = np.stack([t.lateral_velocity, t.yaw_rate, t.roll, np.zeros(n)])
+        fy, td, _, fz, dc, gam = nvu.wheel_forces(x, t.steer_sw, t.speed * t.yaw_rate)
+        w = nv.wheel
+        q = (x[0] + w["x"] * x[1]) / (t.speed - w["y"] * x[1])
+        alpha = np.arctan((td - q) / (1.0 + q * td))
+        out.append(alpha if dc is None else alpha + dc)
+    return out[0] if len(shape) <= 1 else np.stack(out, axis=1)
 
 
 def steady_state(vehicle, steer_sw, speed):
