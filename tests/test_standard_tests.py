@@ -524,8 +524,8 @@ def test_doc_states_the_circular_continuations_constants():
 
     doc = " ".join(_doc().split())
     for text in (f"({c.FIRST_STEP:g} m/s², then steps of {c.MAX_STEP:g} m/s²",
-                 f"{c.SWITCH:g} times as fast", f"less than {c.LIMIT_TOL:g} m/s²",
-                 f"bisection in a_y to {c.BISECT_TOL:g} m/s²",
+                 f"{c.SWITCH:g} times as fast", f"less than {c.LIMIT_TOL:.0e} m/s²".replace("e-0", "e-"),
+                 f"bisection in a_y to {c.BISECT_TOL:.0e} m/s²".replace("e-0", "e-"),
                  f"bracketed in {c.MAX_STEER_STEPS} steer steps"):
         assert text in doc, text
 
