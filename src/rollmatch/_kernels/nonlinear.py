@@ -573,14 +573,15 @@ def _det3(J):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F, store=False):
+def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F, store=False,
+                         count=-1):
     """:func:`_turn_residual` of ``m`` states (rows of ``Z``, each with its own yaw rate
     ``R`` and speed ``U``), their wheels in SIMD lanes (:func:`_lane_forces`, lane 4 d + j):
     the slips from v/u and r/u (the kinematics depend on them only), the body equations per
     state at its own speed. ``Wl``, ``PWl`` the states' wheel columns, ``Bl`` their body rows,
     ``L`` (15, 4 m) scratch (16 rows with ``store``: row 15 the tyres' slip angles); ``F``
-    (m, 3) receives v', r', p'."""
-    m = Z.shape[0]
+    (m, 3) receives v', r', p'. With ``count`` >= 0, the first ``count`` states only."""
+    m = Z.shape[0] if count < 0 else count
     for dd in range(m):
         phi = Z[dd, 1]
         L[9, dd] = math.tan(Z[dd, 2] / Bl[dd, 0] + Wl[2, 4 * dd] * phi)
@@ -618,12 +619,13 @@ def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F, store
 
 
 @nb.njit(cache=True, inline="always")
-def _map_states(Zs, per, b0, mode, steer, radius, u, r, Zr, R, U):
-    """:func:`_turn_inputs` of each state (row) of ``Zs``, of design ``b0 + row // per``."""
+def _map_states(Zs, per, idx, count, mode, steer, radius, u, r, Zr, R, U):
+    """:func:`_turn_inputs` of the first ``count`` states (rows) of ``Zs``, of the designs
+    ``idx[row // per]``."""
     zk = np.empty(3)
     zr = np.empty(3)
-    for q in range(Zs.shape[0]):
-        i = b0 + q // per
+    for q in range(count):
+        i = idx[q // per]
         for k in range(3):
             zk[k] = Zs[q, k]
         R[q], U[q] = _turn_inputs(zk, mode, steer[i], radius, r[i], u[i], zr)
@@ -634,14 +636,15 @@ def _map_states(Zs, per, b0, mode, steer, radius, u, r, Zr, R, U):
 @nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
 def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol, fd, damp,
                        ok, sign, jac, reuse, mode, steer, radius):
-    """:func:`steady_turns` of :data:`LANES` designs at a time in lockstep, their wheels in
-    SIMD lanes (:func:`_turn_residual_lanes`): the forward-difference Jacobian's four states
-    of the four designs in one evaluation of 64 lanes, each Broyden step's four in one of 16.
-    Each design follows the scalar kernel's iteration step for step (its own convergence,
-    damping and failure); the last block overlaps the one before where ``N`` is not a
-    multiple of the block. Both tyres of one formula variant ``var``. With ``reuse``, the
-    start Jacobians are ``jac``'s (one evaluation of 16 lanes instead of 64); ``mode``,
-    ``steer``, ``radius`` as :func:`steady_turns`'."""
+    """:func:`steady_turns` of :data:`TURN_LANES` designs at a time, their wheels in SIMD
+    lanes (:func:`_turn_residual_lanes`): the forward-difference Jacobian's four states of
+    the designs in one evaluation, each Broyden step's in one of a quarter the lanes. Each
+    design follows the scalar kernel's iteration step for step (its own convergence, damping
+    and failure); a design that is done leaves the lanes (it swaps places with the last
+    one still iterating), so an evaluation costs what the designs still iterating need. The
+    last block overlaps the one before where ``N`` is not a multiple of the block. Both tyres
+    of one formula variant ``var``. With ``reuse``, the start Jacobians are ``jac``'s;
+    ``mode``, ``steer``, ``radius`` as :func:`steady_turns`'."""
     N = W.shape[0]
     nf = W.shape[1]
     nb_ = B.shape[1]
@@ -653,142 +656,158 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
     for blk in nb.prange(n_blocks):
         b0 = min(blk * D, N - D) if N >= D else 0
         nd = D if N >= D else N
-        any_active = False
+        # the block's active designs in places 0..m-1 (idx: their rows)
+        idx = np.empty(nd, np.int64)
+        m = 0
         for dd in range(nd):
-            any_active = any_active or active[b0 + dd]
-        if not any_active:
-            for dd in range(nd):
-                ok[b0 + dd] = False
-                sign[b0 + dd] = 0.0
+            i = b0 + dd
+            if active[i]:
+                idx[m] = i
+                m += 1
+            else:
+                ok[i] = False
+                sign[i] = 0.0
+        if m == 0:
             continue
-        m16 = 4 * nd
+        na = m
         W4 = np.empty((nf, 4 * nd))
         B4 = np.empty((nd, nb_))
         PW4 = np.empty((PW.shape[0], 4 * nd))
         U4 = np.empty(nd)
         R4 = np.empty(nd)
-        for dd in range(nd):
-            i = b0 + dd
-            W4[:, 4 * dd:4 * dd + 4] = W[i]
-            PW4[:, 4 * dd:4 * dd + 4] = PW
-            B4[dd] = B[i]
-        # the forward differences' sixteen states (built only when they are taken)
-        m = 1 if reuse else m16
-        W16 = np.empty((nf, 4 * m))
-        B16 = np.empty((m, nb_))
-        PW16 = np.empty((PW.shape[0], 4 * m))
-        U16 = np.empty(m)
-        R16 = np.empty(m)
-        if not reuse:
-            for dd in range(nd):
-                i = b0 + dd
-                for q in range(4):
-                    s = 4 * dd + q
-                    W16[:, 4 * s:4 * s + 4] = W[i]
-                    PW16[:, 4 * s:4 * s + 4] = PW
-                    B16[s] = B[i]
-        L4 = np.zeros((15, 4 * nd))
-        L16 = np.zeros((15, 4 * m))
+        for p in range(m):
+            W4[:, 4 * p:4 * p + 4] = W[idx[p]]
+            PW4[:, 4 * p:4 * p + 4] = PW
+            B4[p] = B[idx[p]]
         Z = np.empty((nd, 3))
-        Z16 = np.empty((m16, 3))
         Zr = np.empty((nd, 3))  # the residual's (v, φ, δ_sw) of the unknowns (mode)
-        Zr16 = np.empty((m16, 3))
         F = np.empty((nd, 3))
         Fn = np.empty((nd, 3))
-        F16 = np.empty((m16, 3))
         J = np.zeros((nd, 3, 3))
         det = np.zeros(nd)
         prev = np.full(nd, np.inf)
-        done = np.zeros(nd, np.bool_)
         okb = np.zeros(nd, np.bool_)
         dz = np.zeros(3)
         DZ = np.zeros((nd, 3))  # each design's last step, for Broyden's update
-        for dd in range(nd):
-            done[dd] = not active[b0 + dd]
+        L4 = np.zeros((15, 4 * nd))
+        for p in range(m):
             for k in range(3):
-                Z[dd, k] = z[b0 + dd, k]
-            for q in range(4):
-                for k in range(3):
-                    Z16[4 * dd + q, k] = Z[dd, k]
-                if q > 0:
-                    Z16[4 * dd + q, q - 1] += fd[q - 1]
+                Z[p, k] = z[idx[p], k]
         if reuse:
-            _map_states(Z, 1, b0, mode, steer, radius, u, r, Zr, R4, U4)
-            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, F)
-            for dd in range(nd):
+            _map_states(Z, 1, idx, m, mode, steer, radius, u, r, Zr, R4, U4)
+            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, F, False,
+                                 m)
+            for p in range(m):
                 for j in range(3):
                     for k in range(3):
-                        J[dd, k, j] = jac[b0 + dd, k, j]
-                det[dd] = _det3(J[dd])
+                        J[p, k, j] = jac[idx[p], k, j]
+                det[p] = _det3(J[p])
         else:
-            _map_states(Z16, 4, b0, mode, steer, radius, u, r, Zr16, R16, U16)
+            # the forward differences' four states of each design
+            m16 = 4 * m
+            W16 = np.empty((nf, 4 * m16))
+            B16 = np.empty((m16, nb_))
+            PW16 = np.empty((PW.shape[0], 4 * m16))
+            U16 = np.empty(m16)
+            R16 = np.empty(m16)
+            Z16 = np.empty((m16, 3))
+            Zr16 = np.empty((m16, 3))
+            F16 = np.empty((m16, 3))
+            L16 = np.zeros((15, 4 * m16))
+            for p in range(m):
+                for q in range(4):
+                    s = 4 * p + q
+                    W16[:, 4 * s:4 * s + 4] = W[idx[p]]
+                    PW16[:, 4 * s:4 * s + 4] = PW
+                    B16[s] = B[idx[p]]
+                    for k in range(3):
+                        Z16[s, k] = Z[p, k]
+                    if q > 0:
+                        Z16[s, q - 1] += fd[q - 1]
+            _map_states(Z16, 4, idx, m16, mode, steer, radius, u, r, Zr16, R16, U16)
             _turn_residual_lanes(Zr16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16,
-                                 F16)
-            for dd in range(nd):
+                                 F16, False, m16)
+            for p in range(m):
                 for k in range(3):
-                    F[dd, k] = F16[4 * dd, k]
+                    F[p, k] = F16[4 * p, k]
                 for j in range(3):
                     for k in range(3):
-                        J[dd, k, j] = (F16[4 * dd + 1 + j, k] - F[dd, k]) / fd[j]
-                det[dd] = _det3(J[dd])
+                        J[p, k, j] = (F16[4 * p + 1 + j, k] - F[p, k]) / fd[j]
+                det[p] = _det3(J[p])
         for it in range(max_iter):
-            for dd in range(nd):
-                if done[dd]:
-                    continue
-                Jd = J[dd]
-                f = F[dd]
-                dt = det[dd]
+            p = 0
+            while p < m:
+                done = False
+                f = F[p]
+                dt = det[p]
                 if not (math.isfinite(dt) and dt != 0.0 and math.isfinite(f[0])
                         and math.isfinite(f[1]) and math.isfinite(f[2])):
-                    done[dd] = True
-                    continue
-                size = _newton_step(Jd, f, dt, damp, Z[dd], dz)
-                for k in range(3):
-                    DZ[dd, k] = dz[k]
-                if size <= tol:
-                    okb[dd] = (math.isfinite(Z[dd, 0]) and math.isfinite(Z[dd, 1])
-                               and math.isfinite(Z[dd, 2]))
-                    done[dd] = True
-                    continue
-                if not math.isfinite(size) or (mode == 0 and it >= 2
-                                               and size > 0.9 * prev[dd]):
-                    done[dd] = True
-                    continue
-                prev[dd] = size
-            all_done = True
-            for dd in range(nd):
-                all_done = all_done and done[dd]
-            if all_done:
+                    done = True
+                else:
+                    size = _newton_step(J[p], f, dt, damp, Z[p], dz)
+                    for k in range(3):
+                        DZ[p, k] = dz[k]
+                    if size <= tol:
+                        okb[p] = (math.isfinite(Z[p, 0]) and math.isfinite(Z[p, 1])
+                                  and math.isfinite(Z[p, 2]))
+                        done = True
+                    elif not math.isfinite(size) or (mode == 0 and it >= 2
+                                                     and size > 0.9 * prev[p]):
+                        done = True
+                    else:
+                        prev[p] = size
+                if done:  # out of the lanes: the last one still iterating takes its place
+                    m -= 1
+                    if p != m:
+                        _swap_places(p, m, idx, W4, B4, Z, F, J, det, prev, okb, DZ)
+                else:
+                    p += 1
+            if m == 0:
                 break
-            _map_states(Z, 1, b0, mode, steer, radius, u, r, Zr, R4, U4)
-            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn)
-            for dd in range(nd):
-                if done[dd]:
-                    continue
-                d0, d1, d2 = DZ[dd, 0], DZ[dd, 1], DZ[dd, 2]
+            _map_states(Z, 1, idx, m, mode, steer, radius, u, r, Zr, R4, U4)
+            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn, False,
+                                 m)
+            for p in range(m):
+                d0, d1, d2 = DZ[p, 0], DZ[p, 1], DZ[p, 2]
                 nrm = d0 * d0 + d1 * d1 + d2 * d2
                 if nrm <= 0.0:
                     nrm = 1.0
                 for k in range(3):
-                    c = Fn[dd, k] - F[dd, k] - (J[dd, k, 0] * d0 + J[dd, k, 1] * d1
-                                                + J[dd, k, 2] * d2)
-                    J[dd, k, 0] += c * d0 / nrm
-                    J[dd, k, 1] += c * d1 / nrm
-                    J[dd, k, 2] += c * d2 / nrm
-                    F[dd, k] = Fn[dd, k]
-                det[dd] = _det3(J[dd])
-        for dd in range(nd):
-            i = b0 + dd
-            if not active[i]:
-                ok[i] = False
-                sign[i] = 0.0
-                continue
-            ok[i] = okb[dd]
-            sign[i] = 1.0 if det[dd] > 0 else (-1.0 if det[dd] < 0 else 0.0)
+                    c = Fn[p, k] - F[p, k] - (J[p, k, 0] * d0 + J[p, k, 1] * d1
+                                              + J[p, k, 2] * d2)
+                    J[p, k, 0] += c * d0 / nrm
+                    J[p, k, 1] += c * d1 / nrm
+                    J[p, k, 2] += c * d2 / nrm
+                    F[p, k] = Fn[p, k]
+                det[p] = _det3(J[p])
+        for p in range(na):
+            i = idx[p]
+            ok[i] = okb[p]
+            sign[i] = 1.0 if det[p] > 0 else (-1.0 if det[p] < 0 else 0.0)
             for k in range(3):
-                z[i, k] = Z[dd, k]
+                z[i, k] = Z[p, k]
                 for j in range(3):
-                    jac[i, k, j] = J[dd, k, j]
+                    jac[i, k, j] = J[p, k, j]
+
+
+@nb.njit(cache=True, inline="always")
+def _swap_places(p, q, idx, W4, B4, Z, F, J, det, prev, okb, DZ):
+    """Swap the designs in places ``p`` and ``q`` of a block of the lanes kernel."""
+    idx[p], idx[q] = idx[q], idx[p]
+    for c in range(4):
+        for k in range(W4.shape[0]):
+            W4[k, 4 * p + c], W4[k, 4 * q + c] = W4[k, 4 * q + c], W4[k, 4 * p + c]
+    for k in range(B4.shape[1]):
+        B4[p, k], B4[q, k] = B4[q, k], B4[p, k]
+    for k in range(3):
+        Z[p, k], Z[q, k] = Z[q, k], Z[p, k]
+        F[p, k], F[q, k] = F[q, k], F[p, k]
+        DZ[p, k], DZ[q, k] = DZ[q, k], DZ[p, k]
+        for j in range(3):
+            J[p, k, j], J[q, k, j] = J[q, k, j], J[p, k, j]
+    det[p], det[q] = det[q], det[p]
+    prev[p], prev[q] = prev[q], prev[p]
+    okb[p], okb[q] = okb[q], okb[p]
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
