@@ -811,22 +811,23 @@ def _swap_places(p, q, idx, W4, B4, Z, F, J, det, prev, okb, DZ):
 
 
 @nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
-def turn_slips(W, B, PW, var, grav, comp, u, r, z, design, out):
-    """The tyre slip angles (M, 4) [rad] of fl, fr, rl, rr (with their compliance steer) of
-    the steady turns ``z`` (M, 3) of (v, φ, δ_sw) at yaw rates ``r`` and speeds ``u`` of the
-    designs ``design`` (M,) (rows of ``W``, ``B``): one evaluation of
-    :func:`_turn_residual_lanes` per block of :data:`TURN_LANES` turns."""
-    M = z.shape[0]
+def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
+    """The tyre slip angles (K, N, 4) [rad] of fl, fr, rl, rr (with their compliance steer)
+    of K steady turns of each design, ``z`` (K, N, 3) of (v, φ, δ_sw) at yaw rates ``r`` and
+    speeds ``u`` (K, N): per block of :data:`TURN_LANES` designs, one evaluation of
+    :func:`_turn_residual_lanes` for each of the K turns."""
+    K = z.shape[0]
+    N = W.shape[0]
     nf = W.shape[1]
     nb_ = B.shape[1]
     D = TURN_LANES
-    n_blocks = (M + D - 1) // D
+    n_blocks = (N + D - 1) // D
     bits = (len(var) - 1) & 3
     v61 = bits & 1
     pk2 = (bits >> 1) & 1
     for blk in nb.prange(n_blocks):
-        b0 = min(blk * D, M - D) if M >= D else 0
-        nd = D if M >= D else M
+        b0 = min(blk * D, N - D) if N >= D else 0
+        nd = D if N >= D else N
         W4 = np.empty((nf, 4 * nd))
         B4 = np.empty((nd, nb_))
         PW4 = np.empty((PW.shape[0], 4 * nd))
@@ -834,18 +835,18 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, design, out):
         U4 = np.empty(nd)
         R4 = np.empty(nd)
         for dd in range(nd):
-            q = b0 + dd
-            i = design[q]
-            W4[:, 4 * dd:4 * dd + 4] = W[i]
+            W4[:, 4 * dd:4 * dd + 4] = W[b0 + dd]
             PW4[:, 4 * dd:4 * dd + 4] = PW
-            B4[dd] = B[i]
-            U4[dd] = u[q]
-            R4[dd] = r[q]
-            for k in range(3):
-                Z[dd, k] = z[q, k]
+            B4[dd] = B[b0 + dd]
         L = np.zeros((16, 4 * nd))
         F = np.empty((nd, 3))
-        _turn_residual_lanes(Z, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L, F, True)
-        for dd in range(nd):
-            for j in range(4):
-                out[b0 + dd, j] = L[15, 4 * dd + j]
+        for q in range(K):
+            for dd in range(nd):
+                U4[dd] = u[q, b0 + dd]
+                R4[dd] = r[q, b0 + dd]
+                for k in range(3):
+                    Z[dd, k] = z[q, b0 + dd, k]
+            _turn_residual_lanes(Z, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L, F, True)
+            for dd in range(nd):
+                for j in range(4):
+                    out[q, b0 + dd, j] = L[15, 4 * dd + j]

@@ -878,13 +878,14 @@ def turn_slip_angles(nv, turn, path="numpy"):
         big = path == "numba" or size >= NUMBA_MIN["nonlinear.steady_turns"]
         if packed is not None and big and packed[1][5] == packed[1][6]:
             (_, _, slips), (W, B, _, _, PW, var, _) = packed
-            out = np.zeros((size, 4))
+            k = int(np.prod(shape[:-1])) if len(shape) > 1 else 1
+            m = n[0] if n else 1
+            out = np.zeros((k, m, 4))
             z = np.stack([turn.lateral_velocity, turn.roll, turn.steer_sw], axis=-1)
-            design = np.broadcast_to(np.arange(n[0] if n else 1), shape).reshape(size)
             slips(W, B, PW, var, GRAVITY, bool(nv.compliance),
-                  np.ascontiguousarray(np.broadcast_to(turn.speed, shape).reshape(size)),
-                  np.ascontiguousarray(np.broadcast_to(turn.yaw_rate, shape).reshape(size)),
-                  np.ascontiguousarray(z.reshape(size, 3)), np.ascontiguousarray(design), out)
+                  np.ascontiguousarray(np.broadcast_to(turn.speed, shape).reshape(k, m)),
+                  np.ascontiguousarray(np.broadcast_to(turn.yaw_rate, shape).reshape(k, m)),
+                  np.ascontiguousarray(z.reshape(k, m, 3)), out)
             return np.moveaxis(out.reshape(shape + (4,)), -1, 0)
     out = []
     rows = [turn] if len(shape) <= 1 else [
