@@ -438,10 +438,11 @@ def _y_of(z, u):
 
 def _steer_maximum(solver, branch, live, lo, best):
     """The maximum of a_y(δ_sw) of the ``live`` designs, from their last two turns on the
-    branch: the steer steps on in their direction, growing by half each time, until a_y falls
-    (or a step fails: then half the step), then successive parabolic interpolation through
-    the best turn and its neighbours on either side, until neither neighbour is more than
-    LIMIT_TOL below it. Returns the limit, its turn, the designs whose maximum was not
+    branch: the steer steps on in their direction (STEER_STEP of it, then STEER_GROWTH times
+    the step while a_y rises; half the step after a failure) until a_y falls, then parabolic
+    interpolation through the best turn and its neighbours on either side (a vertex too near
+    the best moved by a twentieth of the bracket), until the parabola promises less than
+    LIMIT_TOL over the best. Returns the limit, its turn, the designs whose maximum was not
     bracketed (their limit is a lower bound) and the turns on the near side of it."""
     n = live.shape[0]
     cols = np.arange(n)
