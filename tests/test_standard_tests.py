@@ -174,18 +174,16 @@ def _scipy_limit(nv, radius, steer0, z0):
     return -opt.fun
 
 
-@pytest.mark.parametrize("path", ["numpy", "numba"])
-def test_circular_limit_is_the_maximum_over_the_steer_of_a_separate_solver(veh, path):
+def test_circular_limit_is_the_maximum_over_the_steer_of_a_separate_solver(veh):
     """Random designs (0.5–2× the stiffnesses, both limit axles among them): the package's
     limit equals the maximum over the steer of scipy's steady turns (1e-4 m/s² asked, 5e-4
     allowed), where the march-and-bisect of a_y it replaced stopped up to 0.37 m/s² short
-    (a Newton solve that fails near the fold, where a turn still exists)."""
-    if path == "numba":
-        pytest.importorskip("numba")
+    (a Newton solve that fails near the fold, where a turn still exists). The numpy path (the
+    compiled one equals it: test_steady_turn_solver_numba_equals_numpy)."""
     from rollmatch.models.nonlinear import NonlinearVehicle
 
     X = veh.design() * 2.0 ** np.random.default_rng(11).uniform(-1, 1, (40, 4))
-    res = rm.steady_state_circular(veh, X, points=4, path=path)
+    res = rm.steady_state_circular(veh, X, points=4, path="numpy")
     lim = np.asarray(res.values["max_lateral_acceleration_g"]) * G
     steer = np.deg2rad(np.asarray(res.series["steer_sw_deg"])[:, -1])
     rear = np.flatnonzero(res.labels["limit_axle"] == "rear")
