@@ -675,10 +675,7 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
         PW4 = np.empty((PW.shape[0], 4 * nd))
         U4 = np.empty(nd)
         R4 = np.empty(nd)
-        for p in range(m):
-            W4[:, 4 * p:4 * p + 4] = W[idx[p]]
-            PW4[:, 4 * p:4 * p + 4] = PW
-            B4[p] = B[idx[p]]
+        _pack_block(W, B, PW, idx, m, 1, W4, B4, PW4)
         Z = np.empty((nd, 3))
         Zr = np.empty((nd, 3))  # the residual's (v, φ, δ_sw) of the unknowns (mode)
         F = np.empty((nd, 3))
@@ -714,16 +711,13 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
             Zr16 = np.empty((m16, 3))
             F16 = np.empty((m16, 3))
             L16 = np.zeros((15, 4 * m16))
+            _pack_block(W, B, PW, idx, m, 4, W16, B16, PW16)
             for p in range(m):
                 for q in range(4):
-                    s = 4 * p + q
-                    W16[:, 4 * s:4 * s + 4] = W[idx[p]]
-                    PW16[:, 4 * s:4 * s + 4] = PW
-                    B16[s] = B[idx[p]]
                     for k in range(3):
-                        Z16[s, k] = Z[p, k]
+                        Z16[4 * p + q, k] = Z[p, k]
                     if q > 0:
-                        Z16[s, q - 1] += fd[q - 1]
+                        Z16[4 * p + q, q - 1] += fd[q - 1]
             _map_states(Z16, 4, idx, m16, mode, steer, radius, u, r, Zr16, R16, U16)
             _turn_residual_lanes(Zr16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16,
                                  F16, False, m16)
@@ -791,6 +785,19 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
 
 
 @nb.njit(cache=True, inline="always")
+def _pack_block(W, B, PW, rows, m, reps, Wl, Bl, PWl):
+    """The lanes of a block: design ``rows[p]`` (p < ``m``) in states reps·p … reps·p +
+    reps − 1, its wheels in lanes 4 s … 4 s + 3 of ``Wl``, ``PWl`` and its body in row s
+    of ``Bl``."""
+    for p in range(m):
+        for q in range(reps):
+            s = reps * p + q
+            Wl[:, 4 * s:4 * s + 4] = W[rows[p]]
+            PWl[:, 4 * s:4 * s + 4] = PW
+            Bl[s] = B[rows[p]]
+
+
+@nb.njit(cache=True, inline="always")
 def _swap_places(p, q, idx, W4, B4, Z, F, J, det, prev, okb, DZ):
     """Swap the designs in places ``p`` and ``q`` of a block of the lanes kernel."""
     idx[p], idx[q] = idx[q], idx[p]
@@ -834,10 +841,7 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
         Z = np.empty((nd, 3))
         U4 = np.empty(nd)
         R4 = np.empty(nd)
-        for dd in range(nd):
-            W4[:, 4 * dd:4 * dd + 4] = W[b0 + dd]
-            PW4[:, 4 * dd:4 * dd + 4] = PW
-            B4[dd] = B[b0 + dd]
+        _pack_block(W, B, PW, np.arange(b0, b0 + nd), nd, 1, W4, B4, PW4)
         L = np.zeros((16, 4 * nd))
         F = np.empty((nd, 3))
         for q in range(K):

@@ -571,22 +571,6 @@ def _pick(mask, a, b):
                          for k in SteadyTurn.__dataclass_fields__})
 
 
-def _wheel_state(solver, turn):
-    """Per-wheel forces [N], tyre slips [rad], loads [N] and inclinations [rad] of turns."""
-    from rollmatch.models.nonlinear import with_speed
-
-    nv = with_speed(solver.nv, turn.speed)
-    n = turn.speed.shape
-    x = np.stack([turn.lateral_velocity, turn.yaw_rate, turn.roll, np.zeros(n)])
-    fy, td, _, fz, dc, gam = nv.wheel_forces(x, turn.steer_sw, turn.speed * turn.yaw_rate)
-    w = nv.wheel
-    q = (x[0] + w["x"] * x[1]) / (turn.speed - w["y"] * x[1])
-    alpha = np.arctan((td - q) / (1.0 + q * td))
-    if dc is not None:
-        alpha = alpha + dc
-    return fy, alpha, fz, gam
-
-
 def _curve_series(solver, curve, levels, wb, i_s):
     """The curves (N, P) of the turns ``curve`` (P turns of (N,))."""
     from rollmatch.models.nonlinear import SteadyTurn, turn_slip_angles
@@ -650,7 +634,9 @@ def _gradients(solver, branch, levels, jacs, at, lim, wb, i_s):
 
 def _limit_axle(solver, turn):
     """``front`` or ``rear``: the axle of higher utilisation Σ|F_y| / Σ μ F_z at the limit."""
-    fy, alpha, fz, gam = _wheel_state(solver, turn)
+    from rollmatch.models.nonlinear import turn_wheels
+
+    fy, alpha, fz, gam = turn_wheels(solver.nv, turn)
     tires = (solver.nv.tire_front, solver.nv.tire_rear)
     use = []
     for rows, tire in ((slice(0, 2), tires[0]), (slice(2, 4), tires[1])):

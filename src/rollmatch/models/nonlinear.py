@@ -56,7 +56,7 @@ from rollmatch.physics.suspension import (
 )
 
 __all__ = ["NonlinearVehicle", "time_response", "steady_state", "steady_turns",
-           "steady_turns_at_steer", "turn_slip_angles", "SteadyTurn",
+           "steady_turns_at_steer", "turn_slip_angles", "turn_wheels", "SteadyTurn",
            "with_speed", "wheel_slip_angles", "time_outside_slip_range"]
 
 
@@ -892,14 +892,29 @@ def turn_slip_angles(nv, turn, path="numpy"):
         SteadyTurn(**{k: getattr(turn, k)[j] for k in SteadyTurn.__dataclass_fields__})
         for j in range(shape[0])]
     for t in rows:
-        nvu = with_speed(nv, t.speed)
-        x = np.stack([t.lateral_velocity, t.yaw_rate, t.roll, np.zeros(n)])
-        fy, td, _, fz, dc, gam = nvu.wheel_forces(x, t.steer_sw, t.speed * t.yaw_rate)
-        w = nv.wheel
-        q = (x[0] + w["x"] * x[1]) / (t.speed - w["y"] * x[1])
-        alpha = np.arctan((td - q) / (1.0 + q * td))
-        out.append(alpha if dc is None else alpha + dc)
+        out.append(turn_wheels(nv, t)[1])
     return out[0] if len(shape) <= 1 else np.stack(out, axis=1)
+
+
+def turn_wheels(nv, turn):
+    """Per-wheel lateral forces [N], tyre slip angles (with their compliance steer) [rad],
+    loads [N] and inclinations [rad] of steady turns (arrays (N,)), each (4, N), numpy.
+
+    Parameters
+    ----------
+    nv : NonlinearVehicle
+        The model (its speed is replaced by the turns').
+    turn : SteadyTurn
+        The turns.
+    """
+    nvu = with_speed(nv, turn.speed)
+    x = np.stack([turn.lateral_velocity, turn.yaw_rate, turn.roll,
+                  np.zeros(np.shape(turn.speed))])
+    fy, td, _, fz, dc, gam = nvu.wheel_forces(x, turn.steer_sw, turn.speed * turn.yaw_rate)
+    w = nv.wheel
+    q = (x[0] + w["x"] * x[1]) / (turn.speed - w["y"] * x[1])
+    alpha = np.arctan((td - q) / (1.0 + q * td))
+    return fy, (alpha if dc is None else alpha + dc), fz, gam
 
 
 def steady_state(vehicle, steer_sw, speed):
