@@ -807,8 +807,8 @@ def _pack_turns(nv):
 
 
 def _compiled_turns(nv, n, path, lanes_off=False):
-    """``run(r, u, z) -> (ok, sign)`` through the compiled Newton solver, or None where numba
-    is missing, the batch is below the policy's threshold (``path="auto"``) or the model is
+    """``run(r, u, z, active, jac, reuse, tol, mode, steer, radius) -> (ok, sign)`` through
+    the compiled Newton solver (``z``, ``jac`` in place), or None where numba is missing, the batch is below the policy's threshold (``path="auto"``) or the model is
     one it does not cover (then the numpy path runs)."""
     from rollmatch._kernels.policy import NUMBA_MIN
 
