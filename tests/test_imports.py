@@ -29,10 +29,11 @@ LAYERS = {
     "models": 5,  # linear, quasi-linear, nonlinear
     "manoeuvres": 6,  # steering inputs, swept/stepped sine, FRF estimation
     "analysis": 7,  # the public calls in file units
-    "studies": 8,  # optimisation, decision, DOE, calibration, the study
-    "output": 9,  # figures, files, the report
-    "app": 10, "cli": 10,  # interfaces
-    "__init__": 11,  # the public namespace
+    "measured": 8,  # measured logs: reading, preparing, estimating, correlating
+    "studies": 9,  # optimisation, decision, DOE, calibration, the study
+    "output": 10,  # figures, files, the report
+    "app": 11, "cli": 11,  # interfaces
+    "__init__": 12,  # the public namespace
 }
 
 
@@ -137,7 +138,7 @@ def test_every_module_has_a_layer():
 def test_the_package_is_layered_in_subpackages():
     top = sorted(m for m in import_graph() if "." not in m)
     assert set(top) <= {"__init__", "analysis", "cli", "app"} | {"core", "_kernels", "physics",
-        "inputs", "metrics", "models", "manoeuvres", "studies", "output", "presets"}, top
+        "inputs", "metrics", "models", "manoeuvres", "measured", "studies", "output", "presets"}, top
 
 
 @pytest.mark.parametrize("mod", sorted(import_graph()))

@@ -88,6 +88,12 @@ _LAZY = {
     "load_study": ("studies.study", "load_study"),
     "write_study": ("output.report", "write_study"),
     "sine_sweep": ("manoeuvres.sweep", "sine_sweep"),
+    "read_log": ("measured.logs", "read_log"),
+    "prepare_log": ("measured.prepare", "prepare_log"),
+    "measure": ("measured.estimate", "measure"),
+    "correlate": ("measured.correlate", "correlate"),
+    "Measurement": ("measured.estimate", "Measurement"),
+    "MeasuredFRF": ("measured.estimate", "MeasuredFRF"),
 }
 # model-layer names that were exported here before (SI signatures); still reachable, with a
 # FutureWarning, from their modules
@@ -184,5 +190,11 @@ __all__ = [
     "step_steer",
     "steady_state_circular",
     "sine_with_dwell",
+    "read_log",
+    "prepare_log",
+    "measure",
+    "correlate",
+    "Measurement",
+    "MeasuredFRF",
     "__version__",
 ]

@@ -299,6 +299,96 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
 
 
 @cli.command()
+@click.argument("logs", nargs=-1, required=True, metavar="LOG...")
+@click.option("--map", "mapping", default=None,
+              help="MAP.toml: each channel's column, unit and sign, the accelerometer's "
+              "position (docs/measured.md); without it the headers name the channels.")
+@click.option("--test", "test", type=click.Choice(["sweep", "step"]), default="sweep",
+              show_default=True, help="What the logs hold: swept-sine or step-steer runs.")
+@click.option("--vehicle", default=None,
+              help="Correlate with this vehicle: its FRFs at every fidelity over the measured "
+              "one, metric differences in units of the intervals (sweep).")
+@click.option("--frequency-hz", type=float, default=FREQUENCY_HZ, show_default=True,
+              help="Metric frequency [Hz].")
+@click.option("--cutoff-hz", type=float, default=10.0, show_default=True,
+              help="Zero-phase low-pass cut-off [Hz].")
+@click.option("--speed-kmh", type=float, default=None,
+              help="Stated test speed [km/h] (default: each run's mean).")
+@click.option("--out", default="rollmatch-out/measure", show_default=True, help="Output folder.")
+@click.option("--json", "as_json", is_flag=True, help="Print the values as JSON on stdout.")
+def measure(logs, mapping, test, vehicle, frequency_hz, cutoff_hz, speed_kmh, out, as_json):
+    """Measured logs (CSV or Parquet) to FRFs and metrics with 95 % intervals (sweep) or
+    ISO 7401 values per run with their spread (step), into --out (measured.json,
+    measured_values.csv, and for a sweep measured_frf.csv, measured_frf.png; with --vehicle
+    correlation.csv)."""
+    from rollmatch.core.io import provenance, save_figure, write_csv, write_json
+    from rollmatch.measured.estimate import measure as run_measure
+    from rollmatch.output.plots import close, frf_figure
+
+    outdir = _out_dir(out)
+    veh = _vehicle(vehicle) if vehicle else None
+    t0 = time.perf_counter()
+    res = run_measure(list(logs), mapping, test=test, frequency_hz=frequency_hz,
+                      cutoff_hz=cutoff_hz, speed_kmh=speed_kmh)
+    files = {"measured_values.csv": res.to_frame()}
+    summary = res.to_dict()
+    corr = None
+    if res.frf is not None:
+        frame = res.frf.to_frame()
+        files["measured_frf.csv"] = frame
+        curves = {"measured (95 % band)": frame}
+        if veh is not None:
+            from rollmatch.measured.correlate import correlate, model_frfs
+
+            curves.update(model_frfs(res, veh))
+            corr = correlate(res, veh)
+            files["correlation.csv"] = corr
+            summary["correlation"] = corr.to_dict(orient="records")
+    elif test == "step":
+        import pandas as pd
+
+        files["step_runs.csv"] = pd.DataFrame(res.runs)
+    for name, df in files.items():
+        write_csv(outdir / name, df)
+    if res.frf is not None:
+        fig = frf_figure(curves, frequency_hz, f"measured: {', '.join(Path(x).name for x in logs)}")
+        save_figure(fig, outdir / "measured_frf.png")
+        close(fig)
+    elapsed = time.perf_counter() - t0
+    write_json(outdir / "measured.json", {**summary, "seconds": elapsed, **provenance()})
+    for f in res.flags:
+        click.echo(f"warning: {f}", err=True)
+    if as_json:
+        click.echo(json.dumps(json_ready_values(res)))
+        return
+    rows = res.to_frame()
+    for _, r in rows.iterrows():
+        lo, hi = r["low"], r["high"]
+        band = f"  [{lo:.4g}, {hi:.4g}]" if np.isfinite(lo) and np.isfinite(hi) else ""
+        weak = ""
+        if r["key"] == "yaw_resonance_hz" and not res.extra.get("yaw_resonance_resolved", True):
+            weak = "  (not resolved: band shown)"
+        click.echo(f"{r['key']:34s} {r['value']:.4g}{band}{weak}")
+    if corr is not None:
+        click.echo("model − measured in units of the interval's half-width (|z| ≤ 1: inside):")
+        for _, r in corr.iterrows():
+            zs = "  ".join(f"{m} {r[m + '_z']:+.2f}" for m in ("linear", "quasi-linear",
+                                                              "nonlinear"))
+            click.echo(f"  {r['key']:32s} {zs}")
+    names = ", ".join(list(files) + (["measured_frf.png"] if res.frf is not None else [])
+                      + ["measured.json"])
+    click.echo(f"wrote {names} to {outdir} ({elapsed:.1f} s)")
+
+
+def json_ready_values(res) -> dict:
+    """The values of a measurement for ``--json`` (NaN as null)."""
+    from rollmatch.core.io import json_ready
+
+    d = res.to_dict()
+    return json_ready({k: v for k, v in d.items() if k not in ("logs", "runs")})
+
+
+@cli.command()
 @click.argument("vehicle")
 @click.option("--targets", required=True, help="TARGETS.toml: targets, parameter bounds.")
 @click.option("--out", "out_file", required=True, help="Calibrated vehicle TOML to write.")

@@ -21,7 +21,8 @@ def frf_figure(curves: dict, marker_hz: float = 0.5, title: str = ""):
     Parameters
     ----------
     curves : dict
-        ``{label: DataFrame}`` as given by :meth:`rollmatch.FrequencyResponse.to_frame`.
+        ``{label: DataFrame}`` as given by :meth:`rollmatch.FrequencyResponse.to_frame`;
+        a measured FRF's ``_low``/``_high`` columns are drawn as its 95 % band.
     marker_hz : float
         Frequency to mark (the metric frequency) [Hz].
     title : str
@@ -41,8 +42,13 @@ def frf_figure(curves: dict, marker_hz: float = 0.5, title: str = ""):
     fig, axes = plt.subplots(rows, 4, figsize=(15, 6.5 if rows == 2 else 9), sharex=True)
     for j, (g, p, name, unit, stem) in enumerate(panels):
         for label, df in curves.items():
-            axes[0, j].plot(df["frequency_hz"], df[g], label=label)
-            axes[1, j].plot(df["frequency_hz"], df[p], label=label)
+            line, = axes[0, j].plot(df["frequency_hz"], df[g], label=label)
+            axes[1, j].plot(df["frequency_hz"], df[p], label=label, color=line.get_color())
+            for i, col in ((0, g), (1, p)):  # a measured FRF's 95 % band
+                if f"{col}_low" in df:
+                    axes[i, j].fill_between(df["frequency_hz"], df[f"{col}_low"],
+                                            df[f"{col}_high"], color=line.get_color(),
+                                            alpha=0.25, lw=0)
             if coh and f"{stem}_coherence" in df:
                 axes[2, j].plot(df["frequency_hz"], df[f"{stem}_coherence"], label=label)
         axes[0, j].set_title(name)
