@@ -289,3 +289,118 @@ def test_cli_bad_log_is_one_error_line(tmp_path):
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: x.csv:"), p.stderr
     assert not (tmp_path / "o").exists()
+
+
+# -- docs/measured.md: its generated tables are what this file's runs give ----------------------
+DOC = __import__("pathlib").Path(__file__).resolve().parents[1] / "docs" / "measured.md"
+EXAMPLES = DOC.parent / "examples"
+TRUE_EXAMPLE = {"vehicle.yaw_inertia_kgm2": 2850.0, "tire.scaling.LKY": 1.15}
+
+
+def _block(name):
+    import re
+
+    text = DOC.read_text(encoding="utf-8")
+    m = re.search(rf"<!-- generated: {name} -->\n(.*?)<!-- end generated -->", text, re.S)
+    assert m, name
+    return m.group(1).strip()
+
+
+def round_trip_table(round_trips, stepped, swept):
+    rows = ["| metric | bias vs stepped sine | sd | largest error | intervals with the stepped "
+            "sine's value | with the noiseless sweep's |", "|---|---|---|---|---|---|"]
+    for k in GAINS + DELAYS:
+        e = np.array([_err(k, m.values[k], stepped[k]) for m in round_trips])
+        scale, unit = (100.0, "%") if k in GAINS else (1000.0, "ms")
+        a = np.mean([m.intervals[k][0] <= stepped[k] <= m.intervals[k][1] for m in round_trips])
+        b = np.mean([m.intervals[k][0] <= swept[k] <= m.intervals[k][1] for m in round_trips])
+        rows.append(f"| {k} | {e.mean() * scale:+.2f} {unit} | {e.std() * scale:.2f} {unit} | "
+                    f"{np.max(np.abs(e)) * scale:.2f} {unit} | {a:.0%} | {b:.0%} |")
+    return "\n".join(rows)
+
+
+def test_measured_doc_round_trip_table(round_trips, stepped, swept):
+    assert _block("round trip") == round_trip_table(round_trips, stepped, swept)
+    text = DOC.read_text(encoding="utf-8")
+    # the doc's "0.8 % (roll) and 0.7 % (sideslip) below its steady-state one"
+    for k, pct in (("roll_gain", "0.8 % (roll)"), ("sideslip_gain", "0.7 % (sideslip)")):
+        assert round(100 * (1 - swept[k] / stepped[k]), 1) == float(pct.split()[0]), k
+        assert pct in text
+
+
+def test_example_logs_are_what_their_script_makes(tmp_path, monkeypatch):
+    """docs/examples/make_logs.py, run anew, writes the committed logs (to 6 digits)."""
+    import importlib.util
+
+    import pandas as pd
+
+    spec = importlib.util.spec_from_file_location("make_logs", EXAMPLES / "make_logs.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    monkeypatch.setattr(mod, "HERE", tmp_path)
+    mod.main()
+    for name in ("synthetic-sweep.csv", "synthetic-steps.csv"):
+        a, b = pd.read_csv(EXAMPLES / name), pd.read_csv(tmp_path / name)
+        assert list(a.columns) == list(b.columns)
+        np.testing.assert_allclose(a.to_numpy(), b.to_numpy(), rtol=2e-5, atol=1e-9)
+
+
+def example_tables():
+    """The worked example's tables: the sweep measured against paper-sedan, and the
+    calibration to it (the CLI's own numbers, through its JSON)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        p = run_cli("measure", EXAMPLES / "synthetic-sweep.csv", "--map",
+                    EXAMPLES / "synthetic.map.toml", "--vehicle", "paper-sedan", "--json",
+                    "--out", f"{tmp}/m")
+        assert p.returncode == 0, p.stderr
+        d = json.loads(p.stdout)
+        from pathlib import Path
+
+        corr = {r["key"]: r for r in json.loads(
+            Path(f"{tmp}/m/measured.json").read_text(encoding="utf-8"))["correlation"]}
+        q = run_cli("calibrate", "paper-sedan", "--targets",
+                    EXAMPLES / "calibrate-measured.toml", "--measured",
+                    EXAMPLES / "synthetic-sweep.csv", "--map", EXAMPLES / "synthetic.map.toml",
+                    "--out", f"{tmp}/cal.toml", "--json")
+        assert q.returncode == 0, q.stderr
+        c = json.loads(q.stdout)
+    rows = ["| metric | measured | 95 % interval | paper-sedan, nonlinear | z |",
+            "|---|---|---|---|---|"]
+    for k in rm.METRIC_KEYS:
+        lo, hi = d["ci95"][k]
+        rows.append(f"| {k} | {d[k]:.4g} | {lo:.4g}–{hi:.4g} | {corr[k]['nonlinear']:.4g} | "
+                    f"{corr[k]['nonlinear_z']:+.1f} |")
+    cal = ["| parameter | paper-sedan | calibrated | posterior sd | the car that made the log |",
+           "|---|---|---|---|---|"]
+    for n, v in c["parameters"].items():
+        cal.append(f"| `{n}` | {c['initial'][n]:.4g} | {v:.4g} | {c['posterior_sd'][n]:.2g} | "
+                   f"{TRUE_EXAMPLE[n]:.4g} |")
+    return "\n".join(rows), "\n".join(cal), c
+
+
+def test_measured_doc_worked_example():
+    """The doc's example tables are what the commands print; the calibration finds the car
+    that made the log within its posterior intervals."""
+    measured, cal, c = example_tables()
+    assert _block("example measure") == measured
+    assert _block("example calibrate") == cal
+    for n, v in c["parameters"].items():
+        assert abs(v - TRUE_EXAMPLE[n]) < 1.96 * c["posterior_sd"][n], (n, v)
+
+
+def test_calibration_recovers_the_two_parameters_of_the_log(car, tmp_path):
+    """Three noise seeds of a log of a car with other yaw inertia and cornering stiffness:
+    the fit from paper-sedan finds both within their 95 % posterior intervals."""
+    true = car.with_params(TRUE_EXAMPLE)
+    tr = S.sweep_truth(true)
+    bounds = {"vehicle.yaw_inertia_kgm2": [2000.0, 4000.0], "tire.scaling.LKY": [0.6, 1.6]}
+    for seed in range(3):
+        S.synthetic_log(tr, seed=100 + seed).to_csv(tmp_path / "c.csv", index=False)
+        m = measure(tmp_path / "c.csv", MAPPING)
+        res = rm.calibrate(car, parameters=bounds, frf=m.frf.to_frame(), model="nonlinear",
+                           speed_kmh=100.0, amplitude_deg=24.5)
+        for n, v in res.parameters.items():
+            assert abs(v - TRUE_EXAMPLE[n]) < 1.96 * res.posterior_sd[n], (seed, n, v)
+            assert res.posterior_sd[n] < 0.05 * TRUE_EXAMPLE[n]

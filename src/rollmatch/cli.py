@@ -393,12 +393,19 @@ def json_ready_values(res) -> dict:
 @click.option("--targets", required=True, help="TARGETS.toml: targets, parameter bounds.")
 @click.option("--out", "out_file", required=True, help="Calibrated vehicle TOML to write.")
 @click.option("--json", "as_json", is_flag=True, help="Print the fit as JSON on stdout.")
+@click.option("--measured", "measured", multiple=True, metavar="LOG",
+              help="Fit to the FRF of these swept-sine logs, each line weighted by its "
+              "uncertainty (repeat the option for more logs; rollmatch measure).")
+@click.option("--map", "mapping", default=None, help="MAP.toml of the logs (rollmatch measure).")
+@click.option("--hold-out", "hold_out", multiple=True, metavar="LOG",
+              help="Logs kept out of the fit: their metrics against the calibrated model's.")
 @click.option("--markdown", "markdown_file", default=None,
               help="Also write the fit as Markdown tables (parameters with priors and posterior, "
                    "targets, plausibility limits, hold-out designs) to this file.")
-def calibrate(vehicle, targets, out_file, as_json, markdown_file):
-    """Fit the parameters named in --targets (with bounds) to target metrics or a measured FRF;
-    write the calibrated vehicle to --out (its .tir file is copied beside it)."""
+def calibrate(vehicle, targets, out_file, as_json, measured, mapping, hold_out, markdown_file):
+    """Fit the parameters named in --targets (with bounds) to target metrics, a measured FRF
+    table or measured logs (--measured); write the calibrated vehicle to --out (its .tir file
+    is copied beside it)."""
     from rollmatch.core.io import write_atomic
     from rollmatch.studies.calibration import calibrate as run_calibration
     from rollmatch.studies.calibration import load_targets
@@ -412,6 +419,24 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
         _check_writable_path(Path(markdown_file), "--markdown", want_dir=False)
     opts = load_targets(targets)
     tname = Path(targets).name
+    if hold_out and not measured:
+        raise InputError("--hold-out", list(hold_out), "needs --measured logs to fit to")
+    meas = None
+    if measured:
+        from rollmatch.measured.correlate import conditions
+        from rollmatch.measured.estimate import measure as run_measure
+
+        if "frf" in opts:
+            raise InputError("--measured", list(measured),
+                             f"{tname} names an frf_file already: give one or the other")
+        meas = run_measure(list(measured), mapping,
+                           frequency_hz=opts.get("frequency_hz", FREQUENCY_HZ))
+        opts["frf"] = meas.frf.to_frame()
+        cond = conditions(meas)
+        opts.setdefault("speed_kmh", round(cond["speed_kmh"], 2))
+        opts.setdefault("amplitude_deg", round(cond["amplitude_deg"], 2))
+        for f in meas.flags:
+            click.echo(f"warning: {f}", err=True)
     try:
         res = run_calibration(veh, **opts)
     except InputError as exc:
@@ -461,11 +486,20 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
         "checks": res.checks,
         "limits": res.limits,
         "holdout": res.holdout,
+        "held_out_logs": None,
         "cost": res.cost,
         "success": res.success,
         "message": res.message,
         "out": str(out_path),
     }
+    held = None
+    if hold_out:
+        from rollmatch.measured.correlate import correlate
+        from rollmatch.measured.estimate import measure as run_measure
+
+        check = run_measure(list(hold_out), mapping, frequency_hz=meas.frequency_hz)
+        held = correlate(check, res.vehicle, models=(opts.get("model", "quasi-linear"),))
+        report["held_out_logs"] = held.to_dict(orient="records")
     if as_json:
         from rollmatch.core.io import json_ready
 
@@ -473,12 +507,19 @@ def calibrate(vehicle, targets, out_file, as_json, markdown_file):
         return
     con = click
     con.print = click.echo
-    con.print(res.to_frame().to_string(index=False))
-    con.print(res.residual_frame().to_string(index=False))
+    frame = res.to_frame()
+    frame["posterior_sd"] = [res.posterior_sd[n] for n in frame["parameter"]]
+    con.print(frame.to_string(index=False))
+    if res.targets:  # an FRF-only fit has no target metrics to tabulate
+        con.print(res.residual_frame().to_string(index=False))
     names = list(res.parameters)
     con.print("parameter correlation:")
     con.print("\n".join(f"  {n:32s} " + " ".join(f"{c:+.2f}" for c in row)
                         for n, row in zip(names, res.correlation, strict=True)))
+    if held is not None:
+        con.print("held-out logs: measured [95 % interval] against the calibrated model "
+                  "(z: in units of the interval's half-width)")
+        con.print(held.to_string(index=False))
     con.print(f"{res.message}  cost={res.cost:.3g}; wrote {out_path}")
 
 

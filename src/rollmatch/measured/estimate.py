@@ -105,6 +105,9 @@ class MeasuredFRF:
         {output: ndarray (F,)} γ² [-].
     dof : ndarray (F,)
         Complex degrees of freedom of the noise estimate [-].
+    bandwidth_hz : ndarray (F,)
+        Width of the local windows there [Hz] (estimates closer than this share data: a fit to
+        the FRF counts one independent point per bandwidth).
     records : int
         Records combined [-].
     """
@@ -118,6 +121,7 @@ class MeasuredFRF:
     cov: np.ndarray
     coherence: dict
     dof: np.ndarray
+    bandwidth_hz: np.ndarray = None
     records: int = 1
 
     def estimate(self) -> FRFEstimate:
@@ -127,8 +131,9 @@ class MeasuredFRF:
 
     def to_frame(self):
         """pandas DataFrame: ``frequency_hz``, each output's gain and phase (the columns of
-        :meth:`rollmatch.FrequencyResponse.to_frame`), their 95 % bounds (``_low``,
-        ``_high``) and the coherence."""
+        :meth:`rollmatch.FrequencyResponse.to_frame`), their standard deviations (``_sd``)
+        and 95 % bounds (``_low``, ``_high``), the coherence, the grid step and the windows'
+        ``bandwidth_hz``."""
         from scipy import stats
 
         df = _frf_frame(self.frequency_hz, {k: getattr(self, k) for k in OUTPUTS})
@@ -139,14 +144,18 @@ class MeasuredFRF:
             h = getattr(self, k)
             half = t * self.sd[k] / np.sqrt(2)
             g = np.abs(h)
+            df[f"{col}_sd"] = self.sd[k] / np.sqrt(2) * scale
             df[f"{col}_low"] = (g - half) * scale
             df[f"{col}_high"] = (g + half) * scale
             stem = col.split("_gain")[0]
             with np.errstate(invalid="ignore", divide="ignore"):
                 dph = np.rad2deg(np.arcsin(np.clip(half / g, 0, 1)))
+                df[f"{stem}_phase_deg_sd"] = np.rad2deg(self.sd[k] / np.sqrt(2) / g)
             df[f"{stem}_phase_deg_low"] = df[f"{stem}_phase_deg"] - dph
             df[f"{stem}_phase_deg_high"] = df[f"{stem}_phase_deg"] + dph
             df[f"{stem}_coherence"] = self.coherence[k]
+        df["grid_step_hz"] = np.gradient(self.frequency_hz)
+        df["bandwidth_hz"] = self.bandwidth_hz if self.bandwidth_hz is not None else np.nan
         return df
 
 
@@ -360,6 +369,7 @@ def _combine(records, have, grid, f_low, f_high, delays=None):
     wsum = np.zeros((grid.size, M))
     dof = np.zeros(grid.size)
     runs, per = [], []
+    band = np.full(grid.size, np.inf)
     for t0_, t1_, lg, x, chans, gap, breaks in records:
         ys = np.stack([chans[_CHANNEL_OF[k]] if have[k] else np.zeros_like(x)
                        for k in OUTPUTS])
@@ -373,12 +383,12 @@ def _combine(records, have, grid, f_low, f_high, delays=None):
                                   delays)
         # the input's power per unit time there: records compare at equal footing
         pw = np.interp(grid, f, power) * df / lg.rate_hz ** 2
-        per.append((H, cov, inside, q, pw))
+        per.append((H, cov, inside, q, pw, (2 * LPM_HALF_WIDTH + 1) * df))
     # a record counts where it excites: its input power at least EXCITED of the best one's
     # (elsewhere its estimate is its transient's, with a variance the LPM underrates)
     best = np.max([p[4] for p in per], axis=0) if per else np.zeros(grid.size)
     used = 0
-    for H, cov, inside, q, pw in per:
+    for H, cov, inside, q, pw, width in per:
         use = inside & (pw >= EXCITED * best)
         if not use.any():
             continue
@@ -391,13 +401,14 @@ def _combine(records, have, grid, f_low, f_high, delays=None):
         # the combined covariance: Σ w_i w_j cov / (Σw_i Σw_j)
         cov_sum += w[:, :, None] * w[:, None, :] * cov
         dof += np.where(use, q, 0)
+        band = np.where(use, np.minimum(band, width), band)
     with np.errstate(divide="ignore", invalid="ignore"):
         Hc = num / wsum
         cov = cov_sum / (wsum[:, :, None] * wsum[:, None, :])
     for j, k in enumerate(OUTPUTS):
         if not have[k]:
             Hc[:, j] = np.nan
-    return Hc, cov, dof, used, runs
+    return Hc, cov, dof, used, runs, band
 
 
 def _delays(grid, Hc, cov, f_low, f_top=2.0):
@@ -435,13 +446,13 @@ def _sweep(logs, frequency_hz, f_low, f_high):
         raise InputError(f"{lg.source}: time", round(longest, 2),
                          f"the longest run is too short for the lowest frequency {f_low:g} Hz "
                          f"(needs ≥ {need:.1f} s: two of its periods)")
-    Hc, cov, dof, used, runs = _combine(records, have, grid, f_low, f_high)
+    Hc, cov, dof, used, runs, band = _combine(records, have, grid, f_low, f_high)
     if used == 0:
         raise InputError(f"{logs[0].source}: time", round(longest, 2),
                          f"no run covers {f_low:g} Hz")
     if DELAY_COMPENSATION:  # again with each output's delay taken out (P flatter in phase)
         tau = _delays(grid, Hc, cov, f_low, min(2.0, f_high))
-        Hc, cov, dof, used, runs = _combine(records, have, grid, f_low, f_high, tau)
+        Hc, cov, dof, used, runs, band = _combine(records, have, grid, f_low, f_high, tau)
     sd = {k: np.sqrt(np.real(cov[:, j, j])) for j, k in enumerate(OUTPUTS)}
     coh = {}
     for k in OUTPUTS:
@@ -450,7 +461,7 @@ def _sweep(logs, frequency_hz, f_low, f_high):
             rel = sd[k] ** 2 / np.abs(Hc[:, OUTPUTS.index(k)]) ** 2
         coh[k] = np.where(np.isfinite(rel), 1.0 / (1.0 + rel * np.maximum(dof, 1)), np.nan)
     frf = MeasuredFRF(frequency_hz=grid, sd=sd, cov=cov, coherence=coh, dof=dof,
-                      records=used, **{k: Hc[:, j] for j, k in enumerate(OUTPUTS)})
+                      bandwidth_hz=np.where(np.isfinite(band), band, np.nan), records=used, **{k: Hc[:, j] for j, k in enumerate(OUTPUTS)})
     met = metrics_from_frf(frf.estimate(), frequency_hz, f_low=f_low, f_high=f_high,
                            model="measured").to_dict()
     # intervals at the metric frequency, from the covariance interpolated there
@@ -579,6 +590,12 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
             r[k] = float(v[i]) if np.isfinite(v[i]) else None
     extra = {"runs_n": len(runs)}
     flags = [f"{k}: {msg}" for k, arr in notes.items() for msg in sorted(set(arr)) if msg]
+    for k in ("yaw_rate", "lateral_acceleration"):
+        key = f"step_{k}_overshoot_pct"
+        lo = intervals[key][0]
+        if np.isfinite(values[key]) and (values[key] < 1.0 or (np.isfinite(lo) and lo <= 0.5)):
+            flags.append(f"step_{k}_peak_time_s: weak, the overshoot ({values[key]:.2f} %, "
+                         f"interval from {lo:.2f} %) is too small to place a peak in the noise")
     if len(runs) < 2:
         flags.append("one step only: no run-to-run spread, no intervals")
     for k in list(values):

@@ -105,19 +105,52 @@ def _limit_residuals(vehicle, limits, speed_kmh):
     return np.array(res), c
 
 
+def _model_frame(vehicle, f, opts):
+    """The model's FRF table on the frequencies ``f``: the linear or quasi-linear transfer
+    functions, or for ``"nonlinear"`` the model's own swept sine (what a swept-sine
+    measurement is compared with), interpolated onto ``f``."""
+    if opts["model"] != "nonlinear":
+        return frequency_response(vehicle, f, **opts).to_frame()
+    from rollmatch.core.results import OUTPUTS, _frf_frame
+    from rollmatch.manoeuvres.sweep import sine_sweep
+
+    est = sine_sweep(vehicle, speed_kmh=opts["speed_kmh"], frequency_hz=opts["frequency_hz"],
+                     amplitude_deg=opts["amplitude_deg"], coherence=False).frf
+    fe = est.frequency_hz
+    h = {k: np.interp(f, fe, getattr(est, k).real) + 1j * np.interp(f, fe, getattr(est, k).imag)
+         for k in OUTPUTS}
+    return _frf_frame(f, h)
+
+
 def _frf_residuals(vehicle, frf, opts):
+    """Per frequency line: with the measured standard deviations (``<column>_sd``, a measured
+    FRF's :meth:`~rollmatch.measured.estimate.MeasuredFRF.to_frame`) (model − measured)/σ,
+    scaled by √(grid step / bandwidth) so that the lines of one local window count once;
+    without them the gain error relative to the measured gain's mean magnitude and the phase
+    error in units of 90°, over √(lines)."""
     f = frf["frequency_hz"].to_numpy()
-    model_df = frequency_response(vehicle, f, **opts).to_frame()
+    model_df = _model_frame(vehicle, f, opts)
+    weighted = any(c.endswith("_sd") for c in frf.columns)
+    if weighted and "bandwidth_hz" in frf and "grid_step_hz" in frf:
+        share = np.sqrt(frf["grid_step_hz"].to_numpy() / frf["bandwidth_hz"].to_numpy())
+    else:
+        share = np.ones(f.size)
     res = []
     for col in frf.columns:
         if col == "frequency_hz" or col not in model_df:
             continue
         meas = frf[col].to_numpy()
-        if col.endswith("_phase_deg"):
-            res.append((model_df[col].to_numpy() - meas) / 90.0)
+        if weighted:
+            if f"{col}_sd" not in frf:
+                continue
+            res.append((model_df[col].to_numpy() - meas) / frf[f"{col}_sd"].to_numpy() * share)
+        elif col.endswith("_phase_deg"):
+            res.append((model_df[col].to_numpy() - meas) / 90.0 / np.sqrt(len(f)))
         else:
-            res.append((model_df[col].to_numpy() - meas) / np.mean(np.abs(meas)))
-    return np.concatenate(res) / np.sqrt(len(f))
+            res.append((model_df[col].to_numpy() - meas) / np.mean(np.abs(meas))
+                       / np.sqrt(len(f)))
+    out = np.concatenate(res)
+    return np.where(np.isfinite(out), out, 0.0)
 
 
 #: step of the central differences of the calibration's Jacobian, in the parameters scaled to
@@ -155,11 +188,13 @@ def calibrate(
         ``{metric key: value}`` (keys of :data:`rollmatch.METRIC_KEYS`).
     frf : pandas.DataFrame, optional
         Measured FRF with ``frequency_hz`` and any gain/phase columns of
-        :meth:`rollmatch.FrequencyResponse.to_frame`.
+        :meth:`rollmatch.FrequencyResponse.to_frame`; with ``_sd`` columns (a measured
+        FRF's, :func:`rollmatch.measure`) the fit weights each line by its uncertainty.
     weights : dict, optional
         Per-metric weights (default 1).
-    model : {"quasi-linear", "linear"}
-        Fidelity used in the fit.
+    model : {"quasi-linear", "linear", "nonlinear"}
+        Fidelity used in the fit (``"nonlinear"``: its swept sine for an FRF, its swept-sine
+        metrics for targets; each evaluation a simulation).
     speed_kmh, frequency_hz, amplitude_deg : float
         Manoeuvre [km/h], metric frequency [Hz], steering-wheel amplitude [deg].
     max_nfev : int
