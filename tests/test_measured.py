@@ -404,3 +404,21 @@ def test_calibration_recovers_the_two_parameters_of_the_log(car, tmp_path):
         for n, v in res.parameters.items():
             assert abs(v - TRUE_EXAMPLE[n]) < 1.96 * res.posterior_sd[n], (seed, n, v)
             assert res.posterior_sd[n] < 0.05 * TRUE_EXAMPLE[n]
+
+
+def test_stepped_logs_against_the_models_stepped_sine(car, stepped, tmp_path):
+    """Stepped-sine runs at six frequencies (20 dB, offsets, jitter, the accelerometer ahead):
+    the 95 % intervals contain the model's stepped sine (the same method on the noiseless
+    car) in >= 85 % of 20 seeds, every estimate within 1.5 % and 5 ms of it."""
+    trs = S.sine_truths(car, [0.3, 0.5, 0.65, 0.8, 1.0, 1.3])
+    inside = {k: [] for k in GAINS + DELAYS}
+    for seed in range(20):
+        path = tmp_path / f"stepped-{seed}.csv"
+        S.synthetic_log(trs, seed=seed, dropout_length_s=0.0).to_csv(path, index=False)
+        m = measure(path, MAPPING, test="stepped")
+        assert len(m.runs) == 6
+        for k in GAINS + DELAYS:
+            inside[k].append(m.intervals[k][0] <= stepped[k] <= m.intervals[k][1])
+            assert abs(_err(k, m.values[k], stepped[k])) < (0.015 if k in GAINS else 0.005), k
+    for k, v in inside.items():
+        assert np.mean(v) >= 0.85, (k, np.mean(v))

@@ -303,8 +303,10 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
 @click.option("--map", "mapping", default=None,
               help="MAP.toml: each channel's column, unit and sign, the accelerometer's "
               "position (docs/measured.md); without it the headers name the channels.")
-@click.option("--test", "test", type=click.Choice(["sweep", "step"]), default="sweep",
-              show_default=True, help="What the logs hold: swept-sine or step-steer runs.")
+@click.option("--test", "test", type=click.Choice(["sweep", "stepped", "step"]),
+              default="sweep", show_default=True,
+              help="What the logs hold: swept-sine runs, stepped-sine runs (one frequency "
+              "each) or step-steer runs.")
 @click.option("--vehicle", default=None,
               help="Correlate with this vehicle: its FRFs at every fidelity over the measured "
               "one, metric differences in units of the intervals (sweep).")
@@ -317,8 +319,8 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
 @click.option("--out", default="rollmatch-out/measure", show_default=True, help="Output folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the values as JSON on stdout.")
 def measure(logs, mapping, test, vehicle, frequency_hz, cutoff_hz, speed_kmh, out, as_json):
-    """Measured logs (CSV or Parquet) to FRFs and metrics with 95 % intervals (sweep) or
-    ISO 7401 values per run with their spread (step), into --out (measured.json,
+    """Measured logs (CSV or Parquet) to FRFs and metrics with 95 % intervals (sweep,
+    stepped) or ISO 7401 values per run with their spread (step), into --out (measured.json,
     measured_values.csv, and for a sweep measured_frf.csv, measured_frf.png; with --vehicle
     correlation.csv)."""
     from rollmatch.core.io import provenance, save_figure, write_csv, write_json

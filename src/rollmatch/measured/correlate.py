@@ -50,9 +50,11 @@ def correlate(measurement, vehicle, models=("linear", "quasi-linear", "nonlinear
             "low": [measurement.intervals[k][0] for k in METRIC_KEYS],
             "high": [measurement.intervals[k][1] for k in METRIC_KEYS]}
     for m in models:
+        # the nonlinear model by the measurement's own method (a stepped log: its stepped sine)
+        how = {"method": "stepped"} if m == "nonlinear" and measurement.test == "stepped" else {}
         got = handling_metrics(vehicle, model=m, speed_kmh=cond["speed_kmh"],
                                frequency_hz=measurement.frequency_hz,
-                               amplitude_deg=cond["amplitude_deg"]).to_dict()
+                               amplitude_deg=cond["amplitude_deg"], **how).to_dict()
         vals = np.array([np.nan if got[k] is None else got[k] for k in METRIC_KEYS])
         meas = np.array(rows["measured"], dtype=float)
         half = 0.5 * (np.array(rows["high"], float) - np.array(rows["low"], float))
@@ -63,8 +65,9 @@ def correlate(measurement, vehicle, models=("linear", "quasi-linear", "nonlinear
 
 
 def model_frfs(measurement, vehicle):
-    """{label: FRF frame} of the linear, quasi-linear and nonlinear (swept sine) models at the
-    measurement's conditions, on its frequency grid."""
+    """{label: FRF frame} of the linear, quasi-linear and nonlinear models at the
+    measurement's conditions, on its frequency grid (the nonlinear model by the measurement's
+    method: swept or stepped sine)."""
     from rollmatch.analysis import frequency_response
     from rollmatch.manoeuvres.sweep import sine_sweep
 
@@ -75,6 +78,11 @@ def model_frfs(measurement, vehicle):
         out[m] = frequency_response(vehicle, f, model=m, speed_kmh=cond["speed_kmh"],
                                     frequency_hz=measurement.frequency_hz,
                                     amplitude_deg=cond["amplitude_deg"]).to_frame()
+    if measurement.test == "stepped":
+        out["nonlinear (stepped sine)"] = frequency_response(
+            vehicle, f, model="nonlinear", speed_kmh=cond["speed_kmh"],
+            amplitude_deg=cond["amplitude_deg"]).to_frame()
+        return out
     nl = sine_sweep(vehicle, speed_kmh=cond["speed_kmh"], amplitude_deg=cond["amplitude_deg"],
                     frequency_hz=measurement.frequency_hz).frf.to_frame()
     out["nonlinear (swept sine)"] = nl[(nl["frequency_hz"] >= f[0]) & (nl["frequency_hz"] <= f[-1])]

@@ -35,6 +35,18 @@ frequency: the gains' |Ĥ| ± t·σ/√2, the delays' phases ± t·σ/(√2·|Ĥ
 covariance between the yaw-rate and a_y estimates), t Student's for the combined degrees of
 freedom. f4 is the fit's (its band and ``yaw_resonance_resolved`` as for a simulated sweep).
 
+**Stepped sine** (``test="stepped"``, ISO 7401's continuous sinusoidal input): every
+segment holding a steady sine is one run at one frequency (the peak of its steer's spectrum,
+refined); over its last whole periods (at least the second half of the run) the first three
+harmonics and a constant are fitted by least squares to the steer and every output
+(:func:`harmonic_fit`), H = C_y/C_x of the first harmonics; its covariance is that of batch
+means: the same fit in up to :data:`STEPPED_BLOCKS` blocks of whole periods, the scatter of
+their H over the number of blocks (every error source the data carry; the steer's enters
+every output, so they correlate), with Student's t of the blocks' degrees of freedom. The metrics come from
+the run at the metric frequency (within :data:`AT_FREQUENCY`), else from the two runs around
+it (gain and phase interpolated linearly); f4 is the vertex of the parabola through the
+highest yaw-rate gain and its neighbours, its band those neighbours' frequencies.
+
 **Step steer** (``test="step"``): every step of the steer in a log is one run (a rise to at
 least half its largest value, held ≥ 2 s); the ISO 7401 values of each
 (:func:`rollmatch.manoeuvres.step_steer.step_values`, time zero at 50 % of the steer, the
@@ -61,7 +73,7 @@ from rollmatch.core.errors import InputError
 from rollmatch.core.results import OUTPUTS, FRFEstimate, _frf_frame
 
 __all__ = ["MeasuredFRF", "Measurement", "measure", "lpm_frf", "LPM_ORDER", "LPM_HALF_WIDTH",
-           "GRID_STEP_HZ", "BRIDGE_S", "TESTS"]
+           "GRID_STEP_HZ", "BRIDGE_S", "TESTS", "harmonic_fit"]
 
 #: degree R of the local polynomials of H and T [-]
 LPM_ORDER = 2
@@ -80,7 +92,12 @@ DELAY_COMPENSATION = True
 #: not count there [-]
 EXCITED = 0.1
 #: the tests a log may hold
-TESTS = ("sweep", "step")
+TESTS = ("sweep", "stepped", "step")
+#: the most blocks of whole periods whose scatter gives a stepped-sine run's covariance [-]
+STEPPED_BLOCKS = 8
+#: a stepped-sine run's frequency within this fraction of the metric frequency is taken as
+#: at it (else the two runs around it are interpolated) [-]
+AT_FREQUENCY = 0.02
 
 _CHANNEL_OF = {"yaw_rate": "yaw_rate", "roll": "roll_angle", "sideslip": "sideslip_angle",
                "lateral_acceleration": "lateral_acceleration"}
@@ -516,6 +533,189 @@ def _sweep(logs, frequency_hz, f_low, f_high):
     return values, intervals, extra, frf, runs, flags
 
 
+def harmonic_fit(t, ys, f_hz, harmonics=3):
+    """Least-squares fit of a constant and ``harmonics`` harmonics of ``f_hz`` to each row.
+
+    Parameters
+    ----------
+    t : ndarray (T,)
+        Times [s].
+    ys : ndarray (M, T)
+        Signals.
+    f_hz : float
+        Fundamental [Hz].
+    harmonics : int
+        Harmonics fitted [-].
+
+    Returns
+    -------
+    c1 : ndarray (M,), complex
+        First harmonics' complex amplitudes (y ≈ Re(c1·e^(iωt))).
+    var : ndarray (M,)
+        Their variances E|ĉ1 − c1|² = 2·S(f)/T, S the residual's noise density near f (the
+        residual of filtered data is not white: its variance alone would understate them).
+    """
+    w = 2 * np.pi * f_hz * (t - t[0])
+    cols = [np.ones_like(t)]
+    for h in range(1, harmonics + 1):
+        cols += [np.cos(h * w), np.sin(h * w)]
+    A = np.stack(cols, 1)
+    coef, *_ = np.linalg.lstsq(A, ys.T, rcond=None)
+    res = ys.T - A @ coef  # (T, M)
+    c1 = coef[1] - 1j * coef[2]  # referred to t[0]: the phase every row shares
+    # the residual is filtered noise, not white: var(a) = var(b) = S(f)/T with S the one-sided
+    # noise density at f, taken as the median of the residual's periodogram over 0.5f-1.5f
+    # away from the fit's notch at f
+    dt = t[1] - t[0]
+    T = t.size * dt
+    P = 2.0 * dt / t.size * np.abs(np.fft.rfft(res, axis=0)) ** 2  # (F, M) one-sided
+    fk = np.fft.rfftfreq(t.size, dt)
+    band = (fk >= 0.5 * f_hz) & (fk <= 1.5 * f_hz) & (np.abs(fk - f_hz) > 1.5 / T)
+    if band.sum() < 3:
+        band = (fk > 0) & (np.abs(fk - f_hz) > 1.5 / T) & (fk <= 3 * f_hz)
+    S = (np.median(P[band], axis=0) / np.log(2) if band.any()  # a χ²₂ median is S·ln 2
+         else np.full(ys.shape[0], np.nan))  # too short a record to tell
+    var = 2.0 * S / T
+    return c1, var
+
+
+def _run_frequency(t, x):
+    """A steady sine's frequency [Hz]: the peak of the zero-padded spectrum, refined by a
+    parabola through the log-magnitudes."""
+    n = 1 << int(np.ceil(np.log2(8 * x.size)))
+    X = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(x.size), n))
+    k = int(np.argmax(X[1:])) + 1
+    if 1 <= k < X.size - 1:
+        a, b, c = np.log(X[k - 1:k + 2] + 1e-300)
+        k = k + 0.5 * (a - c) / (a - 2 * b + c)
+    return k / n / (t[1] - t[0])
+
+
+def _stepped(logs, frequency_hz):
+    from scipy import stats
+
+    from rollmatch.manoeuvres.spectral import RESOLVED_BAND
+    from rollmatch.metrics.handling import six_metrics
+
+    have = {k: all(_CHANNEL_OF[k] in s.channels for lg in logs for s in lg.segments)
+            for k in OUTPUTS}
+    pts, runs, flags = [], [], []
+    for lg in logs:
+        for s in lg.segments:
+            x = s.channels["steering_wheel_angle"]
+            if np.max(np.abs(x)) <= 0 or s.duration_s < 3.0:
+                continue
+            f = _run_frequency(s.time[s.time.size // 2:], x[x.size // 2:])
+            n_per = int(np.floor(0.5 * s.duration_s * f))
+            if n_per < 2:
+                flags.append(f"{lg.source}: run at {s.time[0]:.1f} s: fewer than 2 whole "
+                             f"periods of {f:.3g} Hz in its second half, left out")
+                continue
+            m = int(round(n_per / f * lg.rate_hz))
+            t = s.time[-m:]
+            ys = np.stack([x[-m:]] + [s.channels[_CHANNEL_OF[k]][-m:] if have[k]
+                                       else np.zeros(m) for k in OUTPUTS])
+            c, _ = harmonic_fit(t, ys, f)
+            H = c[1:] / c[0]
+            # the covariance from batch means: H of each block of whole periods, their scatter
+            # (every error source the data carry, the steer's shared by all outputs)
+            nb = min(n_per, STEPPED_BLOCKS)
+            per_b = n_per // nb
+            mb = int(round(per_b / f * lg.rate_hz))
+            Hb = []
+            for b in range(nb):
+                sl = slice(max(m - (b + 1) * mb, 0), m - b * mb)
+                cb, _ = harmonic_fit(t[sl], ys[:, sl], f)
+                Hb.append(cb[1:] / cb[0])
+            d = np.array(Hb) - np.mean(Hb, axis=0)
+            cov = np.einsum("bi,bj->ij", np.conj(d), d) / (nb - 1) / nb
+            pts.append((f, H, cov, nb - 1))
+            runs.append({"log": lg.source, "start_s": float(s.time[0]),
+                         "end_s": float(s.time[-1]), "frequency_hz": float(f),
+                         "periods": n_per, "speed_kmh": s.speed_kmh})
+    if not pts:
+        raise InputError(f"{logs[0].source}: steering_wheel_angle", "no sine",
+                         "no stepped-sine run found (a steady sine of at least 3 s)")
+    pts.sort(key=lambda p: p[0])
+    fr = np.array([p[0] for p in pts])
+    Hs = np.array([p[1] for p in pts])  # (P, 4)
+    covs = np.array([p[2] for p in pts])
+    dofs = np.array([p[3] for p in pts])
+    j = int(np.argmin(np.abs(fr - frequency_hz)))
+    if abs(fr[j] - frequency_hz) <= AT_FREQUENCY * frequency_hz:
+        Hf, Cf, dof, a_w = Hs[j], covs[j], dofs[j], None
+    else:
+        below = np.flatnonzero(fr < frequency_hz)
+        above = np.flatnonzero(fr > frequency_hz)
+        if not (below.size and above.size):
+            raise InputError(f"{logs[0].source}: frequency_hz", frequency_hz,
+                             f"no run at or around it (runs at {np.round(fr, 3).tolist()} Hz)")
+        i0, i1 = below[-1], above[0]
+        a_w = (frequency_hz - fr[i0]) / (fr[i1] - fr[i0])
+        g = (1 - a_w) * np.abs(Hs[i0]) + a_w * np.abs(Hs[i1])
+        ph0, ph1 = np.angle(Hs[i0]), np.angle(Hs[i1])
+        ph1 = ph0 + np.angle(np.exp(1j * (ph1 - ph0)))
+        Hf = g * np.exp(1j * ((1 - a_w) * ph0 + a_w * ph1))
+        Cf = (1 - a_w) ** 2 * covs[i0] + a_w**2 * covs[i1]
+        dof = min(dofs[i0], dofs[i1])
+        flags.append(f"metrics at {frequency_hz:g} Hz interpolated between the runs at "
+                     f"{fr[i0]:.3g} and {fr[i1]:.3g} Hz")
+    t = float(stats.t.ppf(0.975, max(2 * dof, 1)))
+    ix = {k: i for i, k in enumerate(OUTPUTS)}
+    gains = {k: abs(Hf[ix[k]]) for k in OUTPUTS}
+    ph_a = float(np.angle(Hf[ix["lateral_acceleration"]]))
+    ph_r = float(np.angle(Hf[ix["yaw_rate"]]))
+    # f4: the parabola's vertex through the highest yaw-rate gain and its neighbours
+    gr = np.abs(Hs[:, ix["yaw_rate"]])
+    k = int(np.argmax(gr))
+    f4, lo4, hi4 = np.nan, np.nan, np.nan
+    if 0 < k < fr.size - 1:
+        xa, xb, xc = fr[k - 1:k + 2]
+        ya, yb, yc = gr[k - 1:k + 2]
+        den = (xa - xb) * (xa - xc) * (xb - xc)
+        A = (xc * (yb - ya) + xb * (ya - yc) + xa * (yc - yb)) / den
+        B = (xc**2 * (ya - yb) + xb**2 * (yc - ya) + xa**2 * (yb - yc)) / den
+        f4 = float(np.clip(-B / (2 * A), xa, xc)) if A < 0 else float(xb)
+        lo4, hi4 = float(xa), float(xc)
+    vals = six_metrics(frequency_hz, gains, ph_a, ph_r, f4)
+    values = {kk: float(v) for kk, v in vals.items()}
+    w = 2 * np.pi * frequency_hz
+    intervals = {}
+    for key, out in (("yaw_rate_gain", "yaw_rate"), ("roll_gain", "roll"),
+                     ("sideslip_gain", "sideslip")):
+        half = t * np.sqrt(np.real(Cf[ix[out], ix[out]]) / 2)
+        intervals[key] = (values[key] - half, values[key] + half)
+        if not have[out]:
+            values[key] = np.nan
+            intervals[key] = (np.nan, np.nan)
+    ir, ia = ix["yaw_rate"], ix["lateral_acceleration"]
+    hr, ha = Hf[ir], Hf[ia]
+    var_pa = np.real(Cf[ia, ia]) / (2 * abs(ha) ** 2)
+    var_pr = np.real(Cf[ir, ir]) / (2 * abs(hr) ** 2)
+    c_ra = np.real(np.conj(Cf[ir, ia]) / (hr * np.conj(ha))) / 2
+    for key, var in (("ay_delay_s", var_pa), ("yaw_ay_delay_s", max(var_pr + var_pa - 2 * c_ra,
+                                                                     0.0))):
+        half = t * np.sqrt(var) / w
+        intervals[key] = (values[key] - half, values[key] + half)
+    intervals["yaw_resonance_hz"] = (lo4, hi4)
+    resolved = bool(np.isfinite(f4) and hi4 - lo4 <= RESOLVED_BAND * f4)
+    if not np.isfinite(f4):
+        flags.append("yaw_resonance_hz: the runs' yaw-rate gain has no interior peak")
+    elif not resolved:
+        flags.append(f"yaw_resonance_hz: not resolved (runs at {lo4:.3g}–{hi4:.3g} Hz around "
+                     "the peak; add frequencies near it)")
+    sd = np.sqrt(np.real(np.diagonal(covs, axis1=1, axis2=2)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        coh = {k: 1.0 / (1.0 + sd[:, i] ** 2 / np.abs(Hs[:, i]) ** 2) for k, i in ix.items()}
+    frf = MeasuredFRF(frequency_hz=fr, sd={k: sd[:, i] for k, i in ix.items()}, cov=covs,
+                      coherence=coh, dof=dofs / 2.0, bandwidth_hz=np.full(fr.size, np.nan),
+                      records=len(pts), **{k: Hs[:, i] for k, i in ix.items()})
+    extra = {"status": "ok" if np.isfinite(f4) else "no-peak",
+             "yaw_resonance_resolved": resolved, "yaw_resonance_low_hz": lo4,
+             "yaw_resonance_high_hz": hi4, "records": len(pts)}
+    return values, intervals, extra, frf, runs, flags
+
+
 def _step(logs, lead_s=1.0, settle_s=1.0):
     from scipy import stats
 
@@ -616,8 +816,9 @@ def measure(logs, mapping=None, *, test="sweep", frequency_hz=FREQUENCY_HZ, f_lo
         The logs (several: each run is one more record, averaged).
     mapping : str, Path or dict, optional
         Channel mapping for files (:func:`rollmatch.measured.logs.read_log`).
-    test : {"sweep", "step"}
-        What the logs hold.
+    test : {"sweep", "stepped", "step"}
+        What the logs hold: swept-sine runs, stepped-sine runs (one frequency each) or
+        step-steer runs.
     frequency_hz : float
         Metric frequency [Hz] (sweep).
     f_low, f_high : float
@@ -656,6 +857,11 @@ def measure(logs, mapping=None, *, test="sweep", frequency_hz=FREQUENCY_HZ, f_lo
     if test == "sweep":
         values, intervals, extra, frf, runs, more = _sweep(prepared, frequency_hz, f_low,
                                                            f_high)
+        return Measurement(test=test, logs=prepared, values=values, intervals=intervals,
+                           extra=extra, frf=frf, runs=runs, flags=flags + more,
+                           frequency_hz=float(frequency_hz))
+    if test == "stepped":
+        values, intervals, extra, frf, runs, more = _stepped(prepared, frequency_hz)
         return Measurement(test=test, logs=prepared, values=values, intervals=intervals,
                            extra=extra, frf=frf, runs=runs, flags=flags + more,
                            frequency_hz=float(frequency_hz))

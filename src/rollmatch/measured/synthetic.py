@@ -13,7 +13,7 @@ import numpy as np
 from rollmatch.core.conditions import AMPLITUDE_DEG, SPEED_KMH
 from rollmatch.physics.suspension import GRAVITY
 
-__all__ = ["Truth", "sweep_truth", "step_truth", "synthetic_log", "OFFSETS"]
+__all__ = ["Truth", "sweep_truth", "step_truth", "sine_truths", "synthetic_log", "OFFSETS"]
 
 #: the sensor offsets of a synthetic log (file units): steer [deg], yaw rate [deg/s],
 #: a_y [m/s²], roll [deg], sideslip [deg]
@@ -97,6 +97,55 @@ def step_truth(vehicle, *, speed_kmh=80.0, amplitude_deg=40.0, hold_s=4.0, ramp_
     st = StepSteer(amplitude_deg=amplitude_deg, start_s=1.0, ramp_s=ramp_s, duration_s=dur,
                    samples=int(dur * rate_hz) + 1)
     return _truth(vehicle, st, speed_kmh)
+
+
+@dataclass(frozen=True)
+class _Sine:
+    """A steady sine after a straight start, faded in (a steering input: ``time()``,
+    ``__call__``)."""
+
+    frequency_hz: float
+    amplitude_rad: float
+    duration_s: float
+    dt: float
+    start_s: float = 1.0
+    ramp_s: float = 2.0
+
+    def time(self):
+        return np.arange(int(round(self.duration_s / self.dt)) + 1) * self.dt
+
+    def __call__(self, t):
+        tau = np.asarray(t, dtype=float) - self.start_s
+        w = np.where(tau < self.ramp_s, 0.5 - 0.5 * np.cos(np.pi * np.clip(tau, 0, None)
+                                                           / self.ramp_s), 1.0)
+        return np.where(tau > 0, self.amplitude_rad * w * np.sin(2 * np.pi * self.frequency_hz
+                                                                 * tau), 0.0)
+
+
+def sine_truths(vehicle, frequencies_hz, *, speed_kmh=SPEED_KMH, amplitude_deg=AMPLITUDE_DEG,
+                periods=10, rate_hz=1000.0) -> list:
+    """A stepped sine as a test track drives it: per frequency one run, a 1 s straight
+    start, a 2 s fade-in, then ``periods`` steady periods (at least 6 s).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The car.
+    frequencies_hz : sequence of float
+        [Hz].
+    speed_kmh, amplitude_deg : float
+        [km/h], [deg].
+    periods : int
+        Steady periods per run [-].
+    rate_hz : float
+        Output rate of the simulation [Hz].
+    """
+    out = []
+    for f in frequencies_hz:
+        dur = 3.0 + max(periods / f, 6.0)
+        out.append(_truth(vehicle, _Sine(float(f), np.deg2rad(amplitude_deg), dur,
+                                         1.0 / rate_hz), speed_kmh))
+    return out
 
 
 def synthetic_log(truths, *, seed=0, snr_db=20.0, rate_hz=100.0, jitter_s=0.001,
