@@ -132,8 +132,14 @@ def test_sae_log_in_g_and_rad_gives_the_same_metrics(truth, tmp_path):
         "[accelerometer]\nposition_m = [0.5, 0.0, 0.0]\n", encoding="utf-8")
     a = measure(tmp_path / "iso.csv", MAPPING)
     b = measure(tmp_path / "sae.csv", tmp_path / "sae.toml")
+    # the same log with its own headers, SAE by the option alone
+    S.synthetic_log(truth, seed=3, convention="SAE").to_csv(tmp_path / "sae2.csv", index=False)
+    c = measure(tmp_path / "sae2.csv", MAPPING, convention="SAE")
     for k in GAINS + DELAYS + ("yaw_resonance_hz",):
         assert b.values[k] == pytest.approx(a.values[k], rel=1e-9), k
+        assert c.values[k] == pytest.approx(a.values[k], rel=1e-9), k
+    wrong = measure(tmp_path / "sae2.csv", MAPPING)  # read as ISO: the signs say so
+    assert wrong.values["ay_delay_s"] != pytest.approx(a.values["ay_delay_s"], abs=0.01)
     assert a.values["yaw_rate_gain"] > 0 and a.values["ay_delay_s"] > 0  # signs are ISO's
 
 

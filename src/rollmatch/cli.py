@@ -307,6 +307,9 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
               default="sweep", show_default=True,
               help="What the logs hold: swept-sine runs, stepped-sine runs (one frequency "
               "each) or step-steer runs.")
+@click.option("--sae", is_flag=True,
+              help="The logs use SAE signs (y right, z down: steer, yaw rate, a_y, sideslip "
+              "change sign), whatever the mapping says.")
 @click.option("--vehicle", default=None,
               help="Correlate with this vehicle: its FRFs at every fidelity over the measured "
               "one, metric differences in units of the intervals (sweep).")
@@ -318,7 +321,7 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
               help="Stated test speed [km/h] (default: each run's mean).")
 @click.option("--out", default="rollmatch-out/measure", show_default=True, help="Output folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the values as JSON on stdout.")
-def measure(logs, mapping, test, vehicle, frequency_hz, cutoff_hz, speed_kmh, out, as_json):
+def measure(logs, mapping, test, sae, vehicle, frequency_hz, cutoff_hz, speed_kmh, out, as_json):
     """Measured logs (CSV or Parquet) to FRFs and metrics with 95 % intervals (sweep,
     stepped) or ISO 7401 values per run with their spread (step), into --out (measured.json,
     measured_values.csv, and for a sweep measured_frf.csv, measured_frf.png; with --vehicle
@@ -331,7 +334,8 @@ def measure(logs, mapping, test, vehicle, frequency_hz, cutoff_hz, speed_kmh, ou
     veh = _vehicle(vehicle) if vehicle else None
     t0 = time.perf_counter()
     res = run_measure(list(logs), mapping, test=test, frequency_hz=frequency_hz,
-                      cutoff_hz=cutoff_hz, speed_kmh=speed_kmh)
+                      cutoff_hz=cutoff_hz, speed_kmh=speed_kmh,
+                      convention="SAE" if sae else None)
     files = {"measured_values.csv": res.to_frame()}
     summary = res.to_dict()
     corr = None
@@ -370,6 +374,8 @@ def measure(logs, mapping, test, vehicle, frequency_hz, cutoff_hz, speed_kmh, ou
         weak = ""
         if r["key"] == "yaw_resonance_hz" and not res.extra.get("yaw_resonance_resolved", True):
             weak = "  (not resolved: band shown)"
+        elif any(f.startswith(f"{r['key']}:") for f in res.flags):
+            weak = "  (weak: see the warning)"
         click.echo(f"{r['key']:34s} {r['value']:.4g}{band}{weak}")
     if corr is not None:
         click.echo("model − measured in units of the interval's half-width (|z| ≤ 1: inside):")

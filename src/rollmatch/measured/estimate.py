@@ -805,8 +805,8 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
     return values, intervals, extra, runs, flags
 
 
-def measure(logs, mapping=None, *, test="sweep", frequency_hz=FREQUENCY_HZ, f_low=0.2,
-            f_high=3.8, rate_hz=None, cutoff_hz=10.0, offset_s=1.0, speed_kmh=None,
+def measure(logs, mapping=None, *, test="sweep", convention=None, frequency_hz=FREQUENCY_HZ,
+            f_low=0.2, f_high=3.8, rate_hz=None, cutoff_hz=10.0, offset_s=1.0, speed_kmh=None,
             speed_tolerance_kmh=2.0) -> Measurement:
     """Read, prepare and estimate measured logs.
 
@@ -819,6 +819,8 @@ def measure(logs, mapping=None, *, test="sweep", frequency_hz=FREQUENCY_HZ, f_lo
     test : {"sweep", "stepped", "step"}
         What the logs hold: swept-sine runs, stepped-sine runs (one frequency each) or
         step-steer runs.
+    convention : {"ISO", "SAE"}, optional
+        The logs' sign convention, overriding the mapping's.
     frequency_hz : float
         Metric frequency [Hz] (sweep).
     f_low, f_high : float
@@ -849,7 +851,7 @@ def measure(logs, mapping=None, *, test="sweep", frequency_hz=FREQUENCY_HZ, f_lo
         if isinstance(it, PreparedLog):
             prepared.append(it)
             continue
-        lg = it if isinstance(it, MeasuredLog) else read_log(it, mapping)
+        lg = it if isinstance(it, MeasuredLog) else read_log(it, mapping, convention)
         prepared.append(prepare_log(lg, rate_hz=rate_hz, cutoff_hz=cutoff_hz,
                                     offset_s=offset_s, speed_kmh=speed_kmh,
                                     speed_tolerance_kmh=speed_tolerance_kmh))

@@ -219,7 +219,7 @@ def _read_table(path: Path):
     raise InputError(path.name, suffix, "must be a .csv or .parquet log")
 
 
-def read_log(path, mapping=None) -> MeasuredLog:
+def read_log(path, mapping=None, convention=None) -> MeasuredLog:
     """Read a log (CSV or Parquet) into SI channels in ISO 8855.
 
     Parameters
@@ -229,6 +229,8 @@ def read_log(path, mapping=None) -> MeasuredLog:
     mapping : str, Path or dict, optional
         A channel mapping (TOML file or its parsed table, module docstring); without one the
         headers must carry canonical names (or aliases) with units, e.g. ``yaw_rate [deg/s]``.
+    convention : {"ISO", "SAE"}, optional
+        The log's sign convention, overriding the mapping's (default its, else ISO 8855).
 
     Returns
     -------
@@ -241,6 +243,10 @@ def read_log(path, mapping=None) -> MeasuredLog:
         mp = _check_mapping(mapping, "mapping")
     else:
         mp = read_mapping(mapping)
+    if convention is not None:
+        if convention not in ("ISO", "SAE"):
+            raise InputError("convention", convention, "must be 'ISO' (ISO 8855) or 'SAE'")
+        mp = {**mp, "convention": convention}
     df = _read_table(path)
     name = path.name
     found = {}  # channel -> (column, unit, sign)
