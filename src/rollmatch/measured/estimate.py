@@ -18,7 +18,9 @@ with P, T polynomials in r (degrees :data:`LPM_ORDER`, :data:`LPM_TRANSIENT_ORDE
   interpolated across the gap);
 * τ is each output's delay, the slope of its phase from a first pass, so that P carries the
   curvature of the FRF and not its phase's trend (which a quadratic over ±n bins would bend);
-* E is the noise, white over the window.
+* E is the noise, white over the window;
+* the steer's own noise (its density in the straight-ahead start) would shrink H by
+  |X|²/(|X|² + |N|²) (regression dilution): that factor is divided out (at most 10 %).
 
 Least squares gives P(0) and, from the residual with q = 2n + 1 − #parameters complex degrees
 of freedom, the noise covariance between the outputs and so the covariance of Ĥ. What the
@@ -86,6 +88,9 @@ GRID_STEP_HZ = 0.01
 #: the longest gap inside one record [s]: segments closer than this are one record, the gap
 #: zero-filled (its effect on the DFT is smooth in frequency: the LPM's transient term)
 BRIDGE_S = 1.0
+#: whether the estimate is corrected for the steer's own noise (its density in the
+#: straight-ahead start)
+INPUT_NOISE = True
 #: whether the second pass takes each output's delay out before the local fit
 DELAY_COMPENSATION = True
 #: a record's input power, relative to the best record's at a frequency, below which it does
@@ -246,7 +251,7 @@ class Measurement:
 
 
 def lpm_frf(x, ys, rate_hz, f_max, order=None, half_width=None, transient_order=None,
-            delays=None, breaks=()):
+            delays=None, breaks=(), input_noise=0.0):
     """The local polynomial FRF estimate of one record (module docstring).
 
     Parameters
@@ -266,6 +271,11 @@ def lpm_frf(x, ys, rate_hz, f_max, order=None, half_width=None, transient_order=
         Times [s] from the record's start of gaps inside it (zero-filled): each adds a
         transient e^(−iωt)·T_t(r), the DFT of what happened at t being smooth in frequency
         once its position's phase is taken out.
+    input_noise : float
+        One-sided noise density of the input [rad²/Hz]: least squares with a noisy
+        regressor shrinks H by |X|²/(|X|² + |N|²) (regression dilution); the estimate and its
+        covariance are divided by that factor (at most 10 % undone), from the window's |X|²
+        and E|N|² = S·N·rate/2 per bin.
     delays : ndarray (M,), optional
         Delays τ [s] taken out of each output first (H = e^(−iωτ)·P with P the local
         polynomial: the phase's trend left to the exponential, the curvature to P).
@@ -325,7 +335,13 @@ def lpm_frf(x, ys, rate_hz, f_max, order=None, half_width=None, transient_order=
     s2 = np.einsum("kwi,kwj->kij", np.conj(E), E) / q
     Rinv = np.linalg.inv(Rm)
     ginv = Rinv @ np.conj(np.swapaxes(Rinv, -1, -2))
-    return centres * df, theta, ginv, s2, q, df, np.mean(np.abs(Xw) ** 2, axis=1)
+    power = np.mean(np.abs(Xw) ** 2, axis=1)
+    if input_noise > 0:
+        nn = input_noise * n_t * rate_hz / 2.0  # E|N_k|² of the input's noise
+        lam = np.clip(1.0 - nn / power, 0.9, 1.0)  # the dilution, at most 10 % undone
+        theta[:, : order + 1, :] /= lam[:, None, None]
+        ginv[:, : order + 1, : order + 1] /= (lam**2)[:, None, None]
+    return centres * df, theta, ginv, s2, q, df, power
 
 
 def _on_grid(grid, f, theta, ginv, s2, df, order, half_width, delays=None):
@@ -390,8 +406,10 @@ def _combine(records, have, grid, f_low, f_high, delays=None):
     for t0_, t1_, lg, x, chans, gap, breaks in records:
         ys = np.stack([chans[_CHANNEL_OF[k]] if have[k] else np.zeros_like(x)
                        for k in OUTPUTS])
-        f, theta, ginv, s2, q, df, power = lpm_frf(x, ys, lg.rate_hz, f_high + 0.5,
-                                                   delays=delays, breaks=breaks)
+        f, theta, ginv, s2, q, df, power = lpm_frf(
+            x, ys, lg.rate_hz, f_high + 0.5, delays=delays, breaks=breaks,
+            input_noise=lg.noise_density.get("steering_wheel_angle", 0.0) if INPUT_NOISE
+            else 0.0)
         runs.append({"log": lg.source, "start_s": float(t0_), "end_s": float(t1_),
                      "zero_filled_s": float(gap)})
         if f.size == 0 or f[0] > f_low:

@@ -87,6 +87,9 @@ class PreparedLog:
         the start, a missing roll angle for the accelerometer).
     offsets : dict
         {channel: the offset removed (SI)}.
+    noise_density : dict
+        {channel: one-sided noise density in the straight-ahead start [SI²/Hz]} (the steer's
+        corrects the FRF for the noise of its input, :mod:`rollmatch.measured.estimate`).
     """
 
     source: str
@@ -95,6 +98,7 @@ class PreparedLog:
     steps: list = field(default_factory=list)
     flags: list = field(default_factory=list)
     offsets: dict = field(default_factory=dict)
+    noise_density: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready summary."""
@@ -103,7 +107,8 @@ class PreparedLog:
                               "speed_kmh": s.speed_kmh, "speed_ok": s.speed_ok}
                              for s in self.segments],
                 "steps": list(self.steps), "flags": list(self.flags),
-                "offsets": {k: float(v) for k, v in self.offsets.items()}}
+                "offsets": {k: float(v) for k, v in self.offsets.items()},
+                "noise_density": {k: float(v) for k, v in self.noise_density.items()}}
 
 
 def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s=1.0,
@@ -179,7 +184,7 @@ def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s
     steps.append(f"resampled: each segment at {rate:g} Hz by a cubic spline through its "
                  "samples")
     # offsets from the straight-ahead start
-    offsets = {}
+    offsets, noise = {}, {}
     if offset_s > 0:
         win = good[tg <= tg[0] + offset_s]
         sw = chans["steering_wheel_angle"][good]
@@ -196,6 +201,11 @@ def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s
                 if k in ("speed", "longitudinal_velocity"):
                     continue
                 offsets[k] = float(np.mean(v[win]))
+                # the sensor's noise density there (straight ahead: all of it is noise; the
+                # samples' own scatter about their trend, taken as white up to Nyquist)
+                tw = t[win] - t[win][0]
+                resid = v[win] - np.polyval(np.polyfit(tw, v[win], 1), tw)
+                noise[k] = float(2.0 * np.var(resid, ddof=2) * dt0)
             steps.append(f"offsets: the first {offset_s:g} s taken as zero ("
                          + ", ".join(f"{k} {_file_unit(k, o)}" for k, o in offsets.items())
                          + ")")
@@ -255,7 +265,7 @@ def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s
         raise InputError(f"{name}: time", float(t[-1] - t[0]),
                          f"no stretch of at least {MIN_SEGMENT_S:g} s without gaps")
     return PreparedLog(source=name, rate_hz=rate, segments=segs, steps=steps, flags=flags,
-                       offsets=offsets)
+                       offsets=offsets, noise_density=noise)
 
 
 def _file_unit(k, v):
