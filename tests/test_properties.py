@@ -237,3 +237,68 @@ def test_interrupted_outputs_are_never_partial(tmp_path, monkeypatch):
         write_atomic(target, "new\n" * 1000)
     assert target.read_text() == "old\n"
     assert [p.name for p in tmp_path.iterdir()] == ["x.csv"]
+
+
+# -- interrupts at random moments, inside compiled calls ----------------------------------------
+RANDOM_ARGS = ["optimize", "--pop", "24", "--gen", "60", "--seed", "5", "--quiet"]
+
+
+def _interrupted_chain(tmp_path, n_signals, seed):
+    """An optimisation interrupted ``n_signals`` times (SIGINT, or SIGTERM every third time),
+    each at a random moment after its first checkpoint (so inside the generations' compiled
+    evaluations, not at a chosen point), resumed each time, then to the end."""
+    import random
+    import time
+
+    rng = random.Random(seed)
+    out = tmp_path / "chain"
+    messages = []
+    for i in range(n_signals):
+        cmd = [sys.executable, "-m", "rollmatch.cli", *RANDOM_ARGS, "--out", str(out)]
+        if i:
+            cmd.append("--resume")
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        ck = out / "checkpoint.npz"
+        before = ck.stat().st_mtime_ns if ck.exists() else None
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 120:  # its first own checkpoint
+            if ck.exists() and ck.stat().st_mtime_ns != before or proc.poll() is not None:
+                break
+            time.sleep(0.02)
+        time.sleep(rng.uniform(0.0, 0.6))
+        proc.send_signal(signal.SIGTERM if i % 3 == 2 else signal.SIGINT)
+        _, err = proc.communicate(timeout=300)
+        messages.append(err)
+        if proc.returncode == 0:  # it finished before the signal: the chain ends early
+            break
+        assert proc.returncode == 130, err
+        lines = [ln for ln in err.strip().splitlines() if not ln.startswith("note:")]
+        assert len(lines) == 1 and lines[0].startswith("error: interrupted"), err
+        assert "Traceback" not in err and "SystemError" not in err, err
+        assert (out / "checkpoint.npz").is_file()
+    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *RANDOM_ARGS, "--out",
+                           str(out), "--resume"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return out, messages, done.stderr
+
+
+@pytest.fixture(scope="module")
+def random_reference(tmp_path_factory):
+    ref = tmp_path_factory.mktemp("random-ref")
+    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *RANDOM_ARGS, "--out",
+                           str(ref)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return ref
+
+
+def test_interrupts_at_random_moments_end_cleanly_and_resume_identically(tmp_path,
+                                                                         random_reference):
+    out, messages, last = _interrupted_chain(tmp_path, 3, seed=1)
+    assert (out / "pareto.csv").read_bytes() == (random_reference / "pareto.csv").read_bytes()
+    assert "note: resuming from" in last and "continuing with generation" in last
+
+
+@pytest.mark.slow
+def test_ten_random_interrupts_resume_identically(tmp_path, random_reference):
+    out, messages, _ = _interrupted_chain(tmp_path, 10, seed=2)
+    assert (out / "pareto.csv").read_bytes() == (random_reference / "pareto.csv").read_bytes()

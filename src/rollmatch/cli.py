@@ -775,6 +775,13 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
     _quiet(quiet)
     if resume and not checkpoint.is_file():
         click.echo(f"note: no checkpoint in {outdir}: starting from generation 1", err=True)
+    elif resume:
+        from rollmatch.studies.optimization import checkpoint_generations
+
+        done = checkpoint_generations(checkpoint)
+        if done is not None:  # said with or without a terminal
+            click.echo(f"note: resuming from {checkpoint}: {done} of {gen} generations done, "
+                       f"continuing with generation {done + 1}", err=True)
     t0 = time.perf_counter()
     with output_lock(outdir, command), get_backend("local", workers, scheduler) as backend, prog:
         task = prog.add_task("optimising", total=gen, hv=0.0)
@@ -1030,10 +1037,6 @@ _API_TO_OPTION = {
 }
 
 
-def _on_sigterm(signum, frame):  # pragma: no cover - exercised through a subprocess test
-    raise KeyboardInterrupt
-
-
 @cli.command()
 @click.argument("vehicle", required=False)
 @click.option("--study-dir", default=None,
@@ -1059,19 +1062,23 @@ def app(vehicle, study_dir, port, host, no_browser):
         t0 = time.perf_counter()
         data = quick_study(veh)
         click.echo(f"quick study done in {time.perf_counter() - t0:.1f} s")
+    from rollmatch.core import interrupts
+
+    interrupts.check()  # a Ctrl-C during the quick study ends here
+    interrupts.uninstall()  # the server runs until Ctrl-C: Python's own handler stops it
     serve(data, host=host, port=port, open_browser=not no_browser, echo=click.echo)
 
 
 def main(argv=None):
-    """Entry point: run the CLI, turning input errors into one ``error:`` line and exit 2."""
-    import signal
+    """Entry point: run the CLI, turning input errors into one ``error:`` line and exit 2;
+    SIGINT and SIGTERM end it at the next safe point (:mod:`rollmatch.core.interrupts`) with
+    one ``error: interrupted`` line and exit 130."""
+    from rollmatch.core import interrupts
 
-    try:
-        signal.signal(signal.SIGTERM, _on_sigterm)
-    except ValueError:  # not the main thread
-        pass
+    interrupts.install()
     try:
         cli.main(args=argv, prog_name="rollmatch", standalone_mode=False)
+        interrupts.check()  # the command's end is a safe point too
     except InputError as exc:
         if exc.field in _API_TO_OPTION:
             exc = InputError(_API_TO_OPTION[exc.field], exc.value, exc.rule)
@@ -1102,7 +1109,7 @@ def main(argv=None):
         where = exc.filename or "output"
         click.echo(f"error: {where}: {exc.strerror or exc} (got {type(exc).__name__})", err=True)
         sys.exit(2)
-    except (click.Abort, KeyboardInterrupt):
+    except (click.Abort, KeyboardInterrupt, interrupts.Interrupted):
         click.echo("error: interrupted (complete files stay as they were; an optimisation "
                    "continues with --resume)", err=True)
         sys.exit(130)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.io import provenance, save_figure, write_atomic, write_csv, write_json
 from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
 from rollmatch.studies.study import percent_change
@@ -639,6 +640,7 @@ def write_study(result, out) -> list[str]:
     write_csv(outdir / "pareto.csv", res.to_frame())
     selected = selected_summary(result)
     write_json(outdir / "selected.json", selected)
+    check_interrupt()  # safe points between the files: each written whole or not at all
     front = res.to_frame()
     figs = _pareto_figures(front, selected["baseline_metrics"], selected["metrics"], outdir)
     figs.append(_hv_figure(res.hypervolume, outdir))
@@ -668,7 +670,9 @@ def write_study(result, out) -> list[str]:
             sections += extra
             figs += tfigs
     title = f"rollmatch — spring and anti-roll bar matching for {vehicle.name}"
-    write_atomic(outdir / "report.html", _html_report(result, selected, sections, figs, title))
+    html = _html_report(result, selected, sections, figs, title)
+    check_interrupt()
+    write_atomic(outdir / "report.html", html)
     info = {
         "command": result.command,
         "study": result.study,

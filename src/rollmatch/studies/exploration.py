@@ -23,6 +23,7 @@ import numpy as np
 
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
+from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.results import DESIGN_KEYS, METRIC_KEYS, ExploreResult
 from rollmatch.inputs.vehicle import design_bounds
 from rollmatch.studies.backends import LocalBackend, chunk_slices
@@ -229,6 +230,7 @@ def explore(
             done += 1
             if progress is not None:
                 progress(min(done * chunk, total), total)
+        check_interrupt()  # a safe point: the wave's parts are written
     elapsed = time.perf_counter() - t0
     # merge the parts into one file, streaming, then rename into place
     tmp = out.parent / f".{out.name}.tmp"

@@ -32,6 +32,7 @@ from pymoo.core.problem import Problem
 
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
+from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.results import METRIC_KEYS, Metrics, OptimizationResult
 from rollmatch.inputs.vehicle import design_bounds
 
@@ -46,6 +47,7 @@ __all__ = [
     "StiffnessProblem",
     "save_checkpoint",
     "load_checkpoint",
+    "checkpoint_generations",
     "CHECKPOINT_FORMAT",
 ]
 
@@ -491,6 +493,27 @@ def save_checkpoint(path, alg, hv, hv_ref, fingerprint) -> None:
     write_atomic(path, buf.getvalue(), durable=False)
 
 
+def checkpoint_generations(path) -> int | None:
+    """Generations done in a checkpoint file (None: not a readable rollmatch checkpoint; the
+    resume itself then says why).
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file.
+    """
+    import json
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+        return int(len(meta["hypervolume"]))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError,
+            TypeError):
+        return None
+
+
 def load_checkpoint(path, alg, fingerprint):
     """Rebuild ``alg`` (set up, not yet run) from a checkpoint; returns (hv, hv_ref).
 
@@ -691,6 +714,7 @@ def optimize(
             save_checkpoint(checkpoint, alg, hv, hv_ref, fingerprint)
         if progress is not None:
             progress(alg.n_gen - 1 if alg.n_gen else len(hv), gen, hv[-1])
+        check_interrupt()  # a safe point: the generation is done (and checkpointed)
     X, F = _feasible_front(alg)
     _, _, m = evaluate_objectives(vehicle, X, constraints=constraints, **opts)
     return OptimizationResult(
