@@ -428,3 +428,51 @@ def test_stepped_logs_against_the_models_stepped_sine(car, stepped, tmp_path):
             assert abs(_err(k, m.values[k], stepped[k])) < (0.015 if k in GAINS else 0.005), k
     for k, v in inside.items():
         assert np.mean(v) >= 0.85, (k, np.mean(v))
+
+
+def test_steps_in_both_directions_are_one_sense_and_flagged(car, tmp_path):
+    left = S.step_truth(car, speed_kmh=80.0, amplitude_deg=40.0)
+    right = S.Truth(**{k: (-v if k in ("steer", "yaw_rate", "lateral_acceleration", "roll",
+                                       "sideslip") else v)
+                       for k, v in vars(left).items()})
+    S.synthetic_log([left, right, left], seed=6, snr_db=40.0, dropout_length_s=0.0).to_csv(
+        tmp_path / "lr.csv", index=False)
+    m = measure(tmp_path / "lr.csv", MAPPING, test="step")
+    ref = rm.step_steer(car, amplitude_deg=40.0, speed_kmh=80.0, duration_s=4.0).to_dict()
+    assert any("both directions" in f for f in m.flags)
+    assert m.values["step_steer_deg"] == pytest.approx(40.0, rel=0.01)
+    assert m.values["step_roll_steady_deg"] == pytest.approx(
+        ref["values"]["step_roll_steady_deg"], rel=0.02)
+
+
+def test_a_steer_that_does_not_move_and_a_mapping_typo_are_errors(good_log, tmp_path):
+    df = good_log.copy()
+    df["steering_wheel_angle [deg]"] = 0.0
+    assert "hardly moves" in _bad(tmp_path, df)
+    good_log.to_csv(tmp_path / "ok.csv", index=False)
+    with pytest.raises(InputError, match="accelerometer.positon_m"):
+        measure(tmp_path / "ok.csv", {"accelerometer": {"positon_m": [0.5, 0, 0]}})
+
+
+def test_repeated_stepped_runs_are_pooled(car, tmp_path):
+    trs = S.sine_truths(car, [0.3, 0.5, 0.8])
+    S.synthetic_log(trs + trs, seed=8, dropout_length_s=0.0).to_csv(tmp_path / "two.csv",
+                                                                   index=False)
+    S.synthetic_log(trs, seed=8, dropout_length_s=0.0).to_csv(tmp_path / "one.csv",
+                                                             index=False)
+    two = measure(tmp_path / "two.csv", MAPPING, test="stepped")
+    one = measure(tmp_path / "one.csv", MAPPING, test="stepped")
+    assert two.frf.frequency_hz.size == 3 and any("pooled" in f for f in two.flags)
+    w1 = np.diff(one.intervals["yaw_rate_gain"])[0]
+    w2 = np.diff(two.intervals["yaw_rate_gain"])[0]
+    assert w2 < w1  # twice the data, a narrower interval
+
+
+def test_calibration_to_a_stepped_frf_moves_the_parameter(car, tmp_path):
+    trs = S.sine_truths(car.with_params({"vehicle.yaw_inertia_kgm2": 3000.0}), [0.3, 0.5, 0.8])
+    S.synthetic_log(trs, seed=9, snr_db=40.0, dropout_length_s=0.0).to_csv(
+        tmp_path / "st.csv", index=False)
+    m = measure(tmp_path / "st.csv", MAPPING, test="stepped")
+    res = rm.calibrate(car, parameters={"vehicle.yaw_inertia_kgm2": [2000.0, 4000.0]},
+                       frf=m.frf.to_frame())
+    assert res.cost > 0 and abs(res.parameters["vehicle.yaw_inertia_kgm2"] - 2641.1) > 20

@@ -23,12 +23,27 @@ VEHICLE_HELP = "Preset name (paper-sedan) or path to a vehicle TOML file."
 MODEL_CHOICE = click.Choice(["linear", "quasi-linear", "nonlinear"])
 
 
+#: whether --strict was given (plausibility findings are errors)
+_STRICT = [False]
+
+
 def _vehicle(spec):
     from rollmatch.inputs.vehicle import load_vehicle
+    from rollmatch.studies.characteristics import plausibility, plausibility_line
 
     veh = load_vehicle(spec)
     for w in veh.warnings:  # what the user allowed, said on every command
         click.echo(f"warning: {veh.source}: {w}", err=True)
+    if veh.design().ndim == 1:  # one car: is it plausible?
+        for f in plausibility(veh):
+            if f["accepted"]:
+                continue
+            if _STRICT[0]:
+                raise InputError(f"{veh.source}: {f['key']}", float(round(f["value"], 4)),
+                                 plausibility_line(f).split(": ", 1)[1]
+                                 + " (--strict; accept it with accept_implausible = "
+                                 f"[\"{f['quantity']}\"] in the file)")
+            click.echo(f"warning: {veh.source}: {plausibility_line(f)}", err=True)
     return veh
 
 
@@ -91,9 +106,14 @@ def _common(f):
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="rollmatch")
-def cli():
+@click.option("--strict", is_flag=True,
+              help="Plausibility findings on the vehicle (a ride frequency, wheel hop, "
+              "unsprung share or damping ratio outside a production car's range) are errors, "
+              "not warnings.")
+def cli(strict):
     """rollmatch: match spring rates and anti-roll bars to handling targets under a swept-sine
     steer (100 km/h, 24.5 deg, 0.2-3.8 Hz), with the paper's six handling metrics at 0.5 Hz."""
+    _STRICT[0] = bool(strict)
     click.get_current_context().with_resource(_compile_notes())
 
 
@@ -330,6 +350,9 @@ def measure(logs, mapping, test, sae, vehicle, frequency_hz, cutoff_hz, speed_km
     from rollmatch.measured.estimate import measure as run_measure
     from rollmatch.output.plots import close, frf_figure
 
+    if vehicle and test == "step":
+        raise InputError("--vehicle", vehicle, "correlates a sweep or stepped log (for a step "
+                         "log: rollmatch test step VEHICLE --amplitude-deg ... beside it)")
     outdir = _out_dir(out)
     veh = _vehicle(vehicle) if vehicle else None
     t0 = time.perf_counter()

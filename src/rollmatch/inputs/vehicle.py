@@ -248,6 +248,10 @@ class Vehicle:
     warnings : tuple of str
         What the user allowed but should see in every output (e.g. a static wheel load outside
         the tyre file's FZMIN–FZMAX with ``[tire] allow_extrapolation = true``).
+    accepted_implausible : tuple of str
+        The plausibility checks (:func:`rollmatch.studies.characteristics.plausibility`) this
+        car is known to fail on purpose (the file's ``accept_implausible``): listed in the
+        outputs, not warned about.
     hardpoints : dict or None
         ``{"front": corner, "rear": corner}`` (:class:`~rollmatch.physics.kinematics.DoubleWishbone`
         or :class:`~rollmatch.physics.kinematics.Multilink`, [m]) for the axles whose spring and damper
@@ -272,6 +276,7 @@ class Vehicle:
     source: str = "<memory>"
     warnings: tuple = ()
     hardpoints: dict | None = None
+    accepted_implausible: tuple = ()
 
     def __post_init__(self):
         validate_vehicle(self)
@@ -405,7 +410,8 @@ def _scaled(tire) -> bool:
 
 def _iter_values(veh: Vehicle):
     for f in dataclasses.fields(veh):
-        if f.name in ("name", "source", "warnings", "tire", "hardpoints"):
+        if f.name in ("name", "source", "warnings", "tire", "hardpoints",
+                      "accepted_implausible"):
             continue
         v = getattr(veh, f.name)
         if isinstance(v, Axle):
@@ -756,7 +762,7 @@ def _read_section(table: dict, keys: dict, optional: set, where: str) -> dict:
 
 def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = None) -> Vehicle:
     """Build a :class:`Vehicle` from the parsed TOML document (see :func:`load_vehicle`)."""
-    allowed = {"schema", "name", "vehicle", "front", "rear", "tire"}
+    allowed = {"schema", "name", "vehicle", "front", "rear", "tire", "accept_implausible"}
     for k in data:
         if k not in allowed:
             raise InputError(f"{source}: {k}", data[k], f"unknown key (allowed: {sorted(allowed)})")
@@ -765,6 +771,10 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise InputError(f"{source}: name", name, "must be a string")
+    accepted = data.get("accept_implausible", [])
+    if not (isinstance(accepted, list) and all(isinstance(a, str) for a in accepted)):
+        raise InputError(f"{source}: accept_implausible", accepted,
+                         "must be a list of plausibility quantities, e.g. [\"unsprung_share\"]")
     top = _read_section(_table(data, "vehicle", source), _VEHICLE_KEYS, {"cg_height_mm"},
                         f"{source}: vehicle")
     given_cg = top.pop("cg_height", None)
@@ -787,6 +797,7 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         source=source,
         cg_height=1.0,  # replaced by the derived height below
         hardpoints=geometry or None,
+        accepted_implausible=tuple(accepted),
         **top,
     )
     derived = float(derived_cg_height(veh))
@@ -889,7 +900,10 @@ def dump_vehicle(veh: Vehicle, tire_file: str | None = None, comments: dict | No
     comments = comments or {}
     import json
 
-    lines = ["schema = 1", f"name = {json.dumps(veh.name)}", "", "[vehicle]"]
+    lines = ["schema = 1", f"name = {json.dumps(veh.name)}"]
+    if veh.accepted_implausible:
+        lines.append(f"accept_implausible = {json.dumps(list(veh.accepted_implausible))}")
+    lines += ["", "[vehicle]"]
 
     def fmt(section, key, value):
         c = comments.get(f"{section}.{key}")

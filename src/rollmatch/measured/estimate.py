@@ -98,6 +98,9 @@ DELAY_COMPENSATION = True
 EXCITED = 0.1
 #: the tests a log may hold
 TESTS = ("sweep", "stepped", "step")
+#: the zero-phase low-pass under which a step run's peaks are found [Hz] (its response times
+#: on the prepared data)
+STEP_PEAK_HZ = 3.0
 #: the most blocks of whole periods whose scatter gives a stepped-sine run's covariance [-]
 STEPPED_BLOCKS = 8
 #: a stepped-sine run's frequency within this fraction of the metric frequency is taken as
@@ -189,7 +192,7 @@ class Measurement:
     Attributes
     ----------
     test : str
-        ``"sweep"`` or ``"step"``.
+        ``"sweep"``, ``"stepped"`` or ``"step"``.
     logs : list of PreparedLog
         The logs as prepared (their steps and flags).
     values : dict
@@ -241,7 +244,7 @@ class Measurement:
                     for k, v in self.extra.items()})
         out["test"] = self.test
         out["model"] = "measured"
-        if self.test == "sweep":
+        if self.test in ("sweep", "stepped"):
             out["frequency_hz"] = self.frequency_hz
         out["ci95"] = {k: [num(a), num(b)] for k, (a, b) in self.intervals.items()}
         out["runs"] = self.runs
@@ -478,12 +481,12 @@ def _sweep(logs, frequency_hz, f_low, f_high):
     need = 2.0 / f_low
     if longest < need:
         lg = logs[0]
-        raise InputError(f"{lg.source}: time", round(longest, 2),
+        raise InputError(f"{lg.source}: time", float(round(longest, 2)),
                          f"the longest run is too short for the lowest frequency {f_low:g} Hz "
                          f"(needs ≥ {need:.1f} s: two of its periods)")
     Hc, cov, dof, used, runs, band = _combine(records, have, grid, f_low, f_high)
     if used == 0:
-        raise InputError(f"{logs[0].source}: time", round(longest, 2),
+        raise InputError(f"{logs[0].source}: time", float(round(longest, 2)),
                          f"no run covers {f_low:g} Hz")
     if DELAY_COMPENSATION:  # again with each output's delay taken out (P flatter in phase)
         tau = _delays(grid, Hc, cov, f_low, min(2.0, f_high))
@@ -536,6 +539,10 @@ def _sweep(logs, frequency_hz, f_low, f_high):
              "frf_ripple": met["frf_ripple"],
              "coherence_yaw_rate": float(np.interp(frequency_hz, grid, coh["yaw_rate"])),
              "records": used}
+    if extra["coherence_yaw_rate"] < 0.8:
+        flags.append(f"yaw_rate_gain: weak, the coherence at {frequency_hz:g} Hz is "
+                     f"{extra['coherence_yaw_rate']:.2f} (the steer explains little of the "
+                     "yaw rate there)")
     if met["yaw_resonance_hz"] is None:
         flags.append("yaw_resonance_hz: the fitted yaw-rate gain has no interior peak")
     elif not extra["yaw_resonance_resolved"]:
@@ -624,22 +631,39 @@ def _stepped(logs, frequency_hz):
             if np.max(np.abs(x)) <= 0 or s.duration_s < 3.0:
                 continue
             f = _run_frequency(s.time[s.time.size // 2:], x[x.size // 2:])
-            n_per = int(np.floor(0.5 * s.duration_s * f))
-            if n_per < 2:
-                flags.append(f"{lg.source}: run at {s.time[0]:.1f} s: fewer than 2 whole "
-                             f"periods of {f:.3g} Hz in its second half, left out")
+            where = f"{lg.source}: run at {s.time[0]:.1f}–{s.time[-1]:.1f} s ({f:.3g} Hz)"
+            # the steady stretch: the last periods whose steer amplitude is within 5 % of the
+            # run's largest; its second half is fitted (the car settles in the first)
+            per = int(round(lg.rate_hz / f))
+            n_all = x.size // per
+            if n_all < 4:
+                flags.append(f"{where}: fewer than 4 periods, left out")
                 continue
-            m = int(round(n_per / f * lg.rate_hz))
-            t = s.time[-m:]
+            amp = np.array([abs(harmonic_fit(s.time[x.size - (p + 1) * per:x.size - p * per],
+                                             x[None, x.size - (p + 1) * per:x.size - p * per],
+                                             f, harmonics=1)[0][0]) for p in range(n_all)])
+            steady = amp >= 0.95 * amp.max()
+            n_st = int(np.argmin(steady)) if not steady.all() else n_all  # from the end
+            n_per = n_st // 2
+            if n_per < 2:
+                flags.append(f"{where}: no steady stretch of 4 periods at the end (the steer's "
+                             "amplitude moves by more than 5 %), left out")
+                continue
+            m = n_per * per
+            t = s.time[x.size - m:]
             ys = np.stack([x[-m:]] + [s.channels[_CHANNEL_OF[k]][-m:] if have[k]
                                        else np.zeros(m) for k in OUTPUTS])
             c, _ = harmonic_fit(t, ys, f)
+            fit_share = abs(c[0]) ** 2 / 2 / max(np.var(x[-m:]), 1e-300)
+            if fit_share < 0.9:
+                flags.append(f"{where}: its fundamental holds only {fit_share:.0%} of the "
+                             "steer's variance (not a sine), left out")
+                continue
             H = c[1:] / c[0]
             # the covariance from batch means: H of each block of whole periods, their scatter
             # (every error source the data carry, the steer's shared by all outputs)
             nb = min(n_per, STEPPED_BLOCKS)
-            per_b = n_per // nb
-            mb = int(round(per_b / f * lg.rate_hz))
+            mb = (n_per // nb) * per
             Hb = []
             for b in range(nb):
                 sl = slice(max(m - (b + 1) * mb, 0), m - b * mb)
@@ -655,6 +679,26 @@ def _stepped(logs, frequency_hz):
         raise InputError(f"{logs[0].source}: steering_wheel_angle", "no sine",
                          "no stepped-sine run found (a steady sine of at least 3 s)")
     pts.sort(key=lambda p: p[0])
+    # runs at one frequency (within 1 %) pooled by their inverse variances
+    pooled = []
+    for p_ in pts:
+        if pooled and p_[0] <= 1.01 * pooled[-1][-1][0]:
+            pooled[-1].append(p_)
+        else:
+            pooled.append([p_])
+    merged = []
+    for grp in pooled:
+        if len(grp) == 1:
+            merged.append(grp[0])
+            continue
+        w = np.array([1.0 / np.maximum(np.real(np.diagonal(g[2])), 1e-300) for g in grp])
+        W = w.sum(0)
+        Hm = sum(wi * g[1] for wi, g in zip(w, grp, strict=True)) / W
+        Cm = sum(np.outer(wi, wi) * g[2] for wi, g in zip(w, grp, strict=True)) / np.outer(W, W)
+        fm = float(np.mean([g[0] for g in grp]))
+        merged.append((fm, Hm, Cm, sum(g[3] for g in grp)))
+        flags.append(f"{len(grp)} runs at {fm:.3g} Hz pooled")
+    pts = merged
     fr = np.array([p[0] for p in pts])
     Hs = np.array([p[1] for p in pts])  # (P, 4)
     covs = np.array([p[2] for p in pts])
@@ -677,7 +721,8 @@ def _stepped(logs, frequency_hz):
         Cf = (1 - a_w) ** 2 * covs[i0] + a_w**2 * covs[i1]
         dof = min(dofs[i0], dofs[i1])
         flags.append(f"metrics at {frequency_hz:g} Hz interpolated between the runs at "
-                     f"{fr[i0]:.3g} and {fr[i1]:.3g} Hz")
+                     f"{fr[i0]:.3g} and {fr[i1]:.3g} Hz: their intervals leave out the "
+                     "interpolation's own error")
     t = float(stats.t.ppf(0.975, max(2 * dof, 1)))
     ix = {k: i for i, k in enumerate(OUTPUTS)}
     gains = {k: abs(Hf[ix[k]]) for k in OUTPUTS}
@@ -726,7 +771,7 @@ def _stepped(logs, frequency_hz):
     with np.errstate(divide="ignore", invalid="ignore"):
         coh = {k: 1.0 / (1.0 + sd[:, i] ** 2 / np.abs(Hs[:, i]) ** 2) for k, i in ix.items()}
     frf = MeasuredFRF(frequency_hz=fr, sd={k: sd[:, i] for k, i in ix.items()}, cov=covs,
-                      coherence=coh, dof=dofs / 2.0, bandwidth_hz=np.full(fr.size, np.nan),
+                      coherence=coh, dof=dofs, bandwidth_hz=np.full(fr.size, np.nan),
                       records=len(pts), **{k: Hs[:, i] for k, i in ix.items()})
     extra = {"status": "ok" if np.isfinite(f4) else "no-peak",
              "yaw_resonance_resolved": resolved, "yaw_resonance_low_hz": lo4,
@@ -735,7 +780,7 @@ def _stepped(logs, frequency_hz):
 
 
 def _step(logs, lead_s=1.0, settle_s=1.0):
-    from scipy import stats
+    from scipy import signal, stats
 
     from rollmatch.manoeuvres.step_steer import _assemble, _cubic, step_values
 
@@ -756,6 +801,9 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
                 if tt[min(end, d.size - 1)] - tt[st] < settle_s + 1.0 or st == 0:
                     continue
                 plateau = np.median(d[st + (end - st) // 2: end])
+                # the hold ends where the steer leaves 5 % of its plateau (before a release)
+                held = np.flatnonzero(np.abs(d[st:end] - plateau) <= 0.05 * abs(plateau))
+                end = st + int(held[-1]) + 1 if held.size else end
                 # time zero: 50 % of the steering input, by interpolation
                 i = st
                 t50 = tt[i - 1] + (0.5 * plateau - d[i - 1]) / (d[i] - d[i - 1]) * (
@@ -764,6 +812,12 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
     if not recs:
         raise InputError(f"{logs[0].source}: steering_wheel_angle", "no step",
                          "no step of the steer found (a rise to a plateau held ≥ 2 s)")
+    flags = []
+    signs = np.sign([r[5] for r in recs])
+    if (signs > 0).any() and (signs < 0).any():
+        flags.append(f"steps in both directions ({int((signs > 0).sum())} left, "
+                     f"{int((signs < 0).sum())} right): each taken as a left turn (the right "
+                     "ones' signs flipped)")
     runs = []
     dt = 1.0 / logs[0].rate_hz
     length = min(s.time[min(end, s.time.size - 1)] - t50 for _, s, t50, _, end, _ in recs)
@@ -771,15 +825,16 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
     rows = {k: [] for k in ("yaw_rate", "lateral_acceleration", "roll_angle",
                             "sideslip_angle")}
     amps = []
-    for lg, s, t50, st, end, plateau in recs:
+    for (lg, s, t50, st, end, plateau), sg in zip(recs, signs, strict=True):
         for k in rows:
             if k in s.channels:
-                rows[k].append(np.interp(grid + t50, s.time, s.channels[k]))
+                rows[k].append(sg * np.interp(grid + t50, s.time, s.channels[k]))
             else:
                 rows[k].append(np.full(grid.size, np.nan))
-        amps.append(plateau)
+        amps.append(abs(plateau))
         runs.append({"log": lg.source, "t50_s": float(t50), "start_s": float(s.time[st]),
-                     "end_s": float(s.time[min(end, s.time.size - 1)])})
+                     "end_s": float(s.time[min(end, s.time.size - 1)]),
+                     "direction": "left" if sg > 0 else "right"})
     amp = np.array(amps)
     rec = {k: np.array(v) for k, v in rows.items()}
     last = grid >= grid[-1] - settle_s
@@ -789,11 +844,23 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
           "sideslip": rec["sideslip_angle"][:, last].mean(1)}
     names = {"yaw_rate": "yaw_rate", "lateral_acceleration": "lateral_acceleration",
              "roll": "roll_angle"}
+    # the peaks on the responses smoothed (zero phase, STEP_PEAK_HZ): the maximum of noisy
+    # samples sits above the response's by the noise
+    sos = signal.butter(2, min(STEP_PEAK_HZ, 0.4 / dt), fs=1.0 / dt, output="sos")
+    smooth = {c: signal.sosfiltfilt(sos, rec[c], axis=1) if rec[c].shape[1] > 12 else rec[c]
+              for c in names.values()}
     notes = {}
     with np.errstate(all="ignore"):
-        ev = {k: step_values(grid, rec[c], ss[k], _cubic(grid, rec[c]), 0.0)
-              for k, c in names.items()}
+        ev = {}
+        for k, c in names.items():
+            fast = step_values(grid, rec[c], ss[k], _cubic(grid, rec[c]), 0.0)
+            slow = step_values(grid, smooth[c], ss[k], _cubic(grid, smooth[c]), 0.0)
+            ev[k] = {"response_time_s": fast["response_time_s"],
+                     "peak_time_s": slow["peak_time_s"], "overshoot_pct": slow["overshoot_pct"]}
         vals = _assemble(amp, ss, ev, notes)
+        # the smoothed noise about the steady state, relative to it [%]
+        noise = {k: 100 * np.std(smooth[c][:, last] - smooth[c][:, last].mean(1, keepdims=True),
+                                 axis=1) / np.abs(ss[k]) for k, c in names.items()}
     values, intervals = {}, {}
     for k, v in vals.items():
         v = np.asarray(v, dtype=float)
@@ -807,19 +874,23 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
         for i, r in enumerate(runs):
             r[k] = float(v[i]) if np.isfinite(v[i]) else None
     extra = {"runs_n": len(runs)}
-    flags = [f"{k}: {msg}" for k, arr in notes.items() for msg in sorted(set(arr)) if msg]
-    for k in ("yaw_rate", "lateral_acceleration"):
-        key = f"step_{k}_overshoot_pct"
-        lo = intervals[key][0]
-        if np.isfinite(values[key]) and (values[key] < 1.0 or (np.isfinite(lo) and lo <= 0.5)):
-            flags.append(f"step_{k}_peak_time_s: weak, the overshoot ({values[key]:.2f} %, "
-                         f"interval from {lo:.2f} %) is too small to place a peak in the noise")
+    flags += [f"{k}: {msg}" for k, arr in notes.items() for msg in sorted(set(arr)) if msg]
+    for k, out in (("yaw_rate", "yaw_rate"), ("lateral_acceleration", "lateral_acceleration"),
+                   ("roll", "roll")):
+        key = f"step_{out}_overshoot_pct"
+        if key not in values or not np.isfinite(values[key]):
+            continue
+        floor = 3.0 * float(np.nanmean(noise[k]))
+        if values[key] < floor:
+            what = (f"step_{out}_peak_time_s and its overshoot" if out != "roll"
+                    else "step_roll_overshoot_pct")
+            flags.append(f"{what}: weak, the overshoot ({values[key]:.2f} %) is within three "
+                         f"times the smoothed noise about the steady state ({floor:.2f} %)")
     if len(runs) < 2:
         flags.append("one step only: no run-to-run spread, no intervals")
     for k in list(values):
-        if np.isfinite(values[k]):
-            extra[f"{k}_sd"] = float(np.std([r[k] for r in runs if r[k] is not None], ddof=1)) \
-                if len(runs) > 1 else np.nan
+        vals_k = [r[k] for r in runs if r[k] is not None]
+        extra[f"{k}_sd"] = float(np.std(vals_k, ddof=1)) if len(vals_k) > 1 else np.nan
     return values, intervals, extra, runs, flags
 
 
@@ -874,6 +945,14 @@ def measure(logs, mapping=None, *, test="sweep", convention=None, frequency_hz=F
                                     offset_s=offset_s, speed_kmh=speed_kmh,
                                     speed_tolerance_kmh=speed_tolerance_kmh))
     flags = [f"{lg.source}: {f}" for lg in prepared for f in lg.flags]
+    for lg in prepared:  # the steer must move well above its own noise
+        x = np.concatenate([s.channels["steering_wheel_angle"] for s in lg.segments])
+        sd_noise = np.sqrt(lg.noise_density.get("steering_wheel_angle", 0.0) * lg.rate_hz / 2)
+        rms = float(np.sqrt(np.mean(x**2)))
+        if not rms > max(5.0 * sd_noise, np.deg2rad(0.05)):
+            raise InputError(f"{lg.source}: steering_wheel_angle", f"{np.rad2deg(rms):.3g} deg",
+                             "the steer hardly moves (RMS against its straight-ahead noise "
+                             f"{np.rad2deg(sd_noise):.2g} deg): nothing to estimate")
     if test == "sweep":
         values, intervals, extra, frf, runs, more = _sweep(prepared, frequency_hz, f_low,
                                                            f_high)

@@ -194,6 +194,11 @@ def _check_mapping(data: dict, name: str) -> dict:
             _unit_factor(f"{where}.unit", unit, CHANNELS[ch])
         out[ch] = {"column": str(spec["column"]), "unit": unit, "sign": int(sign)}
     acc = data.get("accelerometer", {})
+    if isinstance(acc, dict):
+        for k in acc:
+            if k != "position_m":
+                raise InputError(f"{name}: accelerometer.{k}", acc[k],
+                                 "unknown key (allowed: position_m)")
     pos = acc.get("position_m", [0.0, 0.0, 0.0]) if isinstance(acc, dict) else acc
     if not (isinstance(pos, list) and len(pos) == 3
             and all(isinstance(x, int | float) and abs(x) <= 5 for x in pos)):
@@ -214,8 +219,9 @@ def _read_table(path: Path):
             return pd.read_parquet(path)
         if suffix in (".csv", ".txt"):
             return pd.read_csv(path)
-    except Exception as exc:  # a parser's own error, named with the file
-        raise InputError(path.name, suffix, f"cannot be read: {exc}") from None
+    except Exception as exc:  # a parser's own error, named with the file, on one line
+        raise InputError(path.name, suffix,
+                         "cannot be read: " + " ".join(str(exc).split())) from None
     raise InputError(path.name, suffix, "must be a .csv or .parquet log")
 
 
@@ -300,13 +306,23 @@ def read_log(path, mapping=None, convention=None) -> MeasuredLog:
         raise InputError(f"{name}: column {tcol!r}", t.size, "a log needs at least 16 rows")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise InputError(f"{name}: column {tcol!r} row {bad[0] + 2}", t[bad[0]],
+        raise InputError(f"{name}: column {tcol!r} row {bad[0] + 2}", float(t[bad[0]]),
                          "time must be a finite number on every row")
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
         i = back[0] + 1
         raise InputError(f"{name}: column {tcol!r} row {i + 2}", float(t[i] / _tf(units)),
                          f"time must increase (row {i + 1}: {t[i - 1] / _tf(units):g})")
+    dt = float(np.median(np.diff(t)))
+    if not 1e-4 <= dt <= 1.0:
+        raise InputError(f"{name}: column {tcol!r}", f"{dt:g} s",
+                         "the median sample interval must lie in 0.1 ms–1 s (a data logger's):"
+                         " is the time in another unit than the one given?")
+    u = channels["speed"]
+    if not np.any(np.abs(u[np.isfinite(u)]) > 1.0):
+        raise InputError(f"{name}: column {columns['speed']!r}", "0",
+                         "the speed never exceeds 1 m/s: the log is not of a moving car (or "
+                         "its unit is wrong)")
     _check_ay_unit(name, channels, columns, units)
     return MeasuredLog(source=name, time=t, channels=channels, columns=columns, units=units,
                        convention=mp["convention"], accelerometer_m=mp["accelerometer_m"])

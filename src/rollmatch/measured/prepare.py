@@ -162,6 +162,18 @@ def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s
         vx = chans.get("longitudinal_velocity", chans["speed"])
         chans["sideslip_angle"] = np.arctan2(chans["lateral_velocity"], vx)
         steps.append("sideslip: atan(v_y/v_x) from the velocity channels")
+    # an optional channel mostly missing is left out (named) rather than splitting the log
+    from rollmatch.measured.logs import REQUIRED
+
+    for k in list(chans):
+        miss = float(np.mean(~np.isfinite(chans[k])))
+        if k in REQUIRED and miss > 0.5:
+            raise InputError(f"{name}: column {log.columns.get(k, k)!r}", f"{miss:.0%} missing",
+                             f"the {k} channel is mostly NaN: too little to estimate from")
+        if k not in REQUIRED and miss > 0.2:
+            flags.append(f"{k}: {miss:.0%} of column {log.columns.get(k, k)!r} missing, the "
+                         "channel left out")
+            del chans[k]
     # rows with every channel present; runs of missing rows or gaps split the log
     bad = np.zeros(t.size, bool)
     for v in chans.values():
@@ -217,6 +229,9 @@ def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s
         steps.append(f"filter: zero-phase 4th-order Butterworth low-pass at {cutoff_hz:g} Hz")
     pos = tuple(log.accelerometer_m)
     has_roll = "roll_angle" in chans
+    if pos[2] and not (has_roll or "roll_rate" in chans):
+        flags.append("accelerometer: no roll angle or rate channel, its height's z·ṗ term is "
+                     "left in")
     if any(pos) or has_roll:
         parts = []
         if has_roll:
@@ -246,9 +261,10 @@ def prepare_log(log: MeasuredLog, *, rate_hz=None, cutoff_hz=CUTOFF_HZ, offset_s
         if any(pos):
             r = out["yaw_rate"]
             a = a - pos[0] * np.gradient(r, 1 / rate) + pos[1] * r**2
-            if pos[2] and has_roll:
-                p = out.get("roll_rate")
-                p = np.gradient(out["roll_angle"], 1 / rate) if p is None else p
+            p = out.get("roll_rate")
+            if p is None and has_roll:
+                p = np.gradient(out["roll_angle"], 1 / rate)
+            if pos[2] and p is not None:
                 a = a + pos[2] * np.gradient(p, 1 / rate)
         out["lateral_acceleration"] = a
         u = out["speed"] * 3.6

@@ -131,26 +131,35 @@ def _frf_residuals(vehicle, frf, opts):
     f = frf["frequency_hz"].to_numpy()
     model_df = _model_frame(vehicle, f, opts)
     weighted = any(c.endswith("_sd") for c in frf.columns)
+    share = np.ones(f.size)
     if weighted and "bandwidth_hz" in frf and "grid_step_hz" in frf:
-        share = np.sqrt(frf["grid_step_hz"].to_numpy() / frf["bandwidth_hz"].to_numpy())
-    else:
-        share = np.ones(f.size)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s_ = np.sqrt(frf["grid_step_hz"].to_numpy() / frf["bandwidth_hz"].to_numpy())
+        share = np.where(np.isfinite(s_), s_, 1.0)  # no bandwidth (stepped lines): each counts
     res = []
     for col in frf.columns:
         if col == "frequency_hz" or col not in model_df:
             continue
         meas = frf[col].to_numpy()
+        diff = model_df[col].to_numpy() - meas
+        if col.endswith("_phase_deg"):  # two unwrappings may sit on branches 360° apart
+            diff = (diff + 180.0) % 360.0 - 180.0
         if weighted:
             if f"{col}_sd" not in frf:
                 continue
-            res.append((model_df[col].to_numpy() - meas) / frf[f"{col}_sd"].to_numpy() * share)
+            sd = frf[f"{col}_sd"].to_numpy()
+            with np.errstate(invalid="ignore", divide="ignore"):
+                res.append(np.where(sd > 0, diff / sd, np.nan) * share)
         elif col.endswith("_phase_deg"):
-            res.append((model_df[col].to_numpy() - meas) / 90.0 / np.sqrt(len(f)))
+            res.append(diff / 90.0 / np.sqrt(len(f)))
         else:
-            res.append((model_df[col].to_numpy() - meas) / np.mean(np.abs(meas))
-                       / np.sqrt(len(f)))
-    out = np.concatenate(res)
-    return np.where(np.isfinite(out), out, 0.0)
+            res.append(diff / np.mean(np.abs(meas)) / np.sqrt(len(f)))
+    out = np.concatenate(res) if res else np.zeros(0)
+    good = np.isfinite(out)
+    if not good.any():
+        raise InputError("frf", f"{len(f)} lines", "no finite line to fit: every measured or "
+                         "model value (or its standard deviation) is NaN there")
+    return np.where(good, out, 0.0)
 
 
 #: step of the central differences of the calibration's Jacobian, in the parameters scaled to

@@ -34,7 +34,7 @@ import numpy as np
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 
 __all__ = ["VehicleCharacteristics", "vehicle_characteristics", "CHARACTERISTICS",
-           "typical_ranges"]
+           "typical_ranges", "plausibility", "plausibility_line"]
 
 #: key -> (label, unit, model it comes from)
 CHARACTERISTICS = {
@@ -214,3 +214,100 @@ def vehicle_characteristics(vehicle, designs=None, *, speed_kmh=SPEED_KMH,
         "speed_kmh": float(speed_kmh), "frequency_hz": float(frequency_hz),
         "amplitude_deg": float(amplitude_deg)})
 
+
+
+#: the plausibility checks beyond the typical ranges: key -> (label, unit, low, high, source)
+_PLAUSIBLE = {
+    "ride_damping_front": ("front ride damping ratio", "-", 0.15, 0.7,
+                           "passenger cars 0.2–0.4, sports cars to 0.7 (Gillespie 1992, ch. 5;"
+                           " Milliken & Milliken 1995, §16.2)"),
+    "ride_damping_rear": ("rear ride damping ratio", "-", 0.15, 0.7, "as the front"),
+    "wheel_hop_front_hz": ("front wheel-hop frequency", "Hz", 8.0, 20.0,
+                           "passenger cars 10–15 Hz (Gillespie 1992, ch. 5)"),
+    "wheel_hop_rear_hz": ("rear wheel-hop frequency", "Hz", 8.0, 20.0, "as the front"),
+    "unsprung_share": ("unsprung share of the mass", "-", 0.07, 0.25,
+                       "passenger cars 10–15 % (Gillespie 1992, ch. 5)"),
+}
+#: the vehicle-file keys that set each checked quantity (what a warning names first)
+_DRIVERS = {
+    "ride_frequency_front_hz": ("front.spring_rate_n_per_mm", "front.spring_motion_ratio"),
+    "ride_frequency_rear_hz": ("rear.spring_rate_n_per_mm", "rear.spring_motion_ratio"),
+    "ride_frequency_ratio": ("rear.spring_rate_n_per_mm", "front.spring_rate_n_per_mm"),
+    "ride_damping_front": ("front.damper_rate_ns_per_m", "front.damper_motion_ratio"),
+    "ride_damping_rear": ("rear.damper_rate_ns_per_m", "rear.damper_motion_ratio"),
+    "wheel_hop_front_hz": ("front.unsprung_mass_kg", "front.tire_vertical_stiffness_n_per_mm"),
+    "wheel_hop_rear_hz": ("rear.unsprung_mass_kg", "rear.tire_vertical_stiffness_n_per_mm"),
+    "unsprung_share": ("vehicle.sprung_mass_kg", "vehicle.mass_kg"),
+    "front_roll_share": ("front.antiroll_bar_nm_per_rad", "rear.antiroll_bar_nm_per_rad"),
+    "roll_gradient_deg_per_g": ("front.antiroll_bar_nm_per_rad", "front.spring_rate_n_per_mm"),
+    "understeer_gradient_linear_deg_per_g": ("rear.roll_steer", "tire.scaling.LKY"),
+    "understeer_gradient_deg_per_g": ("rear.roll_steer", "tire.scaling.LKY"),
+}
+
+
+def plausibility(vehicle) -> list:
+    """The vehicle's derived quantities outside the range a production car keeps them in
+    (:func:`typical_ranges` and the ride, wheel-hop and mass checks of this module): each a
+    dict ``key`` (the vehicle-file key that sets it first), ``keys`` (all of them),
+    ``quantity``, ``label``, ``unit``, ``value``, ``low``, ``high``, ``source``, ``hint``
+    (where the value is more than 20 times out — a unit slip?) and ``accepted`` (named in the
+    file's ``accept_implausible``). An accepted name that is no checked quantity is an
+    :class:`~rollmatch.core.errors.InputError`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        From :func:`rollmatch.load_vehicle` (one design).
+    """
+    from rollmatch.physics.suspension import unsprung_masses
+
+    c = vehicle_characteristics(vehicle, quasi_linear=False).to_dict()
+    mu_f, mu_r = unsprung_masses(vehicle)
+    for ax, mu in (("front", mu_f), ("rear", mu_r)):
+        a = getattr(vehicle, ax)
+        k = a.spring_rate * a.spring_motion_ratio**2 + a.tire_vertical_stiffness
+        c[f"wheel_hop_{ax}_hz"] = float(np.sqrt(k / (mu / 2)) / (2 * np.pi)) if mu > 0 else np.nan
+    c["unsprung_share"] = float((vehicle.mass - vehicle.sprung_mass) / vehicle.mass)
+    ranges = {k: (lo, hi, src, CHARACTERISTICS[k][0], CHARACTERISTICS[k][1])
+              for k, (lo, hi, src) in typical_ranges().items() if k in c}
+    ranges.update({k: (lo, hi, src, label, unit)
+                   for k, (label, unit, lo, hi, src) in _PLAUSIBLE.items()})
+    accepted = tuple(getattr(vehicle, "accepted_implausible", ()))
+    for a in accepted:
+        if a not in ranges:
+            from rollmatch.core.errors import InputError
+
+            raise InputError(f"{vehicle.source}: accept_implausible", a,
+                             f"no such check (allowed: {', '.join(sorted(ranges))})")
+    out = []
+    for k, (lo, hi, src, label, unit) in ranges.items():
+        v = c.get(k)
+        if v is None or not np.isfinite(v):
+            continue
+        tol = 1e-3 * max(abs(lo or 0.0), abs(hi or 0.0))  # a limit met to its printed digits
+        if (lo is None or v >= lo - tol) and (hi is None or v <= hi + tol):
+            continue
+        ref = lo if (lo is not None and v < lo) else hi
+        hint = ""
+        if ref and v > 0:
+            ratio = ref / v if v < ref else v / ref
+            # a frequency goes with the square root of a stiffness: 10³ there is 31.6 here
+            if ratio > 20:
+                hint = "a unit slip? (e.g. kN/mm typed for N/mm)"
+        keys = _DRIVERS.get(k, ())
+        out.append({"key": keys[0] if keys else k, "keys": list(keys), "quantity": k,
+                    "label": label, "unit": unit, "value": float(v), "low": lo, "high": hi,
+                    "source": src, "hint": hint, "accepted": k in accepted})
+    return out
+
+
+def plausibility_line(finding) -> str:
+    """One warning line of a :func:`plausibility` finding: the key, the derived value, the
+    range and its source."""
+    lo, hi = finding["low"], finding["high"]
+    rng = (f"{lo:g}–{hi:g}" if lo is not None and hi is not None
+           else f"≥ {lo:g}" if lo is not None else f"≤ {hi:g}")
+    unit = "" if finding["unit"] == "-" else f" {finding['unit']}"
+    text = (f"{finding['key']}: {finding['label']} {finding['value']:.3g}{unit} is outside "
+            f"the typical {rng}{unit} ({finding['source']})")
+    return text + (f"; {finding['hint']}" if finding["hint"] else "")
