@@ -49,7 +49,8 @@ def assert_clean(code, out, err, what):
         json.loads(out)
     else:
         assert code == 2, (what, code, err)
-        lines = err.strip().splitlines()
+        # the vehicle's plausibility warnings may come first; then one error line
+        lines = [ln for ln in err.strip().splitlines() if not ln.startswith("warning: ")]
         assert len(lines) == 1 and lines[0].startswith("error: "), (what, err)
         assert out == "", what
 

@@ -817,9 +817,16 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
             if not quiet:
                 prog.update(task, description=message)
 
-        result = run_study(veh, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
-                           method=method, full=full, checkpoint=checkpoint, resume=resume,
-                           progress=progress, stage=stage, backend=backend, **study)
+        had_checkpoint = checkpoint.is_file()
+        try:
+            result = run_study(veh, pop=pop, gen=gen, seed=seed, model=model,
+                               algorithm=algorithm, method=method, full=full,
+                               checkpoint=checkpoint, resume=resume, progress=progress,
+                               stage=stage, backend=backend, **study)
+        except InputError:  # nothing to resume from a study that cannot go on: as it was
+            if not had_checkpoint:
+                checkpoint.unlink(missing_ok=True)
+            raise
         stage("writing figures and report")
         outputs = write_study(result, outdir)
     checkpoint.unlink(missing_ok=True)

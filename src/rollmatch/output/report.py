@@ -18,6 +18,7 @@ import numpy as np
 from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.io import provenance, save_figure, write_atomic, write_csv, write_json
 from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
+from rollmatch.studies.characteristics import plausibility, plausibility_line
 from rollmatch.studies.study import percent_change
 
 __all__ = ["write_study", "PAIRS", "selected_summary", "calibration_markdown"]
@@ -457,6 +458,8 @@ def _html_report(result, selected, sections, figs, title):
         "Sources of the modelling decisions: <code>docs/paper-notes.md</code>, "
         "<code>docs/calibration.md</code>, <code>docs/optimization.md</code>.</p>",
         *(f"<p class='warn'><b>Warning:</b> {html.escape(w)}</p>" for w in vehicle.warnings),
+        *(f"<p class='warn'><b>{'Accepted in the file' if f['accepted'] else 'Warning'}:"
+          f"</b> {html.escape(plausibility_line(f))}</p>" for f in plausibility(vehicle)),
         "<h2>The baseline vehicle</h2>",
         f"<p>Mass {vehicle.mass:.0f} kg (sprung {vehicle.sprung_mass:.0f} kg), wheelbase "
         f"{vehicle.wheelbase * 1e3:.0f} mm, CG {vehicle.cg_to_front_axle * 1e3:.0f} mm behind "
@@ -684,6 +687,7 @@ def write_study(result, out) -> list[str]:
         "n_evaluations": res.n_evaluations,
         "hypervolume": res.hypervolume,
         "warnings": list(vehicle.warnings),
+        "plausibility": plausibility(vehicle),
         **provenance(),
         "timings_s": {**result.timings, "write_s": time.perf_counter() - t0},
     }

@@ -297,7 +297,14 @@ def plausibility(vehicle) -> list:
         keys = _DRIVERS.get(k, ())
         out.append({"key": keys[0] if keys else k, "keys": list(keys), "quantity": k,
                     "label": label, "unit": unit, "value": float(v), "low": lo, "high": hi,
-                    "source": src, "hint": hint, "accepted": k in accepted})
+                    "source": src, "hint": hint, "accepted": k in accepted,
+                    "_far": (ref / v if v < ref else v / ref) if ref and v > 0 else np.inf})
+    found = {f["quantity"] for f in out}
+    if found & {"ride_frequency_front_hz", "ride_frequency_rear_hz"}:  # the ratio follows them
+        out = [f for f in out if f["quantity"] != "ride_frequency_ratio"]
+    out.sort(key=lambda f: -f["_far"])  # the farthest out (a unit slip) first
+    for f in out:
+        del f["_far"]
     return out
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "save_checkpoint",
     "load_checkpoint",
     "checkpoint_generations",
+    "violations",
     "CHECKPOINT_FORMAT",
 ]
 
@@ -163,6 +164,59 @@ class Constraints:
     def metric_keys(self) -> tuple:
         """The registered metrics that the constraints limit."""
         return tuple(k for k, _, _ in self.metrics)
+
+
+def violations(vehicle, constraints: Constraints, *, speed_kmh=SPEED_KMH, **opts) -> list:
+    """The constraints the vehicle's own design violates: (name, its value, the limit) each,
+    in the constraints' order (what an infeasible study names).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        One design (its file's).
+    constraints : Constraints
+        The study's constraints.
+    speed_kmh : float
+        Forward speed [km/h].
+    **opts
+        The study's other manoeuvre options (``frequency_hz``, ``amplitude_deg``, ``model``,
+        ``objectives``, ``procedures``, ``band_hz``).
+    """
+    from rollmatch.studies.characteristics import vehicle_characteristics
+
+    X = np.asarray(vehicle.design(), dtype=float).reshape(1, 4)
+    _, G, m = evaluate_objectives(vehicle, X, constraints=constraints, speed_kmh=speed_kmh,
+                                  **opts)
+    v = vehicle_characteristics(vehicle, speed_kmh=speed_kmh, quasi_linear=False).to_dict()
+    c = constraints
+    limits = {"stable": ("status", str(np.atleast_1d(m.status)[0]), "not unstable")}
+    for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
+                 "front_roll_share"):
+        if getattr(c, name) is not None:
+            lo, hi = getattr(c, name)
+            limits[f"{name}_low"] = (name, v[name], f">= {lo:g}")
+            limits[f"{name}_high"] = (name, v[name], f"<= {hi:g}")
+    if c.roll_gradient_max_deg_per_g is not None:
+        limits["roll_gradient_max_deg_per_g"] = ("roll_gradient_deg_per_g",
+                                                 v["roll_gradient_deg_per_g"],
+                                                 f"<= {c.roll_gradient_max_deg_per_g:g}")
+    if c.understeer_gradient_min_deg_per_g is not None:
+        limits["understeer_gradient_min_deg_per_g"] = (
+            "understeer_gradient_linear_deg_per_g", v["understeer_gradient_linear_deg_per_g"],
+            f">= {c.understeer_gradient_min_deg_per_g:g}")
+    for key, lo, hi in c.metrics:
+        val = m.extra.get(key, getattr(m, key, np.nan))
+        val = float(np.atleast_1d(val)[0])
+        if lo is not None:
+            limits[f"{key}_min"] = (key, val, f">= {lo:g}")
+        if hi is not None:
+            limits[f"{key}_max"] = (key, val, f"<= {hi:g}")
+    out = []
+    for name, g in zip(c.names, G[0], strict=True):
+        if g > 0:
+            q, val, lim = limits.get(name, (name, np.nan, "?"))
+            out.append((name, q, val, lim))
+    return out
 
 
 def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh, values=None):

@@ -478,7 +478,15 @@ def run_study(
                    procedures=procedures, **opts)
     timings = {"optimize_s": res.seconds}
     if len(res.designs) == 0:
-        raise InputError("constraints", res.settings["constraints"], "no feasible design found")
+        from rollmatch.studies.optimization import violations
+
+        bad = violations(vehicle, constraints or Constraints(), model=model, band_hz=band_hz,
+                         objectives=objectives, procedures=procedures, **opts)
+        said = "; ".join(f"{n}: {q} {val if isinstance(val, str) else f'{val:.4g}'} (must be "
+                         f"{lim})" for n, q, val, lim in bad) or "none at the baseline"
+        raise InputError("constraints", res.settings["constraints"],
+                         f"no feasible design found in {res.n_evaluations} evaluations; the "
+                         f"baseline design violates: {said}")
     say("choosing the compromise")
     objectives = tuple(objectives or ())
     if objectives or procedures:  # the extra objectives: evaluated wherever the six are
