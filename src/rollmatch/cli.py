@@ -657,15 +657,20 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
               help="Inflation pressure [kPa] (MF 6.x files; default the file's INFLPRES).")
 @click.option("--out", default="rollmatch-out/tire", show_default=True, help="Output folder.")
 def tire(tir_file, pressure_kpa, out):
-    """What a tyre file does: Fy and Mz against slip at several loads, cornering stiffness,
-    friction, camber and aligning stiffness against load (tire_curves.csv, tire_load.csv,
-    tire_fy.png, tire_mz.png, tire_load.png, tire.json in --out)."""
+    """What a tyre file does: Fy (and Mz, where the file gives it) against slip at several
+    loads, cornering stiffness, friction, camber and aligning stiffness against load
+    (tire_curves.csv, tire_load.csv, tire_fy.png, tire_mz.png for a file with Mz,
+    tire_load.png, tire.json in --out)."""
     from rollmatch.core.io import provenance, save_figure, write_csv, write_json
     from rollmatch.output.plots import close, tire_figures
     from rollmatch.physics.tires import read_tir, tire_curves
 
     t = read_tir(Path(tir_file))
     if pressure_kpa is not None:
+        if t.mf_version == "5.2":
+            raise InputError("--pressure-kpa", pressure_kpa,
+                             f"{Path(tir_file).name} is an MF 5.2 file, which has no pressure "
+                             "terms (an MF 6.1/6.2 file has)")
         if not 50 <= pressure_kpa <= 1000:
             raise InputError("--pressure-kpa", pressure_kpa, "must be in [50, 1000] kPa")
         t = t.with_pressure(pressure_kpa * 1e3)

@@ -685,9 +685,11 @@ def schema_markdown() -> str:
 
 
 def preset_names() -> list[str]:
-    """Names of the vehicle presets shipped with the package."""
+    """Names of the vehicle presets shipped with the package (not its study files,
+    ``study-*.toml``)."""
     files = resources.files(_PRESETS_PACKAGE).iterdir()
-    return sorted(p.name[:-5] for p in files if p.name.endswith(".toml"))
+    return sorted(p.name[:-5] for p in files
+                  if p.name.endswith(".toml") and not p.name.startswith("study-"))
 
 
 def _resolve(spec) -> tuple[str, str, Path | None]:
