@@ -148,7 +148,12 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
         t.add_column(c)
     for k in METRIC_KEYS:
         v = m[k]
-        t.add_row(k, "n/a (no peak)" if v is None else f"{v:.4g}", METRIC_UNITS[k])
+        text = "n/a (no peak)" if v is None else f"{v:.4g}"
+        if k == "yaw_resonance_hz" and v is not None and m.get("yaw_resonance_resolved") is False:
+            # a weak number shows its weakness where it is printed
+            text += (f" (not resolved: {m['yaw_resonance_low_hz']:.3g}–"
+                     f"{m['yaw_resonance_high_hz']:.3g} Hz)")
+        t.add_row(k, text, METRIC_UNITS[k])
     t.add_row("status", str(m["status"]), "")
     Console().print(t)
 
@@ -544,9 +549,10 @@ def calibrate(vehicle, targets, out_file, as_json, measured, mapping, hold_out, 
     if res.targets:  # an FRF-only fit has no target metrics to tabulate
         con.print(res.residual_frame().to_string(index=False))
     names = list(res.parameters)
-    con.print("parameter correlation:")
-    con.print("\n".join(f"  {n:32s} " + " ".join(f"{c:+.2f}" for c in row)
-                        for n, row in zip(names, res.correlation, strict=True)))
+    con.print("parameter correlation (posterior):")
+    con.print(f"  {'':32s} " + " ".join(f"{i + 1:>5d}" for i in range(len(names))))
+    con.print("\n".join(f"  {i + 1}. {n:29s} " + " ".join(f"{c:+.2f}" for c in row)
+                        for i, (n, row) in enumerate(zip(names, res.correlation, strict=True))))
     if held is not None:
         con.print("held-out logs: measured [95 % interval] against the calibrated model "
                   "(z: in units of the interval's half-width)")
