@@ -38,3 +38,16 @@ def test_an_frf_only_calibration_prints_no_empty_table(tmp_path):
             EXAMPLES / "synthetic.map.toml", "--out", tmp_path / "cal.toml")
     assert p.returncode == 0, p.stderr
     assert "Empty DataFrame" not in p.stdout and "posterior_sd" in p.stdout
+
+
+def test_an_unresolved_f4_is_printed_with_its_band():
+    p = cli("metrics", "--model", "nonlinear")
+    assert p.returncode == 0, p.stderr
+    row = next(ln for ln in p.stdout.splitlines() if "yaw_resonance_hz" in ln)
+    j = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "--model",
+                        "nonlinear", "--json"], capture_output=True, text=True, timeout=300)
+    import json
+
+    d = json.loads(j.stdout)
+    assert d["yaw_resonance_resolved"] is False  # the preset's, at 24.5 deg
+    assert "not resolved" in row and f"{d['yaw_resonance_low_hz']:.3g}" in row
