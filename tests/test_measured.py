@@ -270,7 +270,7 @@ def test_cli_measure_writes_its_files_and_json(truth, tmp_path):
     (tmp_path / "map.toml").write_text("[accelerometer]\nposition_m = [0.5, 0.0, 0.0]\n")
     out = tmp_path / "out"
     p = run_cli("measure", tmp_path / "log.csv", "--map", tmp_path / "map.toml", "--json",
-                "--out", out, "--vehicle", "paper-sedan")
+                "--out", out, "--vehicle", "paper-sedan")  # the correlation's own columns
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     for k in rm.METRIC_KEYS:

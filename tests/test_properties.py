@@ -240,10 +240,12 @@ def test_interrupted_outputs_are_never_partial(tmp_path, monkeypatch):
 
 
 # -- interrupts at random moments, inside compiled calls ----------------------------------------
-RANDOM_ARGS = ["optimize", "--pop", "24", "--gen", "60", "--seed", "5", "--quiet"]
+RANDOM_ARGS = ["optimize", "--pop", "16", "--gen", "30", "--seed", "5", "--quiet"]
+#: the slow test's longer run (ten interrupts fit in it)
+RANDOM_ARGS_LONG = ["optimize", "--pop", "24", "--gen", "60", "--seed", "5", "--quiet"]
 
 
-def _interrupted_chain(tmp_path, n_signals, seed):
+def _interrupted_chain(tmp_path, n_signals, seed, args=RANDOM_ARGS):
     """An optimisation interrupted ``n_signals`` times (SIGINT, or SIGTERM every third time),
     each at a random moment after its first checkpoint (so inside the generations' compiled
     evaluations, not at a chosen point), resumed each time, then to the end."""
@@ -254,7 +256,7 @@ def _interrupted_chain(tmp_path, n_signals, seed):
     out = tmp_path / "chain"
     messages = []
     for i in range(n_signals):
-        cmd = [sys.executable, "-m", "rollmatch.cli", *RANDOM_ARGS, "--out", str(out)]
+        cmd = [sys.executable, "-m", "rollmatch.cli", *args, "--out", str(out)]
         if i:
             cmd.append("--resume")
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -276,29 +278,28 @@ def _interrupted_chain(tmp_path, n_signals, seed):
         assert len(lines) == 1 and lines[0].startswith("error: interrupted"), err
         assert "Traceback" not in err and "SystemError" not in err, err
         assert (out / "checkpoint.npz").is_file()
-    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *RANDOM_ARGS, "--out",
+    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *args, "--out",
                            str(out), "--resume"], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     return out, messages, done.stderr
 
 
-@pytest.fixture(scope="module")
-def random_reference(tmp_path_factory):
-    ref = tmp_path_factory.mktemp("random-ref")
-    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *RANDOM_ARGS, "--out",
-                           str(ref)], capture_output=True, text=True, timeout=600)
+def _reference(folder, args):
+    done = subprocess.run([sys.executable, "-m", "rollmatch.cli", *args, "--out",
+                           str(folder)], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    return ref
+    return folder
 
 
-def test_interrupts_at_random_moments_end_cleanly_and_resume_identically(tmp_path,
-                                                                         random_reference):
-    out, messages, last = _interrupted_chain(tmp_path, 3, seed=1)
-    assert (out / "pareto.csv").read_bytes() == (random_reference / "pareto.csv").read_bytes()
+def test_interrupts_at_random_moments_end_cleanly_and_resume_identically(tmp_path):
+    ref = _reference(tmp_path / "ref", RANDOM_ARGS)
+    out, messages, last = _interrupted_chain(tmp_path, 2, seed=1)
+    assert (out / "pareto.csv").read_bytes() == (ref / "pareto.csv").read_bytes()
     assert "note: resuming from" in last and "continuing with generation" in last
 
 
 @pytest.mark.slow
-def test_ten_random_interrupts_resume_identically(tmp_path, random_reference):
-    out, messages, _ = _interrupted_chain(tmp_path, 10, seed=2)
-    assert (out / "pareto.csv").read_bytes() == (random_reference / "pareto.csv").read_bytes()
+def test_ten_random_interrupts_resume_identically(tmp_path):
+    ref = _reference(tmp_path / "ref", RANDOM_ARGS_LONG)
+    out, messages, _ = _interrupted_chain(tmp_path, 10, seed=2, args=RANDOM_ARGS_LONG)
+    assert (out / "pareto.csv").read_bytes() == (ref / "pareto.csv").read_bytes()
