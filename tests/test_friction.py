@@ -7,6 +7,8 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+import pytest
+
 import rollmatch as rm
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
@@ -32,6 +34,7 @@ def test_pressure_on_an_mf52_file_says_what_is_wrong_in_kpa(tmp_path):
     assert "MF 5.2" in line and "(got 200.0)" in line and "200000" not in line
 
 
+@pytest.mark.slow  # a calibration through the CLI (the worked example runs one in the suite)
 def test_an_frf_only_calibration_prints_no_empty_table(tmp_path):
     p = cli("calibrate", "paper-sedan", "--targets", EXAMPLES / "calibrate-measured.toml",
             "--measured", EXAMPLES / "synthetic-sweep.csv", "--map",
@@ -44,10 +47,6 @@ def test_an_unresolved_f4_is_printed_with_its_band():
     p = cli("metrics", "--model", "nonlinear")
     assert p.returncode == 0, p.stderr
     row = next(ln for ln in p.stdout.splitlines() if "yaw_resonance_hz" in ln)
-    j = subprocess.run([sys.executable, "-m", "rollmatch.cli", "metrics", "--model",
-                        "nonlinear", "--json"], capture_output=True, text=True, timeout=300)
-    import json
-
-    d = json.loads(j.stdout)
+    d = rm.handling_metrics(rm.load_vehicle("paper-sedan"), model="nonlinear").to_dict()
     assert d["yaw_resonance_resolved"] is False  # the preset's, at 24.5 deg
     assert "not resolved" in row and f"{d['yaw_resonance_low_hz']:.3g}" in row

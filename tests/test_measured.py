@@ -396,6 +396,7 @@ def test_measured_doc_worked_example():
         assert abs(v - TRUE_EXAMPLE[n]) < 1.96 * c["posterior_sd"][n], (n, v)
 
 
+@pytest.mark.slow  # three fits; the worked example's (in the suite) checks one
 def test_calibration_recovers_the_two_parameters_of_the_log(car, tmp_path):
     """Three noise seeds of a log of a car with other yaw inertia and cornering stiffness:
     the fit from paper-sedan finds both within their 95 % posterior intervals."""
@@ -418,7 +419,7 @@ def test_stepped_logs_against_the_models_stepped_sine(car, stepped, tmp_path):
     car) in >= 85 % of 20 seeds, every estimate within 1.5 % and 5 ms of it."""
     trs = S.sine_truths(car, [0.3, 0.5, 0.65, 0.8, 1.0, 1.3])
     inside = {k: [] for k in GAINS + DELAYS}
-    for seed in range(20):
+    for seed in range(20):  # about 0.3 s each
         path = tmp_path / f"stepped-{seed}.csv"
         S.synthetic_log(trs, seed=seed, dropout_length_s=0.0).to_csv(path, index=False)
         m = measure(path, MAPPING, test="stepped")

@@ -291,6 +291,7 @@ def _reference(folder, args):
     return folder
 
 
+@pytest.mark.slow  # about 20 s of subprocesses; the deterministic interrupts above stay in
 def test_interrupts_at_random_moments_end_cleanly_and_resume_identically(tmp_path):
     ref = _reference(tmp_path / "ref", RANDOM_ARGS)
     out, messages, last = _interrupted_chain(tmp_path, 2, seed=1)
