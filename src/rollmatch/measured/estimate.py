@@ -467,6 +467,31 @@ def _delays(grid, Hc, cov, f_low, f_top=2.0):
     return out
 
 
+def _metric_intervals(values, Hf, Cf, t, frequency_hz):
+    """The 95 % intervals of the five metrics read off one complex response: the gains'
+    |Ĥ| ± t·σ/√2, the delays' phases ± t·σ/(√2·|Ĥ|)/ω (f6 with the covariance between the
+    yaw-rate and a_y estimates). ``Hf`` (4,) and ``Cf`` (4, 4) (E[ε_i* ε_j]) in the order of
+    :data:`OUTPUTS`; NaN values give NaN intervals."""
+    ix = {k: i for i, k in enumerate(OUTPUTS)}
+    out = {}
+    for key, name in (("yaw_rate_gain", "yaw_rate"), ("roll_gain", "roll"),
+                      ("sideslip_gain", "sideslip")):
+        half = t * np.sqrt(np.real(Cf[ix[name], ix[name]]) / 2)
+        out[key] = (values[key] - half, values[key] + half)
+    ir, ia = ix["yaw_rate"], ix["lateral_acceleration"]
+    hr, ha = Hf[ir], Hf[ia]
+    var_pa = np.real(Cf[ia, ia]) / (2 * abs(ha) ** 2)
+    var_pr = np.real(Cf[ir, ir]) / (2 * abs(hr) ** 2)
+    # Cov(Im(ε_r/H_r), Im(ε_a/H_a)) = Re(E[ε_r ε_a*]/(H_r H_a*))/2; Cf[i, j] = E[ε_i* ε_j]
+    c_ra = np.real(np.conj(Cf[ir, ia]) / (hr * np.conj(ha))) / 2
+    w = 2 * np.pi * frequency_hz
+    for key, var in (("ay_delay_s", var_pa),
+                     ("yaw_ay_delay_s", max(var_pr + var_pa - 2 * c_ra, 0.0))):
+        half = t * np.sqrt(var) / w
+        out[key] = (values[key] - half, values[key] + half)
+    return out
+
+
 def _sweep(logs, frequency_hz, f_low, f_high):
     from scipy import stats
 
@@ -509,29 +534,11 @@ def _sweep(logs, frequency_hz, f_low, f_high):
         [getattr(frf, k)[j + 1] for k in OUTPUTS])
     Cf = (1 - a) * cov[j] + a * cov[j + 1]
     t = float(stats.t.ppf(0.975, 2 * max(min(dof[j], dof[j + 1]), 1)))
-    w = 2 * np.pi * frequency_hz
-    ix = {k: i for i, k in enumerate(OUTPUTS)}
-    intervals = {}
-    for key, out in (("yaw_rate_gain", "yaw_rate"), ("roll_gain", "roll"),
-                     ("sideslip_gain", "sideslip")):
-        v = met[key]
-        half = t * np.sqrt(np.real(Cf[ix[out], ix[out]]) / 2) if v is not None else np.nan
-        intervals[key] = (np.nan, np.nan) if v is None else (v - half, v + half)
-    ir, ia = ix["yaw_rate"], ix["lateral_acceleration"]
-    hr, ha = Hf[ir], Hf[ia]
-    var_pa = np.real(Cf[ia, ia]) / (2 * abs(ha) ** 2)
-    var_pr = np.real(Cf[ir, ir]) / (2 * abs(hr) ** 2)
-    # Cov(Im(ε_r/H_r), Im(ε_a/H_a)) = Re(E[ε_r ε_a*]/(H_r H_a*))/2; cov[i, j] = E[ε_i* ε_j]
-    c_ra = np.real(np.conj(Cf[ir, ia]) / (hr * np.conj(ha))) / 2
-    var_d = max(var_pr + var_pa - 2 * c_ra, 0.0)
-    for key, var in (("ay_delay_s", var_pa), ("yaw_ay_delay_s", var_d)):
-        v = met[key]
-        half = t * np.sqrt(var) / w
-        intervals[key] = (np.nan, np.nan) if v is None else (v - half, v + half)
-    intervals["yaw_resonance_hz"] = (met["yaw_resonance_low_hz"], met["yaw_resonance_high_hz"])
     values = {k: (np.nan if met[k] is None else met[k]) for k in
               ("yaw_rate_gain", "roll_gain", "sideslip_gain", "yaw_resonance_hz",
                "ay_delay_s", "yaw_ay_delay_s")}
+    intervals = _metric_intervals(values, Hf, Cf, t, frequency_hz)
+    intervals["yaw_resonance_hz"] = (met["yaw_resonance_low_hz"], met["yaw_resonance_high_hz"])
     extra = {"status": met["status"],
              "yaw_resonance_resolved": bool(met["yaw_resonance_resolved"]),
              "yaw_resonance_low_hz": met["yaw_resonance_low_hz"],
@@ -575,10 +582,8 @@ def harmonic_fit(t, ys, f_hz, harmonics=3):
     Returns
     -------
     c1 : ndarray (M,), complex
-        First harmonics' complex amplitudes (y ≈ Re(c1·e^(iωt))).
-    var : ndarray (M,)
-        Their variances E|ĉ1 − c1|² = 2·S(f)/T, S the residual's noise density near f (the
-        residual of filtered data is not white: its variance alone would understate them).
+        First harmonics' complex amplitudes (y ≈ Re(c1·e^(iωt))); their uncertainty comes
+        from batch means of such fits (:func:`_stepped`).
     """
     w = 2 * np.pi * f_hz * (t - t[0])
     cols = [np.ones_like(t)]
@@ -586,22 +591,7 @@ def harmonic_fit(t, ys, f_hz, harmonics=3):
         cols += [np.cos(h * w), np.sin(h * w)]
     A = np.stack(cols, 1)
     coef, *_ = np.linalg.lstsq(A, ys.T, rcond=None)
-    res = ys.T - A @ coef  # (T, M)
-    c1 = coef[1] - 1j * coef[2]  # referred to t[0]: the phase every row shares
-    # the residual is filtered noise, not white: var(a) = var(b) = S(f)/T with S the one-sided
-    # noise density at f, taken as the median of the residual's periodogram over 0.5f-1.5f
-    # away from the fit's notch at f
-    dt = t[1] - t[0]
-    T = t.size * dt
-    P = 2.0 * dt / t.size * np.abs(np.fft.rfft(res, axis=0)) ** 2  # (F, M) one-sided
-    fk = np.fft.rfftfreq(t.size, dt)
-    band = (fk >= 0.5 * f_hz) & (fk <= 1.5 * f_hz) & (np.abs(fk - f_hz) > 1.5 / T)
-    if band.sum() < 3:
-        band = (fk > 0) & (np.abs(fk - f_hz) > 1.5 / T) & (fk <= 3 * f_hz)
-    S = (np.median(P[band], axis=0) / np.log(2) if band.any()  # a χ²₂ median is S·ln 2
-         else np.full(ys.shape[0], np.nan))  # too short a record to tell
-    var = 2.0 * S / T
-    return c1, var
+    return coef[1] - 1j * coef[2]  # referred to t[0]: the phase every row shares
 
 
 def _run_frequency(t, x):
@@ -641,7 +631,7 @@ def _stepped(logs, frequency_hz):
                 continue
             amp = np.array([abs(harmonic_fit(s.time[x.size - (p + 1) * per:x.size - p * per],
                                              x[None, x.size - (p + 1) * per:x.size - p * per],
-                                             f, harmonics=1)[0][0]) for p in range(n_all)])
+                                             f, harmonics=1)[0]) for p in range(n_all)])
             steady = amp >= 0.95 * amp.max()
             n_st = int(np.argmin(steady)) if not steady.all() else n_all  # from the end
             n_per = n_st // 2
@@ -653,7 +643,7 @@ def _stepped(logs, frequency_hz):
             t = s.time[x.size - m:]
             ys = np.stack([x[-m:]] + [s.channels[_CHANNEL_OF[k]][-m:] if have[k]
                                        else np.zeros(m) for k in OUTPUTS])
-            c, _ = harmonic_fit(t, ys, f)
+            c = harmonic_fit(t, ys, f)
             fit_share = abs(c[0]) ** 2 / 2 / max(np.var(x[-m:]), 1e-300)
             if fit_share < 0.9:
                 flags.append(f"{where}: its fundamental holds only {fit_share:.0%} of the "
@@ -667,7 +657,7 @@ def _stepped(logs, frequency_hz):
             Hb = []
             for b in range(nb):
                 sl = slice(max(m - (b + 1) * mb, 0), m - b * mb)
-                cb, _ = harmonic_fit(t[sl], ys[:, sl], f)
+                cb = harmonic_fit(t[sl], ys[:, sl], f)
                 Hb.append(cb[1:] / cb[0])
             d = np.array(Hb) - np.mean(Hb, axis=0)
             cov = np.einsum("bi,bj->ij", np.conj(d), d) / (nb - 1) / nb
@@ -742,24 +732,11 @@ def _stepped(logs, frequency_hz):
         lo4, hi4 = float(xa), float(xc)
     vals = six_metrics(frequency_hz, gains, ph_a, ph_r, f4)
     values = {kk: float(v) for kk, v in vals.items()}
-    w = 2 * np.pi * frequency_hz
-    intervals = {}
-    for key, out in (("yaw_rate_gain", "yaw_rate"), ("roll_gain", "roll"),
-                     ("sideslip_gain", "sideslip")):
-        half = t * np.sqrt(np.real(Cf[ix[out], ix[out]]) / 2)
-        intervals[key] = (values[key] - half, values[key] + half)
+    intervals = _metric_intervals(values, Hf, Cf, t, frequency_hz)
+    for key, out in (("roll_gain", "roll"), ("sideslip_gain", "sideslip")):
         if not have[out]:
             values[key] = np.nan
             intervals[key] = (np.nan, np.nan)
-    ir, ia = ix["yaw_rate"], ix["lateral_acceleration"]
-    hr, ha = Hf[ir], Hf[ia]
-    var_pa = np.real(Cf[ia, ia]) / (2 * abs(ha) ** 2)
-    var_pr = np.real(Cf[ir, ir]) / (2 * abs(hr) ** 2)
-    c_ra = np.real(np.conj(Cf[ir, ia]) / (hr * np.conj(ha))) / 2
-    for key, var in (("ay_delay_s", var_pa), ("yaw_ay_delay_s", max(var_pr + var_pa - 2 * c_ra,
-                                                                     0.0))):
-        half = t * np.sqrt(var) / w
-        intervals[key] = (values[key] - half, values[key] + half)
     intervals["yaw_resonance_hz"] = (lo4, hi4)
     resolved = bool(np.isfinite(f4) and hi4 - lo4 <= RESOLVED_BAND * f4)
     if not np.isfinite(f4):
@@ -861,7 +838,7 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
         # the smoothed noise about the steady state, relative to it [%]
         noise = {k: 100 * np.std(smooth[c][:, last] - smooth[c][:, last].mean(1, keepdims=True),
                                  axis=1) / np.abs(ss[k]) for k, c in names.items()}
-    values, intervals = {}, {}
+    values, intervals, spread = {}, {}, {}
     for k, v in vals.items():
         v = np.asarray(v, dtype=float)
         ok = np.isfinite(v)
@@ -871,6 +848,7 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
         half = float(stats.t.ppf(0.975, n - 1) * sd / np.sqrt(n)) if n > 1 else np.nan
         values[k] = m
         intervals[k] = (m - half, m + half)
+        spread[k] = sd
         for i, r in enumerate(runs):
             r[k] = float(v[i]) if np.isfinite(v[i]) else None
     extra = {"runs_n": len(runs)}
@@ -888,9 +866,7 @@ def _step(logs, lead_s=1.0, settle_s=1.0):
                          f"times the smoothed noise about the steady state ({floor:.2f} %)")
     if len(runs) < 2:
         flags.append("one step only: no run-to-run spread, no intervals")
-    for k in list(values):
-        vals_k = [r[k] for r in runs if r[k] is not None]
-        extra[f"{k}_sd"] = float(np.std(vals_k, ddof=1)) if len(vals_k) > 1 else np.nan
+    extra.update({f"{k}_sd": sd for k, sd in spread.items()})
     return values, intervals, extra, runs, flags
 
 
