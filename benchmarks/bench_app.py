@@ -2,7 +2,8 @@
 
 Run from the repository root (needs the app extra, Playwright and a system Chromium)::
 
-    python benchmarks/bench_app.py [--n 20] [--screenshot docs/app.png]
+    python benchmarks/bench_app.py [--n 20] [--sessions 20] [--screenshot docs/app.png]
+    python benchmarks/bench_app.py --load-only [--sessions 20]   # no browser needed
 
 Prints, in one run:
 
@@ -13,7 +14,12 @@ Prints, in one run:
 (b) side by side, the server's share: the same two library calls the callbacks make
     (``evaluate_design`` and ``frf_curves``), timed in-process, median [ms], and the ratio
     (a)/(b): what the browser, HTTP and Plotly add;
-(c) optionally, a full-page screenshot of the page (``--screenshot``).
+(c) optionally, a full-page screenshot of the page (``--screenshot``);
+(d) the page under load: ``--sessions`` sessions at once (callback level, over HTTP as the
+    browser calls it: tests/browser.py's ``DashClient``), each typing five designs and then
+    verifying its last one while the others type: the updates' median, p95 and worst latency
+    [ms] (target: p95 <= 500 ms), the sessions whose answers were not their own design's
+    (cross-talk: must be 0), the verifications finished, and whether the server still serves.
 """
 
 from __future__ import annotations
@@ -28,16 +34,28 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from browser import FRF_FIRST_Y, browser, chromium_path, serving, set_input  # noqa: E402
+from browser import (  # noqa: E402
+    FRF_FIRST_Y,
+    DashClient,
+    browser,
+    chromium_path,
+    serving,
+    set_input,
+)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20, help="input changes to time")
     ap.add_argument("--screenshot", default=None, help="write a full-page PNG here")
+    ap.add_argument("--sessions", type=int, default=20, help="concurrent sessions of (d)")
+    ap.add_argument("--load-only", action="store_true", help="only (d): no browser")
     args = ap.parse_args(argv)
-    if chromium_path() is None:
+    if chromium_path() is None and not args.load_only:
         sys.exit("no Chromium on this machine (apt-get install -y chromium)")
+    from _common import machine_line
+
+    print(machine_line())
 
     import numpy as np
 
@@ -51,6 +69,9 @@ def main(argv=None):
             if e.code not in (0, None):
                 raise
         data = core.load_study_dir(tmp)
+    if args.load_only:
+        load(data, args.sessions)
+        return
     rates = np.linspace(30, 80, args.n)
 
     # (b) the server's share, in-process
@@ -92,6 +113,43 @@ def main(argv=None):
           f"(target <= 250 ms)")
     print(f"(b) server share (evaluate_design + frf_curves in-process): median {srv:.1f} ms; "
           f"ratio (a)/(b) = {statistics.median(ms) / srv:.1f}")
+    load(data, args.sessions)
+
+
+def load(data, sessions):
+    """(d): ``sessions`` sessions at once, each typing five designs and verifying."""
+    import concurrent.futures
+
+    import numpy as np
+    from test_app_load import session
+
+    from rollmatch.app import core
+    from rollmatch.core.results import METRIC_KEYS
+
+    with serving(data) as url:
+        session(url, 999, n_updates=2)  # the page's first calls (figure layouts built once)
+        t0 = time.perf_counter()
+        with concurrent.futures.ThreadPoolExecutor(sessions) as pool:
+            runs = list(pool.map(lambda k: session(url, k, n_updates=5, verify=True, timeout=900),
+                                 range(sessions)))
+        wall = time.perf_counter() - t0
+        alive = DashClient(url).call("design.data", ["43", "32", "29400", "12800"])
+    lat = sorted(1e3 * v for _, _, ls in runs for v in ls)
+    p95 = lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))]
+    crossed = 0
+    for answers, result, _ in runs:
+        own = [core.evaluate_design(data, np.array(d))["metrics"] for _, d, _ in answers]
+        ok = all(d == [float(v) for v in vals] and all(abs(m[k] - o[k]) <= 1e-12 * abs(o[k])
+                                                       for k in METRIC_KEYS)
+                 for (vals, d, m), o in zip(answers, own, strict=True))
+        ok = ok and result is not None and result["design"] == answers[-1][1]
+        crossed += not ok
+    print(f"(d) {sessions} sessions at once, each typing 5 designs then verifying (wall "
+          f"{wall:.1f} s): update latency median {statistics.median(lat):.0f} ms, p95 "
+          f"{p95:.0f} ms, worst {lat[-1]:.0f} ms (target p95 <= 500 ms); sessions with an "
+          f"answer not their own: {crossed}; verifications finished: "
+          f"{sum(r is not None for _, r, _ in runs)} of {sessions}; serving after: "
+          f"{'yes' if alive.get('design') else 'no'}")
 
 
 if __name__ == "__main__":

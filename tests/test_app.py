@@ -67,7 +67,8 @@ def test_load_study_dir_errors_name_what_to_fix(study_dir, tmp_path, break_it, w
     (["abc", 32, 29400, 12800], "front_spring_n_per_mm", "not a number"),
     ([43, "", 29400, 12800], "rear_spring_n_per_mm", "enter a number"),
     ([43, 32, -5, 12800], "front_bar_nm_per_rad", "positive"),
-    ([43, 32, 29400, "nan"], "rear_bar_nm_per_rad", "positive"),
+    ([43, 32, 29400, "nan"], "rear_bar_nm_per_rad", "finite"),
+    ([43, 32, 29400, "1e400"], "rear_bar_nm_per_rad", "1e400 N·m/rad: must be a finite number"),
     ([43, 32, 29400, 1e6], "rear_bar_nm_per_rad", "allowed 6400 to 25600"),
 ])
 def test_parse_design_names_the_bad_field(values, key, text):

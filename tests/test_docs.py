@@ -292,8 +292,8 @@ def test_optimization_doc_nonlinear_row_is_what_run_gives(default_run):
                           ("rollmatch nonlinear-stepped", "rollmatch, nonlinear stepped sine")):
         row = t[(t.table == 4) & (t.source == source) & (t.design == "compromise")]
         for k, q in zip(rm.METRIC_KEYS, rows[label], strict=True):
-            assert_quoted(q, float(row[k].iloc[0]), k)
-            gap = abs(float(row[k].iloc[0]) - sel["percent_change"][k])
+            assert_quoted(q, float(row[f"{k}_change_pct"].iloc[0]), k)
+            gap = abs(float(row[f"{k}_change_pct"].iloc[0]) - sel["percent_change"][k])
             assert gap < 0.75, (label, k)  # "agree with the objective model within 0.7 points"
     text = _text(ROOT / "docs" / "optimization.md")
     assert not sel["active_constraints"] and not sel["at_bounds"]  # "no constraint is active"

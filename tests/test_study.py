@@ -295,7 +295,9 @@ def test_tables_have_the_papers_structure(study, veh):
     t4 = t[(t.table == 4) & (t.source == "rollmatch quasi-linear")].set_index("design")
     t3q = t[(t.table == 3) & (t.source == "rollmatch quasi-linear")].set_index("design")
     pct = 100 * (t3q.loc["compromise", KEYS] / t3q.loc["baseline", KEYS] - 1)
-    assert t4.loc["compromise", KEYS].to_numpy(float) == pytest.approx(pct.to_numpy(float))
+    change = [f"{k}_change_pct" for k in KEYS]  # Table 4's own columns, in percent
+    assert t4.loc["compromise", change].to_numpy(float) == pytest.approx(pct.to_numpy(float))
+    assert t4[list(KEYS)].isna().all().all()  # no percent under a unit-named column
     paper = t[(t.table == 3) & (t.source == "paper")].set_index("design")
     assert paper.loc["baseline", "rear_spring_n_per_mm"] == 32.0  # paper-notes item 2
 

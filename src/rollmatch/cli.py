@@ -126,6 +126,7 @@ def cli(strict):
 def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
     """The six handling metrics of VEHICLE (eq 61 of the paper), at any fidelity."""
     from rollmatch.analysis import handling_metrics
+    from rollmatch.inputs.vehicle import tire_description, tire_line
     from rollmatch.metrics.handling import METRIC_KEYS, METRIC_UNITS
 
     veh = _vehicle(vehicle)
@@ -135,6 +136,7 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
     ).to_dict()
     m["vehicle"] = veh.name
     m["speed_kmh"] = speed_kmh
+    m["tire"] = tire_description(veh)
     if veh.warnings:
         m["warnings"] = list(veh.warnings)
     if as_json:
@@ -156,6 +158,7 @@ def metrics(vehicle, model, speed_kmh, frequency_hz, amplitude_deg, as_json):
         t.add_row(k, text, METRIC_UNITS[k])
     t.add_row("status", str(m["status"]), "")
     Console().print(t)
+    click.echo(tire_line(veh))
 
 
 @cli.command()
@@ -229,6 +232,7 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
                         DEFAULT_STEP_S if step_s is None else step_s, out, as_json)
     from rollmatch.analysis import handling_metrics
     from rollmatch.core.io import provenance, save_figure, write_csv, write_json
+    from rollmatch.inputs.vehicle import tire_description
     from rollmatch.manoeuvres.inputs import SineSweep
     from rollmatch.manoeuvres.sweep import sine_sweep
     from rollmatch.output.plots import close, time_figure
@@ -267,7 +271,8 @@ def sweep(vehicle, amplitude_deg, speed_kmh, frequency_hz, f0_hz, rate_hz_per_s,
     close(fig)
     summary = {"vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
                "metrics": m, "linear": others["linear"], "quasi-linear": others["quasi-linear"],
-               "seconds": elapsed, "warnings": list(veh.warnings), **provenance()}
+               "seconds": elapsed, "warnings": list(veh.warnings),
+               "tire": tire_description(veh), **provenance()}
     write_json(outdir / "sweep.json", summary)
     if as_json:
         click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
@@ -295,6 +300,7 @@ def _against_models(veh, curves, label, path, speed_kmh, frequency_hz, amplitude
 def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s, out, as_json):
     from rollmatch.analysis import handling_metrics, stepped_sine
     from rollmatch.core.io import provenance, write_csv, write_json
+    from rollmatch.inputs.vehicle import tire_description
 
     veh = _vehicle(vehicle)
     outdir = _out_dir(out)
@@ -315,7 +321,8 @@ def _stepped(vehicle, amplitude_deg, speed_kmh, frequency_hz, f_lo, f_hi, step_s
                     outdir / "stepped_frf.png", speed_kmh, frequency_hz, amplitude_deg)
     write_json(outdir / "stepped.json", {
         "vehicle": veh.name, "amplitude_deg": amplitude_deg, "speed_kmh": speed_kmh,
-        "metrics": m, "seconds": elapsed, "warnings": list(veh.warnings), **provenance()})
+        "metrics": m, "seconds": elapsed, "warnings": list(veh.warnings),
+        "tire": tire_description(veh), **provenance()})
     if as_json:
         click.echo(json.dumps({**m, "vehicle": veh.name, "speed_kmh": speed_kmh}))
     else:
@@ -785,6 +792,7 @@ def _study_options(f):
 
 def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, out, resume,
                quiet, full, command, workers=None, scheduler=None):
+    from rollmatch.inputs.vehicle import tire_line
     from rollmatch.output.report import write_study
     from rollmatch.studies.backends import get_backend
     from rollmatch.studies.study import load_study, run_study
@@ -841,6 +849,7 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
         stage("writing figures and report")
         outputs = write_study(result, outdir)
     checkpoint.unlink(missing_ok=True)
+    click.echo(f"{veh.name} ({veh.source}), {tire_line(veh)}")
     click.echo(f"wrote {', '.join(outputs)} to {outdir} ({time.perf_counter() - t0:.1f} s)")
 
 

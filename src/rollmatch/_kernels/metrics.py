@@ -103,15 +103,15 @@ def _phases(num_a, num_b, den, i, f, n, which):
 def _followed_phases(num_a, num_b, den, i, f, n_steps):
     """Both phases followed from 0, each refined 8× (up to 4096 steps) while a step of it
     turns by more than π/2 (metrics._follow_phase)."""
-    ph_a, ph_b, steep_a, steep_b = _phases(num_a, num_b, den, i, f, n_steps, 3)
+    ph_a, ph_b, steep_a, steep_b = _phases(num_a, num_b, den, i, f, n_steps, np.int64(3))
     n = n_steps
     while steep_a and n < 1024:
         n *= 8
-        ph_a, _, steep_a, _ = _phases(num_a, num_b, den, i, f, n, 1)
+        ph_a, _, steep_a, _ = _phases(num_a, num_b, den, i, f, n, np.int64(1))
     n = n_steps
     while steep_b and n < 1024:
         n *= 8
-        _, ph_b, _, steep_b = _phases(num_a, num_b, den, i, f, n, 2)
+        _, ph_b, _, steep_b = _phases(num_a, num_b, den, i, f, n, np.int64(2))
     return ph_a, ph_b
 
 

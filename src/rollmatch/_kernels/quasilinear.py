@@ -214,11 +214,12 @@ def _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, 
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _gain_at(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, nn, co2, si2, gb, gravity):
+def _gain_at(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2, si2, gb,
+             gravity):
     """|R| of the fixed point at ``freq`` from (sf, sr), its stiffnesses and whether it
     converged (a point of the yaw-peak search's stencil)."""
     cf, cr, V, R, Ph, ay, _, it, ok = _solve(real, A, i, PW, var, amp, tau, freq, sf, sr, tol,
-                                             60, nn, co2, si2, gb, gravity)
+                                             max_iter, nn, co2, si2, gb, gravity)
     return abs(R), cf, cr, ok
 
 
@@ -237,7 +238,8 @@ def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravit
     amps = np.empty((4, N))
     iters = np.empty(N, dtype=np.int64)
     conv = np.empty(N, dtype=np.bool_)
-    for i in nb.prange(N):
+    for j in nb.prange(N):
+        i = np.int64(j)  # one type of index for every caller: one compilation of the callees
         gb = np.empty(co2.size)
         cf, cr, V, R, Ph, ay, a4, it, ok = _solve(
             real, A, i, PW, var, amp, tau, freq, A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j, tol,
@@ -252,7 +254,7 @@ def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravit
 
 @nb.njit(parallel=True, cache=True, error_model="numpy")
 def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max, n_nodes,
-                    gravity, max_steps):
+                    gravity, max_steps, max_iter):
     """f4 and the gain there (quasilinear._yaw_peak for one design: Newton on central
     differences of the per-frequency gain), then the quasi-static end warm-started on the line
     through the stiffnesses at the metric frequency and at f4. Returns f4 (N,), g4 (N,) and
@@ -263,7 +265,8 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
     f4o = np.empty(N)
     g4o = np.empty(N)
     steady = np.empty((4, N), dtype=np.complex128)
-    for i in nb.prange(N):
+    for j in nb.prange(N):
+        i = np.int64(j)  # one type of index for every caller: one compilation of the callees
         gb = np.empty(co2.size)
         cf_m, cr_m = stiff[0, i], stiff[1, i]
         f = f_start[i]
@@ -289,13 +292,13 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
             e2 = 0.5 * (last + h) ** 2
             g0, cf0, cr0, ok0 = _gain_at(real, A, i, PW, var, amp, tau, f - h,
                                          cf - h * sf + e0 * qf, cr - h * sr + e0 * qr, tol_k,
-                                         n_nodes, co2, si2, gb, gravity)
+                                         max_iter, n_nodes, co2, si2, gb, gravity)
             g1, cf1, cr1, ok1 = _gain_at(real, A, i, PW, var, amp, tau, f, cf + e1 * qf,
-                                         cr + e1 * qr, tol_k, n_nodes, co2, si2, gb,
-                                         gravity)
+                                         cr + e1 * qr, tol_k, max_iter, n_nodes, co2, si2,
+                                         gb, gravity)
             g2, cf2, cr2, ok2 = _gain_at(real, A, i, PW, var, amp, tau, f + h,
                                          cf + h * sf + e2 * qf, cr + h * sr + e2 * qr, tol_k,
-                                         n_nodes, co2, si2, gb, gravity)
+                                         max_iter, n_nodes, co2, si2, gb, gravity)
             all_conv = ok0 and ok1 and ok2
             if not all_conv:  # a jump of the describing function: no smooth peak (NaN)
                 lost = True
@@ -338,7 +341,7 @@ def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max,
             if not gr.real > 0:
                 gr = cr_m
         c0f, c0r, V, R, Ph, ay, _, it, ok = _solve(
-            real, A, i, PW, var, amp, tau, 0.0, gf, gr, max(tol, 1e-8), 60, n_nodes, co2, si2,
+            real, A, i, PW, var, amp, tau, 0.0, gf, gr, max(tol, 1e-8), max_iter, n_nodes, co2, si2,
             gb, gravity)
         steady[0, i], steady[1, i], steady[2, i], steady[3, i] = V, R, Ph, ay
     return f4o, g4o, steady

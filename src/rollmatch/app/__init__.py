@@ -11,6 +11,10 @@ from rollmatch.app.core import AppData, load_study_dir, quick_study
 __all__ = ["AppData", "load_study_dir", "quick_study", "require_dash", "serve"]
 
 
+#: the interfaces that keep the page on this machine
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
 def require_dash():
     """Import Dash, or raise an :class:`~rollmatch.InputError` saying how to install it."""
     from rollmatch.core.errors import InputError
@@ -46,6 +50,9 @@ def serve(data: AppData, host="127.0.0.1", port=8050, open_browser=True, echo=pr
     app = create_app(data)
     url = f"http://{host}:{port}/"
     echo(f"rollmatch app: {url}  (Ctrl+C to stop)")
+    if host not in LOCAL_HOSTS:
+        echo(f"warning: --host {host}: the page has no authentication; anyone who can reach "
+             f"this machine on port {port} can use it and start verifications")
     if open_browser:
         import webbrowser
 

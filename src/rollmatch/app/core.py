@@ -279,7 +279,10 @@ def parse_design(values, lower=None, upper=None):
         except (TypeError, ValueError):
             errors[key] = f"'{raw}' is not a number [{unit}]"
             continue
-        if not np.isfinite(x) or x <= 0:
+        if not np.isfinite(x):
+            errors[key] = f"{raw!s:.20} {unit}: must be a finite number"
+            continue
+        if x <= 0:
             errors[key] = f"{x:g} {unit}: must be positive"
             continue
         if lower is not None and not (lower[j] <= x <= upper[j]):

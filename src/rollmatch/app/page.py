@@ -30,6 +30,9 @@ OUTPUT_LABELS = {
     "sideslip": ("sideslip β", "[deg/deg]"),
     "lateral_acceleration": ("lateral acc. a_y", "[(m/s²)/deg]"),
 }
+#: where the marked designs' labels go, in turn (neighbours' labels do not overlap)
+LABEL_POSITIONS = ("top center", "bottom center", "middle right", "middle left", "top right",
+                   "bottom left")
 COLORS = {"design": "#d62728", "baseline": "#1f77b4", "compromise": "#2ca02c",
           "paper": "#9467bd", "front": "#7f7f7f"}
 
@@ -110,10 +113,11 @@ def scatter_figure(data: core.AppData, shown, x, y, design=None) -> dict:
          "customdata": shown.index.to_numpy(), "hovertemplate": "front design %{customdata}"},
     ]
     mm = data.marked_metrics
-    for _, row in mm.iterrows():
+    for k, (_, row) in enumerate(mm.iterrows()):
         c = COLORS.get(row["name"], COLORS["paper"])
         tr.append({"type": "scatter", "x": [row[x]], "y": [row[y]], "mode": "markers+text",
-                   "name": row["name"], "text": [row["name"]], "textposition": "top center",
+                   "name": row["name"], "text": [row["name"]],
+                   "textposition": LABEL_POSITIONS[k % len(LABEL_POSITIONS)],
                    "marker": {"color": c, "size": 11, "symbol": "diamond"}})
     if design is not None and design.get(x) is not None and design.get(y) is not None:
         tr.append({"type": "scatter", "x": [design[x]], "y": [design[y]], "mode": "markers",
@@ -243,7 +247,7 @@ def _layout(data: core.AppData):
     labels = {**DESIGN_LABELS, **METRIC_LABELS}
     table_cols = [{"field": "name", "pinned": "left", "width": 150}] + [
         {"field": c, "headerName": labels[c], "type": "numericColumn", "filter": True,
-         "valueFormatter": {"function": "d3.format('.4~g')(params.value)"}} for c in cols
+         "valueFormatter": {"function": "d3.format('.4~r')(params.value)"}} for c in cols
     ]
     pair_options = [{"label": f"Fig. {n}: {METRIC_LABELS[y]} vs {METRIC_LABELS[x]}",
                      "value": f"{x}|{y}"} for x, y, n in PAIRS]
@@ -329,6 +333,32 @@ def _layout(data: core.AppData):
 
 
 # -- the app ----------------------------------------------------------------------------------
+def _answer_bad_requests(server):
+    """A request the page's callbacks cannot take (malformed JSON, a callback that does not
+    exist, values of the wrong kind) is answered ``400`` with a one-line JSON reason and
+    logged as one line on the ``rollmatch`` logger (with the module that raised it), never a
+    traceback; the server goes on serving."""
+    import logging
+    import traceback
+
+    from flask import request
+    from werkzeug.exceptions import HTTPException
+
+    log = logging.getLogger("rollmatch")
+
+    def answer(exc):
+        if isinstance(exc, HTTPException):
+            return exc
+        frames = traceback.extract_tb(exc.__traceback__)
+        where = f"{frames[-1].filename}:{frames[-1].lineno}" if frames else "?"
+        reason = f"{type(exc).__name__}: {exc}"
+        log.warning("app: %s %s answered 400 (%s, raised at %s)", request.method,
+                    request.path, reason, where)
+        return {"error": reason}, 400
+
+    server.register_error_handler(Exception, answer)
+
+
 def create_app(data: core.AppData):
     """The Dash app for ``data`` (callbacks registered, not yet serving).
 
@@ -342,6 +372,7 @@ def create_app(data: core.AppData):
 
     app = Dash(__name__, title="rollmatch", update_title=None)
     app.layout = _layout(data)
+    _answer_bad_requests(app.server)
     dims = list(DESIGN_KEYS) + list(METRIC_KEYS)
     table_frame = data.pareto.copy()
     table_frame.insert(0, "name", [f"front {i}" for i in range(len(table_frame))])
@@ -364,7 +395,10 @@ def create_app(data: core.AppData):
     def on_ranges(ranges):
         shown = core.filter_designs(table_frame, ranges)
         n_front = int(sum(str(n).startswith("front") for n in shown["name"]))
+        n_marked = len(shown) - n_front
         msg = (f"{n_front} of {len(data.pareto)} front designs inside the brushed ranges"
+               + (f", and {n_marked} marked design{'s' if n_marked != 1 else ''} (baseline, "
+                  "compromise, the paper's)" if n_marked else "")
                + (f" ({', '.join((DESIGN_LABELS | METRIC_LABELS)[c] for c in ranges)})"
                   if ranges else ""))
         return shown.to_dict("records"), msg

@@ -14,6 +14,7 @@ of ``N`` designs, and every physics function of rollmatch broadcasts over that l
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -37,6 +38,8 @@ __all__ = [
     "DESIGN_KEYS",
     "design_bounds",
     "schema_markdown",
+    "tire_description",
+    "tire_line",
     "derived_cg_height",
     "GRAVITY",
 ]
@@ -252,6 +255,10 @@ class Vehicle:
         The plausibility checks (:func:`rollmatch.studies.characteristics.plausibility`) this
         car is known to fail on purpose (the file's ``accept_implausible``): listed in the
         outputs, not warned about.
+    tire_origin : str
+        Where the tyre file came from: ``"packaged"`` (a preset's, or a bare file name found
+        only among the packaged tyres: then also a warning), ``"beside the vehicle file"``, or
+        ``""`` (no tyre file: linear tyres, or a vehicle built in code).
     hardpoints : dict or None
         ``{"front": corner, "rear": corner}`` (:class:`~rollmatch.physics.kinematics.DoubleWishbone`
         or :class:`~rollmatch.physics.kinematics.Multilink`, [m]) for the axles whose spring and damper
@@ -277,6 +284,7 @@ class Vehicle:
     warnings: tuple = ()
     hardpoints: dict | None = None
     accepted_implausible: tuple = ()
+    tire_origin: str = ""
 
     def __post_init__(self):
         validate_vehicle(self)
@@ -411,7 +419,7 @@ def _scaled(tire) -> bool:
 def _iter_values(veh: Vehicle):
     for f in dataclasses.fields(veh):
         if f.name in ("name", "source", "warnings", "tire", "hardpoints",
-                      "accepted_implausible"):
+                      "accepted_implausible", "tire_origin"):
             continue
         v = getattr(veh, f.name)
         if isinstance(v, Axle):
@@ -791,6 +799,7 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
             geometry[ax] = corner
     tire_table = data.get("tire", {"model": "linear"})
     tire = _read_tire(tire_table, source, folder)
+    origin, fallback = _tire_origin(tire_table, folder)
     veh = Vehicle(
         name=name,
         front=Axle(**axles["front"]),
@@ -800,6 +809,8 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         cg_height=1.0,  # replaced by the derived height below
         hardpoints=geometry or None,
         accepted_implausible=tuple(accepted),
+        tire_origin=origin,
+        warnings=fallback,
         **top,
     )
     derived = float(derived_cg_height(veh))
@@ -819,10 +830,81 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
                          f"{msg}; use a tyre file fitted for this load and pressure, or set "
                          "[tire] allow_extrapolation = true to accept the extrapolation")
     if problems:
-        veh = dataclasses.replace(veh, warnings=tuple(
+        veh = dataclasses.replace(veh, warnings=veh.warnings + tuple(
             f"{msg}: the tyre model extrapolates (allow_extrapolation = true)"
             for _, _, msg in problems))
     return veh
+
+
+def _tire_origin(t, folder):
+    """Where the ``[tire]`` table's ``file`` came from (:attr:`Vehicle.tire_origin`) and the
+    warning when a vehicle file's tyre was not beside it (the packaged one of that name is
+    used instead)."""
+    if not isinstance(t, dict) or not isinstance(t.get("file"), str):
+        return "", ()
+    if folder is None:
+        return "packaged", ()
+    if (folder / t["file"]).is_file():
+        return "beside the vehicle file", ()
+    return "packaged", (f"tire.file = \"{t['file']}\" is not beside the vehicle file "
+                        f"({folder}): using the packaged tyre of that name; copy your own "
+                        "file there to use it",)
+
+
+def tire_description(veh: Vehicle) -> dict:
+    """What tyre the results are for: its model, file, origin and settings.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+
+    Returns
+    -------
+    dict
+        ``model`` (the registered tyre model), and for a tyre file ``file`` (its name),
+        ``origin`` (:attr:`Vehicle.tire_origin`), ``mf_version``, ``inflation_pressure_kpa``
+        [kPa] (MF 6.x) and ``scaling`` (the scaling factors that are not 1); for linear
+        tyres ``cornering_stiffness_n_per_rad`` per axle [N/rad].
+    """
+    if veh.tire is None:
+        return {"model": "linear", "cornering_stiffness_n_per_rad": {
+            ax: getattr(veh, ax).tire_cornering_stiffness for ax in ("front", "rear")}}
+    out = {"model": model_of(veh.tire).name}
+    src = getattr(veh.tire, "source", None)
+    if src:
+        out["file"] = Path(str(src)).name
+        out["origin"] = veh.tire_origin or "in memory"
+    if getattr(veh.tire, "mf_version", None):
+        out["mf_version"] = veh.tire.mf_version
+        if veh.tire.mf_version != "5.2" and getattr(veh.tire, "inflation_pressure", None):
+            out["inflation_pressure_kpa"] = veh.tire.inflation_pressure / 1e3
+    if _scaled(veh.tire):
+        out["scaling"] = {k: float(v) for k, v in veh.tire.scaling().items()
+                          if not math.isclose(v, 1.0, rel_tol=1e-12)}
+    return out
+
+
+def tire_line(veh: Vehicle) -> str:
+    """:func:`tire_description` as one line (``"tyre: paper-sedan.tir (MF 6.1, packaged),
+    scaling factors all 1"``), for the CLI's headers and the report."""
+    d = tire_description(veh)
+    if d["model"] == "linear":
+        c = d["cornering_stiffness_n_per_rad"]
+        return (f"tyre: linear, cornering stiffness front {c['front']:.0f} N/rad, rear "
+                f"{c['rear']:.0f} N/rad")
+    what = [f"MF {d['mf_version']}"] if "mf_version" in d else []
+    if "inflation_pressure_kpa" in d:
+        what.append(f"{d['inflation_pressure_kpa']:g} kPa")
+    if "origin" in d:
+        what.append(d["origin"])
+    head = f"tyre: {d.get('file', d['model'])} ({', '.join(what)})" if what else \
+        f"tyre: {d.get('file', d['model'])}"
+    if "scaling" in d:
+        scal = d["scaling"]
+        head += (", scaling " + ", ".join(f"{k} {v:g}" for k, v in scal.items()) if scal
+                 else ", scaling factors all 1")
+    return head
 
 
 #: the lumped keys a [front.hardpoints] / [rear.hardpoints] table replaces (derived at design

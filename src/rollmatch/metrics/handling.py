@@ -287,8 +287,8 @@ def _compiled_metrics(tf, frequency_hz, f_max, n_steps, yaw_resonance_hz):
     kernel = compiled("metrics", "metrics")
     if kernel is None:
         return None
-    rows = [np.ascontiguousarray(np.broadcast_to(p, batch + np.shape(p)[-1:]), dtype=float)
-            for p in polys]
+    rows = [np.array(np.broadcast_to(p, batch + np.shape(p)[-1:]), dtype=float, order="C")
+            for p in polys]  # writeable copies: one compiled specialisation
     width = max(rows[0].shape[-1], rows[1].shape[-1])
     scale = _TWO_PI ** np.arange(width)
     x = np.geomspace(0.02, f_max, 24) ** 2  # yaw_resonance's bracketing grid

@@ -649,7 +649,7 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     tf = transfer_functions(in_phase)
     f_start, tf_metrics = _exact_peak(tf, f_max, frequency_hz)
     f4, g4, steady = peak_and_steady(real, A, P, var, amp, tau, frequency_hz, f_start, stiff, tol,
-                                     f_max, DF_NODES, GRAVITY, PEAK_MAX_STEPS)
+                                     f_max, DF_NODES, GRAVITY, PEAK_MAX_STEPS, 60)
     u = lm.speed
     ph0 = dict(V=steady[0], R=steady[1], P=steady[2], ay=steady[3])
     return QuasiLinearAnalysis(model=model, in_phase_model=in_phase, op=op,

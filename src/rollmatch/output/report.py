@@ -18,8 +18,9 @@ import numpy as np
 from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.io import provenance, save_figure, write_atomic, write_csv, write_json
 from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
+from rollmatch.inputs.vehicle import tire_description, tire_line
 from rollmatch.studies.characteristics import plausibility, plausibility_line
-from rollmatch.studies.study import percent_change
+from rollmatch.studies.study import CHANGE_SUFFIX, percent_change
 
 __all__ = ["write_study", "PAIRS", "selected_summary", "calibration_markdown"]
 
@@ -185,6 +186,25 @@ def _added_labels(df) -> dict:
     from rollmatch.core.registry import metric, metric_keys
 
     return {k: metric(k).label for k in metric_keys() if k in df and k not in HTML_NAMES}
+
+
+def _with_f4_band(t3):
+    """Table 3 with an estimated f4 that is not resolved shown with its band (``0.6244
+    (not resolved: 0.48–0.76 Hz)``), the resolvability columns dropped (the text says it)."""
+    cols = ("yaw_resonance_resolved", "yaw_resonance_low_hz", "yaw_resonance_high_hz")
+    if "yaw_resonance_resolved" not in t3:
+        return t3
+    d = t3.copy()
+    f4 = d["yaw_resonance_hz"].astype(object)
+    for i in d.index:
+        v, ok = d.at[i, "yaw_resonance_hz"], d.at[i, "yaw_resonance_resolved"]
+        if np.isfinite(v):
+            f4[i] = f"{v:.4g}"
+        if np.isfinite(v) and (ok is False or ok == 0.0):  # NaN: no estimate (exact models)
+            f4[i] += (f" (not resolved: {d.at[i, 'yaw_resonance_low_hz']:.3g}–"
+                      f"{d.at[i, 'yaw_resonance_high_hz']:.3g} Hz)")
+    d["yaw_resonance_hz"] = f4
+    return d.drop(columns=[c for c in cols if c in d])
 
 
 def _table_html(df, floatfmt="{:.4g}", percent=False) -> str:
@@ -465,7 +485,8 @@ def _html_report(result, selected, sections, figs, title):
         f"{vehicle.wheelbase * 1e3:.0f} mm, CG {vehicle.cg_to_front_axle * 1e3:.0f} mm behind "
         f"the front axle and {vehicle.cg_height * 1e3:.0f} mm high, tracks "
         f"{vehicle.front.track * 1e3:.0f} / {vehicle.rear.track * 1e3:.0f} mm, yaw inertia "
-        f"{vehicle.yaw_inertia:.0f} kg·m², steering ratio {vehicle.steering_ratio:.1f}.</p>",
+        f"{vehicle.yaw_inertia:.0f} kg·m², steering ratio {vehicle.steering_ratio:.1f}. "
+        f"{html.escape('T' + tire_line(vehicle)[1:])}.</p>",
         _facts_rows(base),
         "<h2>What was optimised</h2>",
         "<p>Design variables and their bounds: "
@@ -653,8 +674,10 @@ def write_study(result, out) -> list[str]:
         tables = result.tables
         write_csv(outdir / "tables.csv", tables)
         figs.insert(0, _frf_overlay_figure(result, outdir))
-        t3 = tables[tables["table"] == 3].drop(columns="table")
-        t4 = tables[tables["table"] == 4].drop(columns="table")
+        t3 = tables[tables["table"] == 3].drop(columns="table").dropna(axis=1, how="all")
+        t4 = tables[tables["table"] == 4].drop(columns="table").dropna(axis=1, how="all")
+        t4 = t4.rename(columns=lambda c: c.removesuffix(CHANGE_SUFFIX))
+        t3 = _with_f4_band(t3)
         sections = (
             "<h2>Comparison with the paper (Table 3: values)</h2>" + _table_html(t3)
             + "<h2>Changes against the baseline (Table 4: percent)</h2>"
@@ -679,7 +702,8 @@ def write_study(result, out) -> list[str]:
     info = {
         "command": result.command,
         "study": result.study,
-        "vehicle": {"name": vehicle.name, "source": vehicle.source},
+        "vehicle": {"name": vehicle.name, "source": vehicle.source,
+                    "tire": tire_description(vehicle)},
         "settings": res.settings,
         "method": result.selection["method"],
         "weights": result.selection["weights"],

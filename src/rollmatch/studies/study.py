@@ -340,24 +340,41 @@ def _tables(names, X, metrics_by_model: dict):
         A = M.as_array()
         ratio = np.asarray(M.extra.get("yaw_peak_ratio", np.full(len(names), np.nan)), float)
         added = {k: np.asarray(M.extra[k], float) for k in added_metric_keys(M)}
+        band = {k: np.broadcast_to(np.asarray(M.extra[k]), (len(names),)) for k in
+                ("yaw_resonance_resolved", "yaw_resonance_low_hz", "yaw_resonance_high_hz")
+                if k in M.extra}  # an estimated f4's resolvability (the swept sine's)
         for i, name in enumerate(names):
             rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
                          **dict(zip(DESIGN_KEYS, X[i], strict=True)),
                          **dict(zip(METRIC_KEYS, A[i], strict=True)),
                          "yaw_peak_ratio": float(np.atleast_1d(ratio)[i]),
-                         **{k: float(v[i]) for k, v in added.items()}})
-        for i, name in enumerate(names[1:], start=1):
+                         **{k: float(v[i]) for k, v in added.items()},
+                         **{k: v[i].item() for k, v in band.items()}})
+        for i, name in enumerate(names[1:], start=1):  # percent: own columns, no float noise
+            change = {**dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
+                      **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True)),
+                      **{k: float(percent_change(v[i], v[0])) for k, v in added.items()}}
             rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
-                         **dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
-                         **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True)),
-                         **{k: float(percent_change(v[i], v[0])) for k, v in added.items()}})
+                         **{f"{k}{CHANGE_SUFFIX}": _clean(v) for k, v in change.items()}})
     for name, (x, f) in PAPER.items():
         rows.append({"table": 3, "source": "paper", "design": name,
                      **dict(zip(DESIGN_KEYS, x, strict=True)),
                      **dict(zip(METRIC_KEYS, f, strict=True))})
     rows.append({"table": 4, "source": "paper", "design": "solution 1 (compromise)",
-                 **dict(zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True))})
+                 **{f"{k}{CHANGE_SUFFIX}": v for k, v in
+                    zip(list(DESIGN_KEYS) + list(METRIC_KEYS), PAPER_TABLE4, strict=True)}})
     return pd.DataFrame(rows)
+
+
+#: the suffix of Table 4's columns in ``tables.csv``: percent change against the baseline
+CHANGE_SUFFIX = "_change_pct"
+
+
+def _clean(v) -> float:
+    """A percent change without the float noise of its division (19.999999999999996 -> 20),
+    to 12 significant digits."""
+    v = float(v)
+    return float(f"{v:.12g}") if np.isfinite(v) else v
 
 
 def _baseline_summary(vehicle, opts, nonlinear_metrics):
