@@ -305,3 +305,67 @@ def test_a_late_poll_does_not_overwrite_the_verified_result(callbacks):
     assert result["stepped"]["yaw_rate_gain"] > 0
     late = callbacks["on_poll"](2, job)
     assert late[0] is no_update and late[1] is no_update and late[2] is True
+
+
+def test_an_unresolved_verified_f4_shows_its_band():
+    from rollmatch.app.page import verified
+
+    m = {"yaw_resonance_hz": 0.6244, "yaw_resonance_low_hz": 0.4846,
+         "yaw_resonance_high_hz": 0.7553, "yaw_resonance_resolved": False, "roll_gain": 0.0855}
+    assert verified(m, "yaw_resonance_hz") == "0.6244 (not resolved: 0.485–0.755 Hz)"
+    assert verified({**m, "yaw_resonance_resolved": True}, "yaw_resonance_hz") == "0.6244"
+    assert verified(m, "roll_gain") == "0.0855"
+    assert verified({"yaw_resonance_hz": None, "yaw_resonance_resolved": False},
+                    "yaw_resonance_hz") == "—"
+
+
+def test_the_grid_shows_bars_without_exponents_and_counts_the_marked_rows(callbacks, data):
+    from rollmatch.app.page import _layout
+
+    def find(c, cid):
+        if getattr(c, "id", None) == cid:
+            return c
+        kids = getattr(c, "children", None)
+        for k in kids if isinstance(kids, list | tuple) else [kids] if kids is not None else []:
+            hit = find(k, cid)
+            if hit is not None:
+                return hit
+        return None
+
+    grid = find(_layout(data), "design-table")
+    fmts = {c["valueFormatter"]["function"] for c in grid.columnDefs if "valueFormatter" in c}
+    assert fmts == {"d3.format('.4~r')(params.value)"}  # 58800, not 5.88e+4
+    rows, msg = callbacks["on_ranges"]({})
+    n_marked = len(rows) - len(data.pareto)
+    assert f"{len(data.pareto)} of {len(data.pareto)} front designs" in msg
+    assert f"and {n_marked} marked design" in msg
+
+
+def test_marked_designs_labels_take_turns_around_their_markers(data):
+    from rollmatch.app.page import scatter_figure
+
+    fig = scatter_figure(data, data.pareto, "yaw_resonance_hz", "yaw_rate_gain")
+    marked = [t for t in fig["data"] if t.get("mode") == "markers+text"]
+    assert len(marked) >= 2
+    pos = [t["textposition"] for t in marked]
+    assert all(a != b for a, b in zip(pos, pos[1:], strict=False))  # neighbours apart
+
+
+@pytest.mark.parametrize("host, warned", [("127.0.0.1", False), ("localhost", False),
+                                          ("0.0.0.0", True), ("192.168.1.20", True)])
+def test_serving_beyond_localhost_says_there_is_no_authentication(monkeypatch, data, host,
+                                                                  warned):
+    import rollmatch.app as app_pkg
+    from rollmatch.app import page
+
+    class NoServer:
+        def run(self, **kw):
+            self.kw = kw
+
+    monkeypatch.setattr(page, "create_app", lambda d: NoServer())
+    said = []
+    app_pkg.serve(data, host=host, port=8123, open_browser=False, echo=said.append)
+    lines = [s for s in said if s.startswith("warning:")]
+    assert bool(lines) == warned
+    if warned:
+        assert "no authentication" in lines[0] and host in lines[0] and "8123" in lines[0]

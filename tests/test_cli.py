@@ -881,11 +881,12 @@ def test_the_cli_notes_a_compilation_once_with_its_time(capsys):
     assert capsys.readouterr().err == ""
     cli._quiet(True)
     try:
-        with cli._compile_notes():
+        with cli._compile_notes() as report:
             f(1j, 2j)
+            assert cli._compile_seconds() == report.seconds > 0
     finally:
         cli._quiet(False)
-    assert capsys.readouterr().err == ""
+    assert "note: compiled 1 kernel(s) in" in capsys.readouterr().err
     other = numba.njit(lambda x: x + 1)  # this test module's: not a rollmatch kernel
     with cli._compile_notes():
         other(1.0)

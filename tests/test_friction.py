@@ -116,3 +116,18 @@ def test_linear_tyres_are_named_with_their_stiffnesses():
         "front": 61234.0, "rear": 55000.0}}
     assert veh.tire_origin == ""
     assert "linear, cornering stiffness front 61234 N/rad, rear 55000 N/rad" in tire_line(veh)
+
+
+def test_quiet_keeps_the_compile_note_and_the_rate_leaves_compiling_out(tmp_path, monkeypatch,
+                                                                        capsys):
+    """`300 designs in 53.7 s (6/s)` under --quiet counted the compilation as work."""
+    from rollmatch import cli as cli_module
+
+    calls = iter([0.0, 0.06])  # seconds compiled before and after the run (a fake compile)
+    monkeypatch.setattr(cli_module, "_compile_seconds", lambda: next(calls))
+    with pytest.raises(SystemExit) as e:
+        cli_module.main(["explore", "--n", "64", "--sensitivity-n", "0", "--quiet",
+                         "--out", str(tmp_path / "x")])
+    assert e.value.code in (0, None)
+    out = capsys.readouterr().out
+    assert "s of it compiling kernels, once;" in out

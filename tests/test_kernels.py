@@ -125,3 +125,71 @@ def test_nonlinear_integration_equals_its_numpy_path(path, veh):
     for k in ("lateral_velocity", "yaw_rate", "roll", "roll_rate", "lateral_acceleration"):
         a, b = getattr(ref, k), getattr(fast, k)
         assert np.max(np.abs(a - b)) < 1e-11 * np.max(np.abs(a)), k
+
+
+def test_a_first_use_waits_for_a_kernel_compiled_elsewhere(monkeypatch):
+    """The first run's helper process (rollmatch.studies.warmup): the command's first use of a
+    kernel it compiles waits until the kernel's cache index appears or the helper ends, and
+    goes on at once when the kernel is cached."""
+    import time
+
+    pytest.importorskip("numba")
+    from rollmatch._kernels import loader
+
+    t_end = time.monotonic() + 0.4
+    monkeypatch.setattr(loader, "is_cached", lambda m, n: False)
+    loader.compiling_elsewhere([("metrics", "yaw_mode")], lambda: time.monotonic() < t_end)
+    t0 = time.monotonic()
+    assert loader.compiled("metrics", "yaw_mode") is not None
+    assert time.monotonic() - t0 >= 0.35  # waited for the helper
+    t0 = time.monotonic()
+    loader.compiled("metrics", "yaw_mode")
+    assert time.monotonic() - t0 < 0.1  # once only
+    monkeypatch.setattr(loader, "is_cached", lambda m, n: True)
+    loader.compiling_elsewhere([("metrics", "yaw_mode")], lambda: True)  # running, but cached
+    t0 = time.monotonic()
+    loader.compiled("metrics", "yaw_mode")
+    assert time.monotonic() - t0 < 0.1
+
+
+def test_the_helper_starts_only_for_cold_kernels(monkeypatch):
+    from rollmatch.studies import warmup
+
+    started = []
+
+    class Proc:
+        def __init__(self, args, **kw):
+            started.append(args)
+
+        def poll(self):
+            return 0
+
+    monkeypatch.setattr(warmup.subprocess, "Popen", Proc)
+    monkeypatch.setattr(warmup, "cold_kernels", lambda ks: [])
+    assert warmup.start("paper-sedan", "run") is None and not started
+    monkeypatch.setattr(warmup, "cold_kernels", lambda ks: list(ks))
+    proc = warmup.start("my-car.toml", "run")
+    assert started[0][1:] == ["-m", "rollmatch.studies.warmup", "my-car.toml",
+                              "metrics.metrics", "nonlinear.integrate_lanes"]
+    warmup.stop(proc)
+    assert warmup.start("paper-sedan", "metrics") is None  # a command without a helper
+
+
+@pytest.mark.slow  # compiles two kernels from an empty cache
+def test_the_helper_leaves_its_kernels_in_the_cache(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    pytest.importorskip("numba")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    probe = ("from rollmatch._kernels.loader import is_cached; "
+             "print(is_cached('metrics', 'metrics'), is_cached('nonlinear', 'integrate_lanes'))")
+    before = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                            text=True, check=True).stdout.split()
+    subprocess.run([sys.executable, "-m", "rollmatch.studies.warmup", "paper-sedan",
+                    "metrics.metrics", "nonlinear.integrate_lanes"], env=env, check=True,
+                   timeout=600)
+    after = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                           text=True, check=True).stdout.split()
+    assert before == ["False", "False"] and after == ["True", "True"]

@@ -14,9 +14,9 @@ import pytest
 import rollmatch as rm
 from rollmatch.studies.study import load_study
 
-GOOD_HEADERS = {"quantity", "baseline", "compromise", "variable", "flag", "metric", "pick",
+GOOD_HEADERS = {"quantity", "baseline", "compromise", "variable", "metric", "pick",
                 "paper design", "feasible here", "front designs dominating it", "source",
-                "design", "change [%]"}
+                "design", "change [%]", "on a bound of the search?", "weak because"}
 
 
 @pytest.fixture(scope="module")

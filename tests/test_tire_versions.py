@@ -159,6 +159,34 @@ def test_pressure_terms_in_an_mf52_file_are_refused(tmp_path):
     assert info.value.field.endswith("PPY1")
 
 
+def test_an_mf6_fit_marked_fittyp_6_is_told_to_say_61(tmp_path):
+    """FITTYP 6 is an MF 5.x code: an MF 6.x file so marked is refused with what to set."""
+    text = TEXT61.replace("FITTYP                   = 61", "FITTYP                   = 6")
+    with pytest.raises(InputError) as info:
+        tire_from(tmp_path, text)
+    assert "FITTYP = 61" in info.value.rule and "MF 6" in info.value.rule
+
+
+def test_the_mfeval_residual_torque_drops_the_last_cos_alpha(tmp_path):
+    """With the trail zeroed (QDZ1 = QDZ2 = 0) Mz is the residual torque alone: the book's
+    (4.E36) is MFeval's times cos α, at every slip, camber and load; they agree at α = 0."""
+    import dataclasses
+
+    t = read_tir(PRESETS / MF61)
+    no_trail = dataclasses.replace(t, qdz1=0.0, qdz2=0.0)
+    fz = np.array([2500.0, 4000.0, 6000.0])[:, None]
+    alpha = np.deg2rad(np.linspace(-12, 12, 25))[None, :]
+    for gamma in (0.0, np.deg2rad(4.0)):
+        book = no_trail.aligning_moment(fz, alpha, gamma)
+        mfeval = no_trail.aligning_moment(fz, alpha, gamma, residual="mfeval")
+        assert np.allclose(book, mfeval * np.cos(alpha), rtol=1e-12, atol=1e-12)
+        assert np.any(np.abs(book - mfeval) > 1e-3) or gamma == 0.0
+    full = t.aligning_moment(fz, 0.0, np.deg2rad(4.0))
+    assert np.allclose(full, t.aligning_moment(fz, 0.0, np.deg2rad(4.0), residual="mfeval"))
+    with pytest.raises(InputError, match="residual"):
+        t.aligning_moment(fz, alpha, residual="tno")
+
+
 def test_pressure_terms_need_nompres(tmp_path):
     text = re.sub(r"NOMPRES\s*=.*\n", "", TEXT61)
     with pytest.raises(InputError, match="NOMPRES"):

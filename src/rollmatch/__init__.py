@@ -44,6 +44,7 @@ from rollmatch.core.results import (
     SweepResult,
     TestResult,
 )
+from rollmatch.inputs.design_space import DesignSpace, design_space
 from rollmatch.inputs.vehicle import (
     Axle,
     Vehicle,
@@ -196,5 +197,7 @@ __all__ = [
     "correlate",
     "Measurement",
     "MeasuredFRF",
+    "DesignSpace",
+    "design_space",
     "__version__",
 ]

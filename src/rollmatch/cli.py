@@ -44,6 +44,12 @@ def _vehicle(spec):
                                  + " (--strict; accept it with accept_implausible = "
                                  f"[\"{f['quantity']}\"] in the file)")
             click.echo(f"warning: {veh.source}: {plausibility_line(f)}", err=True)
+        from rollmatch.studies.characteristics import part_line, part_summary
+
+        for q in part_summary(veh):
+            if q["over"]:
+                click.echo(f"warning: {veh.source}: {q['axle']}.{q['part']}: {part_line(q)}",
+                           err=True)
     return veh
 
 
@@ -67,13 +73,14 @@ def _out_dir(out) -> Path:
     return p
 
 
-#: whether the running command was asked for --quiet (the compile notes then stay silent)
-_QUIET = [False]
+#: the running command's compile report (:func:`_compile_notes`), for a throughput line that
+#: leaves the compilation out
+_COMPILING = [None]
 
 
 def _quiet(quiet: bool) -> None:
-    """A command's --quiet also silences the compile notes."""
-    _QUIET[0] = bool(quiet)
+    """A command's --quiet hides its progress bar only: the compile notes stay (they say why a
+    first run is slow) and throughputs leave the compile time out."""
 
 
 @contextlib.contextmanager
@@ -83,15 +90,21 @@ def _compile_notes():
     from rollmatch._kernels.loader import compile_notice
 
     def start(name):
-        if not _QUIET[0]:
-            click.echo("note: compiling rollmatch's kernels for this machine (once, kept in "
-                       "numba's cache; up to a minute)", err=True)
+        click.echo("note: compiling rollmatch's kernels for this machine (once, kept in "
+                   "numba's cache; up to a minute)", err=True)
 
     with compile_notice(start) as report:
+        _COMPILING[0] = report
         yield report
-    if report.kernels and not _QUIET[0]:
+    _COMPILING[0] = None
+    if report.kernels:
         click.echo(f"note: compiled {len(report.kernels)} kernel(s) in {report.seconds:.1f} s; "
                    "later runs load them from the cache", err=True)
+
+
+def _compile_seconds() -> float:
+    """Seconds the running command has spent compiling kernels so far."""
+    return _COMPILING[0].seconds if _COMPILING[0] is not None else 0.0
 
 
 def _common(f):
@@ -628,6 +641,7 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
                         TextColumn("{task.completed:,.0f}/{task.total:,.0f} designs"),
                         TimeRemainingColumn(), disable=quiet, transient=True,
                         auto_refresh=not quiet, refresh_per_second=4)
+        compiled_before = _compile_seconds()
         with prog:
             task = prog.add_task("x", total=n)
             res = run_explore(veh, n=n, method=method, model=model,
@@ -659,8 +673,13 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
         "designs_per_second": res.designs_per_second, "resumed_chunks": res.resumed_chunks,
         "outputs": files + [p.name for p in figs], "warnings": list(veh.warnings), **provenance(),
     })
-    click.echo(f"{res.n_designs:,} designs in {res.seconds:.1f} s "
-               f"({res.designs_per_second:,.0f}/s, {res.backend}); wrote "
+    compiling = _compile_seconds() - compiled_before
+    working = res.seconds - compiling
+    rate = (f"{res.designs_per_second:,.0f}/s" if compiling < 0.05 else
+            f"{compiling:.1f} s of it compiling kernels, once; "
+            + (f"{res.n_designs / working:,.0f}/s without" if working > 0.01 else
+               "too short to rate without"))
+    click.echo(f"{res.n_designs:,} designs in {res.seconds:.1f} s ({rate}, {res.backend}); wrote "
                f"{', '.join(files + [p.name for p in figs])}, explore.json to {outdir}")
 
 
@@ -702,6 +721,8 @@ def tire(tir_file, pressure_kpa, out):
         "inflation_pressure_kpa": t.inflation_pressure / 1e3 if t.inflation_pressure else None,
         "nominal_pressure_kpa": t.nompres / 1e3 if t.nompres else None,
         "fnomin_n": t.fnomin, "limits": dict(t.limits), "aligning_moment": t.mz_given,
+        "aligning_moment_residual": "book (4.E36; mz_nm) and mfeval (MFeval 4.3.1 at zero "
+                                    "longitudinal slip; mz_mfeval_nm)" if t.mz_given else None,
         "cornering_stiffness_at_fnomin_n_per_rad": float(t.cornering_stiffness(fz0)),
         "friction_at_fnomin": float(t.friction_coefficient(fz0)),
         "aligning_stiffness_at_fnomin_nm_per_rad":
@@ -825,31 +846,46 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
             click.echo(f"note: resuming from {checkpoint}: {done} of {gen} generations done, "
                        f"continuing with generation {done + 1}", err=True)
     t0 = time.perf_counter()
-    with output_lock(outdir, command), get_backend("local", workers, scheduler) as backend, prog:
-        task = prog.add_task("optimising", total=gen, hv=0.0)
+    from rollmatch.studies import warmup
 
-        def progress(g, n, hv):
-            if not quiet:
-                prog.update(task, completed=g, hv=hv)
+    helper = warmup.start(vehicle, command)  # a first run: later kernels on the other core
+    if helper is not None:
+        click.echo("note: compiling the kernels needed later in a second process meanwhile",
+                   err=True)
+    try:
+        with output_lock(outdir, command), get_backend("local", workers, scheduler) as backend, prog:
+            task = prog.add_task("optimising", total=gen, hv=0.0)
 
-        def stage(message):
-            if not quiet:
-                prog.update(task, description=message)
+            def progress(g, n, hv):
+                if not quiet:
+                    prog.update(task, completed=g, hv=hv)
 
-        had_checkpoint = checkpoint.is_file()
-        try:
-            result = run_study(veh, pop=pop, gen=gen, seed=seed, model=model,
-                               algorithm=algorithm, method=method, full=full,
-                               checkpoint=checkpoint, resume=resume, progress=progress,
-                               stage=stage, backend=backend, **study)
-        except InputError:  # nothing to resume from a study that cannot go on: as it was
-            if not had_checkpoint:
-                checkpoint.unlink(missing_ok=True)
-            raise
-        stage("writing figures and report")
-        outputs = write_study(result, outdir)
+            def stage(message):
+                if not quiet:
+                    prog.update(task, description=message)
+
+            had_checkpoint = checkpoint.is_file()
+            try:
+                result = run_study(veh, pop=pop, gen=gen, seed=seed, model=model,
+                                   algorithm=algorithm, method=method, full=full,
+                                   checkpoint=checkpoint, resume=resume, progress=progress,
+                                   stage=stage, backend=backend, **study)
+            except InputError:  # nothing to resume from a study that cannot go on: as it was
+                if not had_checkpoint:
+                    checkpoint.unlink(missing_ok=True)
+                raise
+            stage("writing figures and report")
+            outputs = write_study(result, outdir)
+            from rollmatch.output.report import front_pressing, selected_summary
+
+            pressed = front_pressing(selected_summary(result))
+    finally:
+        warmup.stop(helper)
     checkpoint.unlink(missing_ok=True)
     click.echo(f"{veh.name} ({veh.source}), {tire_line(veh)}")
+    for line in pressed:  # a finding whether or not the compromise touches the bound
+        click.echo(f"note: {line}: the bounds shape the front (widen them if the parts allow)",
+                   err=True)
     click.echo(f"wrote {', '.join(outputs)} to {outdir} ({time.perf_counter() - t0:.1f} s)")
 
 

@@ -27,12 +27,14 @@ import os
 import threading
 import time
 
-__all__ = ["CompileReport", "compile_notice", "compiled"]
+__all__ = ["CompileReport", "compile_notice", "compiled", "compiling_elsewhere", "is_cached"]
 
 #: the modules of this package that hold no kernel
 NOT_KERNELS = ("__init__", "loader", "policy")
 
 _LOADED: dict = {}
+#: {(module, function): whether the process compiling it ahead still runs} (compiling_elsewhere)
+_AHEAD: dict = {}
 _LOCK = threading.RLock()
 _LOG = logging.getLogger("rollmatch")
 
@@ -223,6 +225,9 @@ def compiled(module: str, *names: str):
     *names : str
         Functions to take from it.
     """
+    if _AHEAD:
+        for n in names:
+            _wait_for_elsewhere(module, n)
     key = (module, names)
     if key not in _LOADED:
         _LOADED[key] = None
@@ -240,3 +245,55 @@ def compiled(module: str, *names: str):
                 else:
                     _LOADED[key] = collections.namedtuple(f"{module}_kernels", names)(*found)
     return _LOADED[key]
+
+
+def is_cached(module: str, name: str):
+    """Whether numba's disk cache holds the kernel ``module.name`` (its index file exists:
+    compiled before on this machine, for some argument types), or None without numba or with
+    ``ROLLMATCH_NUMBA=0``.
+
+    Parameters
+    ----------
+    module : str
+        Kernel module of :mod:`rollmatch._kernels`, e.g. ``"nonlinear"``.
+    name : str
+        The kernel function.
+    """
+    kernel = compiled(module, name)
+    if kernel is None:
+        return None
+    try:
+        return os.path.exists(kernel.dispatcher._cache._cache_file._index_path)
+    except AttributeError:  # another numba's layout: say cold, the helper then loads it
+        return False
+
+
+def compiling_elsewhere(kernels, running) -> None:
+    """Say that another process compiles ``kernels`` into numba's disk cache: the first
+    :func:`compiled` of one of them then waits until its cache index appears or ``running()``
+    turns false (at most :data:`AHEAD_WAIT_S`), and loads it from the cache instead of
+    compiling it a second time here.
+
+    Parameters
+    ----------
+    kernels : iterable of (str, str)
+        ``(module, function)`` pairs.
+    running : callable
+        Whether that process still runs.
+    """
+    for k in kernels:
+        _AHEAD[tuple(k)] = running
+
+
+#: the longest a first use waits for a kernel compiled elsewhere [s]
+AHEAD_WAIT_S = 120.0
+
+
+def _wait_for_elsewhere(module, name):
+    running = _AHEAD.pop((module, name), None)
+    if running is None:
+        return
+    t0 = time.monotonic()
+    while running() and is_cached(module, name) is False \
+            and time.monotonic() - t0 < AHEAD_WAIT_S:
+        time.sleep(0.05)

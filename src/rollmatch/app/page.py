@@ -22,7 +22,7 @@ from rollmatch.core.io import json_ready
 from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
 from rollmatch.output.report import PAIRS
 
-__all__ = ["create_app", "frf_figure", "parcoords_figure", "scatter_figure", "fmt"]
+__all__ = ["create_app", "frf_figure", "parcoords_figure", "scatter_figure", "fmt", "verified"]
 
 OUTPUT_LABELS = {
     "yaw_rate": ("yaw rate r", "[(deg/s)/deg]"),
@@ -54,6 +54,25 @@ def fmt(x, digits=4) -> str:
     if abs(x) >= 10 ** digits:
         return f"{x:,.0f}".replace(",", " ")
     return f"{x:.{digits}g}"
+
+
+def verified(metrics: dict, key: str) -> str:
+    """A verified metric for the page, an unresolved f4 with its band (``0.6244 (not
+    resolved: 0.484–0.755 Hz)``).
+
+    Parameters
+    ----------
+    metrics : dict
+        ``{key: value}`` of one verification, with the swept sine's ``yaw_resonance_*``.
+    key : str
+        The metric key.
+    """
+    text = fmt(metrics.get(key))
+    if key == "yaw_resonance_hz" and metrics.get("yaw_resonance_resolved") is False \
+            and text != "—":
+        text += (f" (not resolved: {fmt(metrics.get('yaw_resonance_low_hz'), 3)}–"
+                 f"{fmt(metrics.get('yaw_resonance_high_hz'), 3)} Hz)")
+    return text
 
 
 # -- figures ----------------------------------------------------------------------------------
@@ -521,8 +540,9 @@ def create_app(data: core.AppData):
         rows = [html.Tr([html.Th(h) for h in ("metric", "swept sine", "stepped sine")])]
         for k in METRIC_KEYS:
             rows.append(html.Tr([html.Td(METRIC_LABELS[k]),
-                                 html.Td(fmt(res["sweep"][k]), id=f"verify-sweep-{k}"),
-                                 html.Td(fmt(res["stepped"][k]), id=f"verify-stepped-{k}")]))
+                                 html.Td(verified(res["sweep"], k), id=f"verify-sweep-{k}"),
+                                 html.Td(verified(res["stepped"], k),
+                                         id=f"verify-stepped-{k}")]))
         rows.append(html.Tr([html.Td("yaw peak ratio [-]"),
                              html.Td(fmt(res["sweep"].get("yaw_peak_ratio"))),
                              html.Td(fmt(res["stepped"].get("yaw_peak_ratio")))]))

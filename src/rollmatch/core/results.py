@@ -26,6 +26,7 @@ __all__ = [
     "METRIC_SENSE",
     "METRIC_LABELS",
     "DESIGN_LABELS",
+    "design_keys",
     "OUTPUTS",
     "Metrics",
     "FrequencyResponse",
@@ -484,14 +485,27 @@ class SweepResult:
         return self.metrics.to_frame()
 
 
+def design_keys(settings: dict) -> tuple:
+    """The names of a study's design columns: its ``variables`` (vehicle-file paths, a study
+    file's ``[variables]``) or the paper's four design keys.
+
+    Parameters
+    ----------
+    settings : dict
+        An optimisation's settings (:attr:`OptimizationResult.settings`).
+    """
+    return tuple(settings.get("variables") or DESIGN_KEYS)
+
+
 @dataclass(frozen=True)
 class OptimizationResult:
     """Outcome of :func:`rollmatch.optimize`.
 
     Attributes
     ----------
-    designs : ndarray (P, 4)
-        Pareto-optimal feasible designs (file units), non-dominated among themselves.
+    designs : ndarray (P, n)
+        Pareto-optimal feasible designs (file units), non-dominated among themselves; their
+        columns the paper's four stiffnesses or the study's ``variables``.
     objectives : ndarray (P, 6)
         Their objective vectors (f4 negated).
     metrics : Metrics
@@ -519,7 +533,7 @@ class OptimizationResult:
         (:func:`rollmatch.register_metric`)."""
         import pandas as pd
 
-        df = pd.DataFrame(self.designs, columns=list(DESIGN_KEYS))
+        df = pd.DataFrame(self.designs, columns=list(design_keys(self.settings)))
         for i, k in enumerate(METRIC_KEYS):
             df[k] = np.asarray(self.metrics.as_array())[:, i]
         named = [k for k in (*self.settings.get("objectives", ()),

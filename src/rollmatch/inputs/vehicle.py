@@ -255,6 +255,11 @@ class Vehicle:
         The plausibility checks (:func:`rollmatch.studies.characteristics.plausibility`) this
         car is known to fail on purpose (the file's ``accept_implausible``): listed in the
         outputs, not warned about.
+    parts : dict or None
+        ``{axle: {"antiroll_bar" | "spring": {file key: value}}}`` of the parts given by
+        their geometry (``[front.antiroll_bar]``, ``[front.spring]``: :data:`PART_KEYS`), whose
+        rates the axle's ``antiroll_bar_nm_per_rad`` / ``spring_rate_n_per_mm`` are; None: the
+        rates typed in.
     tire_origin : str
         Where the tyre file came from: ``"packaged"`` (a preset's, or a bare file name found
         only among the packaged tyres: then also a warning), ``"beside the vehicle file"``, or
@@ -285,6 +290,7 @@ class Vehicle:
     hardpoints: dict | None = None
     accepted_implausible: tuple = ()
     tire_origin: str = ""
+    parts: dict | None = None
 
     def __post_init__(self):
         validate_vehicle(self)
@@ -360,6 +366,11 @@ class Vehicle:
             derived = {a for a, _ in HARDPOINT_DERIVED.values()}
             kept = {ax: g for ax, g in self.hardpoints.items() if not derived & set(axles[ax])}
             top["hardpoints"] = kept or None
+        if self.parts:  # a part's rate set by hand: that part is no longer described
+            kept = {ax: {p: spec for p, spec in d.items()
+                         if _AXLE_KEYS[PART_RATES[p][0]][0] not in axles[ax]}
+                    for ax, d in self.parts.items()}
+            top["parts"] = {ax: d for ax, d in kept.items() if d} or None
         return dataclasses.replace(self, front=front, rear=rear, **top)
 
     def get_param(self, name: str):
@@ -419,7 +430,7 @@ def _scaled(tire) -> bool:
 def _iter_values(veh: Vehicle):
     for f in dataclasses.fields(veh):
         if f.name in ("name", "source", "warnings", "tire", "hardpoints",
-                      "accepted_implausible", "tire_origin"):
+                      "accepted_implausible", "tire_origin", "parts"):
             continue
         v = getattr(veh, f.name)
         if isinstance(v, Axle):
@@ -681,6 +692,21 @@ def schema_markdown() -> str:
              "`damper_upper` are optional (absent: the damper acts along the spring).", "",
              "| type | points |", "|---|---|",
              *_hardpoint_rows(), "",
+             "### `[front.antiroll_bar]`, `[front.spring]` (and `[rear.*]`): parts by their "
+             "geometry", "",
+             "Instead of `antiroll_bar_nm_per_rad` or `spring_rate_n_per_mm` (giving both is an "
+             "error): a round bar, `type = \"solid\"` or `\"tubular\"` (with `wall_mm`), "
+             "twisted over its active length between two lever arms, its roll stiffness at the "
+             "links G·J·s²/(L·a²); a helical coil spring, G·d⁴/(8·D³·n). The report names the "
+             "parts with their largest shear stress (at `max_roll_deg`, or `travel_mm` of bump "
+             "with the static load; Wahl-corrected for the spring), and a warning says when it "
+             "is above `allowed_stress_mpa` (`rollmatch.physics.parts`).", "",
+             "| table | key | range | why |", "|---|---|---|---|",
+             *(f"| `{part}` | `{k}` | {rng.text.removeprefix('must be in ')} | "
+               + (f"default {d}" if isinstance(d, float) else
+                  f"default `{d}`" if isinstance(d, str) else "required" if k not in
+                  ("wall_mm", "allowed_stress_mpa") else "optional") + " |"
+               for part, keys in PART_KEYS.items() for k, (rng, d) in keys.items()), "",
              "### `[tire.scaling]`", "",
              "As in the `.tir` file: the ranges of `LFZO` ... `LKZC` below.", "",
              "### `.tir` coefficients (book signs, SI)", "", "| key | range | why |", "|---|---|---|"]
@@ -788,9 +814,18 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
     top = _read_section(_table(data, "vehicle", source), _VEHICLE_KEYS, {"cg_height_mm"},
                         f"{source}: vehicle")
     given_cg = top.pop("cg_height", None)
-    axles, geometry = {}, {}
+    axles, geometry, parts = {}, {}, {}
     for ax in ("front", "rear"):
         table = dict(_table(data, ax, source))
+        for part, (key, _) in PART_RATES.items():
+            if part in table:
+                if key in table:
+                    raise InputError(f"{source}: {ax}.{key}", table[key], f"must be absent "
+                                     f"with [{ax}.{part}]: the part's geometry gives it "
+                                     "(remove one of them)")
+                spec = read_part(table.pop(part), part, f"{source}: {ax}.{part}")
+                table[key] = part_rate(spec, part)
+                parts.setdefault(ax, {})[part] = spec
         corner = None
         if "hardpoints" in table:
             table, corner = _derive_from_hardpoints(table, ax, source)
@@ -809,6 +844,7 @@ def vehicle_from_dict(data: dict, source: str = "<dict>", folder: Path | None = 
         cg_height=1.0,  # replaced by the derived height below
         hardpoints=geometry or None,
         accepted_implausible=tuple(accepted),
+        parts=parts or None,
         tire_origin=origin,
         warnings=fallback,
         **top,
@@ -907,6 +943,91 @@ def tire_line(veh: Vehicle) -> str:
     return head
 
 
+#: the parts an axle may give by their geometry: {table: {key: (range, default or None)}}
+#: (file units; ``type`` of a bar "solid" or "tubular", ``wall_mm`` for a tube only)
+PART_KEYS = {
+    "antiroll_bar": {
+        "diameter_mm": (Range(5, 80, "outer diameter of the bar"), None),
+        "wall_mm": (Range(0.5, 20, "wall of a tubular bar, below half the diameter"), None),
+        "active_length_mm": (Range(100, 3000, "the twisted length between the arms"), None),
+        "lever_arm_mm": (Range(30, 600, "from the bar's axis to the link"), None),
+        "link_spacing_mm": (Range(100, 3000, "lateral distance of the two links; default "
+                                  "the active length"), "active_length_mm"),
+        "shear_modulus_gpa": (Range(10, 200, "spring steel 79.3"), 79.3),
+        "max_roll_deg": (Range(0.5, 15, "the roll at which the stress is stated"), 4.0),
+        "allowed_stress_mpa": (Range(50, 3000, "the part's limit, for the report"), None),
+    },
+    "spring": {
+        "wire_diameter_mm": (Range(2, 40, "round wire"), None),
+        "coil_diameter_mm": (Range(10, 400, "mean coil diameter"), None),
+        "active_coils": (Range(1, 50, "active (not the closed end) coils"), None),
+        "shear_modulus_gpa": (Range(10, 200, "spring steel 79.3"), 79.3),
+        "travel_mm": (Range(0, 300, "wheel travel in bump from design height at which the "
+                             "stress is stated"), 80.0),
+        "allowed_stress_mpa": (Range(50, 3000, "the part's limit, for the report"), None),
+    },
+}
+#: {part: (the axle key its geometry gives, the file unit's factor to SI)}
+PART_RATES = {"antiroll_bar": ("antiroll_bar_nm_per_rad", 1.0),
+              "spring": ("spring_rate_n_per_mm", 1e3)}
+
+
+def read_part(t, part: str, where: str) -> dict:
+    """A ``[front.antiroll_bar]`` / ``[front.spring]`` table checked against
+    :data:`PART_KEYS`, the defaults filled in (file units)."""
+    if not isinstance(t, dict):
+        raise InputError(where, t, "must be a table")
+    keys = PART_KEYS[part]
+    allowed = set(keys) | ({"type"} if part == "antiroll_bar" else set())
+    for k in t:
+        if k not in allowed:
+            raise InputError(f"{where}.{k}", t[k], f"unknown key (allowed: "
+                             f"{', '.join(sorted(allowed))})")
+    out = {}
+    if part == "antiroll_bar":
+        kind = t.get("type", "solid")
+        if kind not in ("solid", "tubular"):
+            raise InputError(f"{where}.type", kind, "must be \"solid\" or \"tubular\"")
+        out["type"] = kind
+        if (kind == "tubular") != ("wall_mm" in t):
+            raise InputError(f"{where}.wall_mm", t.get("wall_mm"),
+                             "a tubular bar needs wall_mm; a solid one has none")
+    for k, (rng, default) in keys.items():
+        if k in t:
+            out[k] = check_number(f"{where}.{k}", t[k], rng)
+        elif isinstance(default, str):
+            out[k] = out[default]
+        elif default is not None:
+            out[k] = float(default)
+        elif k not in ("wall_mm", "allowed_stress_mpa"):
+            raise InputError(f"{where}.{k}", None, f"is required ({rng.text})")
+    if "wall_mm" in out and not out["wall_mm"] < out["diameter_mm"] / 2:
+        raise InputError(f"{where}.wall_mm", out["wall_mm"], "must be below half the diameter "
+                         f"({out['diameter_mm'] / 2:g} mm; a solid bar: type = \"solid\")")
+    if part == "spring" and not out["coil_diameter_mm"] > 3 * out["wire_diameter_mm"]:
+        raise InputError(f"{where}.coil_diameter_mm", out["coil_diameter_mm"],
+                         f"the spring index D/d must be above 3 (got "
+                         f"{out['coil_diameter_mm'] / out['wire_diameter_mm']:.2f}; usual 4-12)")
+    return out
+
+
+def part_rate(spec: dict, part: str) -> float:
+    """The rate a part's geometry gives, in its axle key's file unit (N·m/rad for a bar,
+    N/mm for a spring; :mod:`rollmatch.physics.parts`)."""
+    from rollmatch.physics import parts as P
+
+    g = spec["shear_modulus_gpa"] * 1e9
+    if part == "antiroll_bar":
+        wall = spec.get("wall_mm")
+        return float(P.antiroll_bar_roll_stiffness(
+            spec["diameter_mm"] * 1e-3, spec["active_length_mm"] * 1e-3,
+            spec["lever_arm_mm"] * 1e-3, spec["link_spacing_mm"] * 1e-3, g,
+            None if wall is None else wall * 1e-3))
+    return float(P.coil_spring_rate(spec["wire_diameter_mm"] * 1e-3,
+                                    spec["coil_diameter_mm"] * 1e-3, spec["active_coils"],
+                                    g)) / PART_RATES[part][1]
+
+
 #: the lumped keys a [front.hardpoints] / [rear.hardpoints] table replaces (derived at design
 #: height by :func:`rollmatch.physics.kinematics.lumped_kinematics`), file units per SI
 HARDPOINT_DERIVED = {
@@ -1000,10 +1121,17 @@ def dump_vehicle(veh: Vehicle, tire_file: str | None = None, comments: dict | No
         lines += ["", f"[{ax}]"]
         axle = getattr(veh, ax)
         corner = (veh.hardpoints or {}).get(ax)
+        described = (veh.parts or {}).get(ax, {})
+        by_parts = {PART_RATES[p][0] for p in described}
         for key, (attr, factor, _) in _AXLE_KEYS.items():
             value = getattr(axle, attr)
-            if value is not None and not (corner is not None and key in HARDPOINT_DERIVED):
+            if value is not None and not (corner is not None and key in HARDPOINT_DERIVED) \
+                    and key not in by_parts:
                 lines.append(fmt(ax, key, value / factor))
+        for part, spec in described.items():  # the part, not its rate
+            lines += ["", f"[{ax}.{part}]"] + [
+                f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {float(v)!r}"
+                for k, v in spec.items()]
         if corner is not None:  # the derived keys stay derived
             lines += ["", f"[{ax}.hardpoints]", f'type = "{corner.TYPE}"']
             lines += [f"{k} = [{', '.join(repr(float(x)) for x in v)}]"

@@ -17,12 +17,24 @@ import numpy as np
 
 from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.io import provenance, save_figure, write_atomic, write_csv, write_json
-from rollmatch.core.results import DESIGN_KEYS, DESIGN_LABELS, METRIC_KEYS, METRIC_LABELS
+from rollmatch.core.results import (
+    DESIGN_KEYS,
+    DESIGN_LABELS,
+    METRIC_KEYS,
+    METRIC_LABELS,
+    design_keys,
+)
 from rollmatch.inputs.vehicle import tire_description, tire_line
-from rollmatch.studies.characteristics import plausibility, plausibility_line
+from rollmatch.studies.characteristics import (
+    part_line,
+    part_summary,
+    plausibility,
+    plausibility_line,
+)
 from rollmatch.studies.study import CHANGE_SUFFIX, percent_change
 
-__all__ = ["write_study", "PAIRS", "selected_summary", "calibration_markdown"]
+__all__ = ["write_study", "PAIRS", "pareto_figure", "same_precision", "selected_summary",
+           "front_pressing", "calibration_markdown"]
 
 #: Pareto pairs of the paper's Fig. 20–26 (x, y)
 PAIRS = [
@@ -46,26 +58,33 @@ def _plt():
     return plt
 
 
+def pareto_figure(front_df, base_m, comp_m, x, y, fig_no):
+    """One of the paper's Pareto-set figures (Figs. 20-26): the front, the baseline and the
+    compromise in two metrics; the legend below the axes, where it hides no point."""
+    from matplotlib.ticker import MaxNLocator
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.2, 4.3), layout="constrained")
+    ax.scatter(front_df[x], front_df[y], s=12, c="tab:blue", alpha=0.6, label="Pareto set")
+    ax.scatter([base_m[x]], [base_m[y]], s=70, marker="s", c="k", label="baseline")
+    ax.scatter([comp_m[x]], [comp_m[y]], s=110, marker="*", c="tab:red", label="compromise")
+    ax.set_xlabel(SHORT[x])
+    ax.set_ylabel(SHORT[y])
+    for axis in (ax.xaxis, ax.yaxis):  # few, un-offset ticks: no colliding labels
+        axis.set_major_locator(MaxNLocator(5))
+    ax.ticklabel_format(useOffset=False, style="plain")
+    fy, fx = SHORT[y].split(" ")[0], SHORT[x].split(" ")[0]
+    ax.set_title(f"Pareto set: {fy} vs {fx} (paper Fig. {fig_no})", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    fig.legend(fontsize=7, loc="outside lower center", ncol=3, frameon=False)
+    return fig
+
+
 def _pareto_figures(front_df, base_m, comp_m, outdir):
     plt = _plt()
     paths = []
     for x, y, fig_no in PAIRS:
-        fig, ax = plt.subplots(figsize=(5.2, 4.0))
-        ax.scatter(front_df[x], front_df[y], s=12, c="tab:blue", alpha=0.6, label="Pareto set")
-        ax.scatter([base_m[x]], [base_m[y]], s=70, marker="s", c="k", label="baseline")
-        ax.scatter([comp_m[x]], [comp_m[y]], s=110, marker="*", c="tab:red", label="compromise")
-        ax.set_xlabel(SHORT[x])
-        ax.set_ylabel(SHORT[y])
-        from matplotlib.ticker import MaxNLocator
-
-        for axis in (ax.xaxis, ax.yaxis):  # few, un-offset ticks: no colliding labels
-            axis.set_major_locator(MaxNLocator(5))
-        ax.ticklabel_format(useOffset=False, style="plain")
-        fy, fx = SHORT[y].split(" ")[0], SHORT[x].split(" ")[0]
-        ax.set_title(f"Pareto set: {fy} vs {fx} (paper Fig. {fig_no})", fontsize=9)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
+        fig = pareto_figure(front_df, base_m, comp_m, x, y, fig_no)
         p = outdir / f"pareto_fig{fig_no}_{x}_vs_{y}.png"
         save_figure(fig, p)
         plt.close(fig)
@@ -130,8 +149,9 @@ def _hv_figure(hv, outdir):
     ax.plot(np.arange(1, len(hv) + 1), hv)
     ax.set_xlabel("generation")
     ax.set_ylabel("hypervolume [-]")
-    ax.set_title("Hypervolume of the front in the objective space normalised to [0, 1]\n"
-                 "(dominated volume up to the reference point; grows as the front improves)",
+    ax.set_title("Hypervolume of the front, each objective scaled so that the first feasible\n"
+                 "front spans [0, 1], reference point 1.1 on every axis: it grows as the front\n"
+                 "improves and exceeds 1 when the front passes the first front's ideal point",
                  fontsize=8)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
@@ -153,7 +173,9 @@ CAPTIONS = {
     "frf_designs.png": "Frequency responses of the baseline, the compromise and the paper's ±20 % "
                        "designs (paper Fig. 27–33): lines from the objective model, circles from "
                        "the nonlinear model's stepped sine at the paper's 24.5° steer.",
-    "hypervolume.png": "Convergence: the front's normalised hypervolume per generation.",
+    "hypervolume.png": "Convergence: the front's hypervolume per generation (objectives scaled "
+                       "by the first feasible front's ideal and nadir points, reference point "
+                       "1.1 on every axis; not bounded by 1).",
 }
 
 
@@ -249,18 +271,19 @@ def selected_summary(result) -> dict:
     comp = front.iloc[sel["index"]]
     comp_m = {k: float(comp[k]) for k in METRIC_KEYS}
     base_m = result.baseline_metrics.to_dict()
-    base_x = result.vehicle.design()
+    keys = design_keys(result.optimization.settings)
+    base_x = _baseline_design(result.vehicle, keys)
     return {
         "method": sel["method"],
         "weights": sel["weights"],
         "reference": sel.get("reference"),
         "model": result.optimization.settings["model"],
-        "design": {k: float(comp[k]) for k in DESIGN_KEYS},
+        "design": {k: float(comp[k]) for k in keys},
         "metrics": comp_m,
-        "baseline_design": dict(zip(DESIGN_KEYS, base_x.tolist(), strict=True)),
+        "baseline_design": dict(zip(keys, base_x.tolist(), strict=True)),
         "baseline_metrics": {k: base_m[k] for k in METRIC_KEYS},
         "percent_change": {
-            **{k: float(percent_change(comp[k], base_x[i])) for i, k in enumerate(DESIGN_KEYS)},
+            **{k: float(percent_change(comp[k], base_x[i])) for i, k in enumerate(keys)},
             **{
                 k: float(percent_change(comp_m[k], base_m[k])) if base_m[k] else None
                 for k in METRIC_KEYS
@@ -268,13 +291,15 @@ def selected_summary(result) -> dict:
         },
         "pareto_index": int(sel["index"]),
         "at_bounds": sel.get("at_bounds", {}),
+        "front_at_bounds": sel.get("front_at_bounds", {}),
+        "front_size": sel.get("front_size", len(front)),
         "active_constraints": sel.get("active_constraints", {}),
         "alternatives": {
-            m: {k: float(front.iloc[i][k]) for k in DESIGN_KEYS}
+            m: {k: float(front.iloc[i][k]) for k in keys}
             for m, i in sel["alternatives"].items()
         },
         "sensitivity": {
-            kind: {name: {**{k: float(front.iloc[i][k]) for k in DESIGN_KEYS},
+            kind: {name: {**{k: float(front.iloc[i][k]) for k in keys},
                           **{k: float(front.iloc[i][k]) for k in METRIC_KEYS}}
                    for name, i in picks.items()}
             for kind, picks in sel.get("sensitivity", {}).items()
@@ -333,12 +358,83 @@ def _constraint_words(name, values) -> str:
     return f"{text} {v:g}{unit}" if v is not None else text
 
 
+def same_precision(*values, digits=4) -> list[str]:
+    """Numbers side by side with the same decimals: ``digits`` significant digits of the
+    largest (1.2 and 1.17 -> "1.200", "1.170"); strings as they are, NaN as "—"."""
+    nums = [abs(float(v)) for v in values if not isinstance(v, str) and np.isfinite(v)]
+    big = max(nums, default=0.0)
+    dec = max(0, digits - 1 - int(np.floor(np.log10(big)))) if big > 0 else digits - 1
+    out = []
+    for v in values:
+        if isinstance(v, str):
+            out.append(v)
+        elif not np.isfinite(v):
+            out.append("—")
+        else:
+            out.append(f"{float(v):.{dec}f}")
+    return out
+
+
+#: the paper's two bars, shown in kN·m/rad
+BAR_KEYS = ("front_bar_nm_per_rad", "rear_bar_nm_per_rad")
+
+
+#: a share of the front within 1 % of a bound from which the report names it [-]
+PRESSED_SHARE = 0.1
+
+
+def front_pressing(selected) -> list[str]:
+    """"57 of 100 front designs at the front bar's upper bound", for each bound that at least
+    :data:`PRESSED_SHARE` of the front presses against.
+
+    Parameters
+    ----------
+    selected : dict
+        ``selected.json``'s contents (:func:`selected_summary`).
+    """
+    n = selected.get("front_size") or 0
+    out = []
+    for k, counts in selected.get("front_at_bounds", {}).items():
+        for side in ("lower", "upper"):
+            c = counts.get(side, 0)
+            if n and c >= PRESSED_SHARE * n:
+                out.append(f"{c} of {n} front designs at the {_variable_name(k)}'s {side} "
+                           "bound")
+    return out
+
+
+def _baseline_design(vehicle, keys) -> np.ndarray:
+    """The vehicle file's values of the design keys (the paper's four or vehicle paths)."""
+    if tuple(keys) == tuple(DESIGN_KEYS):
+        return vehicle.design()
+    return np.array([float(np.asarray(vehicle.get_param(k))) for k in keys])
+
+
+def _design_vehicle(vehicle, keys, design):
+    """(vehicle, designs) for :func:`vehicle_characteristics` of one design."""
+    if tuple(keys) == tuple(DESIGN_KEYS):
+        return vehicle, np.asarray(design, float)
+    return vehicle.with_params(dict(zip(keys, map(float, design), strict=True))), None
+
+
+def _variable_name(key) -> str:
+    """A design variable for a sentence: "front spring", or a path's key."""
+    if key in DESIGN_KEYS:
+        return key.split("_n")[0].replace("_", " ")
+    return key
+
+
 def _design_value(key, v) -> str:
     if v is None or not np.isfinite(v):
         return "—"
-    if key.endswith("_nm_per_rad"):
+    if key in DESIGN_KEYS and key.endswith("_nm_per_rad"):
         return f"{v / 1e3:.1f} kN·m/rad"
-    return f"{v:.1f} N/mm"
+    if key in DESIGN_KEYS:
+        return f"{v:.1f} N/mm"
+    from rollmatch.inputs.design_space import Variable
+
+    text = f"{v:.0f}" if abs(v) >= 1e4 else f"{v:.4g}"
+    return f"{text} {Variable(key, v, v, v).unit}"
 
 
 #: the vehicle facts the report shows (keys of ``vehicle_characteristics``)
@@ -397,14 +493,14 @@ def _metrics_table(selected) -> str:
 
 def _design_table(selected) -> str:
     rows = ["<tr><th>variable</th><th>baseline</th><th>compromise</th><th>change [%]</th>"
-            "<th>flag</th></tr>"]
-    for k in DESIGN_KEYS:
+            "<th>on a bound of the search?</th></tr>"]
+    for k in selected["design"]:
         flag = selected["at_bounds"].get(k)
-        rows.append(f"<tr><td style='text-align:left'>{html.escape(k.split('_n')[0].replace('_', ' '))}"
+        rows.append(f"<tr><td style='text-align:left'>{html.escape(_variable_name(k))}"
                     f"</td><td>{_design_value(k, selected['baseline_design'][k])}</td>"
                     f"<td>{_design_value(k, selected['design'][k])}</td>"
                     f"<td>{selected['percent_change'][k]:+.1f}</td>"
-                    + (f"<td class='flag'>at its {flag} bound</td>" if flag else "<td></td>")
+                    + (f"<td class='flag'>at its {flag} bound</td>" if flag else "<td>no</td>")
                     + "</tr>")
     return f"<table class='tbl'>{''.join(rows)}</table>"
 
@@ -413,8 +509,9 @@ def _sensitivity_table(selected) -> str:
     sens = selected.get("sensitivity", {})
     if not sens:
         return ""
-    head = ("<tr><th>pick</th>" + "".join(f"<th>{html.escape(HTML_NAMES[k])}</th>"
-                                          for k in list(DESIGN_KEYS) + list(METRIC_KEYS))
+    keys = list(selected["design"])
+    head = ("<tr><th>pick</th>" + "".join(f"<th>{html.escape(HTML_NAMES.get(k, k))}</th>"
+                                          for k in keys + list(METRIC_KEYS))
             + "</tr>")
     rows = [head]
     for kind, label in (("methods", "method {}"), ("weights", "{} weight ×2")):
@@ -423,8 +520,8 @@ def _sensitivity_table(selected) -> str:
                 from rollmatch.core.registry import metric
 
                 name = metric(name).label.split(" [")[0]
-            cells = "".join(f"<td>{(d[k] / 1e3 if k.endswith('_nm_per_rad') else d[k]):.4g}</td>"
-                            for k in list(DESIGN_KEYS) + list(METRIC_KEYS))
+            cells = "".join(f"<td>{(d[k] / 1e3 if k in BAR_KEYS else d[k]):.4g}</td>"
+                            for k in keys + list(METRIC_KEYS))
             rows.append(f"<tr><td style='text-align:left'>{html.escape(label.format(name))}</td>"
                         f"{cells}</tr>")
     return f"<div class='scroll'><table class='tbl'>{''.join(rows)}</table></div>"
@@ -455,13 +552,20 @@ def _html_report(result, selected, sections, figs, title):
     cons_txt = ("none but stability (the paper's formulation)" if not given else
                 "; ".join(_constraint_words(n, c) for n in given) + "; and stability")
     base = _vehicle_facts(vehicle, settings=s)
-    comp = _vehicle_facts(vehicle, [selected["design"][k] for k in DESIGN_KEYS], settings=s)
+    keys = design_keys(s)
+    comp = _vehicle_facts(*_design_vehicle(vehicle, keys, [selected["design"][k] for k in keys]),
+                          settings=s)
     prov = provenance()
     weak = ""
-    if selected["at_bounds"] or selected["active_constraints"]:
+    pressed = front_pressing(selected)
+    if selected["at_bounds"] or selected["active_constraints"] or pressed:
         weak = ("<p class='warn'><b>Weak points.</b> "
-                + (f"{len(selected['at_bounds'])} of 4 variables within 1 % of a bound ("
-                   + ", ".join(f"{k.split('_n')[0].replace('_', ' ')} at its {b} bound"
+                + (html.escape("; ".join(pressed)) + ": the front presses against the "
+                   "bounds, which then shape the answer more than the car does. "
+                   if pressed else "")
+                + (f"{len(selected['at_bounds'])} of {len(keys)} variables within 1 % of a "
+                   "bound ("
+                   + ", ".join(f"{_variable_name(k)} at its {b} bound"
                                for k, b in selected["at_bounds"].items())
                    + "): the optimum may lie outside the bounds. "
                    if selected["at_bounds"] else "")
@@ -487,12 +591,14 @@ def _html_report(result, selected, sections, figs, title):
         f"{vehicle.front.track * 1e3:.0f} / {vehicle.rear.track * 1e3:.0f} mm, yaw inertia "
         f"{vehicle.yaw_inertia:.0f} kg·m², steering ratio {vehicle.steering_ratio:.1f}. "
         f"{html.escape('T' + tire_line(vehicle)[1:])}.</p>",
+        *(f"<p class='{'warn' if q['over'] else 'meta'}'>Part: {html.escape(part_line(q))}"
+          ".</p>" for q in part_summary(vehicle)),
         _facts_rows(base),
         "<h2>What was optimised</h2>",
         "<p>Design variables and their bounds: "
-        + ", ".join(f"{k.split('_n')[0].replace('_', ' ')} {_design_value(k, lo)} – "
+        + ", ".join(f"{html.escape(_variable_name(k))} {_design_value(k, lo)} – "
                     f"{_design_value(k, hi)}"
-                    for k, lo, hi in zip(DESIGN_KEYS, s["lower_bounds"], s["upper_bounds"],
+                    for k, lo, hi in zip(keys, s["lower_bounds"], s["upper_bounds"],
                                          strict=True))
         + ". Objectives (paper eq. 61): minimise f1 yaw-rate gain, f2 roll gain, f3 sideslip "
         "gain, f5 a_y delay, f6 a_y-after-r delay; maximise f4 yaw-rate resonance; "
@@ -612,18 +718,15 @@ def _standard_tests_outputs(result, outdir):
             figs.append(outdir / TEST_FIGURES[name])
     write_csv(outdir / "standard_tests.csv", pd.DataFrame(rows))
 
-    def cell(x):
-        if isinstance(x, str):
-            return html.escape(x)
-        return "—" if not np.isfinite(x) else f"{x:.4g}"
-
     body = "".join(
-        f"<tr><td>{html.escape(t)}</td><td>{html.escape(label)}</td><td>{cell(a)}</td>"
-        f"<td>{cell(b)}</td><td>{'—' if not np.isfinite(c) else f'{c:+.1f}'}</td>"
-        f"<td class=\"flag\">{html.escape(n)}</td></tr>"
+        f"<tr><td>{html.escape(t)}</td><td>{html.escape(label)}</td>"
+        + "".join(f"<td>{html.escape(x)}</td>" for x in same_precision(a, b))
+        + f"<td>{'—' if not np.isfinite(c) else f'{c:+.1f}'}</td>"
+        + (f"<td class=\"flag\">{html.escape(n)}</td>" if n else "<td>—</td>") + "</tr>"
         for t, label, a, b, c, n in html_rows)
     table = ('<div class="scroll"><table class="tbl"><tr><th>source</th><th>quantity</th>'
-             "<th>baseline</th><th>compromise</th><th>change [%]</th><th>flag</th></tr>"
+             "<th>baseline</th><th>compromise</th><th>change [%]</th>"
+             "<th>weak because</th></tr>"
              f"{body}</table></div>")
     section = ("<h2>Standard tests</h2>" + verdict + table
                + "<p>ISO 7401 step steer, ISO 4138 steady-state circular (constant radius), "
@@ -703,7 +806,8 @@ def write_study(result, out) -> list[str]:
         "command": result.command,
         "study": result.study,
         "vehicle": {"name": vehicle.name, "source": vehicle.source,
-                    "tire": tire_description(vehicle)},
+                    "tire": tire_description(vehicle),
+                    **({"parts": part_summary(vehicle)} if vehicle.parts else {})},
         "settings": res.settings,
         "method": result.selection["method"],
         "weights": result.selection["weights"],

@@ -34,7 +34,7 @@ import numpy as np
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 
 __all__ = ["VehicleCharacteristics", "vehicle_characteristics", "CHARACTERISTICS",
-           "typical_ranges", "plausibility", "plausibility_line"]
+           "typical_ranges", "plausibility", "plausibility_line", "part_summary", "part_line"]
 
 #: key -> (label, unit, model it comes from)
 CHARACTERISTICS = {
@@ -318,3 +318,74 @@ def plausibility_line(finding) -> str:
     text = (f"{finding['key']}: {finding['label']} {finding['value']:.3g}{unit} is outside "
             f"the typical {rng}{unit} ({finding['source']})")
     return text + (f"; {finding['hint']}" if finding["hint"] else "")
+
+
+def part_summary(vehicle) -> list[dict]:
+    """The parts the vehicle file gives by their geometry (``[front.antiroll_bar]``,
+    ``[rear.spring]``...): what each is, its rate and its largest shear stress at the file's
+    stated roll angle or wheel travel, against its allowed stress when given.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        A single vehicle (not a batch).
+
+    Returns
+    -------
+    list of dict
+        ``axle``, ``part``, ``text`` ("24 mm solid bar, 900 mm active, 200 mm arms"),
+        ``rate`` and ``rate_unit`` (the axle key's file unit), ``stress_mpa`` [MPa],
+        ``stress_at`` (where it is stated), ``allowed_mpa`` [MPa] or None, ``over`` (the
+        stress above the allowed one).
+    """
+    from rollmatch.physics import parts as P
+    from rollmatch.physics.suspension import GRAVITY
+
+    out = []
+    for ax, described in (vehicle.parts or {}).items():
+        axle = getattr(vehicle, ax)
+        for part, spec in described.items():
+            g = spec["shear_modulus_gpa"] * 1e9
+            if part == "antiroll_bar":
+                text = (f"{spec['diameter_mm']:g} mm {spec['type']} bar"
+                        + (f" ({spec['wall_mm']:g} mm wall)" if spec["type"] == "tubular" else "")
+                        + f", {spec['active_length_mm']:g} mm active, "
+                        f"{spec['lever_arm_mm']:g} mm arms")
+                rate, unit = float(axle.antiroll_bar), "N·m/rad"
+                tau = P.antiroll_bar_stress(np.deg2rad(spec["max_roll_deg"]),
+                                            spec["diameter_mm"] * 1e-3,
+                                            spec["active_length_mm"] * 1e-3,
+                                            spec["lever_arm_mm"] * 1e-3,
+                                            spec["link_spacing_mm"] * 1e-3, g)
+                at = f"{spec['max_roll_deg']:g}° roll"
+            else:
+                text = (f"coil spring, {spec['wire_diameter_mm']:g} mm wire, "
+                        f"{spec['coil_diameter_mm']:g} mm mean coil, "
+                        f"{spec['active_coils']:g} active coils")
+                rate, unit = float(axle.spring_rate) / 1e3, "N/mm"
+                share = (vehicle.cg_to_rear_axle if ax == "front"
+                         else vehicle.cg_to_front_axle) / vehicle.wheelbase
+                corner = 0.5 * vehicle.sprung_mass * GRAVITY * share  # at the wheel [N]
+                mr = float(axle.spring_motion_ratio)
+                tau = P.spring_stress_at_travel(float(axle.spring_rate), corner / mr,
+                                                spec["travel_mm"] * 1e-3, mr,
+                                                spec["wire_diameter_mm"] * 1e-3,
+                                                spec["coil_diameter_mm"] * 1e-3)
+                at = f"{spec['travel_mm']:g} mm bump from design height"
+            allowed = spec.get("allowed_stress_mpa")
+            stress = float(tau) / 1e6
+            out.append({"axle": ax, "part": part, "text": text, "rate": rate,
+                        "rate_unit": unit, "stress_mpa": stress, "stress_at": at,
+                        "allowed_mpa": allowed,
+                        "over": allowed is not None and stress > allowed})
+    return out
+
+
+def part_line(p: dict) -> str:
+    """One :func:`part_summary` row as a sentence for the report and the CLI."""
+    rate = f"{p['rate'] / 1e3:.1f} kN·m/rad" if p["rate_unit"] == "N·m/rad" else \
+        f"{p['rate']:.1f} N/mm"
+    limit = "" if p["allowed_mpa"] is None else (
+        f", {'ABOVE' if p['over'] else 'within'} the allowed {p['allowed_mpa']:g} MPa")
+    return (f"{p['axle']} {p['text']}: {rate}; {p['stress_mpa']:.0f} MPa shear at "
+            f"{p['stress_at']}{limit}")

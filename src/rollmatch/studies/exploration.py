@@ -413,6 +413,18 @@ def roll_stiffness_figures(vehicle, outdir):
     return paths
 
 
+def annotated_heatmap(ax, vals, cmap, vmin, vmax):
+    """``vals`` as an image with each cell's value written in it, in white on dark cells and
+    black on light ones (the cell colour's luminance); returns the image."""
+    im = ax.imshow(vals, cmap=cmap, vmin=vmin, vmax=vmax)
+    for (r, c), v in np.ndenumerate(vals):
+        red, green, blue, _ = im.cmap(im.norm(v))
+        dark = 0.299 * red + 0.587 * green + 0.114 * blue < 0.5
+        ax.text(c, r, f"{v:.2f}", ha="center", va="center", fontsize=7,
+                color="white" if dark else "black")
+    return im
+
+
 def exploration_figures(frame, elastic, sobol, outdir, max_points=5000, seed=0):
     """Each metric vs each variable (subsampled scatter) and sensitivity heat maps."""
     import matplotlib
@@ -455,13 +467,11 @@ def exploration_figures(frame, elastic, sobol, outdir, max_points=5000, seed=0):
                             (axes[1], st, "total Sobol index S_T")):
         vals = data.to_numpy(float)
         lim = np.nanmax(np.abs(vals)) or 1.0
-        im = ax.imshow(vals, cmap="RdBu_r" if ax is axes[0] else "viridis",
-                       vmin=-lim if ax is axes[0] else 0, vmax=lim)
+        im = annotated_heatmap(ax, vals, "RdBu_r" if ax is axes[0] else "viridis",
+                               -lim if ax is axes[0] else 0, lim)
         ax.set_xticks(range(4), [c.replace("_n_per_mm", "").replace("_nm_per_rad", "")
-                                 for c in DESIGN_KEYS], fontsize=8)
+                                 .replace("_", "\n") for c in DESIGN_KEYS], fontsize=8)
         ax.set_yticks(range(6), list(METRIC_KEYS), fontsize=8)
-        for (r, c), v in np.ndenumerate(vals):
-            ax.text(c, r, f"{v:.2f}", ha="center", va="center", fontsize=7)
         ax.set_title(title, fontsize=9)
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()

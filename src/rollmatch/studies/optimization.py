@@ -34,7 +34,7 @@ from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.interrupts import check as check_interrupt
 from rollmatch.core.results import METRIC_KEYS, Metrics, OptimizationResult
-from rollmatch.inputs.vehicle import design_bounds
+from rollmatch.inputs.design_space import paper_space
 
 __all__ = [
     "Constraints",
@@ -329,8 +329,12 @@ def evaluate_objectives(
     constraints: Constraints | None = None,
     objectives=(),
     procedures=None,
+    space=None,
 ):
     """Objective matrix F (N, 6 + k), constraint matrix G (N, c) and the metrics of N designs.
+
+    ``space`` (a :class:`~rollmatch.inputs.design_space.DesignSpace`) names the designs'
+    columns; default the paper's four stiffnesses.
 
     F has f4 negated (all minimised) with the module's rules for designs without a peak and
     unstable designs: never NaN. ``objectives`` names k more registered metrics (of the
@@ -340,12 +344,15 @@ def evaluate_objectives(
     """
     from rollmatch.analysis import handling_metrics
 
-    X = np.asarray(designs, dtype=float).reshape(-1, 4)
+    general = space is not None and not space.is_paper
+    X = np.asarray(designs, dtype=float).reshape(-1, len(space) if general else 4)
+    # a general space: the batch of vehicles its designs make, through the file's validation
+    varied, rows = (space.apply(vehicle, X), None) if general else (vehicle, X)
     if band_hz is None:
-        m = handling_metrics(vehicle, X, model=model, speed_kmh=speed_kmh,
+        m = handling_metrics(varied, rows, model=model, speed_kmh=speed_kmh,
                              frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
     else:
-        m = _band_metrics(vehicle, X, model, speed_kmh, band_hz, amplitude_deg, frequency_hz)
+        m = _band_metrics(varied, rows, model, speed_kmh, band_hz, amplitude_deg, frequency_hz)
     A = m.as_array().copy()
     stable = np.asarray(m.status) != "unstable"
     A[:, 3] = -np.nan_to_num(A[:, 3], nan=0.0)  # no peak -> f4 = 0 Hz (worst)
@@ -357,6 +364,10 @@ def evaluate_objectives(
 
     sine = [k for k in keys if _metric(k).procedure == "sine"]
     tests = [k for k in keys if k not in sine]
+    if tests and general:
+        raise InputError(f"objectives: {tests[0]}", tests[0], "the standard tests' metrics "
+                         "are not yet objectives or constraints of a study with [variables] "
+                         "(the paper's four stiffnesses only)")
     values = procedure_values(vehicle, X, tests, procedures) if tests else {}
     for k in sine:  # the sine's metrics: from the handling metrics just computed
         v = getattr(m, k) if k in METRIC_KEYS else m.extra.get(k)
@@ -372,7 +383,8 @@ def evaluate_objectives(
         A = np.concatenate([A, extra], axis=1)
     if tests:
         m = dataclasses.replace(m, extra={**m.extra, **{k: values[k] for k in tests}})
-    G = _constraint_values(vehicle.with_designs(X), constraints, stable, speed_kmh, values)
+    G = _constraint_values(varied if general else vehicle.with_designs(X), constraints,
+                           stable, speed_kmh, values)
     return A, G, m
 
 
@@ -382,7 +394,8 @@ class StiffnessProblem(Problem):
 
     def __init__(self, vehicle, lo, hi, opts, constraints, backend=None):
         n_obj = 6 + len(opts.get("objectives", ()))
-        super().__init__(n_var=4, n_obj=n_obj, n_ieq_constr=len(constraints.names), xl=lo, xu=hi)
+        super().__init__(n_var=len(lo), n_obj=n_obj, n_ieq_constr=len(constraints.names),
+                         xl=lo, xu=hi)
         self.vehicle, self.opts, self.constraints = vehicle, opts, constraints
         self.backend = backend
 
@@ -668,8 +681,10 @@ def optimize(
     checkpoint_interval_s=0.5,
     objectives=(),
     procedures=None,
+    variables=None,
 ) -> OptimizationResult:
-    """Optimise the four stiffnesses for the six metrics (paper eq. 61), and any more.
+    """Optimise the four stiffnesses (or any vehicle keys) for the six metrics (paper eq. 61),
+    and any more.
 
     Parameters
     ----------
@@ -709,6 +724,10 @@ def optimize(
     procedures : dict, optional
         Settings of the standard tests those objectives and the constraints use,
         ``{procedure: {setting: value}}`` (e.g. ``{"step": {"model": "linear"}}``).
+    variables : DesignSpace, optional
+        The vehicle-file keys to vary and their bounds
+        (:func:`rollmatch.inputs.design_space.design_space`, a study file's ``[variables]``);
+        default the paper's four stiffnesses within ``bounds``.
     """
     for name, v, lo_, hi_ in (("pop", pop, 4, 100000), ("gen", gen, 1, 100000),
                               ("seed", seed, 0, 2**32 - 1)):
@@ -722,7 +741,11 @@ def optimize(
             raise InputError("band_hz", band_hz, "must be (low, high) with 0 < low < high <= 4")
         band_hz = (float(band_hz[0]), float(band_hz[1]))
     constraints = constraints or Constraints()
-    lo, hi = design_bounds(vehicle, bounds)
+    if variables is not None and bounds is not None:
+        raise InputError("bounds", bounds, "give the bounds in [variables] (a study with "
+                         "[variables] takes no [bounds])")
+    space = variables if variables is not None else paper_space(vehicle, bounds)
+    lo, hi = space.lower, space.upper
     objectives = tuple(objectives or ())
     from rollmatch.core.registry import metric
 
@@ -736,7 +759,11 @@ def optimize(
                 amplitude_deg=amplitude_deg, band_hz=band_hz)
     if objectives or procedures:
         opts.update(objectives=objectives, procedures=procedures)
-    settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed,
+    extra = {}
+    if not space.is_paper:  # the default study's settings (and their fingerprint) unchanged
+        opts["space"] = space
+        extra["variables"] = list(space.keys)
+    settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed, **extra,
                 "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
                 "constraints": constraints.names,
                 "constraint_values": {f.name: (list(v) if isinstance(v, tuple) else v)
@@ -744,7 +771,7 @@ def optimize(
                                       if (v := getattr(constraints, f.name)) is not None
                                       and f.name != "metrics"}
                 | {k: [lo_, hi_] for k, lo_, hi_ in constraints.metrics},
-                **opts}
+                **{k: v for k, v in opts.items() if k != "space"}}
     t0 = time.perf_counter()
     problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
     alg = _algorithm(algorithm, pop, seed, problem.n_obj)

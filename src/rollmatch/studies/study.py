@@ -44,6 +44,7 @@ from rollmatch.core.results import (
     METRIC_SENSE,
     StudyResult,
     added_metric_keys,
+    design_keys,
 )
 from rollmatch.studies.optimization import Constraints, evaluate_objectives, optimize
 
@@ -80,7 +81,7 @@ DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
 STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
-         "amplitude_deg", "reference", "objectives", "procedures"}
+         "amplitude_deg", "reference", "objectives", "procedures", "variables"}
 
 
 #: the packaged studies: name -> file in rollmatch/presets
@@ -166,6 +167,14 @@ def load_study(path) -> dict:
         if not isinstance(data["bounds"], dict):
             raise InputError(f"{p.name}: bounds", data["bounds"], "must be a table")
         out["bounds"] = data["bounds"]
+    if "variables" in data:  # checked against the vehicle by run_study (design_space)
+        if "bounds" in data:
+            raise InputError(f"{p.name}: bounds", data["bounds"], "a study with [variables] "
+                             "gives its bounds there (no [bounds])")
+        if not isinstance(data["variables"], dict) or not data["variables"]:
+            raise InputError(f"{p.name}: variables", data["variables"], "must be a table of "
+                             "vehicle-file paths and their bounds")
+        out["variables"] = {"table": data["variables"], "where": f"{p.name}: variables"}
     if "band_hz" in data:
         b = data["band_hz"]
         if not (isinstance(b, list) and len(b) == 2
@@ -246,6 +255,9 @@ def study_schema_markdown() -> str:
     lines.append("| `reference` | 6 finite numbers | minmax aspiration levels f1..f6 (f4 in Hz) |")
     lines.append("| `[bounds]` | 0 < low < high, inside the key's range above | design bounds, "
                  "file units |")
+    lines.append("| `[variables]` | `\"section.key\" = [low, high]`, `{min, max}` or "
+                 "`{relative = [low, high]}`, inside the key's range | any numeric vehicle-file "
+                 "keys as the design variables (`docs/optimization.md`); no `[bounds]` then |")
     for key, (low, high) in _BAND_RANGES.items():
         lines.append(f"| `constraints.{key}` | {low:g} <= low < high <= {high:g} | band |")
     for key, (low, high) in _LIMIT_RANGES.items():
@@ -267,7 +279,7 @@ def _weak_points(vehicle, res, idx, constraints, opts):
     x = res.designs[idx]
     span = hi - lo
     at = {}
-    for i, k in enumerate(DESIGN_KEYS):
+    for i, k in enumerate(design_keys(res.settings)):
         if x[i] <= lo[i] + AT_BOUND * span[i]:
             at[k] = "lower"
         elif x[i] >= hi[i] - AT_BOUND * span[i]:
@@ -278,7 +290,15 @@ def _weak_points(vehicle, res, idx, constraints, opts):
     names = res.settings["constraints"]
     active = {n: float(g) for n, g in zip(names, G[0], strict=True)
               if n != "stable" and g > -ACTIVE}
-    return {"at_bounds": at, "active_constraints": active}
+    P = np.asarray(res.designs)  # the whole front against the bounds: a finding of its own
+    pressed = {}
+    for i, k in enumerate(design_keys(res.settings)):
+        n_lo = int(np.sum(P[:, i] <= lo[i] + AT_BOUND * span[i]))
+        n_hi = int(np.sum(P[:, i] >= hi[i] - AT_BOUND * span[i]))
+        if n_lo or n_hi:
+            pressed[k] = {"lower": n_lo, "upper": n_hi}
+    return {"at_bounds": at, "active_constraints": active, "front_at_bounds": pressed,
+            "front_size": len(P)}
 
 
 def _sensitivity(F, method, weights, objectives=()):
@@ -298,7 +318,10 @@ def _sensitivity(F, method, weights, objectives=()):
 
 def _paper_against_front(vehicle, res, constraints, opts):
     """The paper's Solution 1 and ±20 % designs in rollmatch's objective model: their
-    objectives, feasibility, and whether a design of the front dominates each."""
+    objectives, feasibility, and whether a design of the front dominates each (none for a
+    study with other variables than the paper's four)."""
+    if "space" in opts:
+        return {}
     base = vehicle.design()
     named = {"solution 1 (compromise)": np.asarray(PAPER["solution 1 (compromise)"][0]),
              "solution 2 (x1.2)": 1.2 * base, "solution 3 (x0.8)": 0.8 * base}
@@ -424,6 +447,7 @@ def run_study(
     reference=None,
     objectives=(),
     procedures=None,
+    variables=None,
 ) -> StudyResult:
     """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
     the optimiser's checkpoint).
@@ -479,6 +503,10 @@ def run_study(
     procedures : dict, optional
         Settings of the standard tests, ``{procedure: {setting: value}}``; also those of the
         report's standard-tests section.
+    variables : DesignSpace, optional
+        Any vehicle-file keys as the design variables (a study file's ``[variables]``,
+        :func:`rollmatch.inputs.design_space.design_space`); default the paper's four.
+        ``full=False`` only for now.
 
     Returns
     -------
@@ -489,16 +517,30 @@ def run_study(
     t0 = time.perf_counter()
     say = stage or (lambda msg: None)
     opts = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
+    if isinstance(variables, dict):  # a study file's [variables] (load_study)
+        from rollmatch.inputs.design_space import design_space
+
+        variables = design_space(vehicle, variables["table"], variables["where"])
+    general = variables is not None and not variables.is_paper
+    if general and full:
+        raise InputError("variables", list(variables.keys), "a study with [variables] runs "
+                         "with rollmatch optimize for now (rollmatch run's re-simulation, "
+                         "tables and figures are of the paper's four stiffnesses)")
     res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
                    bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
                    resume=resume, progress=progress, backend=backend, objectives=objectives,
-                   procedures=procedures, **opts)
+                   procedures=procedures, variables=variables, **opts)
+    baseline_x = vehicle.design()
+    if general:  # every later evaluation of a design through the same space
+        opts["space"] = variables
+        baseline_x = variables.baseline
     timings = {"optimize_s": res.seconds}
     if len(res.designs) == 0:
         from rollmatch.studies.optimization import violations
 
         bad = violations(vehicle, constraints or Constraints(), model=model, band_hz=band_hz,
-                         objectives=objectives, procedures=procedures, **opts)
+                         objectives=objectives, procedures=procedures,
+                         **{k: v for k, v in opts.items() if k != "space"})
         said = "; ".join(f"{n}: {q} {val if isinstance(val, str) else f'{val:.4g}'} (must be "
                          f"{lim})" for n, q, val, lim in bad) or "none at the baseline"
         raise InputError("constraints", res.settings["constraints"],
@@ -524,7 +566,7 @@ def run_study(
         "paper_designs": _paper_against_front(vehicle, res, constraints, opts),
     }
     # the baseline evaluated exactly as the objectives (model, frequency, band)
-    _, _, base_m = evaluate_objectives(vehicle, vehicle.design()[None], model=model,
+    _, _, base_m = evaluate_objectives(vehicle, baseline_x[None], model=model,
                                        band_hz=res.settings["band_hz"], constraints=constraints,
                                        **opts)
     if not full:

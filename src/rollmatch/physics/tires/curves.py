@@ -23,7 +23,9 @@ def tire_curves(tire, loads=None, slips_deg=None):
     Returns
     -------
     curves : pandas.DataFrame
-        ``fz_n, alpha_deg, fy_n, mz_nm`` (Mz NaN where the file has no Mz coefficients).
+        ``fz_n, alpha_deg, fy_n, mz_nm, mz_mfeval_nm`` (Mz with the book's and MFeval's residual
+        torque, :meth:`~rollmatch.physics.tires.MagicFormulaTire.aligning_moment`; NaN where the
+        file has no Mz coefficients).
     load : pandas.DataFrame
         Against load: ``fz_n, cornering_stiffness_n_per_rad, friction_coefficient,
         camber_stiffness_n_per_rad, aligning_stiffness_nm_per_rad, pneumatic_trail_mm``.
@@ -42,10 +44,13 @@ def tire_curves(tire, loads=None, slips_deg=None):
         slips_deg = np.linspace(-amax, amax, 121)
     fz, a = np.meshgrid(np.asarray(loads, float), np.asarray(slips_deg, float), indexing="ij")
     alpha = np.deg2rad(a)
-    mz = tire.aligning_moment(fz, alpha) if tire.mz_given else np.full(fz.shape, np.nan)
+    nan = np.full(fz.shape, np.nan)
+    mz = tire.aligning_moment(fz, alpha) if tire.mz_given else nan
+    mz_mfeval = tire.aligning_moment(fz, alpha, residual="mfeval") if tire.mz_given else nan
     curves = pd.DataFrame({"fz_n": fz.ravel(), "alpha_deg": a.ravel(),
                            "fy_n": np.asarray(tire.lateral_force(fz, alpha)).ravel(),
-                           "mz_nm": np.asarray(mz).ravel()})
+                           "mz_nm": np.asarray(mz).ravel(),
+                           "mz_mfeval_nm": np.asarray(mz_mfeval).ravel()})
     f = np.linspace(lo, hi, 60)
     ks = np.asarray(tire.aligning_stiffness(f)) if tire.mz_given else np.full(f.shape, np.nan)
     load = pd.DataFrame({

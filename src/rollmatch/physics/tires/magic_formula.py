@@ -78,7 +78,12 @@ import numpy as np
 
 from rollmatch.core.errors import InputError, Range
 
-__all__ = ["MagicFormulaTire", "REQUIRED_COEFFICIENTS", "SCALING_FACTORS", "TIR_RANGES", "FITTYP_VERSIONS", "LIMIT_KEYS"]
+__all__ = ["MagicFormulaTire", "REQUIRED_COEFFICIENTS", "SCALING_FACTORS", "TIR_RANGES",
+           "FITTYP_VERSIONS", "LIMIT_KEYS", "RESIDUAL_FORMS"]
+
+#: the residual torque's forms of :meth:`MagicFormulaTire.aligning_moment`: the book's pure
+#: slip (4.E36, the models'), MFeval 4.3.1's output at zero longitudinal slip
+RESIDUAL_FORMS = ("book", "mfeval")
 
 #: Coefficients that a .tir file must give (upper-case .tir names).
 REQUIRED_COEFFICIENTS = ("FNOMIN", "PCY1", "PDY1", "PKY1", "PKY2")
@@ -666,10 +671,16 @@ class MagicFormulaTire:
         return d * c * np.cos(c * np.arctan(phi)) / (1.0 + phi**2) * dphi + dsvyg
 
     # -- aligning moment --------------------------------------------------------------------
-    def aligning_moment(self, fz, alpha, gamma=0.0, offsets: bool = True):
+    def aligning_moment(self, fz, alpha, gamma=0.0, offsets: bool = True, residual="book"):
         """Aligning moment in pure side slip, Mz = −t·Fy + Mzr (4.E31-4.E47), rollmatch's
         convention (z up: a normal tyre's moment is negative for a positive slip angle — it
         turns the wheel back towards its direction of travel).
+
+        The residual torque is the book's pure-slip form (4.E36), Mzr = Dr·cos(arctan(Br·αr))
+        ·cos α, which every rollmatch model uses. ``residual="mfeval"`` gives instead what
+        MFeval 4.3.1 (the TNO reference implementation in MATLAB) outputs at zero longitudinal
+        slip: its combined-slip residual torque, without the last cos α (a difference of up to
+        about 1 N·m, 15 % of Mzr, at 4° camber and large slip; none at α = 0).
 
         MF 5.2: the pneumatic trail multiplies Fy at the same camber angle (the 2006 book's
         4.E31 as printed); MF 6.x: Fy at zero camber (4.E32, as the TNO solver). B_t and D_t
@@ -686,12 +697,16 @@ class MagicFormulaTire:
         offsets : bool, optional
             False: the symmetric tyre (no S_Ht, S_Hy, S_Vy offsets at zero camber), odd in
             ``alpha``.
+        residual : {"book", "mfeval"}, optional
+            The residual torque's form (above). Default ``"book"``.
 
         Returns
         -------
         numpy.ndarray or numpy.float64
             Aligning moment [N·m].
         """
+        if residual not in RESIDUAL_FORMS:
+            raise InputError("residual", residual, f"must be one of {', '.join(RESIDUAL_FORMS)}")
         if not self.mz_given:
             raise InputError(f"{self.source}: QBZ1", None, "the tyre file has no aligning-moment "
                              "coefficients (QBZ*, QCZ1, QDZ*); give pneumatic_trail_mm instead")
@@ -742,7 +757,9 @@ class MagicFormulaTire:
                   * self.lmuy * cos_a)
         if not offsets:
             dr = dr - fz * r0 * (self.qdz6 + self.qdz7 * dfz) * self.lres * self.lmuy * cos_a
-        mzr = dr * np.cos(np.arctan(br * ar)) * cos_a  # (4.E36)
+        mzr = dr * np.cos(np.arctan(br * ar))
+        if residual == "book":
+            mzr = mzr * cos_a  # (4.E36)
         mz_file = -t * fy + mzr  # (4.E31)
         return _out(np.asarray(0.0 - mz_file, dtype=float))
 

@@ -1,0 +1,265 @@
+"""Design spaces: which vehicle-file keys a study varies, and within which bounds.
+
+A design is a row of values of the space's variables, each a numeric key of the vehicle file
+named by its path (``front.spring_rate_n_per_mm``, ``rear.damper_rate_ns_per_m``,
+``vehicle.roll_inertia_kgm2``) in the file's units. :meth:`DesignSpace.apply` sets them on the
+vehicle through :meth:`~rollmatch.inputs.vehicle.Vehicle.with_params`, the same range checks and
+the same validation as the file's keys, as arrays over the designs: every model then sees a
+batch of vehicles, and no parameter has a second path into the physics. The paper's four
+stiffnesses (:func:`paper_space`) are the default space.
+
+A study file's ``[variables]`` table (:func:`design_space`)::
+
+    [variables]
+    "front.spring_rate_n_per_mm" = [20, 90]                  # absolute bounds, file units
+    "rear.damper_rate_ns_per_m" = {relative = [0.5, 2.0]}   # times the file's value
+    "front.lateral_force_steer_deg_per_kn" = {min = 0.0, max = 0.3}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from rollmatch.core.errors import InputError
+from rollmatch.core.results import DESIGN_KEYS
+
+__all__ = ["DesignSpace", "Variable", "design_space", "paper_space"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Variable:
+    """One design variable.
+
+    Attributes
+    ----------
+    key : str
+        Its vehicle-file path (``section.key``).
+    lower, upper : float
+        Bounds in the key's file unit.
+    baseline : float
+        The vehicle file's own value [file unit].
+    """
+
+    key: str
+    lower: float
+    upper: float
+    baseline: float
+
+    @property
+    def unit(self) -> str:
+        """The file unit, from the key's name (``_n_per_mm`` -> ``N/mm``)."""
+        return _unit(self.key)
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignSpace:
+    """The variables of a study, in the order of a design's columns.
+
+    Attributes
+    ----------
+    variables : tuple of Variable
+        The variables.
+    """
+
+    variables: tuple
+
+    @property
+    def keys(self) -> tuple:
+        """The variables' vehicle-file paths."""
+        return tuple(v.key for v in self.variables)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds [file units]."""
+        return np.array([v.lower for v in self.variables])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds [file units]."""
+        return np.array([v.upper for v in self.variables])
+
+    @property
+    def baseline(self) -> np.ndarray:
+        """The vehicle file's values [file units]."""
+        return np.array([v.baseline for v in self.variables])
+
+    @property
+    def is_paper(self) -> bool:
+        """Whether this is the paper's four stiffnesses in their order."""
+        return self.keys == PAPER_KEYS
+
+    def __len__(self) -> int:
+        return len(self.variables)
+
+    def apply(self, vehicle, designs):
+        """The vehicle with every variable set from ``designs`` (arrays over the designs).
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            The study's vehicle.
+        designs : array_like, shape (N, n) or (n,)
+            Rows of the variables' values [file units].
+
+        Returns
+        -------
+        Vehicle
+            A batch of N vehicles (or one for a single row), validated as a file is.
+        """
+        X = np.asarray(designs, dtype=float)
+        if X.ndim not in (1, 2) or X.shape[-1] != len(self):
+            raise InputError("designs", f"array of shape {X.shape}",
+                             f"must have shape (N, {len(self)}): one column per variable "
+                             f"({', '.join(self.keys)})")
+        bad = ~np.isfinite(X)
+        if bad.any():
+            i = tuple(np.argwhere(bad)[0])
+            raise InputError(f"designs[{i}] ({self.keys[i[-1]]})", X[i], "must be finite")
+        return vehicle.with_params({k: X[..., j] for j, k in enumerate(self.keys)})
+
+    def to_frame(self):
+        """One row per variable: key, unit, lower, upper, baseline."""
+        import pandas as pd
+
+        return pd.DataFrame([{"key": v.key, "unit": v.unit, "lower": v.lower,
+                              "upper": v.upper, "baseline": v.baseline}
+                             for v in self.variables])
+
+
+#: the paper's four stiffnesses as vehicle-file paths, in DESIGN_KEYS order
+PAPER_KEYS = ("front.spring_rate_n_per_mm", "rear.spring_rate_n_per_mm",
+              "front.antiroll_bar_nm_per_rad", "rear.antiroll_bar_nm_per_rad")
+
+_UNITS = (("_n_per_mm", "N/mm"), ("_nm_per_rad", "N·m/rad"), ("_ns_per_m", "N·s/m"),
+          ("_deg_per_knm", "deg/(kN·m)"), ("_deg_per_kn", "deg/kN"), ("_n_per_rad", "N/rad"),
+          ("_kgm2", "kg·m²"), ("_kg", "kg"), ("_mm", "mm"), ("_kpa", "kPa"), ("_kmh", "km/h"))
+
+
+def _unit(key: str) -> str:
+    for suffix, unit in _UNITS:
+        if key.endswith(suffix):
+            return unit
+    return "-"
+
+
+def paper_space(vehicle, bounds=None) -> DesignSpace:
+    """The paper's four stiffnesses with the study's ``[bounds]`` (default 0.5×–2× of the
+    vehicle's own values).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The study's vehicle.
+    bounds : dict, optional
+        ``{design key: [low, high]}`` (:func:`rollmatch.inputs.vehicle.design_bounds`).
+    """
+    from rollmatch.inputs.vehicle import design_bounds
+
+    lo, hi = design_bounds(vehicle, bounds)
+    base = vehicle.design()
+    return DesignSpace(tuple(Variable(k, float(a), float(b), float(c))
+                             for k, a, b, c in zip(PAPER_KEYS, lo, hi, base, strict=True)))
+
+
+def _number(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and bool(np.isfinite(x))
+
+
+def _pair(where, v, what):
+    if not (isinstance(v, list | tuple) and len(v) == 2 and all(_number(x) for x in v)):
+        raise InputError(where, v, f"must be {what} = [low, high], two finite numbers")
+    if not v[0] < v[1]:
+        raise InputError(where, v, "the low bound must be below the high one")
+    return float(v[0]), float(v[1])
+
+
+def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
+    """The design space of a study file's ``[variables]`` table (module docstring).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The study's vehicle: its values are the baseline and the base of relative bounds.
+    table : dict
+        ``{vehicle-file path: [low, high] | {min, max} | {relative = [low, high]}}``.
+    where : str
+        The table's name, for the messages.
+
+    Returns
+    -------
+    DesignSpace
+        In the table's order.
+    """
+    from rollmatch.inputs.vehicle import HARDPOINT_DERIVED, _parameter
+
+    if not isinstance(table, dict) or not table:
+        raise InputError(where, table, "must be a table of vehicle-file paths and their bounds "
+                         "(e.g. \"front.damper_rate_ns_per_m\" = {relative = [0.5, 2.0]})")
+    out = []
+    for key, spec in table.items():
+        at = f"{where}.{key}"
+        section = key.rpartition(".")[0]
+        if ".hardpoints." in key or key.startswith("hardpoints."):
+            raise InputError(at, spec, "hardpoint coordinates are not design variables yet "
+                             "(the lumped keys they derive are; not on an axle with hardpoints)")
+        if key.startswith("tire."):
+            raise InputError(at, spec, "tyre keys are not design variables yet (one tyre "
+                             "serves every design); calibrate them with rollmatch calibrate")
+        if section not in ("vehicle", "front", "rear"):
+            raise InputError(at, spec, "must be a path 'vehicle.KEY', 'front.KEY' or "
+                             "'rear.KEY' of a numeric vehicle-file key")
+        try:
+            rng = _parameter(key, spec)[3]
+        except InputError:
+            raise InputError(at, spec, "is not a numeric vehicle-file key (see "
+                             "docs/vehicle-file.md for the keys)") from None
+        name = key.rpartition(".")[2]
+        if section in ("front", "rear") and name in HARDPOINT_DERIVED \
+                and (vehicle.hardpoints or {}).get(section) is not None:
+            raise InputError(at, spec, f"{section}'s hardpoints derive this key: vary the "
+                             "geometry, or type the lumped values in instead of the hardpoints")
+        from rollmatch.inputs.vehicle import PART_RATES
+
+        given_by = [part for part in ((vehicle.parts or {}).get(section) or {})
+                    if PART_RATES[part][0] == name]
+        if given_by:
+            raise InputError(at, spec, f"[{section}.{given_by[0]}]'s geometry gives this key: "
+                             "type the rate in instead of the part to vary it")
+        try:
+            base = float(np.asarray(vehicle.get_param(key)))
+        except InputError:
+            base = float("nan")  # an optional key the file leaves out
+        if isinstance(spec, dict):
+            allowed = {"min", "max", "relative"}
+            if set(spec) - allowed or not spec:
+                raise InputError(at, spec, "must be [low, high], {min = ..., max = ...} or "
+                                 "{relative = [low, high]}")
+            if "relative" in spec:
+                if set(spec) != {"relative"}:
+                    raise InputError(at, spec, "relative bounds stand alone (no min/max)")
+                r = _pair(at, spec["relative"], "relative")
+                if not np.isfinite(base) or base == 0.0:
+                    raise InputError(at, spec, f"relative bounds need a nonzero value in the "
+                                     f"vehicle file (got {base:g}); give min and max")
+                if r[0] <= 0:
+                    raise InputError(at, spec, "relative bounds must be > 0")
+                lo, hi = sorted((r[0] * base, r[1] * base))
+            else:
+                if set(spec) != {"min", "max"}:
+                    raise InputError(at, spec, "needs both min and max")
+                lo, hi = _pair(at, [spec["min"], spec["max"]], "{min, max}")
+        else:
+            lo, hi = _pair(at, spec, "bounds")
+        if not rng.contains(np.asarray([lo, hi])):
+            raise InputError(at, [lo, hi], f"bounds outside the key's physical range "
+                             f"({rng.text})")
+        out.append(Variable(key, lo, hi, base))
+    keys = [v.key for v in out]
+    if len(set(keys)) != len(keys):
+        raise InputError(where, keys, "a key is listed twice")
+    return DesignSpace(tuple(out))
+
+
+assert len(PAPER_KEYS) == len(DESIGN_KEYS)
