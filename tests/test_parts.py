@@ -173,3 +173,118 @@ def test_a_design_variable_on_a_parts_rate_is_refused_and_setting_it_drops_the_p
     changed = veh.with_params({"front.antiroll_bar_nm_per_rad": 30000.0})
     assert changed.parts is None  # no longer that bar
     assert veh.with_params({"rear.antiroll_bar_nm_per_rad": 12000.0}).parts == veh.parts
+
+
+# -- parts as design variables: a geometry key, its choices, a catalogue of whole parts ------
+CATALOGUE = [{"wire_diameter_mm": 12.0, "coil_diameter_mm": 110.0, "active_coils": 6.5},
+             {"wire_diameter_mm": 13.0, "coil_diameter_mm": 110.0, "active_coils": 6.5},
+             {"wire_diameter_mm": 13.5, "coil_diameter_mm": 105.0, "active_coils": 6.0}]
+
+
+def _parts_car():
+    return vehicle_from_dict(_car(front={"antiroll_bar": BAR, "spring": SPRING}), "parts.toml")
+
+
+def test_a_bar_diameter_from_the_ones_on_offer_equals_the_file_with_it_typed_in():
+    from rollmatch.inputs.design_space import design_space
+
+    veh = _parts_car()
+    space = design_space(veh, {"front.antiroll_bar.diameter_mm":
+                               {"choices": [28, 20, 22, 24, 26]}})
+    assert space.variables[0].choices == (20.0, 22.0, 24.0, 26.0, 28.0)
+    X = np.array([[23.4], [26.0], [19.0], [30.0]])  # -> 24, 26, 20, 28
+    np.testing.assert_array_equal(space.snap(X)[:, 0], [24.0, 26.0, 20.0, 28.0])
+    got = rm.handling_metrics(space.apply(veh, X)).as_array()
+    for i, d in enumerate([24.0, 26.0, 20.0, 28.0]):
+        typed = vehicle_from_dict(_car(front={"antiroll_bar": {**BAR, "diameter_mm": d},
+                                              "spring": SPRING}), "typed.toml")
+        assert typed.front.antiroll_bar == pytest.approx(
+            P.antiroll_bar_roll_stiffness(d * 1e-3, 0.9, 0.2, 1.05, G))
+        want = rm.handling_metrics(typed, np.tile(typed.design(), (4, 1))).as_array()[0]
+        np.testing.assert_allclose(got[i], want, rtol=1e-12)
+
+
+def test_a_spring_from_a_catalogue_is_the_chosen_part():
+    from rollmatch.inputs.design_space import design_space
+    from rollmatch.studies.characteristics import part_summary
+
+    veh = _parts_car()
+    space = design_space(veh, {"front.spring": {"choices": CATALOGUE}})
+    v = space.variables[0]
+    assert (v.lower, v.upper, v.baseline) == (0.0, 2.0, 1.0)  # the file's spring is entry 1
+    one = space.apply(veh, [[1.7]])  # -> entry 2
+    c = CATALOGUE[2]
+    assert one.front.spring_rate == pytest.approx(P.coil_spring_rate(
+        c["wire_diameter_mm"] * 1e-3, c["coil_diameter_mm"] * 1e-3, c["active_coils"], G))
+    row = next(r for r in part_summary(one) if r["part"] == "spring")
+    assert "13.5 mm wire, 105 mm mean coil, 6 active coils" in row["text"]
+
+
+def test_an_optimisation_over_parts_on_offer_returns_parts_on_offer(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from rollmatch.inputs.design_space import design_space
+
+    veh = _parts_car()
+    space = design_space(veh, {"front.antiroll_bar.diameter_mm": {"choices": [20, 22, 24, 26]},
+                               "front.spring": {"choices": CATALOGUE},
+                               "rear.spring_rate_n_per_mm": {"relative": [0.5, 2.0]},
+                               "rear.antiroll_bar_nm_per_rad": {"relative": [0.5, 2.0]}})
+    study = rm.run_study(veh, pop=12, gen=3, seed=5, variables=space, full=False)
+    rm.write_study(study, tmp_path)
+    front = pd.read_csv(tmp_path / "pareto.csv")
+    assert set(front["front.antiroll_bar.diameter_mm"]) <= {20.0, 22.0, 24.0, 26.0}
+    assert set(front["front.spring"]) <= {0.0, 1.0, 2.0}
+    sel = json.loads((tmp_path / "selected.json").read_text())
+    html = (tmp_path / "report.html").read_text()
+    d = sel["design"]["front.antiroll_bar.diameter_mm"]
+    assert f"Compromise part: front {d:g} mm solid bar" in html
+
+
+@pytest.mark.parametrize("table, words", [
+    ({"front.spring": {"choices": []}}, "lists no parts"),
+    ({"front.spring": {"choices": [{"wire_diameter_mm": 60.0}]}}, "must be in"),
+    ({"front.antiroll_bar.diameter_mm": {"choices": [20, 200]}}, "outside the key's range"),
+    ({"front.antiroll_bar.colour": [1, 2]}, "not a numeric key"),
+    ({"rear.antiroll_bar.diameter_mm": [20, 30]}, "no [rear.antiroll_bar] table"),
+])
+def test_bad_part_variables_name_the_key(table, words):
+    from rollmatch.inputs.design_space import design_space
+
+    with pytest.raises(InputError) as info:
+        design_space(_parts_car(), table)
+    assert words in info.value.rule and list(table)[0] in info.value.field
+
+
+def test_the_example_parts_study_runs_and_picks_parts_on_offer(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pandas as pd
+
+    ex = Path(__file__).resolve().parents[1] / "docs" / "examples"
+    p = subprocess.run([sys.executable, "-m", "rollmatch.cli", "optimize", ex / "parts-sedan.toml",
+                        "--study", ex / "study-parts.toml", "--pop", "16", "--gen", "4",
+                        "--out", tmp_path / "o", "--quiet"], capture_output=True, text=True,
+                       timeout=600)
+    assert p.returncode == 0, p.stderr
+    table = tomllib.loads((ex / "study-parts.toml").read_text())["variables"]
+    front = pd.read_csv(tmp_path / "o" / "pareto.csv")
+    for key in ("front.antiroll_bar.diameter_mm", "rear.antiroll_bar.diameter_mm",
+                "rear.spring.active_coils"):
+        assert set(front[key]) <= {float(c) for c in table[key]["choices"]}, key
+    assert set(front["front.spring"]) <= set(range(len(table["front.spring"]["choices"])))
+    sel = json.loads((tmp_path / "o" / "selected.json").read_text())
+    veh = rm.load_vehicle(ex / "parts-sedan.toml")
+    d = sel["design"]["front.antiroll_bar.diameter_mm"]
+    spec = veh.parts["front"]["antiroll_bar"]
+    html = (tmp_path / "o" / "report.html").read_text()
+    k = P.antiroll_bar_roll_stiffness(d * 1e-3, spec["active_length_mm"] * 1e-3,
+                                      spec["lever_arm_mm"] * 1e-3,
+                                      spec["link_spacing_mm"] * 1e-3, G)
+    assert f"Compromise part: front {d:g} mm solid bar" in html
+    assert f"{k / 1e3:.1f} kN·m/rad" in html

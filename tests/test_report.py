@@ -16,7 +16,7 @@ from rollmatch.studies.study import load_study
 
 GOOD_HEADERS = {"quantity", "baseline", "compromise", "variable", "metric", "pick",
                 "paper design", "feasible here", "front designs dominating it", "source",
-                "design", "change [%]", "on a bound of the search?", "weak because"}
+                "design", "change [%]", "on a bound of the search?", "weak because", "case"}
 
 
 @pytest.fixture(scope="module")

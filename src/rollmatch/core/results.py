@@ -529,15 +529,17 @@ class OptimizationResult:
     n_evaluations: int
 
     def to_frame(self):
-        """The Pareto set as ``pareto.csv``: the designs, the six metrics, then any added metric
-        (:func:`rollmatch.register_metric`)."""
+        """The Pareto set as ``pareto.csv``: the designs, the six metrics (combined over the
+        load cases, if any), then any added metric (:func:`rollmatch.register_metric`) and
+        each case's metrics (``<metric>@<case>``)."""
         import pandas as pd
 
         df = pd.DataFrame(self.designs, columns=list(design_keys(self.settings)))
         for i, k in enumerate(METRIC_KEYS):
             df[k] = np.asarray(self.metrics.as_array())[:, i]
         named = [k for k in (*self.settings.get("objectives", ()),
-                             *self.settings.get("constraint_values", {}))
+                             *self.settings.get("constraint_values", {}),
+                             *self.settings.get("case_columns", ()))
                  if k in self.metrics.extra]
         for k in dict.fromkeys(added_metric_keys(self.metrics) + test_metric_keys(self.metrics)
                                + named):

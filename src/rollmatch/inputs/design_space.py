@@ -35,22 +35,42 @@ class Variable:
     Attributes
     ----------
     key : str
-        Its vehicle-file path (``section.key``).
+        Its vehicle-file path (``section.key``; a part's geometry ``front.antiroll_bar.
+        diameter_mm``; a part from a catalogue ``front.spring``).
     lower, upper : float
-        Bounds in the key's file unit.
+        Bounds in the key's file unit (a catalogue: its first and last index).
     baseline : float
-        The vehicle file's own value [file unit].
+        The vehicle file's own value [file unit] (a catalogue: the index of the file's part
+        in it, NaN when it is not listed).
+    choices : tuple of float
+        The only values it takes (the nearest is used), e.g. the bar diameters on offer.
+    catalogue : tuple of dict
+        Whole parts to choose from (the design's column is the index in this list).
     """
 
     key: str
     lower: float
     upper: float
     baseline: float
+    choices: tuple = ()
+    catalogue: tuple = ()
+
+    def snap(self, x):
+        """``x`` on the variable's grid: the nearest of its ``choices``, the nearest index of
+        its ``catalogue``, or as it is."""
+        x = np.asarray(x, dtype=float)
+        if self.choices:
+            c = np.asarray(self.choices)
+            return c[np.abs(x[..., None] - c).argmin(axis=-1)]
+        if self.catalogue:
+            return np.clip(np.rint(x), 0, len(self.catalogue) - 1)
+        return x
 
     @property
     def unit(self) -> str:
-        """The file unit, from the key's name (``_n_per_mm`` -> ``N/mm``)."""
-        return _unit(self.key)
+        """The file unit, from the key's name (``_n_per_mm`` -> ``N/mm``; a catalogue's
+        index ``-``)."""
+        return "-" if self.catalogue else _unit(self.key)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,7 +137,38 @@ class DesignSpace:
         if bad.any():
             i = tuple(np.argwhere(bad)[0])
             raise InputError(f"designs[{i}] ({self.keys[i[-1]]})", X[i], "must be finite")
-        return vehicle.with_params({k: X[..., j] for j, k in enumerate(self.keys)})
+        X = self.snap(X)
+        values = {}
+        for j, v in enumerate(self.variables):
+            if v.catalogue:  # each of the part's keys from the chosen entry
+                idx = X[..., j].astype(int)
+                for k in v.catalogue[0]:
+                    values[f"{v.key}.{k}"] = np.asarray([c[k] for c in v.catalogue])[idx]
+            else:
+                values[v.key] = X[..., j]
+        return vehicle.with_params(values)
+
+    def snap(self, designs):
+        """The designs on every variable's grid (:meth:`Variable.snap`): what the optimiser's
+        continuous values stand for."""
+        X = np.array(designs, dtype=float)
+        for j, v in enumerate(self.variables):
+            X[..., j] = v.snap(X[..., j])
+        return X
+
+    def to_spec(self) -> list:
+        """The variables as JSON-ready dicts (``run.json``'s ``settings.variables_spec``);
+        :meth:`from_spec` reads them back."""
+        return [{**dataclasses.asdict(v), "choices": list(v.choices),
+                 "catalogue": [dict(c) for c in v.catalogue]} for v in self.variables]
+
+    @classmethod
+    def from_spec(cls, spec) -> DesignSpace:
+        """The space :meth:`to_spec` wrote."""
+        return cls(tuple(Variable(d["key"], d["lower"], d["upper"], d["baseline"],
+                                  tuple(d.get("choices", ())),
+                                  tuple(dict(c) for c in d.get("catalogue", ())))
+                         for d in spec))
 
     def to_frame(self):
         """One row per variable: key, unit, lower, upper, baseline."""
@@ -192,7 +243,7 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
     DesignSpace
         In the table's order.
     """
-    from rollmatch.inputs.vehicle import HARDPOINT_DERIVED, _parameter
+    from rollmatch.inputs.vehicle import HARDPOINT_DERIVED, PART_KEYS, _parameter
 
     if not isinstance(table, dict) or not table:
         raise InputError(where, table, "must be a table of vehicle-file paths and their bounds "
@@ -207,6 +258,10 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
         if key.startswith("tire."):
             raise InputError(at, spec, "tyre keys are not design variables yet (one tyre "
                              "serves every design); calibrate them with rollmatch calibrate")
+        bits = key.split(".")
+        if len(bits) in (2, 3) and bits[0] in ("front", "rear") and bits[1] in PART_KEYS:
+            out.append(_part_variable(vehicle, bits, spec, at))
+            continue
         if section not in ("vehicle", "front", "rear"):
             raise InputError(at, spec, "must be a path 'vehicle.KEY', 'front.KEY' or "
                              "'rear.KEY' of a numeric vehicle-file key")
@@ -231,27 +286,7 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
             base = float(np.asarray(vehicle.get_param(key)))
         except InputError:
             base = float("nan")  # an optional key the file leaves out
-        if isinstance(spec, dict):
-            allowed = {"min", "max", "relative"}
-            if set(spec) - allowed or not spec:
-                raise InputError(at, spec, "must be [low, high], {min = ..., max = ...} or "
-                                 "{relative = [low, high]}")
-            if "relative" in spec:
-                if set(spec) != {"relative"}:
-                    raise InputError(at, spec, "relative bounds stand alone (no min/max)")
-                r = _pair(at, spec["relative"], "relative")
-                if not np.isfinite(base) or base == 0.0:
-                    raise InputError(at, spec, f"relative bounds need a nonzero value in the "
-                                     f"vehicle file (got {base:g}); give min and max")
-                if r[0] <= 0:
-                    raise InputError(at, spec, "relative bounds must be > 0")
-                lo, hi = sorted((r[0] * base, r[1] * base))
-            else:
-                if set(spec) != {"min", "max"}:
-                    raise InputError(at, spec, "needs both min and max")
-                lo, hi = _pair(at, [spec["min"], spec["max"]], "{min, max}")
-        else:
-            lo, hi = _pair(at, spec, "bounds")
+        lo, hi = _bounds(spec, at, base)
         if not rng.contains(np.asarray([lo, hi])):
             raise InputError(at, [lo, hi], f"bounds outside the key's physical range "
                              f"({rng.text})")
@@ -260,6 +295,83 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
     if len(set(keys)) != len(keys):
         raise InputError(where, keys, "a key is listed twice")
     return DesignSpace(tuple(out))
+
+
+def _bounds(spec, at, base):
+    """(low, high) of a variable's bounds table (module docstring)."""
+    if isinstance(spec, dict):
+        allowed = {"min", "max", "relative"}
+        if set(spec) - allowed or not spec:
+            raise InputError(at, spec, "must be [low, high], {min = ..., max = ...} or "
+                             "{relative = [low, high]}")
+        if "relative" in spec:
+            if set(spec) != {"relative"}:
+                raise InputError(at, spec, "relative bounds stand alone (no min/max)")
+            r = _pair(at, spec["relative"], "relative")
+            if not np.isfinite(base) or base == 0.0:
+                raise InputError(at, spec, f"relative bounds need a nonzero value in the "
+                                 f"vehicle file (got {base:g}); give min and max")
+            if r[0] <= 0:
+                raise InputError(at, spec, "relative bounds must be > 0")
+            lo, hi = sorted((r[0] * base, r[1] * base))
+        else:
+            if set(spec) != {"min", "max"}:
+                raise InputError(at, spec, "needs both min and max")
+            lo, hi = _pair(at, [spec["min"], spec["max"]], "{min, max}")
+    else:
+        lo, hi = _pair(at, spec, "bounds")
+    return lo, hi
+
+
+def _part_variable(vehicle, bits, spec, at) -> Variable:
+    """A variable on a part's geometry (``front.antiroll_bar.diameter_mm``: bounds or
+    ``{choices = [...]}``) or a whole part from a catalogue (``front.spring = {choices =
+    [{wire_diameter_mm, coil_diameter_mm, active_coils}, ...]}``)."""
+    from rollmatch.inputs.vehicle import PART_KEYS, read_part
+
+    ax, part = bits[0], bits[1]
+    given = (vehicle.parts or {}).get(ax, {}).get(part)
+    if given is None:
+        raise InputError(at, spec, f"the vehicle file has no [{ax}.{part}] table: give the "
+                         "part by its geometry to vary it")
+    choices = spec.get("choices") if isinstance(spec, dict) else None
+    if len(bits) == 2:  # a whole part from a list
+        if not (isinstance(spec, dict) and set(spec) == {"choices"} and isinstance(choices, list)
+                and all(isinstance(c, dict) for c in choices)):
+            raise InputError(at, spec, "a catalogue is {choices = [{...}, {...}]}: the parts on "
+                             "offer, each a table of the part's keys")
+        if not choices:
+            raise InputError(at, spec, "the catalogue lists no parts")
+        parts = []
+        for i, c in enumerate(choices):
+            full = read_part({**given, **c}, part, f"{at}.choices[{i}]")
+            parts.append({k: full[k] for k in c})
+        keys = set(parts[0])
+        if any(set(q) != keys for q in parts):
+            raise InputError(at, [sorted(q) for q in parts], "every part of a catalogue gives "
+                             "the same keys")
+        same = [i for i, q in enumerate(parts) if all(given.get(k) == q[k] for k in q)]
+        return Variable(".".join(bits), 0.0, float(len(parts) - 1),
+                        float(same[0]) if same else float("nan"), catalogue=tuple(parts))
+    name = bits[2]
+    if name not in PART_KEYS[part]:
+        raise InputError(at, spec, f"not a numeric key of [{ax}.{part}] (allowed: "
+                         f"{', '.join(PART_KEYS[part])})")
+    rng = PART_KEYS[part][name][0]
+    base = float(given.get(name, float("nan")))
+    if choices is not None:
+        if not (set(spec) == {"choices"} and isinstance(choices, list) and len(choices) >= 1
+                and all(_number(c) for c in choices)):
+            raise InputError(at, spec, "choices must be a list of numbers (the values on "
+                             "offer)")
+        vals = tuple(sorted({float(c) for c in choices}))
+        if not rng.contains(np.asarray(vals)):
+            raise InputError(at, list(vals), f"choices outside the key's range ({rng.text})")
+        return Variable(".".join(bits), vals[0], vals[-1], base, choices=vals)
+    lo, hi = _bounds(spec, at, base)
+    if not rng.contains(np.asarray([lo, hi])):
+        raise InputError(at, [lo, hi], f"bounds outside the key's physical range ({rng.text})")
+    return Variable(".".join(bits), lo, hi, base)
 
 
 assert len(PAPER_KEYS) == len(DESIGN_KEYS)

@@ -348,7 +348,20 @@ class Vehicle:
             section may be omitted for keys of ``[vehicle]``. Values in file units.
         """
         top, axles, scaling = {}, {"front": {}, "rear": {}}, {}
+        part_values = {}  # (axle, part) -> {geometry key: value}
         for name, value in params.items():
+            bits = name.split(".")
+            if len(bits) == 3 and bits[1] in PART_KEYS:
+                ax, part, key = bits
+                if not (self.parts or {}).get(ax, {}).get(part):
+                    raise InputError(name, value, f"the vehicle has no [{ax}.{part}] table "
+                                     "(its rate is typed in): give the part by its geometry")
+                if key not in PART_KEYS[part]:
+                    raise InputError(name, value, f"not a numeric key of [{ax}.{part}] "
+                                     f"(allowed: {', '.join(PART_KEYS[part])})")
+                part_values.setdefault((ax, part), {})[key] = check_number(
+                    name, value, PART_KEYS[part][key][0])
+                continue
             if name.startswith("tire.scaling."):
                 if not _scaled(self.tire):
                     raise InputError(name, value, "needs tire.model = 'magic-formula'")
@@ -358,6 +371,21 @@ class Vehicle:
             section, attr, factor, rule = _parameter(name, value)
             v = _check(name, value, rule)
             (top if section == "vehicle" else axles[section])[attr] = v * factor
+        parts = self.parts
+        if part_values or self.parts:  # a part's rate set by hand: no longer that part
+            parts = {ax: {p: spec for p, spec in d.items()
+                          if _AXLE_KEYS[PART_RATES[p][0]][0] not in axles[ax]}
+                     for ax, d in (self.parts or {}).items()}
+        for (ax, part), values in part_values.items():  # a part's geometry: its rate follows
+            spec = {**self.parts[ax][part], **values}
+            _check_part_shape(spec, part, f"{ax}.{part}")
+            key, factor = PART_RATES[part]
+            rate = _check(f"{ax}.{key} (of [{ax}.{part}])", part_rate(spec, part),
+                          _AXLE_KEYS[key][2])
+            axles[ax][_AXLE_KEYS[key][0]] = rate * factor
+            parts.setdefault(ax, {})[part] = spec
+        if parts is not self.parts:
+            top["parts"] = {ax: d for ax, d in parts.items() if d} or None
         front = dataclasses.replace(self.front, **axles["front"])
         rear = dataclasses.replace(self.rear, **axles["rear"])
         if scaling:
@@ -366,15 +394,16 @@ class Vehicle:
             derived = {a for a, _ in HARDPOINT_DERIVED.values()}
             kept = {ax: g for ax, g in self.hardpoints.items() if not derived & set(axles[ax])}
             top["hardpoints"] = kept or None
-        if self.parts:  # a part's rate set by hand: that part is no longer described
-            kept = {ax: {p: spec for p, spec in d.items()
-                         if _AXLE_KEYS[PART_RATES[p][0]][0] not in axles[ax]}
-                    for ax, d in self.parts.items()}
-            top["parts"] = {ax: d for ax, d in kept.items() if d} or None
         return dataclasses.replace(self, front=front, rear=rear, **top)
 
     def get_param(self, name: str):
         """Value of a parameter named by its file key, in file units (inverse of with_params)."""
+        bits = name.split(".")
+        if len(bits) == 3 and bits[1] in PART_KEYS:
+            spec = (self.parts or {}).get(bits[0], {}).get(bits[1])
+            if spec is None or bits[2] not in spec:
+                raise InputError(name, None, "is not set for this vehicle")
+            return spec[bits[2]]
         if name.startswith("tire.scaling."):
             if not _scaled(self.tire):
                 raise InputError(name, None, "needs tire.model = 'magic-formula'")
@@ -470,6 +499,21 @@ def _check_tire_at_static_loads(veh: Vehicle) -> None:
 CG_TOLERANCE = 0.05
 
 
+def roll_axis_height(veh: Vehicle, x):
+    """Height of the roll axis (the line through the two roll centres) at ``x`` behind the
+    front axle [m].
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+    x : array_like
+        Distance behind the front axle [m].
+    """
+    hf, hr = veh.front.roll_center_height, veh.rear.roll_center_height
+    return hf + (hr - hf) * np.asarray(x, dtype=float) / veh.wheelbase
+
+
 def derived_cg_height(veh: Vehicle):
     """Centre-of-mass height from the parts [m]: (m_s·(h_s + h_ra) + Σ m_u,axle·h_u,axle)/m,
     with h_ra the roll-axis height at the centre of mass (the line through the two roll
@@ -482,9 +526,7 @@ def derived_cg_height(veh: Vehicle):
     """
     from rollmatch.physics.suspension import unsprung_heights, unsprung_masses
 
-    a, wb = veh.cg_to_front_axle, veh.wheelbase
-    h_ra = veh.front.roll_center_height + (veh.rear.roll_center_height
-                                           - veh.front.roll_center_height) * a / wb
+    h_ra = roll_axis_height(veh, veh.cg_to_front_axle)
     muf, mur = unsprung_masses(veh)
     huf, hur = unsprung_heights(veh)
     return (veh.sprung_mass * (veh.sprung_cg_above_roll_axis + h_ra) + muf * huf
@@ -1001,31 +1043,40 @@ def read_part(t, part: str, where: str) -> dict:
             out[k] = float(default)
         elif k not in ("wall_mm", "allowed_stress_mpa"):
             raise InputError(f"{where}.{k}", None, f"is required ({rng.text})")
-    if "wall_mm" in out and not out["wall_mm"] < out["diameter_mm"] / 2:
-        raise InputError(f"{where}.wall_mm", out["wall_mm"], "must be below half the diameter "
-                         f"({out['diameter_mm'] / 2:g} mm; a solid bar: type = \"solid\")")
-    if part == "spring" and not out["coil_diameter_mm"] > 3 * out["wire_diameter_mm"]:
-        raise InputError(f"{where}.coil_diameter_mm", out["coil_diameter_mm"],
-                         f"the spring index D/d must be above 3 (got "
-                         f"{out['coil_diameter_mm'] / out['wire_diameter_mm']:.2f}; usual 4-12)")
+    _check_part_shape(out, part, where)
     return out
 
 
-def part_rate(spec: dict, part: str) -> float:
+def _check_part_shape(spec: dict, part: str, where: str) -> None:
+    """A tube's wall below half its diameter; a spring index above 3 (values or arrays)."""
+    if "wall_mm" in spec and not np.all(np.asarray(spec["wall_mm"])
+                                        < np.asarray(spec["diameter_mm"]) / 2):
+        raise InputError(f"{where}.wall_mm", spec["wall_mm"], "must be below half the diameter "
+                         f"({spec['diameter_mm']} mm / 2; a solid bar: type = \"solid\")")
+    if part == "spring":
+        index = np.asarray(spec["coil_diameter_mm"]) / np.asarray(spec["wire_diameter_mm"])
+        if not np.all(index > 3):
+            raise InputError(f"{where}.coil_diameter_mm", spec["coil_diameter_mm"],
+                             f"the spring index D/d must be above 3 (got "
+                             f"{np.round(index, 2)}; usual 4-12)")
+
+
+def part_rate(spec: dict, part: str):
     """The rate a part's geometry gives, in its axle key's file unit (N·m/rad for a bar,
     N/mm for a spring; :mod:`rollmatch.physics.parts`)."""
     from rollmatch.physics import parts as P
 
-    g = spec["shear_modulus_gpa"] * 1e9
+    v = {k: np.asarray(x, dtype=float) for k, x in spec.items() if k != "type"}
+    g = v["shear_modulus_gpa"] * 1e9
     if part == "antiroll_bar":
-        wall = spec.get("wall_mm")
-        return float(P.antiroll_bar_roll_stiffness(
-            spec["diameter_mm"] * 1e-3, spec["active_length_mm"] * 1e-3,
-            spec["lever_arm_mm"] * 1e-3, spec["link_spacing_mm"] * 1e-3, g,
-            None if wall is None else wall * 1e-3))
-    return float(P.coil_spring_rate(spec["wire_diameter_mm"] * 1e-3,
-                                    spec["coil_diameter_mm"] * 1e-3, spec["active_coils"],
-                                    g)) / PART_RATES[part][1]
+        wall = v.get("wall_mm")
+        out = P.antiroll_bar_roll_stiffness(
+            v["diameter_mm"] * 1e-3, v["active_length_mm"] * 1e-3, v["lever_arm_mm"] * 1e-3,
+            v["link_spacing_mm"] * 1e-3, g, None if wall is None else wall * 1e-3)
+    else:
+        out = P.coil_spring_rate(v["wire_diameter_mm"] * 1e-3, v["coil_diameter_mm"] * 1e-3,
+                                 v["active_coils"], g) / PART_RATES[part][1]
+    return float(out) if np.ndim(out) == 0 else out
 
 
 #: the lumped keys a [front.hardpoints] / [rear.hardpoints] table replaces (derived at design

@@ -272,7 +272,7 @@ def selected_summary(result) -> dict:
     comp_m = {k: float(comp[k]) for k in METRIC_KEYS}
     base_m = result.baseline_metrics.to_dict()
     keys = design_keys(result.optimization.settings)
-    base_x = _baseline_design(result.vehicle, keys)
+    base_x = _baseline_design(result.vehicle, result.optimization.settings)
     return {
         "method": sel["method"],
         "weights": sel["weights"],
@@ -305,7 +305,56 @@ def selected_summary(result) -> dict:
             for kind, picks in sel.get("sensitivity", {}).items()
         },
         "paper_designs": sel.get("paper_designs", {}),
+        **_case_summary(result, comp),
     }
+
+
+def _case_summary(result, comp) -> dict:
+    """``cases``: per load case, its conditions and the baseline's and the compromise's
+    metrics (a study with [[cases]]; the plain metrics above are their aggregate)."""
+    s = result.optimization.settings
+    if not s.get("cases"):
+        return {}
+    base = result.baseline_metrics
+    out = {}
+    for c in s["cases"]:
+        name = c["name"]
+        out[name] = {
+            "conditions": {"speed_kmh": c["speed_kmh"] or s["speed_kmh"],
+                           "amplitude_deg": c["amplitude_deg"] or s["amplitude_deg"],
+                           "payload_kg": float(sum(m["mass"] for m in c["payload"])),
+                           "tire_pressure_kpa": c["tire_pressure_kpa"], "weight": c["weight"]},
+            "baseline": {k: float(np.asarray(base.extra[f"{k}@{name}"]).reshape(-1)[0])
+                         for k in METRIC_KEYS},
+            "compromise": {k: float(comp[f"{k}@{name}"]) for k in METRIC_KEYS},
+        }
+    return {"aggregate": s["aggregate"], "cases": out}
+
+
+def _cases_html(selected) -> str:
+    """The load cases and the compromise's metrics in each (empty without cases)."""
+    cases = selected.get("cases")
+    if not cases:
+        return ""
+    head = ("<tr><th>case</th><th>speed [km/h]</th><th>amplitude [deg]</th>"
+            "<th>payload [kg]</th><th>tyre pressure [kPa]</th><th>design</th>"
+            + "".join(f"<th>{html.escape(METRIC_LABELS[k])}</th>" for k in METRIC_KEYS)
+            + "</tr>")
+    rows = [head]
+    for name, c in cases.items():
+        cond = c["conditions"]
+        for which in ("baseline", "compromise"):
+            p = cond["tire_pressure_kpa"]
+            rows.append(
+                f"<tr><td style='text-align:left'>{html.escape(name)}</td>"
+                f"<td>{cond['speed_kmh']:g}</td><td>{cond['amplitude_deg']:g}</td>"
+                f"<td>{cond['payload_kg']:g}</td><td>{'file' if p is None else f'{p:g}'}</td>"
+                f"<td>{which}</td>"
+                + "".join(f"<td>{c[which][k]:.4g}</td>" for k in METRIC_KEYS) + "</tr>")
+    return (f"<h2>Load cases</h2><p>Each design evaluated in every case; the objectives are "
+            f"their <b>{html.escape(selected['aggregate'])}</b> over the cases, every "
+            "constraint holds in each.</p><div class='scroll'><table class='tbl'>"
+            + "".join(rows) + "</table></div>")
 
 
 def _baseline_outputs(result, outdir):
@@ -403,18 +452,24 @@ def front_pressing(selected) -> list[str]:
     return out
 
 
-def _baseline_design(vehicle, keys) -> np.ndarray:
-    """The vehicle file's values of the design keys (the paper's four or vehicle paths)."""
-    if tuple(keys) == tuple(DESIGN_KEYS):
+def _baseline_design(vehicle, settings) -> np.ndarray:
+    """The vehicle file's values of the design variables (the paper's four, or the study's
+    ``variables``: a catalogue's is the index of the file's part, NaN if not listed)."""
+    if "variables_spec" not in settings:
         return vehicle.design()
-    return np.array([float(np.asarray(vehicle.get_param(k))) for k in keys])
+    from rollmatch.inputs.design_space import DesignSpace
+
+    return DesignSpace.from_spec(settings["variables_spec"]).baseline
 
 
-def _design_vehicle(vehicle, keys, design):
+def _design_vehicle(vehicle, settings, design):
     """(vehicle, designs) for :func:`vehicle_characteristics` of one design."""
-    if tuple(keys) == tuple(DESIGN_KEYS):
+    if "variables_spec" not in settings:
         return vehicle, np.asarray(design, float)
-    return vehicle.with_params(dict(zip(keys, map(float, design), strict=True))), None
+    from rollmatch.inputs.design_space import DesignSpace
+
+    space = DesignSpace.from_spec(settings["variables_spec"])
+    return space.apply(vehicle, np.asarray(design, float)), None
 
 
 def _variable_name(key) -> str:
@@ -553,8 +608,8 @@ def _html_report(result, selected, sections, figs, title):
                 "; ".join(_constraint_words(n, c) for n in given) + "; and stability")
     base = _vehicle_facts(vehicle, settings=s)
     keys = design_keys(s)
-    comp = _vehicle_facts(*_design_vehicle(vehicle, keys, [selected["design"][k] for k in keys]),
-                          settings=s)
+    comp_vehicle, comp_x = _design_vehicle(vehicle, s, [selected["design"][k] for k in keys])
+    comp = _vehicle_facts(comp_vehicle, comp_x, settings=s)
     prov = provenance()
     weak = ""
     pressed = front_pressing(selected)
@@ -615,6 +670,10 @@ def _html_report(result, selected, sections, figs, title):
         "closeness to the ideal relative to the anti-ideal; knee: farthest from the plane "
         "through the extreme points).</p>",
         _design_table(selected), weak,
+        *(f"<p class='{'warn' if q['over'] else 'meta'}'>Compromise part: "
+          f"{html.escape(part_line(q))}.</p>"
+          for q in (part_summary(comp_vehicle) if comp_x is None else ())),
+        _cases_html(selected),
         "<h3>Its six metrics (objective model)</h3>", _metrics_table(selected),
         "<h3>What it does to the vehicle</h3>", _facts_rows(base, comp),
         "<h3>How the pick moves with the method and the weights</h3>",

@@ -341,17 +341,26 @@ def part_summary(vehicle) -> list[dict]:
     from rollmatch.physics import parts as P
     from rollmatch.physics.suspension import GRAVITY
 
+    def one(x):  # a design's value (a one-design batch: its only element)
+        a = np.asarray(x, dtype=float).reshape(-1)
+        if a.size != 1:
+            from rollmatch.core.errors import InputError
+
+            raise InputError("part_summary", f"{a.size} designs", "needs one vehicle")
+        return float(a[0])
+
     out = []
     for ax, described in (vehicle.parts or {}).items():
         axle = getattr(vehicle, ax)
-        for part, spec in described.items():
+        for part, raw in described.items():
+            spec = {k: v if isinstance(v, str) else one(v) for k, v in raw.items()}
             g = spec["shear_modulus_gpa"] * 1e9
             if part == "antiroll_bar":
                 text = (f"{spec['diameter_mm']:g} mm {spec['type']} bar"
                         + (f" ({spec['wall_mm']:g} mm wall)" if spec["type"] == "tubular" else "")
                         + f", {spec['active_length_mm']:g} mm active, "
                         f"{spec['lever_arm_mm']:g} mm arms")
-                rate, unit = float(axle.antiroll_bar), "N·m/rad"
+                rate, unit = one(axle.antiroll_bar), "N·m/rad"
                 tau = P.antiroll_bar_stress(np.deg2rad(spec["max_roll_deg"]),
                                             spec["diameter_mm"] * 1e-3,
                                             spec["active_length_mm"] * 1e-3,
@@ -362,12 +371,12 @@ def part_summary(vehicle) -> list[dict]:
                 text = (f"coil spring, {spec['wire_diameter_mm']:g} mm wire, "
                         f"{spec['coil_diameter_mm']:g} mm mean coil, "
                         f"{spec['active_coils']:g} active coils")
-                rate, unit = float(axle.spring_rate) / 1e3, "N/mm"
-                share = (vehicle.cg_to_rear_axle if ax == "front"
-                         else vehicle.cg_to_front_axle) / vehicle.wheelbase
-                corner = 0.5 * vehicle.sprung_mass * GRAVITY * share  # at the wheel [N]
-                mr = float(axle.spring_motion_ratio)
-                tau = P.spring_stress_at_travel(float(axle.spring_rate), corner / mr,
+                rate, unit = one(axle.spring_rate) / 1e3, "N/mm"
+                share = one(vehicle.cg_to_rear_axle if ax == "front"
+                            else vehicle.cg_to_front_axle) / one(vehicle.wheelbase)
+                corner = 0.5 * one(vehicle.sprung_mass) * GRAVITY * share  # at the wheel [N]
+                mr = one(axle.spring_motion_ratio)
+                tau = P.spring_stress_at_travel(one(axle.spring_rate), corner / mr,
                                                 spec["travel_mm"] * 1e-3, mr,
                                                 spec["wire_diameter_mm"] * 1e-3,
                                                 spec["coil_diameter_mm"] * 1e-3)

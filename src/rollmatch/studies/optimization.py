@@ -33,7 +33,7 @@ from pymoo.core.problem import Problem
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.interrupts import check as check_interrupt
-from rollmatch.core.results import METRIC_KEYS, Metrics, OptimizationResult
+from rollmatch.core.results import METRIC_KEYS, METRIC_SENSE, Metrics, OptimizationResult
 from rollmatch.inputs.design_space import paper_space
 
 __all__ = [
@@ -330,11 +330,16 @@ def evaluate_objectives(
     objectives=(),
     procedures=None,
     space=None,
+    cases=None,
+    aggregate="worst",
 ):
     """Objective matrix F (N, 6 + k), constraint matrix G (N, c) and the metrics of N designs.
 
     ``space`` (a :class:`~rollmatch.inputs.design_space.DesignSpace`) names the designs'
-    columns; default the paper's four stiffnesses.
+    columns; default the paper's four stiffnesses. ``cases`` (:class:`~rollmatch.inputs.cases.
+    Case`) evaluates every design in each load case: F is their ``aggregate`` (worst, mean,
+    weighted), G the worst (every constraint holds in every case), the metrics combined the
+    same way, each case's under ``<metric>@<case name>`` in their ``extra``.
 
     F has f4 negated (all minimised) with the module's rules for designs without a peak and
     unstable designs: never NaN. ``objectives`` names k more registered metrics (of the
@@ -344,6 +349,12 @@ def evaluate_objectives(
     """
     from rollmatch.analysis import handling_metrics
 
+    if cases:
+        return _evaluate_cases(vehicle, designs, cases, aggregate, model=model,
+                               speed_kmh=speed_kmh, frequency_hz=frequency_hz,
+                               amplitude_deg=amplitude_deg, band_hz=band_hz,
+                               constraints=constraints, objectives=objectives,
+                               procedures=procedures, space=space)
     general = space is not None and not space.is_paper
     X = np.asarray(designs, dtype=float).reshape(-1, len(space) if general else 4)
     # a general space: the batch of vehicles its designs make, through the file's validation
@@ -386,6 +397,37 @@ def evaluate_objectives(
     G = _constraint_values(varied if general else vehicle.with_designs(X), constraints,
                            stable, speed_kmh, values)
     return A, G, m
+
+
+def _evaluate_cases(vehicle, designs, cases, how, *, speed_kmh, amplitude_deg, **kw):
+    """:func:`evaluate_objectives` in every case, combined (its docstring)."""
+    from rollmatch.inputs.cases import aggregate, apply_case
+
+    Fs, Gs, Ms = [], [], []
+    for case in cases:
+        F, G, m = evaluate_objectives(
+            apply_case(vehicle, case), designs,
+            speed_kmh=speed_kmh if case.speed_kmh is None else case.speed_kmh,
+            amplitude_deg=amplitude_deg if case.amplitude_deg is None else case.amplitude_deg,
+            **kw)
+        Fs.append(F)
+        Gs.append(G)
+        Ms.append(m)
+    weights = [c.weight for c in cases]
+    F = aggregate(Fs, how, weights)
+    G = np.max(np.stack(Gs), axis=0)
+    sense = np.array([METRIC_SENSE[k] for k in METRIC_KEYS], float)  # metric -> objective
+    A = aggregate([np.asarray(m.as_array(), float) * sense for m in Ms], how, weights) / sense
+    status = np.asarray(Ms[0].status).copy()
+    for m in Ms[1:]:
+        status = np.where(np.asarray(m.status) == "unstable", "unstable", status)
+    extra = dict(Ms[0].extra)
+    for case, m in zip(cases, Ms, strict=True):
+        for i, k in enumerate(METRIC_KEYS):
+            extra[f"{k}@{case.name}"] = np.asarray(m.as_array(), float)[:, i]
+    m = dataclasses.replace(Ms[0], **{k: A[:, i] for i, k in enumerate(METRIC_KEYS)},
+                            status=status, extra=extra)
+    return F, G, m
 
 
 class StiffnessProblem(Problem):
@@ -682,6 +724,8 @@ def optimize(
     objectives=(),
     procedures=None,
     variables=None,
+    cases=None,
+    aggregate="worst",
 ) -> OptimizationResult:
     """Optimise the four stiffnesses (or any vehicle keys) for the six metrics (paper eq. 61),
     and any more.
@@ -728,6 +772,12 @@ def optimize(
         The vehicle-file keys to vary and their bounds
         (:func:`rollmatch.inputs.design_space.design_space`, a study file's ``[variables]``);
         default the paper's four stiffnesses within ``bounds``.
+    cases : sequence of Case, optional
+        Load cases (:func:`rollmatch.inputs.cases.read_cases`, a study file's ``[[cases]]``):
+        each design evaluated in every case, the objectives combined by ``aggregate``
+        (``"worst"``, ``"mean"``, ``"weighted"``), the constraints holding in every case.
+    aggregate : str
+        How the objectives combine over the cases.
     """
     for name, v, lo_, hi_ in (("pop", pop, 4, 100000), ("gen", gen, 1, 100000),
                               ("seed", seed, 0, 2**32 - 1)):
@@ -763,6 +813,16 @@ def optimize(
     if not space.is_paper:  # the default study's settings (and their fingerprint) unchanged
         opts["space"] = space
         extra["variables"] = list(space.keys)
+        extra["variables_spec"] = space.to_spec()
+    if cases:
+        from rollmatch.inputs.cases import AGGREGATES
+
+        if aggregate not in AGGREGATES:
+            raise InputError("aggregate", aggregate, f"must be one of {', '.join(AGGREGATES)}")
+        opts.update(cases=tuple(cases), aggregate=aggregate)
+        extra["cases"] = [dataclasses.asdict(c) for c in cases]
+        extra["aggregate"] = aggregate
+        extra["case_columns"] = [f"{k}@{c.name}" for c in cases for k in METRIC_KEYS]
     settings = {"algorithm": algorithm, "pop": pop, "gen": gen, "seed": seed, **extra,
                 "lower_bounds": lo.tolist(), "upper_bounds": hi.tolist(),
                 "constraints": constraints.names,
@@ -771,7 +831,7 @@ def optimize(
                                       if (v := getattr(constraints, f.name)) is not None
                                       and f.name != "metrics"}
                 | {k: [lo_, hi_] for k, lo_, hi_ in constraints.metrics},
-                **{k: v for k, v in opts.items() if k != "space"}}
+                **{k: v for k, v in opts.items() if k not in ("space", "cases", "aggregate")}}
     t0 = time.perf_counter()
     problem = _make_problem(vehicle, lo, hi, opts, constraints, backend)
     alg = _algorithm(algorithm, pop, seed, problem.n_obj)
@@ -797,6 +857,11 @@ def optimize(
             progress(alg.n_gen - 1 if alg.n_gen else len(hv), gen, hv[-1])
         check_interrupt()  # a safe point: the generation is done (and checkpointed)
     X, F = _feasible_front(alg)
+    if not space.is_paper:  # the values the designs stand for (a part's choices, a catalogue)
+        X = space.snap(X)
+        _, keep = np.unique(np.round(X, 10), axis=0, return_index=True)
+        keep = np.sort(keep)
+        X, F = X[keep], F[keep]
     _, _, m = evaluate_objectives(vehicle, X, constraints=constraints, **opts)
     return OptimizationResult(
         designs=X,

@@ -81,7 +81,8 @@ DESIGN_FRF_HZ = np.linspace(0.02, 4.0, 400)
 STEPPED_FRF_HZ = np.array([0.2, 0.35, 0.5, 0.65, 0.8, 1.0, 1.3, 1.7, 2.2, 3.0])
 
 _KEYS = {"band_hz", "weights", "bounds", "constraints", "speed_kmh", "frequency_hz",
-         "amplitude_deg", "reference", "objectives", "procedures", "variables"}
+         "amplitude_deg", "reference", "objectives", "procedures", "variables", "cases",
+         "aggregate"}
 
 
 #: the packaged studies: name -> file in rollmatch/presets
@@ -167,6 +168,18 @@ def load_study(path) -> dict:
         if not isinstance(data["bounds"], dict):
             raise InputError(f"{p.name}: bounds", data["bounds"], "must be a table")
         out["bounds"] = data["bounds"]
+    if "cases" in data:
+        from rollmatch.inputs.cases import AGGREGATES, read_cases
+
+        out["cases"] = read_cases(data["cases"], f"{p.name}: cases")
+        how = data.get("aggregate", "worst")
+        if how not in AGGREGATES:
+            raise InputError(f"{p.name}: aggregate", how, f"must be one of "
+                             f"{', '.join(AGGREGATES)}")
+        out["aggregate"] = how
+    elif "aggregate" in data:
+        raise InputError(f"{p.name}: aggregate", data["aggregate"], "needs [[cases]] to "
+                         "aggregate over")
     if "variables" in data:  # checked against the vehicle by run_study (design_space)
         if "bounds" in data:
             raise InputError(f"{p.name}: bounds", data["bounds"], "a study with [variables] "
@@ -258,6 +271,11 @@ def study_schema_markdown() -> str:
     lines.append("| `[variables]` | `\"section.key\" = [low, high]`, `{min, max}` or "
                  "`{relative = [low, high]}`, inside the key's range | any numeric vehicle-file "
                  "keys as the design variables (`docs/optimization.md`); no `[bounds]` then |")
+    lines.append("| `[[cases]]` | `name`, `speed_kmh`, `amplitude_deg`, `payload = [{mass_kg, "
+                 "x_mm, z_mm, y_mm}]`, `tire_pressure_kpa`, `weight` | load cases "
+                 "(`rollmatch.inputs.cases`) |")
+    lines.append("| `aggregate` | `\"worst\"`, `\"mean\"`, `\"weighted\"` | the objectives over "
+                 "the cases |")
     for key, (low, high) in _BAND_RANGES.items():
         lines.append(f"| `constraints.{key}` | {low:g} <= low < high <= {high:g} | band |")
     for key, (low, high) in _LIMIT_RANGES.items():
@@ -448,6 +466,8 @@ def run_study(
     objectives=(),
     procedures=None,
     variables=None,
+    cases=None,
+    aggregate="worst",
 ) -> StudyResult:
     """The whole study of the paper on ``vehicle`` (computation only; nothing is written but
     the optimiser's checkpoint).
@@ -507,6 +527,11 @@ def run_study(
         Any vehicle-file keys as the design variables (a study file's ``[variables]``,
         :func:`rollmatch.inputs.design_space.design_space`); default the paper's four.
         ``full=False`` only for now.
+    cases : sequence of Case, optional
+        Load cases (a study file's ``[[cases]]``, :func:`rollmatch.optimize`); ``full=False``
+        only for now.
+    aggregate : {"worst", "mean", "weighted"}
+        How the objectives combine over the cases.
 
     Returns
     -------
@@ -526,21 +551,28 @@ def run_study(
         raise InputError("variables", list(variables.keys), "a study with [variables] runs "
                          "with rollmatch optimize for now (rollmatch run's re-simulation, "
                          "tables and figures are of the paper's four stiffnesses)")
+    if cases and full:
+        raise InputError("cases", [c.name for c in cases], "a study with [[cases]] runs with "
+                         "rollmatch optimize for now (rollmatch run re-simulates one case)")
     res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
                    bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
                    resume=resume, progress=progress, backend=backend, objectives=objectives,
-                   procedures=procedures, variables=variables, **opts)
+                   procedures=procedures, variables=variables, cases=cases,
+                   aggregate=aggregate, **opts)
     baseline_x = vehicle.design()
     if general:  # every later evaluation of a design through the same space
         opts["space"] = variables
         baseline_x = variables.baseline
+    if cases:  # and in the same cases
+        opts.update(cases=tuple(cases), aggregate=aggregate)
     timings = {"optimize_s": res.seconds}
     if len(res.designs) == 0:
         from rollmatch.studies.optimization import violations
 
         bad = violations(vehicle, constraints or Constraints(), model=model, band_hz=band_hz,
                          objectives=objectives, procedures=procedures,
-                         **{k: v for k, v in opts.items() if k != "space"})
+                         **{k: v for k, v in opts.items()
+                            if k not in ("space", "cases", "aggregate")})
         said = "; ".join(f"{n}: {q} {val if isinstance(val, str) else f'{val:.4g}'} (must be "
                          f"{lim})" for n, q, val, lim in bad) or "none at the baseline"
         raise InputError("constraints", res.settings["constraints"],
