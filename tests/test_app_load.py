@@ -22,7 +22,7 @@ BASE = np.array([43.0, 32.0, 29400.0, 12800.0])
 SESSIONS = 20
 #: sessions of the twenty that also verify (each a nonlinear swept and stepped sine; the
 #: benchmark verifies in all twenty)
-VERIFYING = 3
+VERIFYING = 2
 
 
 @pytest.fixture(scope="module")

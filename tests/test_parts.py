@@ -288,3 +288,22 @@ def test_the_example_parts_study_runs_and_picks_parts_on_offer(tmp_path):
                                       spec["link_spacing_mm"] * 1e-3, G)
     assert f"Compromise part: front {d:g} mm solid bar" in html
     assert f"{k / 1e3:.1f} kN·m/rad" in html
+
+
+def test_parts_on_offer_keep_within_their_allowed_stress():
+    """A bar whose thicker choices are over its allowed stress: the front holds none of them
+    (the stress recomputed here from the closed form)."""
+    from rollmatch.inputs.design_space import design_space
+
+    bar = {**BAR, "lever_arm_mm": 220.0, "allowed_stress_mpa": 330.0}
+    veh = vehicle_from_dict(_car(front={"antiroll_bar": bar, "spring": SPRING}), "s.toml")
+    choices = [18.0, 20.0, 22.0, 24.0, 26.0, 28.0]
+    tau = {d: P.antiroll_bar_stress(np.deg2rad(4.0), d * 1e-3, 0.9, 0.22, 1.05, G) / 1e6
+           for d in choices}
+    assert any(t > 330 for t in tau.values()) and any(t <= 330 for t in tau.values())
+    space = design_space(veh, {"front.antiroll_bar.diameter_mm": {"choices": choices},
+                               "rear.antiroll_bar_nm_per_rad": {"relative": [0.5, 2.0]}})
+    res = rm.optimize(veh, pop=16, gen=6, seed=3, variables=space)
+    assert "front.antiroll_bar_stress" in res.settings["constraints"]
+    used = set(res.to_frame()["front.antiroll_bar.diameter_mm"])
+    assert used and all(tau[d] <= 330 for d in used), (used, tau)

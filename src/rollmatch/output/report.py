@@ -393,6 +393,9 @@ def _constraint_words(name, values) -> str:
             spec = metric(key)
             unit = "" if spec.unit in ("-", "") else f" {spec.unit}"
             return f"{spec.label.split(' [')[0]} {op} {values[key][j]:g}{unit}"
+    if name.endswith("_stress") and name.split(".")[0] in ("front", "rear"):
+        ax, part = name[: -len("_stress")].split(".")
+        return f"{ax} {part.replace('_', ' ')} shear stress ≤ its allowed stress"
     side = "low" if name.endswith("_low") else "high" if name.endswith("_high") else ""
     base = name[: -len(side) - 1] if side else name
     text, unit = CONSTRAINT_TEXT.get(base, (base.replace("_", " "), ""))

@@ -320,6 +320,40 @@ def plausibility_line(finding) -> str:
     return text + (f"; {finding['hint']}" if finding["hint"] else "")
 
 
+def part_stress(vehicle, axle: str, part: str):
+    """The largest shear stress of a part given by its geometry [Pa], at the file's stated roll
+    angle (a bar) or wheel travel in bump with the static load (a spring); arrays over a batch
+    of designs (:mod:`rollmatch.physics.parts`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (or a batch).
+    axle : {"front", "rear"}
+        The axle.
+    part : {"antiroll_bar", "spring"}
+        The part (:data:`rollmatch.inputs.vehicle.PART_KEYS`).
+    """
+    from rollmatch.physics import parts as P
+    from rollmatch.physics.suspension import GRAVITY
+
+    spec = {k: v if isinstance(v, str) else np.asarray(v, dtype=float)
+            for k, v in vehicle.parts[axle][part].items()}
+    g = spec["shear_modulus_gpa"] * 1e9
+    ax = getattr(vehicle, axle)
+    if part == "antiroll_bar":
+        return P.antiroll_bar_stress(np.deg2rad(spec["max_roll_deg"]), spec["diameter_mm"] * 1e-3,
+                                     spec["active_length_mm"] * 1e-3, spec["lever_arm_mm"] * 1e-3,
+                                     spec["link_spacing_mm"] * 1e-3, g)
+    share = (vehicle.cg_to_rear_axle if axle == "front" else vehicle.cg_to_front_axle) / \
+        vehicle.wheelbase
+    corner = 0.5 * vehicle.sprung_mass * GRAVITY * share  # at the wheel [N]
+    mr = np.asarray(ax.spring_motion_ratio, dtype=float)
+    return P.spring_stress_at_travel(ax.spring_rate, corner / mr, spec["travel_mm"] * 1e-3, mr,
+                                     spec["wire_diameter_mm"] * 1e-3,
+                                     spec["coil_diameter_mm"] * 1e-3)
+
+
 def part_summary(vehicle) -> list[dict]:
     """The parts the vehicle file gives by their geometry (``[front.antiroll_bar]``,
     ``[rear.spring]``...): what each is, its rate and its largest shear stress at the file's
@@ -338,9 +372,6 @@ def part_summary(vehicle) -> list[dict]:
         ``stress_at`` (where it is stated), ``allowed_mpa`` [MPa] or None, ``over`` (the
         stress above the allowed one).
     """
-    from rollmatch.physics import parts as P
-    from rollmatch.physics.suspension import GRAVITY
-
     def one(x):  # a design's value (a one-design batch: its only element)
         a = np.asarray(x, dtype=float).reshape(-1)
         if a.size != 1:
@@ -354,35 +385,21 @@ def part_summary(vehicle) -> list[dict]:
         axle = getattr(vehicle, ax)
         for part, raw in described.items():
             spec = {k: v if isinstance(v, str) else one(v) for k, v in raw.items()}
-            g = spec["shear_modulus_gpa"] * 1e9
             if part == "antiroll_bar":
                 text = (f"{spec['diameter_mm']:g} mm {spec['type']} bar"
                         + (f" ({spec['wall_mm']:g} mm wall)" if spec["type"] == "tubular" else "")
                         + f", {spec['active_length_mm']:g} mm active, "
                         f"{spec['lever_arm_mm']:g} mm arms")
                 rate, unit = one(axle.antiroll_bar), "N·m/rad"
-                tau = P.antiroll_bar_stress(np.deg2rad(spec["max_roll_deg"]),
-                                            spec["diameter_mm"] * 1e-3,
-                                            spec["active_length_mm"] * 1e-3,
-                                            spec["lever_arm_mm"] * 1e-3,
-                                            spec["link_spacing_mm"] * 1e-3, g)
                 at = f"{spec['max_roll_deg']:g}° roll"
             else:
                 text = (f"coil spring, {spec['wire_diameter_mm']:g} mm wire, "
                         f"{spec['coil_diameter_mm']:g} mm mean coil, "
                         f"{spec['active_coils']:g} active coils")
                 rate, unit = one(axle.spring_rate) / 1e3, "N/mm"
-                share = one(vehicle.cg_to_rear_axle if ax == "front"
-                            else vehicle.cg_to_front_axle) / one(vehicle.wheelbase)
-                corner = 0.5 * one(vehicle.sprung_mass) * GRAVITY * share  # at the wheel [N]
-                mr = one(axle.spring_motion_ratio)
-                tau = P.spring_stress_at_travel(one(axle.spring_rate), corner / mr,
-                                                spec["travel_mm"] * 1e-3, mr,
-                                                spec["wire_diameter_mm"] * 1e-3,
-                                                spec["coil_diameter_mm"] * 1e-3)
                 at = f"{spec['travel_mm']:g} mm bump from design height"
             allowed = spec.get("allowed_stress_mpa")
-            stress = float(tau) / 1e6
+            stress = one(part_stress(vehicle, ax, part)) / 1e6
             out.append({"axle": ax, "part": part, "text": text, "rate": rate,
                         "rate_unit": unit, "stress_mpa": stress, "stress_at": at,
                         "allowed_mpa": allowed,

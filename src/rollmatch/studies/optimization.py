@@ -91,6 +91,10 @@ class Constraints:
         Limits on any registered metric, ``((key, low, high), ...)`` with ``low`` or ``high``
         None where open, in the metric's unit (e.g. ``("max_lateral_acceleration_g", 0.85,
         None)``): a standard test's value is computed by its procedure for every design.
+    part_stress : tuple of str, optional
+        Parts given by their geometry whose largest shear stress must stay within their
+        ``allowed_stress_mpa`` (``("front.antiroll_bar", ...)``; :func:`optimize` adds every
+        varied part that states one).
     """
 
     ride_frequency_front_hz: tuple | None = None
@@ -100,6 +104,7 @@ class Constraints:
     understeer_gradient_min_deg_per_g: float | None = None
     front_roll_share: tuple | None = None
     metrics: tuple = ()
+    part_stress: tuple = ()
 
     def __post_init__(self):
         for name, (lo_, hi_) in _BAND_RANGES.items():
@@ -158,6 +163,7 @@ class Constraints:
         for key, low, high in self.metrics:
             out += ([f"{key}_min"] if low is not None else []) + (
                 [f"{key}_max"] if high is not None else [])
+        out += [f"{p}_stress" for p in self.part_stress]
         return out
 
     @property
@@ -228,9 +234,10 @@ def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh, val
     c = constraints
     if len(c.names) == 1:
         return np.stack(cols, axis=1)
+    tail = _metric_limits(c, values, n) + _stress_limits(vehicle, c, n)
     if not any(getattr(c, f.name) is not None for f in dataclasses.fields(c)
-               if f.name != "metrics"):
-        return np.stack(cols + _metric_limits(c, values, n), axis=1)
+               if f.name not in ("metrics", "part_stress")):
+        return np.stack(cols + tail, axis=1)
     from rollmatch.studies.characteristics import vehicle_characteristics
 
     v = vehicle_characteristics(vehicle, speed_kmh=speed_kmh, quasi_linear=False).values
@@ -251,8 +258,24 @@ def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh, val
         lim = c.understeer_gradient_min_deg_per_g
         ku = np.broadcast_to(v["understeer_gradient_linear_deg_per_g"], (n,))
         cols.append((lim - ku) / max(abs(lim), 0.1))
-    cols += _metric_limits(c, values, n)
+    cols += tail
     return np.stack([np.broadcast_to(x, (n,)) for x in cols], axis=1)
+
+
+def _stress_limits(vehicle, c, n):
+    """G columns of the parts' stresses against their allowed stress (τ/τ_allowed − 1)."""
+    from rollmatch.studies.characteristics import part_stress
+
+    cols = []
+    for name in c.part_stress:
+        ax, part = name.split(".")
+        spec = ((vehicle.parts or {}).get(ax) or {}).get(part)
+        if spec is None:  # the part's rate is set by hand in these designs: nothing to limit
+            cols.append(np.full(n, -1.0))
+            continue
+        tau = np.broadcast_to(part_stress(vehicle, ax, part), (n,))
+        cols.append(tau / (spec["allowed_stress_mpa"] * 1e6) - 1.0)
+    return cols
 
 
 def _metric_limits(c, values, n):
@@ -796,6 +819,14 @@ def optimize(
                          "[variables] takes no [bounds])")
     space = variables if variables is not None else paper_space(vehicle, bounds)
     lo, hi = space.lower, space.upper
+    varied = {".".join(k.split(".")[:2]) for k in space.keys
+              if len(k.split(".")) >= 2 and k.split(".")[1] in ("antiroll_bar", "spring")}
+    limited = tuple(sorted(p for p in varied if p not in constraints.part_stress and
+                           (vehicle.parts or {}).get(p.split(".")[0], {}).get(
+                               p.split(".")[1], {}).get("allowed_stress_mpa") is not None))
+    if limited:  # a part on offer keeps within its stress limit
+        constraints = dataclasses.replace(constraints,
+                                          part_stress=constraints.part_stress + limited)
     objectives = tuple(objectives or ())
     from rollmatch.core.registry import metric
 
@@ -829,7 +860,8 @@ def optimize(
                 "constraint_values": {f.name: (list(v) if isinstance(v, tuple) else v)
                                       for f in dataclasses.fields(constraints)
                                       if (v := getattr(constraints, f.name)) is not None
-                                      and f.name != "metrics"}
+                                      and f.name != "metrics"
+                                      and not (f.name == "part_stress" and not v)}
                 | {k: [lo_, hi_] for k, lo_, hi_ in constraints.metrics},
                 **{k: v for k, v in opts.items() if k not in ("space", "cases", "aggregate")}}
     t0 = time.perf_counter()
