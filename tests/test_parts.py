@@ -307,3 +307,22 @@ def test_parts_on_offer_keep_within_their_allowed_stress():
     assert "front.antiroll_bar_stress" in res.settings["constraints"]
     used = set(res.to_frame()["front.antiroll_bar.diameter_mm"])
     assert used and all(tau[d] <= 330 for d in used), (used, tau)
+
+
+def test_a_catalogue_without_the_files_part_keeps_the_file_as_the_baseline(tmp_path):
+    import json
+
+    from rollmatch.inputs.design_space import design_space
+
+    veh = _parts_car()
+    others = [c for c in CATALOGUE if c["wire_diameter_mm"] != 13.0]
+    space = design_space(veh, {"front.spring": {"choices": others},
+                               "rear.antiroll_bar_nm_per_rad": {"relative": [0.5, 2.0]}})
+    assert np.isnan(space.variables[0].baseline)
+    study = rm.run_study(veh, pop=8, gen=2, seed=1, variables=space, full=False)
+    rm.write_study(study, tmp_path)
+    sel = json.loads((tmp_path / "selected.json").read_text())
+    want = rm.handling_metrics(veh).to_dict()
+    for k in rm.METRIC_KEYS:
+        assert sel["baseline_metrics"][k] == pytest.approx(want[k], rel=1e-9)
+    assert sel["percent_change"]["front.spring"] is None  # no index to compare with

@@ -172,6 +172,29 @@ class Constraints:
         return tuple(k for k, _, _ in self.metrics)
 
 
+def with_part_stress(vehicle, constraints: Constraints, space) -> Constraints:
+    """``constraints`` with a stress limit for every part ``space`` varies that states its
+    ``allowed_stress_mpa`` (a part on offer keeps within it).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The study's vehicle (its ``parts``).
+    constraints : Constraints
+        The study's constraints.
+    space : DesignSpace
+        The design variables.
+    """
+    varied = {".".join(k.split(".")[:2]) for k in space.keys
+              if len(k.split(".")) >= 2 and k.split(".")[1] in ("antiroll_bar", "spring")}
+    limited = tuple(sorted(p for p in varied if p not in constraints.part_stress and
+                           (vehicle.parts or {}).get(p.split(".")[0], {}).get(
+                               p.split(".")[1], {}).get("allowed_stress_mpa") is not None))
+    if not limited:
+        return constraints
+    return dataclasses.replace(constraints, part_stress=constraints.part_stress + limited)
+
+
 def violations(vehicle, constraints: Constraints, *, speed_kmh=SPEED_KMH, **opts) -> list:
     """The constraints the vehicle's own design violates: (name, its value, the limit) each,
     in the constraints' order (what an infeasible study names).
@@ -819,14 +842,7 @@ def optimize(
                          "[variables] takes no [bounds])")
     space = variables if variables is not None else paper_space(vehicle, bounds)
     lo, hi = space.lower, space.upper
-    varied = {".".join(k.split(".")[:2]) for k in space.keys
-              if len(k.split(".")) >= 2 and k.split(".")[1] in ("antiroll_bar", "spring")}
-    limited = tuple(sorted(p for p in varied if p not in constraints.part_stress and
-                           (vehicle.parts or {}).get(p.split(".")[0], {}).get(
-                               p.split(".")[1], {}).get("allowed_stress_mpa") is not None))
-    if limited:  # a part on offer keeps within its stress limit
-        constraints = dataclasses.replace(constraints,
-                                          part_stress=constraints.part_stress + limited)
+    constraints = with_part_stress(vehicle, constraints, space)
     objectives = tuple(objectives or ())
     from rollmatch.core.registry import metric
 

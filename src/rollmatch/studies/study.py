@@ -561,8 +561,11 @@ def run_study(
                    aggregate=aggregate, **opts)
     baseline_x = vehicle.design()
     if general:  # every later evaluation of a design through the same space
+        from rollmatch.studies.optimization import with_part_stress
+
         opts["space"] = variables
         baseline_x = variables.baseline
+        constraints = with_part_stress(vehicle, constraints or Constraints(), variables)
     if cases:  # and in the same cases
         opts.update(cases=tuple(cases), aggregate=aggregate)
     timings = {"optimize_s": res.seconds}
@@ -598,9 +601,13 @@ def run_study(
         "paper_designs": _paper_against_front(vehicle, res, constraints, opts),
     }
     # the baseline evaluated exactly as the objectives (model, frequency, band)
+    base_opts = opts
+    if not np.all(np.isfinite(baseline_x)):  # the file's part is in no catalogue: as the file is
+        base_opts = {k: v for k, v in opts.items() if k != "space"}
+        baseline_x = vehicle.design()
     _, _, base_m = evaluate_objectives(vehicle, baseline_x[None], model=model,
                                        band_hz=res.settings["band_hz"], constraints=constraints,
-                                       **opts)
+                                       **base_opts)
     if not full:
         timings["total_s"] = time.perf_counter() - t0
         return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
