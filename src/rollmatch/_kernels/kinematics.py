@@ -130,7 +130,7 @@ def _newton(o, R, r0, H, rod2, zt, vel, res, jac, jz, step, work, rhs, Rn, tol, 
     return False
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def solve_corners(x0, chassis, abc, rod2, side2, travel, tol=1e-8, max_iter=30):
     """Triangles X (G, T, 3, 3), their travel rates dX (G, T, 3, 3), the angular velocity per
     unit travel W (G, T, 3) and convergence (G, T),

@@ -59,7 +59,7 @@ def response1(real, i, f, r, g_f, g_r, freq, gravity):
             _det3(a00, a01, b0, a10, a11, b1, a20, a21, 0.0) * rd)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def response(real, cf, cr, gf, gr, freq, gravity):
     """(V, R, Φ) per rad of steering-wheel angle, complex (N,); ``real`` (16, N) holds
     :data:`FIELDS`, ``freq`` (N,) the frequencies [Hz]."""
@@ -81,7 +81,7 @@ def _mul(p, q, out):
             out[i + j] += p[i] * q[j]
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def coefficients(real, cf, cr, gf, gr, gravity):
     """Denominator (N, 5) and the numerators of V, R, Φ per rad of road-wheel angle (N, 4),
     (N, 4), (N, 3): Cramer's rule on the polynomial matrix of

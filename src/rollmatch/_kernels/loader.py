@@ -4,7 +4,9 @@ The kernels are optional accelerations of numpy reference paths: :func:`compiled
 ``None`` (the caller keeps its numpy path) when numba cannot be imported or when the
 environment sets ``ROLLMATCH_NUMBA=0``.
 
-Every kernel call holds one process-wide lock: a kernel already runs on all cores, and
+Every kernel call holds one process-wide lock (and releases the interpreter's, ``nogil``: the
+decision page's server threads go on while a verification runs): a kernel already runs on all
+cores, and
 numba's ``workqueue`` threading layer (the only one where neither TBB nor OpenMP is available)
 aborts the process when two threads launch parallel kernels at once (the decision page's
 verification thread beside its server, a user's own threads).

@@ -227,7 +227,7 @@ def _yaw_peak(num, den, i, x, scale, iterations, work):
     return math.sqrt(xr)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def metrics(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, iterations,
             with_peak):
     """yaw-rate, roll and sideslip gains, f4, a_y delay and yaw-a_y delay (6, N) of the
@@ -260,7 +260,7 @@ def _one(den, n_r, n_ay, n_phi, n_beta, frequency_hz, x_grid, scale, n_steps, it
     out[5, i] = -(ph_ay - ph_r) / w
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def yaw_mode(d, w_roll, zeta_roll):
     """Yaw-mode natural frequency [rad/s] and damping (2, N) of quartic denominators ``d``
     (N, 5): Bairstow's split into the roll-mode quadratic from the uncoupled roll mode, each

@@ -177,7 +177,7 @@ def _derivatives(x, dx, dsw, ay_prev, W, B, P, v61, u, grav, comp, relax_rate, n
     return _body(x, dx, fy_tot, yaw, B, u, grav)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def integrate(W, B, P, v61, u, grav, comp, relax_rate, ns, h, steer, sample_step, sample_theta,
               out):
     """RK4 of every design (rows of ``W``, ``B``) from rest.
@@ -353,7 +353,7 @@ def _derivatives_lanes(x, dx, dsw, ay_prev, W8, B, b0, PW8, var, u, grav, comp, 
                                L[14, dd])
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy", fastmath={"contract"})
 def integrate_lanes(W, B, PW, var, u, grav, comp, h, steer, sample_step, sample_theta, out):
     """:func:`integrate` without relaxation, :data:`LANES` designs at a time with their wheels
     in SIMD lanes (:func:`_derivatives_lanes`); the last block overlaps the one before it
@@ -465,7 +465,7 @@ def _turn_inputs(zk, mode, steer, radius, r, u, zr):
     return zk[2] / u, u
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def steady_turns(W, B, P, v61, grav, comp, u, r, z, active, max_iter, tol, fd, damp, ok, sign,
                  jac, reuse, mode, steer, radius):
     """Newton's method with Broyden's updates on the steady turn of every active design
@@ -633,7 +633,7 @@ def _map_states(Zs, per, idx, count, mode, steer, radius, u, r, Zr, R, U):
             Zr[q, k] = zr[k]
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy", fastmath={"contract"})
 def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol, fd, damp,
                        ok, sign, jac, reuse, mode, steer, radius):
     """:func:`steady_turns` of :data:`TURN_LANES` designs at a time, their wheels in SIMD
@@ -817,7 +817,7 @@ def _swap_places(p, q, idx, W4, B4, Z, F, J, det, prev, okb, DZ):
     okb[p], okb[q] = okb[q], okb[p]
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy", fastmath={"contract"})
+@nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy", fastmath={"contract"})
 def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
     """The tyre slip angles (K, N, 4) [rad] of fl, fr, rl, rr (with their compliance steer)
     of K steady turns of each design, ``z`` (K, N, 3) of (v, φ, δ_sw) at yaw rates ``r`` and

@@ -223,7 +223,7 @@ def _gain_at(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2
     return abs(R), cf, cr, ok
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravity):
     """The fixed point at the metric frequency of every design: stiffnesses (2, N) complex,
     response (4, N) complex (V, R, Φ, a_y), amplitudes (4, N) (slips, load transfers),
@@ -252,7 +252,7 @@ def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravit
     return stiff, resp, amps, iters, conv
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 def peak_and_steady(real, A, P, var, amp, tau, freq, f_start, stiff, tol, f_max, n_nodes,
                     gravity, max_steps, max_iter):
     """f4 and the gain there (quasilinear._yaw_peak for one design: Newton on central

@@ -44,7 +44,7 @@ def _jabs2(c, n, w):
     return re * re + im * im
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def peak_fit(hh, fs, n_num, n_den, iterations, x_grid, w0, grid, grid_s, scale):
     """f4, low, high, ripple, peak ratio (5, N) of the fits to the rows of ``hh`` (N, F) at
     s = j·fs (s/w0); ``grid`` [Hz] and ``grid_s`` (its s/w0) the band's search grid,

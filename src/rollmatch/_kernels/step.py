@@ -77,7 +77,7 @@ def _response(p, c, cs, cg, back, h0, kk, ramp, t):
     return kk * y, kk * dy, kk * d2y
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, nogil=True, cache=True)
 def linear_step(den, num, h0, yss, kk, ramp, t0, times, level, steps, out, ok):
     """``out[i, o]`` = (response time, peak time, overshoot [%]) of output o of design i,
     from the transfer functions' coefficients (increasing powers): ``den`` (N, n + 1),

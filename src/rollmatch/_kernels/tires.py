@@ -238,7 +238,7 @@ def nodes(n):
     return co, si
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 def harmonic(P, var, fz_static, dfz, alpha, gamma, n):
     """First harmonic of the axle force (complex, (N,)) for complex amplitudes (N,) of the
     load transfer, slip and inclination, ``n`` midpoint nodes on the half cycle; ``var`` the

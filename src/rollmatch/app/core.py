@@ -315,6 +315,24 @@ def _checks(data, x, metrics) -> list[dict]:
     return out
 
 
+#: {id(AppData): (the data, its baseline's metrics)}: the baseline is evaluated once per page
+_BASELINES: dict = {}
+
+
+def _baseline_metrics(data: AppData) -> dict:
+    """The baseline's metrics in the page's live model (computed once per study)."""
+    from rollmatch.analysis import handling_metrics
+
+    hit = _BASELINES.get(id(data))
+    if hit is None or hit[0] is not data:
+        m = handling_metrics(data.vehicle, np.asarray(data.baseline, float)[None],
+                             **data.options())
+        hit = _BASELINES[id(data)] = (data, m.to_dict(0))
+        while len(_BASELINES) > 8:  # a few studies at most (tests build several)
+            _BASELINES.pop(next(iter(_BASELINES)))
+    return dict(hit[1])
+
+
 def evaluate_design(data: AppData, design) -> dict:
     """A design's metrics beside the baseline's, in the page's live model.
 
@@ -337,9 +355,8 @@ def evaluate_design(data: AppData, design) -> dict:
     from rollmatch.physics.suspension import roll_stiffness
 
     x = np.asarray(design, float).reshape(4)
-    X = np.stack([x, data.baseline])
-    m = handling_metrics(data.vehicle, X, **data.options())
-    d, b = m.to_dict(0), m.to_dict(1)
+    m = handling_metrics(data.vehicle, x[None], **data.options())
+    d, b = m.to_dict(0), _baseline_metrics(data)
     change = {}
     for k in METRIC_KEYS:
         change[k] = (None if d[k] is None or b[k] is None or b[k] == 0
