@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rollmatch._kernels.policy import NUMBA_MIN
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import (
@@ -319,14 +320,23 @@ def _checks(data, x, metrics) -> list[dict]:
 _BASELINES: dict = {}
 
 
+def _live_metrics(data: AppData, x):
+    """One design's metrics in the page's live model, on the compiled path: enough copies of
+    it for the kernels (policy.NUMBA_MIN) take ~4 ms where the numpy path takes ~30 ms for one
+    row (the same values to 1e-12); a page under load spends its time here."""
+    from rollmatch.analysis import handling_metrics
+
+    rows = max(NUMBA_MIN["quasilinear.metric_point"], NUMBA_MIN["metrics.metrics"])
+    X = np.repeat(np.asarray(x, float).reshape(1, 4), rows, axis=0)
+    return handling_metrics(data.vehicle, X, **data.options())[:1]
+
+
 def _baseline_metrics(data: AppData) -> dict:
     """The baseline's metrics in the page's live model (computed once per study)."""
-    from rollmatch.analysis import handling_metrics
 
     hit = _BASELINES.get(id(data))
     if hit is None or hit[0] is not data:
-        m = handling_metrics(data.vehicle, np.asarray(data.baseline, float)[None],
-                             **data.options())
+        m = _live_metrics(data, data.baseline)
         hit = _BASELINES[id(data)] = (data, m.to_dict(0))
         while len(_BASELINES) > 8:  # a few studies at most (tests build several)
             _BASELINES.pop(next(iter(_BASELINES)))
@@ -351,11 +361,10 @@ def evaluate_design(data: AppData, design) -> dict:
         :data:`CHECKS` row, with ``value`` and ``ok``), ``roll_stiffness`` (front, rear, total
         [N·m/rad], front share [-]) and ``stable``.
     """
-    from rollmatch.analysis import handling_metrics
     from rollmatch.physics.suspension import roll_stiffness
 
     x = np.asarray(design, float).reshape(4)
-    m = handling_metrics(data.vehicle, x[None], **data.options())
+    m = _live_metrics(data, x)
     d, b = m.to_dict(0), _baseline_metrics(data)
     change = {}
     for k in METRIC_KEYS:
