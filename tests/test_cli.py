@@ -879,13 +879,9 @@ def test_the_cli_notes_a_compilation_once_with_its_time(capsys):
     with cli._compile_notes():
         f(3.0, 2.0)
     assert capsys.readouterr().err == ""
-    cli._quiet(True)
-    try:
-        with cli._compile_notes() as report:
-            f(1j, 2j)
-            assert cli._compile_seconds() == report.seconds > 0
-    finally:
-        cli._quiet(False)
+    with cli._compile_notes() as report:  # (--quiet no longer changes the notes)
+        f(1j, 2j)
+        assert cli._compile_seconds() == report.seconds > 0
     assert "note: compiled 1 kernel(s) in" in capsys.readouterr().err
     other = numba.njit(lambda x: x + 1)  # this test module's: not a rollmatch kernel
     with cli._compile_notes():

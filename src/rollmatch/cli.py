@@ -74,13 +74,8 @@ def _out_dir(out) -> Path:
 
 
 #: the running command's compile report (:func:`_compile_notes`), for a throughput line that
-#: leaves the compilation out
+#: leaves the compilation out (--quiet hides progress bars only, never these notes)
 _COMPILING = [None]
-
-
-def _quiet(quiet: bool) -> None:
-    """A command's --quiet hides its progress bar only: the compile notes stay (they say why a
-    first run is slow) and throughputs leave the compile time out."""
 
 
 @contextlib.contextmanager
@@ -635,7 +630,6 @@ def explore(vehicle, n, method, model, fmt, chunk, seed, sensitivity_n, study_fi
 
     from rollmatch.core.io import output_lock
 
-    _quiet(quiet)
     with output_lock(outdir, "explore"), get_backend("local", workers, scheduler) as backend:
         prog = Progress(TextColumn("[bold]exploring"), BarColumn(),
                         TextColumn("{task.completed:,.0f}/{task.total:,.0f} designs"),
@@ -835,7 +829,6 @@ def _run_study(vehicle, pop, gen, seed, model, algorithm, method, study_file, ou
     from rollmatch.core.io import output_lock
 
     checkpoint = outdir / "checkpoint.npz"
-    _quiet(quiet)
     if resume and not checkpoint.is_file():
         click.echo(f"note: no checkpoint in {outdir}: starting from generation 1", err=True)
     elif resume:

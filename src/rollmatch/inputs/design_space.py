@@ -25,7 +25,7 @@ import numpy as np
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import DESIGN_KEYS
 
-__all__ = ["DesignSpace", "Variable", "design_space", "paper_space"]
+__all__ = ["DesignSpace", "Variable", "design_space", "paper_space", "unit_of"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,7 +70,7 @@ class Variable:
     def unit(self) -> str:
         """The file unit, from the key's name (``_n_per_mm`` -> ``N/mm``; a catalogue's
         index ``-``)."""
-        return "-" if self.catalogue else _unit(self.key)
+        return "-" if self.catalogue else unit_of(self.key)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,7 +188,9 @@ _UNITS = (("_n_per_mm", "N/mm"), ("_nm_per_rad", "N·m/rad"), ("_ns_per_m", "N·
           ("_kgm2", "kg·m²"), ("_kg", "kg"), ("_mm", "mm"), ("_kpa", "kPa"), ("_kmh", "km/h"))
 
 
-def _unit(key: str) -> str:
+def unit_of(key: str) -> str:
+    """A vehicle-file key's unit from its name (``front.damper_rate_ns_per_m`` -> ``N·s/m``;
+    ``-`` for a ratio)."""
     for suffix, unit in _UNITS:
         if key.endswith(suffix):
             return unit
@@ -243,7 +245,7 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
     DesignSpace
         In the table's order.
     """
-    from rollmatch.inputs.vehicle import HARDPOINT_DERIVED, PART_KEYS, _parameter
+    from rollmatch.inputs.vehicle import HARDPOINT_DERIVED, PART_KEYS, PART_RATES, _parameter
 
     if not isinstance(table, dict) or not table:
         raise InputError(where, table, "must be a table of vehicle-file paths and their bounds "
@@ -275,8 +277,6 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
                 and (vehicle.hardpoints or {}).get(section) is not None:
             raise InputError(at, spec, f"{section}'s hardpoints derive this key: vary the "
                              "geometry, or type the lumped values in instead of the hardpoints")
-        from rollmatch.inputs.vehicle import PART_RATES
-
         given_by = [part for part in ((vehicle.parts or {}).get(section) or {})
                     if PART_RATES[part][0] == name]
         if given_by:

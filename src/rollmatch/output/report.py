@@ -489,10 +489,10 @@ def _design_value(key, v) -> str:
         return f"{v / 1e3:.1f} kN·m/rad"
     if key in DESIGN_KEYS:
         return f"{v:.1f} N/mm"
-    from rollmatch.inputs.design_space import Variable
+    from rollmatch.inputs.design_space import unit_of
 
     text = f"{v:.0f}" if abs(v) >= 1e4 else f"{v:.4g}"
-    return f"{text} {Variable(key, v, v, v).unit}"
+    return f"{text} {unit_of(key)}"
 
 
 #: the vehicle facts the report shows (keys of ``vehicle_characteristics``)

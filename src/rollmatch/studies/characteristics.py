@@ -335,7 +335,7 @@ def part_stress(vehicle, axle: str, part: str):
         The part (:data:`rollmatch.inputs.vehicle.PART_KEYS`).
     """
     from rollmatch.physics import parts as P
-    from rollmatch.physics.suspension import GRAVITY
+    from rollmatch.physics.suspension import GRAVITY, sprung_masses
 
     spec = {k: v if isinstance(v, str) else np.asarray(v, dtype=float)
             for k, v in vehicle.parts[axle][part].items()}
@@ -345,9 +345,7 @@ def part_stress(vehicle, axle: str, part: str):
         return P.antiroll_bar_stress(np.deg2rad(spec["max_roll_deg"]), spec["diameter_mm"] * 1e-3,
                                      spec["active_length_mm"] * 1e-3, spec["lever_arm_mm"] * 1e-3,
                                      spec["link_spacing_mm"] * 1e-3, g)
-    share = (vehicle.cg_to_rear_axle if axle == "front" else vehicle.cg_to_front_axle) / \
-        vehicle.wheelbase
-    corner = 0.5 * vehicle.sprung_mass * GRAVITY * share  # at the wheel [N]
+    corner = 0.5 * sprung_masses(vehicle)[0 if axle == "front" else 1] * GRAVITY  # wheel [N]
     mr = np.asarray(ax.spring_motion_ratio, dtype=float)
     return P.spring_stress_at_travel(ax.spring_rate, corner / mr, spec["travel_mm"] * 1e-3, mr,
                                      spec["wire_diameter_mm"] * 1e-3,

@@ -185,11 +185,14 @@ def with_part_stress(vehicle, constraints: Constraints, space) -> Constraints:
     space : DesignSpace
         The design variables.
     """
-    varied = {".".join(k.split(".")[:2]) for k in space.keys
-              if len(k.split(".")) >= 2 and k.split(".")[1] in ("antiroll_bar", "spring")}
-    limited = tuple(sorted(p for p in varied if p not in constraints.part_stress and
-                           (vehicle.parts or {}).get(p.split(".")[0], {}).get(
-                               p.split(".")[1], {}).get("allowed_stress_mpa") is not None))
+    from rollmatch.inputs.vehicle import PART_KEYS
+
+    varied = {tuple(k.split(".")[:2]) for k in space.keys
+              if len(k.split(".")) >= 2 and k.split(".")[1] in PART_KEYS}
+    limited = tuple(sorted(f"{ax}.{part}" for ax, part in varied
+                           if f"{ax}.{part}" not in constraints.part_stress
+                           and ((vehicle.parts or {}).get(ax) or {}).get(part, {}).get(
+                               "allowed_stress_mpa") is not None))
     if not limited:
         return constraints
     return dataclasses.replace(constraints, part_stress=constraints.part_stress + limited)
