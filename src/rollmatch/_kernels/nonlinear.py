@@ -272,8 +272,10 @@ def _secant_lanes(a0, a_k, ta, d, c, b, e, shy, svy, sd, st, tr, g0, mg0, gam, d
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series, store):
-    """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6),
-    with ``store`` its tyre's slip angle too (row 15: the compliance-steered slip);
+    """Each lane's wheel force and yaw moment (rows 7, 8 of ``L``) from its inputs (rows 0-6);
+    with ``store``, row 8 holds the tangent of the tyre's slip angle (of the compliance-steered
+    slip) instead of the yaw moment (a select: a store to a third row, or on a branch, kept
+    the loop from vectorising, 2.5× the evaluation's time);
     with ``series`` (a constant) the compliance-steered slips' tangents come from the
     kinematic slip's by :func:`_tan_series`, and the count of lanes whose compliance steer
     exceeds its range (0.05 rad) is returned (the caller then repeats with ``vtan``)."""
@@ -301,15 +303,12 @@ def _lane_forces(L, W8, PW8, v61, pk2, u, comp, nl, series, store):
             else:
                 t1 = vtan(a1)
             fy = _fy_at_lanes(t1, d, c, b, e, shy, svy)
-            if store:  # uniform, as comp
-                L[15, lane] = a1
         else:
+            t1 = ta
             fy = _fy_at_lanes(ta, d, c, b, e, shy, svy)
-            if store:
-                L[15, lane] = vatan(ta)
         fyx = fy / math.sqrt(1.0 + td * td)
         L[7, lane] = fyx
-        L[8, lane] = W8[0, lane] * fyx + W8[1, lane] * fyx * td
+        L[8, lane] = t1 if store else W8[0, lane] * fyx + W8[1, lane] * fyx * td
     return n_big
 
 
@@ -579,8 +578,9 @@ def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F, store
     ``R`` and speed ``U``), their wheels in SIMD lanes (:func:`_lane_forces`, lane 4 d + j):
     the slips from v/u and r/u (the kinematics depend on them only), the body equations per
     state at its own speed. ``Wl``, ``PWl`` the states' wheel columns, ``Bl`` their body rows,
-    ``L`` (15, 4 m) scratch (16 rows with ``store``: row 15 the tyres' slip angles); ``F``
-    (m, 3) receives v', r', p'. With ``count`` >= 0, the first ``count`` states only."""
+    ``L`` (15, 4 m) scratch; ``F`` (m, 3) receives v', r', p'. With ``store``, row 8 of ``L``
+    receives the tangents of the tyres' slip angles instead and ``F`` is not filled. With
+    ``count`` >= 0, the first ``count`` states only."""
     m = Z.shape[0] if count < 0 else count
     for dd in range(m):
         phi = Z[dd, 1]
@@ -602,6 +602,8 @@ def _turn_residual_lanes(Z, R, U, Wl, Bl, PWl, v61, pk2, grav, comp, L, F, store
             L[6, lane] = U[dd] * R[dd]
     if _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, True, store):
         _lane_forces(L, Wl, PWl, v61, pk2, 1.0, comp, 4 * m, False, store)
+    if store:
+        return
     x = np.zeros(4)
     dx = np.zeros(4)
     for dd in range(m):
@@ -842,7 +844,7 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
         U4 = np.empty(nd)
         R4 = np.empty(nd)
         _pack_block(W, B, PW, np.arange(b0, b0 + nd), nd, 1, W4, B4, PW4)
-        L = np.zeros((16, 4 * nd))
+        L = np.zeros((15, 4 * nd))
         F = np.empty((nd, 3))
         for q in range(K):
             for dd in range(nd):
@@ -853,4 +855,4 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
             _turn_residual_lanes(Z, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L, F, True)
             for dd in range(nd):
                 for j in range(4):
-                    out[q, b0 + dd, j] = L[15, 4 * dd + j]
+                    out[q, b0 + dd, j] = math.atan(L[8, 4 * dd + j])
