@@ -156,11 +156,7 @@ def test_the_example_study_optimises_springs_bars_dampers_and_compliance(tmp_pat
         assert sel["metrics"][k] == pytest.approx(m[k], rel=1e-9)
 
 
-def test_run_with_variables_and_bad_variables_are_one_error_line(tmp_path):
-    p = _cli("run", "--study", EXAMPLE, "--out", tmp_path / "r")
-    assert p.returncode == 2 and p.stderr.count("error:") == 1
-    assert "variables" in p.stderr and "rollmatch optimize" in p.stderr
-    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())
+def test_bad_variables_are_one_error_line(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[variables]\n"front.spring_rate_nper_mm" = [20, 90]\n')
     p = _cli("optimize", "--study", bad, "--out", tmp_path / "b")

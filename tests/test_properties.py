@@ -83,11 +83,13 @@ def test_no_exception_no_nan_and_batched_equals_single(v, scale):
         one = rm.handling_metrics(v, designs=X[i : i + 1], model=model).as_array()[0]
         # (f4 of the quasi-linear model is a maximum found by Newton steps on central
         # differences, which amplify rounding, and stopped after a step below 1e-5 f4 — the
-        # next would be about 1e-10 f4 — so it is settled to a few 1e-10: 1e-9; hypothesis
-        # found 1.35e-10 at f4 = 0.1999 Hz, on the code of 9815d2f too)
+        # next would be about 1e-10 f4 — so it is settled to a few 1e-10 where the peak is
+        # sharp; hypothesis found 1.35e-10 at f4 = 0.1999 Hz, on the code of 9815d2f too, and
+        # 1.2e-8 at the flat peak of a car with f4 = 0.094 Hz, where the differences' rounding
+        # moves the stop: 1e-7, far below any f4 that matters and far above a wrong design)
         np.testing.assert_allclose(np.delete(one, 3), np.delete(A[i], 3), rtol=1e-12,
                                    equal_nan=True)
-        np.testing.assert_allclose(one[3], A[i, 3], rtol=1e-12 if model == "linear" else 1e-9,
+        np.testing.assert_allclose(one[3], A[i, 3], rtol=1e-12 if model == "linear" else 1e-7,
                                    equal_nan=True)
 
 

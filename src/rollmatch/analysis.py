@@ -292,22 +292,22 @@ def _stepped_metrics(vehicle, designs, frequency_hz, amplitude_deg, speed_kmh, s
     f = np.unique(np.concatenate([grid, [frequency_hz], np.geomspace(0.05, frequency_hz, 4)]))
     S = stepped_sine(vehicle, f, designs, amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
                      step_s=step_s)
-    single = designs is None
+    single = designs is None and not vehicle.batch_shape
     r = np.atleast_2d(S.yaw_rate)
     gr = np.abs(r[:, np.isin(f, grid)])
     i = np.argmax(gr, axis=1)
     inner = (i > 0) & (i < grid.size - 1)
     fpk = grid[np.clip(i, 0, grid.size - 1)]
-    X = vehicle.design()[None] if single else np.asarray(designs, float).reshape(-1, 4)
+    n, pick = _design_rows(vehicle, designs)
     # refine: five points 0.025 Hz apart around each grid peak, parabola through the top three
     df = 0.025
     local = fpk[:, None] + df * np.arange(-2, 3)[None, :]
-    f4 = np.full(X.shape[0], np.nan)
-    peak_gain = np.full(X.shape[0], np.nan)
+    f4 = np.full(n, np.nan)
+    peak_gain = np.full(n, np.nan)
     j = np.flatnonzero(inner)  # every design's own local grid, all in one batch
     if j.size:
-        h, _, _ = _stepped_pairs(vehicle, np.repeat(X[j], 5, axis=0), local[j].ravel(),
-                                 amplitude_deg, speed_kmh, step_s, 1e-4)
+        h, _, _ = _stepped_pairs(pick, np.repeat(j, 5), local[j].ravel(), amplitude_deg,
+                                 speed_kmh, step_s, 1e-4)
         g = np.abs(h["yaw_rate"]).reshape(j.size, 5)
         k = np.clip(np.argmax(g, axis=1), 1, 3)
         y0, y1, y2 = (np.take_along_axis(g, (k + o)[:, None], 1)[:, 0] for o in (-1, 0, 1))
@@ -450,10 +450,24 @@ def _check_frequencies(frequencies_hz, lo=0.0, hi=np.inf):
     return f
 
 
-def _stepped_pairs(vehicle, X, f, amplitude_deg, speed_kmh, step_s, tol):
-    """Stepped sines of (design row, frequency) pairs, in bounded memory and time: pairs in
-    groups of frequencies within a factor 2 of each other (each group's record length and
-    sampling follow its own lowest and highest frequency), at most STEPPED_CHUNK pairs per
+def _design_rows(vehicle, designs):
+    """``(n, rows)``: the number of designs and ``rows(index) -> Vehicle`` of those designs
+    (repeats allowed), from design rows (N, 4), a batch of vehicles (``designs`` None) or one
+    vehicle (n = 1)."""
+    if designs is not None:
+        X = np.asarray(designs, dtype=float).reshape(-1, 4)
+        return X.shape[0], lambda idx: vehicle.with_designs(X[idx])
+    if vehicle.batch_shape:
+        return vehicle.batch_shape[0], vehicle.take
+    X = vehicle.design()[None]
+    return 1, lambda idx: vehicle.with_designs(X[idx])
+
+
+def _stepped_pairs(rows, d, f, amplitude_deg, speed_kmh, step_s, tol):
+    """Stepped sines of (design, frequency) pairs (the designs ``d``, the vehicles of
+    ``rows`` of :func:`_design_rows`), in bounded memory and time: pairs in groups of
+    frequencies within a factor 2 of each other (each group's record length and sampling
+    follow its own lowest and highest frequency), at most STEPPED_CHUNK pairs per
     integration. Returns flat arrays in the order of the pairs."""
     from rollmatch.manoeuvres.sweep import stepped_sine_response
 
@@ -470,11 +484,11 @@ def _stepped_pairs(vehicle, X, f, amplitude_deg, speed_kmh, step_s, tol):
         start = i
         for c in range(0, group.size, STEPPED_CHUNK):
             idx = group[c : c + STEPPED_CHUNK]
-            h, d, ok = stepped_sine_response(vehicle.with_designs(X[idx]), f[idx],
-                                             amplitude_deg=amplitude_deg, speed_kmh=speed_kmh,
-                                             step_s=step_s, tol=tol)
+            h, dd, ok = stepped_sine_response(rows(d[idx]), f[idx],
+                                              amplitude_deg=amplitude_deg,
+                                              speed_kmh=speed_kmh, step_s=step_s, tol=tol)
             for k in H:
-                H[k][idx], dist[k][idx] = h[k], d[k]
+                H[k][idx], dist[k][idx] = h[k], dd[k]
             settled[idx] = ok
     return H, dist, settled
 
@@ -526,17 +540,14 @@ def stepped_sine(
     _check_number("amplitude_deg", amplitude_deg, 1e-6, 720.0)
     _check_number("tol", tol, 1e-9, 0.1)
     f = _check_frequencies(frequencies_hz, hi=10.0)
-    if designs is None:
-        X = vehicle.design()[None]
-    else:
-        X = np.asarray(designs, dtype=float).reshape(-1, 4)
-    n, m = X.shape[0], f.size
+    n, pick = _design_rows(vehicle, designs)
+    m = f.size
     rows, cols = np.repeat(np.arange(n), m), np.tile(np.arange(m), n)
-    h, d, ok = _stepped_pairs(vehicle, X[rows], f[cols], amplitude_deg, speed_kmh, step_s, tol)
+    h, d, ok = _stepped_pairs(pick, rows, f[cols], amplitude_deg, speed_kmh, step_s, tol)
     H = {k: v.reshape(n, m) for k, v in h.items()}
     dist = {k: v.reshape(n, m) for k, v in d.items()}
     settled = ok.reshape(n, m)
-    shape = (m,) if designs is None else (n, m)
+    shape = (m,) if designs is None and not vehicle.batch_shape else (n, m)
     return FrequencyResponse(
         frequency_hz=f, model="nonlinear-stepped",
         **{k: v.reshape(shape) for k, v in H.items()},

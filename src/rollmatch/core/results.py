@@ -753,10 +753,10 @@ class StudyResult:
     baseline_metrics : Metrics
         The baseline evaluated exactly as the objectives are (same model, frequency, band).
     design_names : tuple of str
-        Names of the compared designs (baseline, compromise, the ±20 % designs); empty for
-        ``"optimize"``.
-    designs : ndarray (D, 4)
-        Their four stiffnesses (file units).
+        Names of the compared designs (baseline, compromise, and with the paper's four
+        variables the ±20 % designs); empty for ``"optimize"``.
+    designs : ndarray (D, n)
+        Their design variables (file units; the paper's four stiffnesses by default).
     metrics : dict
         ``{model: Metrics}`` of the compared designs (objective model and nonlinear sweep).
     tables : pandas.DataFrame or None
@@ -777,6 +777,10 @@ class StudyResult:
     standard_tests : dict
         ``{procedure: TestResult}`` of the baseline and the compromise (step steer,
         steady-state circular, sine with dwell); empty for ``"optimize"``.
+    case_metrics : dict
+        ``{case name: {model: Metrics}}`` of the compared designs in every load case (the
+        objective model and the nonlinear sweep; ``run`` with [[cases]], else empty). The
+        tables, FRFs and standard tests above are the first case's.
     """
 
     vehicle: object
@@ -795,6 +799,7 @@ class StudyResult:
     study: str = "custom"
     stepped_frf: FrequencyResponse | None = None
     standard_tests: dict = field(default_factory=dict)
+    case_metrics: dict = field(default_factory=dict)
 
     @property
     def compromise(self) -> np.ndarray:

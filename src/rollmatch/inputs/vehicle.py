@@ -312,6 +312,43 @@ class Vehicle:
         shapes = [np.shape(v) for v in _iter_values(self)]
         return np.broadcast_shapes(*shapes) if shapes else ()
 
+    def take(self, index) -> Vehicle:
+        """The designs ``index`` of a batch of vehicles (repeats allowed): every array-valued
+        parameter (and a part's varied geometry) broadcast to :attr:`batch_shape` and indexed.
+
+        Parameters
+        ----------
+        index : array_like of int, shape (M,)
+            Rows of the batch [-].
+
+        Returns
+        -------
+        Vehicle
+            A batch of M vehicles.
+        """
+        shape = self.batch_shape
+        if len(shape) != 1:
+            raise InputError("vehicle", f"batch of shape {shape}",
+                             "take() needs a 1-D batch of designs")
+        idx = np.asarray(index, dtype=np.int64)
+
+        def pick(v):
+            return np.broadcast_to(v, shape)[idx] if isinstance(v, np.ndarray) and v.ndim else v
+
+        def axle(a):
+            return dataclasses.replace(a, **{g.name: pick(getattr(a, g.name))
+                                             for g in dataclasses.fields(a)})
+
+        parts = None if self.parts is None else {
+            ax: {p: {k: pick(v) for k, v in spec.items()} for p, spec in d.items()}
+            for ax, d in self.parts.items()}
+        top = {f.name: pick(getattr(self, f.name)) for f in dataclasses.fields(self)
+               if f.name not in ("name", "source", "warnings", "tire", "hardpoints",
+                                 "accepted_implausible", "tire_origin", "parts", "front",
+                                 "rear")}
+        return dataclasses.replace(self, front=axle(self.front), rear=axle(self.rear),
+                                   parts=parts, **top)
+
     # -- substitution ------------------------------------------------------------------------
     def with_designs(self, designs) -> Vehicle:
         """Return the vehicle with the four design variables set from ``designs``.

@@ -240,7 +240,7 @@ def sine_with_dwell(
         raise InputError("path", path, "must be 'auto', 'numpy' or 'numba'")
     veh, scalar = as_batch(vehicle, designs)
     u = st["speed_kmh"] / 3.6
-    n = np.asarray(veh.design()).shape[-1]
+    n = veh.batch_shape[0]
     turn, ok = steady_turns_at(veh, u, np.full(n, st["reference_g"] * GRAVITY), path)
     if not ok.all() and strict:
         bad = np.flatnonzero(~ok)
@@ -255,7 +255,7 @@ def sine_with_dwell(
     unit = SineWithDwell(amplitude_deg=float(np.rad2deg(1.0)), frequency_hz=st["frequency_hz"],
                          dwell_s=st["dwell_s"], start_s=0.2, after_s=1.75 + 0.1, dt=SAMPLE_S)
     rep = np.repeat(np.arange(n), k)
-    runs = veh.with_designs(np.asarray(veh.design()).T[rep])
+    runs = veh.take(rep)
     steer = ScaledInput(unit, np.deg2rad(amps.reshape(-1)))
     sim = time_response(runs, steer, u, path="numpy" if path == "numpy" else "auto")
     t = sim.time

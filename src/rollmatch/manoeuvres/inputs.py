@@ -40,16 +40,16 @@ def as_batch(vehicle, designs):
     Parameters
     ----------
     vehicle : Vehicle
-        The vehicle (its own design, or a batch already).
+        The vehicle (its own design, or a batch already: any of its parameters an array over
+        the designs, :meth:`~rollmatch.inputs.vehicle.Vehicle.with_params`).
     designs : array_like, shape (N, 4) or (4,), optional
         Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
     """
     if designs is not None:
         x = np.asarray(designs, dtype=float)
         return vehicle.with_designs(np.atleast_2d(x)), x.ndim == 1
-    d = np.asarray(vehicle.design(), dtype=float)
-    if d.ndim == 1:
-        return vehicle.with_designs(d[None, :]), True
+    if not vehicle.batch_shape:
+        return vehicle.with_designs(np.asarray(vehicle.design(), dtype=float)[None, :]), True
     return vehicle, False
 
 

@@ -464,7 +464,7 @@ def steady_turns_at(veh, u, ay, path):
 def _nonlinear(veh, u, st, path, strict=True):
     from rollmatch.models.nonlinear import time_response
 
-    n = np.asarray(veh.design()).shape[-1]
+    n = veh.batch_shape[0]
     if st["amplitude_deg"] is None:
         ay = np.full(n, st["lateral_acceleration_g"] * GRAVITY)
         turn, ok = steady_turns_at(veh, u, ay, path)

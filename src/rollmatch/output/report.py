@@ -33,7 +33,7 @@ from rollmatch.studies.characteristics import (
 )
 from rollmatch.studies.study import CHANGE_SUFFIX, percent_change
 
-__all__ = ["write_study", "PAIRS", "pareto_figure", "same_precision", "selected_summary",
+__all__ = ["write_study", "PAIRS", "pareto_figure", "same_precision", "selected_summary", "case_frame",
            "front_pressing", "calibration_markdown"]
 
 #: Pareto pairs of the paper's Fig. 20–26 (x, y)
@@ -328,7 +328,28 @@ def _case_summary(result, comp) -> dict:
                          for k in METRIC_KEYS},
             "compromise": {k: float(comp[f"{k}@{name}"]) for k in METRIC_KEYS},
         }
+        verified = result.case_metrics.get(name, {})
+        if verified:  # rollmatch run: the designs re-simulated in the case (nonlinear sweep)
+            m = verified["nonlinear"].as_array()
+            out[name]["verified"] = {"model": "nonlinear", **{
+                which: {k: float(m[i, j]) for j, k in enumerate(METRIC_KEYS)}
+                for i, which in enumerate(("baseline", "compromise"))}}
     return {"aggregate": s["aggregate"], "cases": out}
+
+
+def case_frame(result):
+    """``cases.csv``: the compared designs' metrics in every load case, one row per (case,
+    model, design), long format (``rollmatch run`` with [[cases]])."""
+    import pandas as pd
+
+    rows = []
+    for case, by_model in result.case_metrics.items():
+        for model, m in by_model.items():
+            A = m.as_array()
+            for i, name in enumerate(result.design_names):
+                rows.append({"case": case, "model": model, "design": name,
+                             **dict(zip(METRIC_KEYS, A[i], strict=True))})
+    return pd.DataFrame(rows)
 
 
 def _cases_html(selected) -> str:
@@ -341,19 +362,28 @@ def _cases_html(selected) -> str:
             + "".join(f"<th>{html.escape(METRIC_LABELS[k])}</th>" for k in METRIC_KEYS)
             + "</tr>")
     rows = [head]
+    verified = False
     for name, c in cases.items():
         cond = c["conditions"]
-        for which in ("baseline", "compromise"):
-            p = cond["tire_pressure_kpa"]
+        p = cond["tire_pressure_kpa"]
+        lines = [(which, c[which]) for which in ("baseline", "compromise")]
+        if "verified" in c:
+            verified = True
+            lines += [(f"{which} (nonlinear)", c["verified"][which])
+                      for which in ("baseline", "compromise")]
+        for which, vals in lines:
             rows.append(
                 f"<tr><td style='text-align:left'>{html.escape(name)}</td>"
                 f"<td>{cond['speed_kmh']:g}</td><td>{cond['amplitude_deg']:g}</td>"
                 f"<td>{cond['payload_kg']:g}</td><td>{'file' if p is None else f'{p:g}'}</td>"
                 f"<td>{which}</td>"
-                + "".join(f"<td>{c[which][k]:.4g}</td>" for k in METRIC_KEYS) + "</tr>")
+                + "".join(f"<td>{vals[k]:.4g}</td>" for k in METRIC_KEYS) + "</tr>")
+    more = (" The <i>(nonlinear)</i> rows re-simulate the baseline and the compromise in each "
+            "case with the nonlinear model's swept sine (<code>cases.csv</code>); the tables "
+            "and figures below are the first case's." if verified else "")
     return (f"<h2>Load cases</h2><p>Each design evaluated in every case; the objectives are "
             f"their <b>{html.escape(selected['aggregate'])}</b> over the cases, every "
-            "constraint holds in each.</p><div class='scroll'><table class='tbl'>"
+            f"constraint holds in each.{more}</p><div class='scroll'><table class='tbl'>"
             + "".join(rows) + "</table></div>")
 
 
@@ -838,13 +868,17 @@ def write_study(result, out) -> list[str]:
         _baseline_outputs(result, outdir)
         tables = result.tables
         write_csv(outdir / "tables.csv", tables)
+        if result.case_metrics:
+            write_csv(outdir / "cases.csv", case_frame(result))
         figs.insert(0, _frf_overlay_figure(result, outdir))
         t3 = tables[tables["table"] == 3].drop(columns="table").dropna(axis=1, how="all")
         t4 = tables[tables["table"] == 4].drop(columns="table").dropna(axis=1, how="all")
         t4 = t4.rename(columns=lambda c: c.removesuffix(CHANGE_SUFFIX))
         t3 = _with_f4_band(t3)
+        paper = (t3["source"] == "paper").any()
         sections = (
-            "<h2>Comparison with the paper (Table 3: values)</h2>" + _table_html(t3)
+            ("<h2>Comparison with the paper (Table 3: values)</h2>" if paper else
+             "<h2>The compared designs (Table 3: values)</h2>") + _table_html(t3)
             + "<h2>Changes against the baseline (Table 4: percent)</h2>"
             + _table_html(t4.drop(columns=["yaw_peak_ratio"], errors="ignore"), "{:+.1f}",
                           percent=True)

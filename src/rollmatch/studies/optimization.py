@@ -325,8 +325,8 @@ def procedure_values(vehicle, designs, keys, procedures=None):
     ----------
     vehicle : Vehicle
         The vehicle.
-    designs : ndarray (N, 4)
-        Design rows (file units).
+    designs : ndarray (N, 4) or None
+        Design rows (file units); None: the designs of a batch of vehicles (``vehicle``).
     keys : sequence of str
         Metric keys (registered, of procedures other than the sine).
     procedures : dict, optional
@@ -381,6 +381,7 @@ def evaluate_objectives(
     space=None,
     cases=None,
     aggregate="worst",
+    case=None,
 ):
     """Objective matrix F (N, 6 + k), constraint matrix G (N, c) and the metrics of N designs.
 
@@ -388,7 +389,10 @@ def evaluate_objectives(
     columns; default the paper's four stiffnesses. ``cases`` (:class:`~rollmatch.inputs.cases.
     Case`) evaluates every design in each load case: F is their ``aggregate`` (worst, mean,
     weighted), G the worst (every constraint holds in every case), the metrics combined the
-    same way, each case's under ``<metric>@<case name>`` in their ``extra``.
+    same way, each case's under ``<metric>@<case name>`` in their ``extra``. ``case`` (one
+    Case) is added to each design's vehicle after the design's values (a payload adds to a
+    varied mass or inertia, it is not overwritten by it); the speed and amplitude stay the
+    arguments'.
 
     F has f4 negated (all minimised) with the module's rules for designs without a peak and
     unstable designs: never NaN. ``objectives`` names k more registered metrics (of the
@@ -404,10 +408,17 @@ def evaluate_objectives(
                                amplitude_deg=amplitude_deg, band_hz=band_hz,
                                constraints=constraints, objectives=objectives,
                                procedures=procedures, space=space)
+    from rollmatch.inputs.cases import apply_case
+
     general = space is not None and not space.is_paper
     X = np.asarray(designs, dtype=float).reshape(-1, len(space) if general else 4)
     # a general space: the batch of vehicles its designs make, through the file's validation
-    varied, rows = (space.apply(vehicle, X), None) if general else (vehicle, X)
+    if general:
+        varied, rows = space.apply(vehicle, X), None
+        varied = varied if case is None else apply_case(varied, case)
+    else:
+        vehicle = vehicle if case is None else apply_case(vehicle, case)
+        varied, rows = vehicle, X
     if band_hz is None:
         m = handling_metrics(varied, rows, model=model, speed_kmh=speed_kmh,
                              frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
@@ -424,11 +435,7 @@ def evaluate_objectives(
 
     sine = [k for k in keys if _metric(k).procedure == "sine"]
     tests = [k for k in keys if k not in sine]
-    if tests and general:
-        raise InputError(f"objectives: {tests[0]}", tests[0], "the standard tests' metrics "
-                         "are not yet objectives or constraints of a study with [variables] "
-                         "(the paper's four stiffnesses only)")
-    values = procedure_values(vehicle, X, tests, procedures) if tests else {}
+    values = procedure_values(varied, rows, tests, procedures) if tests else {}
     for k in sine:  # the sine's metrics: from the handling metrics just computed
         v = getattr(m, k) if k in METRIC_KEYS else m.extra.get(k)
         if v is None:
@@ -450,12 +457,12 @@ def evaluate_objectives(
 
 def _evaluate_cases(vehicle, designs, cases, how, *, speed_kmh, amplitude_deg, **kw):
     """:func:`evaluate_objectives` in every case, combined (its docstring)."""
-    from rollmatch.inputs.cases import aggregate, apply_case
+    from rollmatch.inputs.cases import aggregate
 
     Fs, Gs, Ms = [], [], []
     for case in cases:
         F, G, m = evaluate_objectives(
-            apply_case(vehicle, case), designs,
+            vehicle, designs, case=case,
             speed_kmh=speed_kmh if case.speed_kmh is None else case.speed_kmh,
             amplitude_deg=amplitude_deg if case.amplitude_deg is None else case.amplitude_deg,
             **kw)

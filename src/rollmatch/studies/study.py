@@ -372,8 +372,9 @@ def percent_change(a, b):
         return 100.0 * (np.asarray(a) / np.asarray(b) - 1.0)
 
 
-def _tables(names, X, metrics_by_model: dict):
-    """Table 3 (values) and Table 4 (percent vs baseline) rows, long format."""
+def _tables(names, X, metrics_by_model: dict, keys=DESIGN_KEYS):
+    """Table 3 (values) and Table 4 (percent vs baseline) rows, long format; ``keys`` the
+    design columns of ``X``."""
     import pandas as pd
 
     rows = []
@@ -386,17 +387,19 @@ def _tables(names, X, metrics_by_model: dict):
                 if k in M.extra}  # an estimated f4's resolvability (the swept sine's)
         for i, name in enumerate(names):
             rows.append({"table": 3, "source": f"rollmatch {model}", "design": name,
-                         **dict(zip(DESIGN_KEYS, X[i], strict=True)),
+                         **dict(zip(keys, X[i], strict=True)),
                          **dict(zip(METRIC_KEYS, A[i], strict=True)),
                          "yaw_peak_ratio": float(np.atleast_1d(ratio)[i]),
                          **{k: float(v[i]) for k, v in added.items()},
                          **{k: v[i].item() for k, v in band.items()}})
         for i, name in enumerate(names[1:], start=1):  # percent: own columns, no float noise
-            change = {**dict(zip(DESIGN_KEYS, percent_change(X[i], X[0]), strict=True)),
+            change = {**dict(zip(keys, percent_change(X[i], X[0]), strict=True)),
                       **dict(zip(METRIC_KEYS, percent_change(A[i], A[0]), strict=True)),
                       **{k: float(percent_change(v[i], v[0])) for k, v in added.items()}}
             rows.append({"table": 4, "source": f"rollmatch {model}", "design": name,
                          **{f"{k}{CHANGE_SUFFIX}": _clean(v) for k, v in change.items()}})
+    if tuple(keys) != tuple(DESIGN_KEYS):  # other variables: not the paper's designs
+        return pd.DataFrame(rows)
     for name, (x, f) in PAPER.items():
         rows.append({"table": 3, "source": "paper", "design": name,
                      **dict(zip(DESIGN_KEYS, x, strict=True)),
@@ -547,13 +550,12 @@ def run_study(
 
         variables = design_space(vehicle, variables["table"], variables["where"])
     general = variables is not None and not variables.is_paper
-    if general and full:
-        raise InputError("variables", list(variables.keys), "a study with [variables] runs "
-                         "with rollmatch optimize for now (rollmatch run's re-simulation, "
-                         "tables and figures are of the paper's four stiffnesses)")
-    if cases and full:
-        raise InputError("cases", [c.name for c in cases], "a study with [[cases]] runs with "
-                         "rollmatch optimize for now (rollmatch run re-simulates one case)")
+    if general and full and not np.all(np.isfinite(variables.baseline)):
+        j = int(np.flatnonzero(~np.isfinite(variables.baseline))[0])
+        raise InputError(f"variables: {variables.keys[j]}", "a catalogue without the file's "
+                         "part", "rollmatch run compares the compromise with the file's "
+                         "design: add the file's part to the catalogue (or run rollmatch "
+                         "optimize)")
     res = optimize(vehicle, pop=pop, gen=gen, seed=seed, model=model, algorithm=algorithm,
                    bounds=bounds, constraints=constraints, band_hz=band_hz, checkpoint=checkpoint,
                    resume=resume, progress=progress, backend=backend, objectives=objectives,
@@ -613,59 +615,109 @@ def run_study(
         return StudyResult(vehicle=vehicle, command="optimize", optimization=res,
                            selection=selection, baseline_metrics=base_m[0], timings=timings,
                            study=study)
-    opts = {k: v for k, v in opts.items() if k not in ("objectives", "procedures")}
-    from rollmatch.analysis import frequency_response, handling_metrics
-
     base = vehicle.design()
-    X = np.stack([base, res.designs[idx], 1.2 * base, 0.8 * base])
+    if general:  # the compromise beside the baseline (the ±20 % rows are the paper's four's)
+        X = np.stack([baseline_x, res.designs[idx]])
+    else:
+        X = np.stack([base, res.designs[idx], 1.2 * base, 0.8 * base])
+    names = DESIGN_NAMES[: len(X)]
+    man = dict(speed_kmh=speed_kmh, frequency_hz=frequency_hz, amplitude_deg=amplitude_deg)
+    band = res.settings["band_hz"]
+    if not (general or cases):  # the paper's study: the four rows of the one car state
+        v = _verify(vehicle, X, vehicle, man, model, band, backend, procedures, say, timings)
+        case_results = {}
+    else:  # every case's car (payload, tyre pressure) with the designs' values, batched
+        from rollmatch.inputs.cases import apply_case
+
+        runs = list(cases) if cases else [None]
+        case_results = {}
+        for j, case in enumerate(runs):
+            def in_case(v, case=case):  # the case after the design's values (a payload
+                return v if case is None else apply_case(v, case)  # adds to a varied mass)
+
+            batch = in_case(variables.apply(vehicle, X) if general else vehicle.with_designs(X))
+            m = dict(man)
+            if case is not None:
+                m["speed_kmh"] = speed_kmh if case.speed_kmh is None else case.speed_kmh
+                m["amplitude_deg"] = (amplitude_deg if case.amplitude_deg is None
+                                      else case.amplitude_deg)
+                say(f"case {j + 1} of {len(runs)}: {case.name}")
+            base_car = in_case(variables.apply(vehicle, baseline_x) if general else vehicle)
+            if j == 0:  # the tables, FRFs and standard tests: the first case's
+                v = _verify(batch, None, base_car, m, model, band, backend, procedures, say,
+                            timings)
+            else:  # the others: the objective model and the nonlinear sweep
+                v = _verify(batch, None, base_car, m, model, band, backend, procedures, say,
+                            timings, light=True)
+            if case is not None:
+                case_results[case.name] = {k: v["by_model"][k] for k in v["by_model"]}
+            if j == 0:
+                first = v
+        v = first
+    timings["total_s"] = time.perf_counter() - t0
+    keys = variables.keys if general else DESIGN_KEYS
+    return StudyResult(
+        vehicle=vehicle, command="run", optimization=res, selection=selection,
+        baseline_metrics=base_m[0], design_names=names, designs=X, metrics=v["by_model"],
+        tables=_tables(names, X, v["by_model"], keys), design_frf=v["design_frf"],
+        baseline_frf=v["baseline_frf"], baseline=v["summary"], timings=timings, study=study,
+        stepped_frf=v["stepped_frf"], standard_tests=v["tests"], case_metrics=case_results,
+    )
+
+
+def _verify(batch, X, base_car, man, model, band, backend, procedures, say, timings,
+            light=False):
+    """The compared designs re-evaluated: the objective model, the nonlinear swept sine and
+    stepped sine, their FRFs, the baseline's summary and the standard tests. ``batch`` the
+    vehicle with design rows ``X`` (N, 4), or a batch of N vehicles (``X`` None);
+    ``base_car`` the baseline's vehicle; ``man`` speed, frequency and amplitude. With
+    ``light``, the objective model and the nonlinear sweep only."""
+    from rollmatch.analysis import frequency_response, handling_metrics, stepped_sine
+
+    speed_kmh, amplitude_deg, frequency_hz = (man["speed_kmh"], man["amplitude_deg"],
+                                              man["frequency_hz"])
     t1 = time.perf_counter()
     say("re-simulating the designs (nonlinear swept sine)")
-    band = res.settings["band_hz"]
     if band is None:
-        by_model = {model: handling_metrics(vehicle, X, model=model, **opts)}
+        by_model = {model: handling_metrics(batch, X, model=model, **man)}
     else:  # like with like: every row of the tables averaged over the same band
         from rollmatch.studies.optimization import _band_metrics
 
-        by_model = {model: _band_metrics(vehicle, X, model, speed_kmh, band, amplitude_deg,
+        by_model = {model: _band_metrics(batch, X, model, speed_kmh, band, amplitude_deg,
                                          frequency_hz)}
     if model != "nonlinear":
         from rollmatch.manoeuvres.sweep import sine_sweep
 
         if band is None:
-            by_model["nonlinear"] = sine_sweep(vehicle, X, backend=backend, coherence=False,
-                                               metrics_only=True, **opts).metrics
+            by_model["nonlinear"] = sine_sweep(batch, X, backend=backend, coherence=False,
+                                               metrics_only=True, **man).metrics
         else:
-            by_model["nonlinear"] = _band_metrics(vehicle, X, "nonlinear", speed_kmh, band,
+            by_model["nonlinear"] = _band_metrics(batch, X, "nonlinear", speed_kmh, band,
                                                   amplitude_deg, frequency_hz)
-    timings["reevaluate_s"] = time.perf_counter() - t1
+    timings["reevaluate_s"] = timings.get("reevaluate_s", 0.0) + time.perf_counter() - t1
+    if light:
+        return {"by_model": by_model}
     t1 = time.perf_counter()
-    from rollmatch.analysis import stepped_sine
-
     if band is None:  # a band study has no band-averaged stepped sine: its rows are left out
         say("re-simulating the designs (nonlinear stepped sine, ISO 7401)")
-        by_model["nonlinear-stepped"] = handling_metrics(vehicle, X, model="nonlinear",
-                                                         method="stepped", **opts)
-    stepped_frf = stepped_sine(vehicle, STEPPED_FRF_HZ, X, speed_kmh=speed_kmh,
+        by_model["nonlinear-stepped"] = handling_metrics(batch, X, model="nonlinear",
+                                                         method="stepped", **man)
+    stepped_frf = stepped_sine(batch, STEPPED_FRF_HZ, X, speed_kmh=speed_kmh,
                                amplitude_deg=amplitude_deg)
     timings["stepped_s"] = time.perf_counter() - t1
     say("frequency responses and tables")
     fr_model = "quasi-linear" if model == "nonlinear" else model
-    design_frf = frequency_response(vehicle, DESIGN_FRF_HZ, designs=X, model=fr_model, **opts)
-    baseline_frf = {m: frequency_response(vehicle, BASELINE_FRF_HZ, model=m, **opts)
+    design_frf = frequency_response(batch, DESIGN_FRF_HZ, designs=X, model=fr_model, **man)
+    baseline_frf = {m: frequency_response(base_car, BASELINE_FRF_HZ, model=m, **man)
                     for m in ("linear", "quasi-linear")}
-    summary = _baseline_summary(vehicle, opts, by_model["nonlinear"][0])
+    summary = _baseline_summary(base_car, man, by_model["nonlinear"][0])
     t1 = time.perf_counter()
     say("standard tests of the baseline and the compromise")
-    tests = standard_tests(vehicle, X[:2], procedures)
+    tests = (standard_tests(batch, X[:2], procedures) if X is not None
+             else standard_tests(batch.take([0, 1]), None, procedures))
     timings["standard_tests_s"] = time.perf_counter() - t1
-    timings["total_s"] = time.perf_counter() - t0
-    return StudyResult(
-        vehicle=vehicle, command="run", optimization=res, selection=selection,
-        baseline_metrics=base_m[0], design_names=DESIGN_NAMES, designs=X, metrics=by_model,
-        tables=_tables(DESIGN_NAMES, X, by_model), design_frf=design_frf,
-        baseline_frf=baseline_frf, baseline=summary, timings=timings, study=study,
-        stepped_frf=stepped_frf, standard_tests=tests,
-    )
+    return {"by_model": by_model, "stepped_frf": stepped_frf, "design_frf": design_frf,
+            "baseline_frf": baseline_frf, "summary": summary, "tests": tests}
 
 
 def standard_tests(vehicle, designs, procedures=None) -> dict:
@@ -677,8 +729,8 @@ def standard_tests(vehicle, designs, procedures=None) -> dict:
     ----------
     vehicle : Vehicle
         The vehicle.
-    designs : ndarray (D, 4)
-        Design rows (file units).
+    designs : ndarray (D, 4) or None
+        Design rows (file units); None: the designs of a batch of vehicles (``vehicle``).
     procedures : dict, optional
         ``{procedure: {setting: value}}``.
     """
@@ -689,6 +741,6 @@ def standard_tests(vehicle, designs, procedures=None) -> dict:
         spec = procedure(name)
         if spec.run is None:
             continue
-        out[name] = spec.run(vehicle, np.asarray(designs, dtype=float), strict=False,
-                             **dict((procedures or {}).get(name, {})))
+        out[name] = spec.run(vehicle, None if designs is None else np.asarray(designs, float),
+                             strict=False, **dict((procedures or {}).get(name, {})))
     return out
