@@ -364,11 +364,12 @@ def test_sine_with_dwell_of_the_preset_runs_and_says_pass_or_fail(veh):
 
 
 # -- the registries and the result objects -----------------------------------------------------
-@pytest.mark.parametrize("name", ["step", "circular", "dwell"])
+@pytest.mark.parametrize("name", [n for n in registry.procedure_names()
+                                  if registry.procedure(n).run is not None])
 def test_every_procedure_produces_its_registered_metrics(name, veh):
     spec = registry.procedure(name)
     settings = {"step": {"model": "linear"}, "circular": {"points": 4},
-                "dwell": {"amplitude_factor": 2.0}}[name]
+                "dwell": {"amplitude_factor": 2.0}}.get(name, {})
     X = np.array([veh.design(), 1.1 * veh.design()])
     res = spec.run(veh, X, **settings)
     assert isinstance(res, rm.TestResult)

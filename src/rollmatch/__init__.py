@@ -63,6 +63,7 @@ from rollmatch.manoeuvres.inputs import (
     StepSteer,
 )
 from rollmatch.manoeuvres.step_steer import step_steer
+from rollmatch.metrics.kinematic import kinematic_metrics
 from rollmatch.physics.suspension import roll_stiffness
 from rollmatch.physics.tires import (
     LinearTire,
@@ -191,6 +192,7 @@ __all__ = [
     "step_steer",
     "steady_state_circular",
     "sine_with_dwell",
+    "kinematic_metrics",
     "read_log",
     "prepare_log",
     "measure",

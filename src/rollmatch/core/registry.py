@@ -65,6 +65,10 @@ class ProcedureSpec:
     check : callable or None
         ``check(**settings)`` raises :class:`InputError` naming a bad setting (a study file's
         are checked when it is read).
+    standard : bool
+        A standard handling test (``rollmatch test NAME``, the report's standard-tests
+        section); False for a procedure whose metrics are only objectives or constraints
+        (the suspension kinematics).
     """
 
     name: str
@@ -74,6 +78,7 @@ class ProcedureSpec:
     models: tuple = ("nonlinear",)
     description: str = ""
     check: Callable | None = None
+    standard: bool = True
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier():

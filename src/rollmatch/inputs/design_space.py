@@ -14,6 +14,7 @@ A study file's ``[variables]`` table (:func:`design_space`)::
     "front.spring_rate_n_per_mm" = [20, 90]                  # absolute bounds, file units
     "rear.damper_rate_ns_per_m" = {relative = [0.5, 2.0]}   # times the file's value
     "front.lateral_force_steer_deg_per_kn" = {min = 0.0, max = 0.3}
+    "front.hardpoints.upper_ball.z" = [470, 520]            # a hardpoint coordinate [mm]
 """
 
 from __future__ import annotations
@@ -190,7 +191,9 @@ _UNITS = (("_n_per_mm", "N/mm"), ("_nm_per_rad", "N·m/rad"), ("_ns_per_m", "N·
 
 def unit_of(key: str) -> str:
     """A vehicle-file key's unit from its name (``front.damper_rate_ns_per_m`` -> ``N·s/m``;
-    ``-`` for a ratio)."""
+    a hardpoint coordinate ``mm``; ``-`` for a ratio)."""
+    if ".hardpoints." in key:
+        return "mm"
     for suffix, unit in _UNITS:
         if key.endswith(suffix):
             return unit
@@ -255,8 +258,8 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
         at = f"{where}.{key}"
         section = key.rpartition(".")[0]
         if ".hardpoints." in key or key.startswith("hardpoints."):
-            raise InputError(at, spec, "hardpoint coordinates are not design variables yet "
-                             "(the lumped keys they derive are; not on an axle with hardpoints)")
+            out.append(_hardpoint_variable(vehicle, key, spec, at))
+            continue
         if key.startswith("tire."):
             raise InputError(at, spec, "tyre keys are not design variables yet (one tyre "
                              "serves every design); calibrate them with rollmatch calibrate")
@@ -321,6 +324,25 @@ def _bounds(spec, at, base):
     else:
         lo, hi = _pair(at, spec, "bounds")
     return lo, hi
+
+
+def _hardpoint_variable(vehicle, key, spec, at) -> Variable:
+    """A variable on a hardpoint coordinate (``front.hardpoints.upper_ball.z`` [mm]): the
+    corner is re-solved in every design and the lumped values it derives follow."""
+    from rollmatch.inputs.vehicle import HARDPOINT_RANGE, _hardpoint_path
+
+    if len(key.split(".")) != 4:
+        raise InputError(at, spec, "a hardpoint variable is 'front.hardpoints.POINT.x|y|z' "
+                         "(or rear) [mm]")
+    try:
+        _hardpoint_path(vehicle, key, spec)
+    except InputError as exc:
+        raise InputError(at, spec, exc.rule) from None
+    base = float(vehicle.get_param(key))
+    lo, hi = _bounds(spec, at, base)
+    if not HARDPOINT_RANGE.contains(np.asarray([lo, hi])):
+        raise InputError(at, [lo, hi], f"bounds outside the key's range ({HARDPOINT_RANGE.text})")
+    return Variable(key, lo, hi, base)
 
 
 def _part_variable(vehicle, bits, spec, at) -> Variable:

@@ -346,8 +346,10 @@ class Vehicle:
                if f.name not in ("name", "source", "warnings", "tire", "hardpoints",
                                  "accepted_implausible", "tire_origin", "parts", "front",
                                  "rear")}
+        hardpoints = None if self.hardpoints is None else {
+            ax: _take_corner(g, shape, idx) for ax, g in self.hardpoints.items()}
         return dataclasses.replace(self, front=axle(self.front), rear=axle(self.rear),
-                                   parts=parts, **top)
+                                   parts=parts, hardpoints=hardpoints, **top)
 
     # -- substitution ------------------------------------------------------------------------
     def with_designs(self, designs) -> Vehicle:
@@ -386,8 +388,14 @@ class Vehicle:
         """
         top, axles, scaling = {}, {"front": {}, "rear": {}}, {}
         part_values = {}  # (axle, part) -> {geometry key: value}
+        moved = {}  # axle -> {(point, coordinate): value [mm]}
         for name, value in params.items():
             bits = name.split(".")
+            if len(bits) == 4 and bits[1] == "hardpoints":
+                ax, point, c = _hardpoint_path(self, name, value)
+                moved.setdefault(ax, {})[(point, c)] = check_number(name, value,
+                                                                    HARDPOINT_RANGE)
+                continue
             if len(bits) == 3 and bits[1] in PART_KEYS:
                 ax, part, key = bits
                 if not (self.parts or {}).get(ax, {}).get(part):
@@ -431,11 +439,26 @@ class Vehicle:
             derived = {a for a, _ in HARDPOINT_DERIVED.values()}
             kept = {ax: g for ax, g in self.hardpoints.items() if not derived & set(axles[ax])}
             top["hardpoints"] = kept or None
+        if moved:  # moved hardpoints: the corner re-solved, its lumped values follow
+            corners = dict(top.get("hardpoints", self.hardpoints) or {})
+            for ax, changes in moved.items():
+                if ax not in corners:
+                    name = f"{ax}.hardpoints.{'.'.join(next(iter(changes)))}"
+                    raise InputError(name, "set", f"{ax}'s lumped values are typed in with it: "
+                                     "move the hardpoints or type the values, not both")
+                axle = front if ax == "front" else rear
+                corners[ax], lumped = _moved_corner(corners[ax], changes, axle.track, ax)
+                axle = dataclasses.replace(axle, **lumped)
+                front, rear = (axle, rear) if ax == "front" else (front, axle)
+            top["hardpoints"] = corners
         return dataclasses.replace(self, front=front, rear=rear, **top)
 
     def get_param(self, name: str):
         """Value of a parameter named by its file key, in file units (inverse of with_params)."""
         bits = name.split(".")
+        if len(bits) == 4 and bits[1] == "hardpoints":
+            ax, point, c = _hardpoint_path(self, name, None)
+            return self.hardpoints[ax].points[point][..., "xyz".index(c)] * 1e3
         if len(bits) == 3 and bits[1] in PART_KEYS:
             spec = (self.parts or {}).get(bits[0], {}).get(bits[1])
             if spec is None or bits[2] not in spec:
@@ -1127,6 +1150,87 @@ HARDPOINT_DERIVED = {
 }
 #: how far the hardpoints' wheel-centre track may differ from track_mm
 HARDPOINT_TRACK_TOLERANCE = 0.02
+#: the range of a hardpoint coordinate given as a number (a design variable) [mm]
+HARDPOINT_RANGE = Range(-5000.0, 5000.0, "hardpoint coordinate within ±5 m of the origin [mm]")
+
+
+def _hardpoint_path(veh, name: str, value):
+    """(axle, point, coordinate) of a hardpoint key ``front.hardpoints.upper_ball.z``, or an
+    error naming it."""
+    ax, _, point, c = name.split(".")
+    if ax not in ("front", "rear"):
+        raise InputError(name, value, "a hardpoint key is 'front.hardpoints.POINT.x|y|z' or "
+                         "'rear.hardpoints.POINT.x|y|z'")
+    corner = (veh.hardpoints or {}).get(ax)
+    if corner is None:
+        raise InputError(name, value, f"the vehicle has no [{ax}.hardpoints] table (its "
+                         "kinematics are typed in as lumped values)")
+    names = [k for k in corner.points if not _aliased(corner, k)]
+    if point not in names:
+        raise InputError(name, value, f"not a hardpoint of this {corner.TYPE} (allowed: "
+                         + ", ".join(names) + ")")
+    if c not in ("x", "y", "z"):
+        raise InputError(name, value, "the coordinate must be x, y or z [mm]")
+    return ax, point, c
+
+
+def _aliased(corner, point: str) -> bool:
+    """Whether ``point`` is a damper mount the file left out (the spring's then)."""
+    if not point.startswith("damper_"):
+        return False
+    twin = "spring_" + point.removeprefix("damper_")
+    return corner.points[point] is corner.points[twin]
+
+
+def _moved_corner(corner, changes: dict, track, ax: str):
+    """The corner with the coordinates ``changes`` ({(point, x|y|z): value [mm]}, arrays over
+    designs allowed) and the axle's lumped values it derives (SI, validated as a file's)."""
+    from rollmatch.physics.kinematics import lumped_kinematics
+
+    pts = {k: v for k, v in corner.points.items() if not _aliased(corner, k)}
+    for (point, c), value in changes.items():
+        v = np.asarray(value, dtype=float) * 1e-3
+        p = np.array(np.broadcast_to(pts[point], np.broadcast_shapes(
+            np.shape(pts[point]), v.shape + (3,))), dtype=float)
+        p[..., "xyz".index(c)] = v
+        pts[point] = p
+    where = f"{ax}.hardpoints." + ", ".join(f"{p}.{c}" for p, c in changes)
+    try:
+        new = type(corner)(pts)
+        if 0 in new.batch_shape:  # no designs (an empty batch): nothing to solve
+            return new, {attr: np.zeros(new.batch_shape) for attr, _ in
+                         HARDPOINT_DERIVED.values()}
+        lumped = lumped_kinematics(new, track, ax)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc.field}", exc.value, exc.rule) from None
+    y = new.points["wheel_center"][..., 1]
+    bad = np.abs(2 * y - track) > HARDPOINT_TRACK_TOLERANCE * track
+    if np.any(bad):
+        raise InputError(where, _fmt(float(np.asarray(y * 1e3)[np.argmax(np.atleast_1d(bad))])
+                                     if np.ndim(y) else float(y) * 1e3),
+                         f"moves the wheel centre's track away from track_mm (they must agree "
+                         f"within {HARDPOINT_TRACK_TOLERANCE:.0%})")
+    out = {}
+    for key, (attr, factor) in HARDPOINT_DERIVED.items():
+        value = np.asarray(lumped[attr]) * factor
+        rule = _AXLE_KEYS[key][2]
+        ok = np.isfinite(value) & rule.contains(value)
+        if not np.all(ok):
+            i = int(np.argmin(np.atleast_1d(ok)))
+            raise InputError(f"{where} (derived {ax}.{key})",
+                             round(float(np.atleast_1d(value)[i]), 6),
+                             f"{rule.text}; move the hardpoints less")
+        out[attr] = lumped[attr]
+    return new, out
+
+
+def _take_corner(corner, shape, idx):
+    """The corner of the designs ``idx`` of a batch (its points broadcast to ``shape``)."""
+    if not any(np.ndim(p) > 1 for p in corner.points.values()):
+        return corner
+    pts = {k: np.broadcast_to(v, shape + (3,))[idx] for k, v in corner.points.items()
+           if not _aliased(corner, k)}
+    return type(corner)(pts)
 
 
 def _derive_from_hardpoints(table: dict, ax: str, source: str):

@@ -549,20 +549,33 @@ def _vehicle_facts(vehicle, design=None, settings=None) -> dict:
                 c["roll_stiffness_front_nm_per_rad"] / 1e3,
                 c["roll_stiffness_rear_nm_per_rad"] / 1e3)
         out[f"{text} [{unit}] — {model}"] = c[key]
+    if vehicle.hardpoints:  # the kinematics the hardpoints give (front / rear)
+        from rollmatch.core.registry import metric
+        from rollmatch.metrics.kinematic import kinematic_metrics
+
+        v = vehicle if design is None else vehicle.with_designs(design)
+        kin = kinematic_metrics(v).values
+        for key in ("roll_center_height_mm", "roll_center_migration_mm_per_mm",
+                    "camber_gain_deg_per_m", "toe_gain_deg_per_m"):
+            label = metric(f"front_{key}").label.removeprefix("front ")
+            out[f"{label.replace(' [', ' front / rear [')} — kinematics at design height"] = (
+                float(kin[f"front_{key}"]), float(kin[f"rear_{key}"]))
     return out
 
 
-def _fact(x) -> str:
-    return " / ".join(f"{y:.1f}" for y in x) if isinstance(x, tuple) else f"{x:.3g}"
+def _fact(x, key="") -> str:
+    if isinstance(x, tuple):  # front / rear: stiffnesses to 0.1, kinematics to 3 digits
+        return " / ".join(f"{y:.3g}" if "kinematics" in key else f"{y:.1f}" for y in x)
+    return f"{x:.3g}"
 
 
 def _facts_rows(before, after=None) -> str:
     rows = []
     f = _fact
     for k, v in before.items():
-        cells = f"<td style='text-align:left'>{html.escape(k)}</td><td>{f(v)}</td>"
+        cells = f"<td style='text-align:left'>{html.escape(k)}</td><td>{f(v, k)}</td>"
         if after is not None:
-            cells += f"<td>{f(after[k])}</td>"
+            cells += f"<td>{f(after[k], k)}</td>"
         rows.append(f"<tr>{cells}</tr>")
     head = "<tr><th>quantity</th><th>baseline</th>" + ("<th>compromise</th>" if after else "")
     return f"<table class='tbl'>{head}</tr>{''.join(rows)}</table>"

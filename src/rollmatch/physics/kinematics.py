@@ -842,8 +842,8 @@ def lumped_kinematics(geom, track, axle: str) -> dict:
     Parameters
     ----------
     geom : DoubleWishbone or Multilink
-        The left corner [m] (a single geometry).
-    track : float
+        The left corner [m] (one geometry, or a batch: points (N, 3)).
+    track : float or array_like
         Track width [m] (the lever of body roll: wheel travel ±(t/2)·φ).
     axle : {"front", "rear"}
         Which axle (the sign convention of the roll steer).
@@ -851,7 +851,8 @@ def lumped_kinematics(geom, track, axle: str) -> dict:
     Returns
     -------
     dict
-        SI values under the :class:`~rollmatch.inputs.vehicle.Axle` attribute names:
+        SI values under the :class:`~rollmatch.inputs.vehicle.Axle` attribute names (floats, or
+        arrays (N,) for a batch):
         ``spring_motion_ratio``, ``damper_motion_ratio`` (−d length / d travel),
         ``roll_center_height`` [m], ``roll_steer`` [rad/rad] (front −toe gain·t/2, rear
         +toe gain·t/2: + adds understeer) and ``roll_camber`` [rad/rad] (1 + camber gain·t/2:
@@ -860,14 +861,18 @@ def lumped_kinematics(geom, track, axle: str) -> dict:
     if axle not in ("front", "rear"):
         raise InputError("axle", axle, "must be 'front' or 'rear'")
     k = solve_kinematics(geom, np.array([0.0]), path="numpy")
-    half = 0.5 * float(track)
+    half = 0.5 * np.asarray(track, dtype=float)
     sign = -1.0 if axle == "front" else 1.0
+
+    def out(x):  # a float for one geometry, an array over a batch of them
+        return float(x) if np.ndim(x) == 0 else np.asarray(x, dtype=float)
+
     return {
-        "spring_motion_ratio": float(k.spring_motion_ratio[..., 0]),
-        "damper_motion_ratio": float(k.damper_motion_ratio[..., 0]),
-        "roll_center_height": float(k.roll_center_height[..., 0]),
-        "roll_steer": float(sign * k.toe_gain[..., 0] * half),
-        "roll_camber": float(1.0 + k.camber_gain[..., 0] * half),
+        "spring_motion_ratio": out(k.spring_motion_ratio[..., 0]),
+        "damper_motion_ratio": out(k.damper_motion_ratio[..., 0]),
+        "roll_center_height": out(k.roll_center_height[..., 0]),
+        "roll_steer": out(sign * k.toe_gain[..., 0] * half),
+        "roll_camber": out(1.0 + k.camber_gain[..., 0] * half),
     }
 
 

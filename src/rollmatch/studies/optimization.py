@@ -413,8 +413,10 @@ def evaluate_objectives(
     general = space is not None and not space.is_paper
     X = np.asarray(designs, dtype=float).reshape(-1, len(space) if general else 4)
     # a general space: the batch of vehicles its designs make, through the file's validation
+    invalid = np.zeros(X.shape[0], bool)
     if general:
-        varied, rows = space.apply(vehicle, X), None
+        varied, invalid = _apply_screened(space, vehicle, X)
+        rows = None
         varied = varied if case is None else apply_case(varied, case)
     else:
         vehicle = vehicle if case is None else apply_case(vehicle, case)
@@ -452,7 +454,30 @@ def evaluate_objectives(
         m = dataclasses.replace(m, extra={**m.extra, **{k: values[k] for k in tests}})
     G = _constraint_values(varied if general else vehicle.with_designs(X), constraints,
                            stable, speed_kmh, values)
+    if invalid.any():  # a design that is no car (its linkage or part out of range): infeasible
+        A[invalid] = UNSTABLE_PENALTY
+        G[invalid, 0] = 1.0
+        m = dataclasses.replace(m, status=np.where(invalid, "invalid", np.asarray(m.status)))
     return A, G, m
+
+
+def _apply_screened(space, vehicle, X):
+    """``space.apply(vehicle, X)`` and the designs that are no vehicle (a moved hardpoint whose
+    linkage does not close or derives a value out of its range, a part whose rate leaves the
+    key's range: all inside the variables' bounds): those rows take the baseline's values
+    (so that the batch is a batch of cars) and are returned as ``invalid`` (N,)."""
+    try:
+        return space.apply(vehicle, X), np.zeros(X.shape[0], bool)
+    except InputError:
+        pass
+    invalid = np.zeros(X.shape[0], bool)
+    for i in range(X.shape[0]):  # (only when the batch has such a design)
+        try:
+            space.apply(vehicle, X[i])
+        except InputError:
+            invalid[i] = True
+    base = np.where(np.isfinite(space.baseline), space.baseline, space.lower)
+    return space.apply(vehicle, np.where(invalid[:, None], base, X)), invalid
 
 
 def _evaluate_cases(vehicle, designs, cases, how, *, speed_kmh, amplitude_deg, **kw):

@@ -739,7 +739,7 @@ def standard_tests(vehicle, designs, procedures=None) -> dict:
     out = {}
     for name in procedure_names():
         spec = procedure(name)
-        if spec.run is None:
+        if spec.run is None or not spec.standard:
             continue
         out[name] = spec.run(vehicle, None if designs is None else np.asarray(designs, float),
                              strict=False, **dict((procedures or {}).get(name, {})))
