@@ -50,6 +50,8 @@ def main(argv=None):
     ap.add_argument("--screenshot", default=None, help="write a full-page PNG here")
     ap.add_argument("--sessions", type=int, default=20, help="concurrent sessions of (d)")
     ap.add_argument("--load-only", action="store_true", help="only (d): no browser")
+    ap.add_argument("--no-verify", action="store_true",
+                    help="(d) without the verifications: the updates alone")
     args = ap.parse_args(argv)
     if chromium_path() is None and not args.load_only:
         sys.exit("no Chromium on this machine (apt-get install -y chromium)")
@@ -70,7 +72,7 @@ def main(argv=None):
                 raise
         data = core.load_study_dir(tmp)
     if args.load_only:
-        load(data, args.sessions)
+        load(data, args.sessions, verify=not args.no_verify)
         return
     rates = np.linspace(30, 80, args.n)
 
@@ -116,8 +118,9 @@ def main(argv=None):
     load(data, args.sessions)
 
 
-def load(data, sessions):
-    """(d): ``sessions`` sessions at once, each typing five designs and verifying."""
+def load(data, sessions, verify=True):
+    """(d): ``sessions`` sessions at once, each typing five designs and (``verify``)
+    verifying."""
     import concurrent.futures
 
     import numpy as np
@@ -130,8 +133,8 @@ def load(data, sessions):
         session(url, 999, n_updates=2)  # the page's first calls (figure layouts built once)
         t0 = time.perf_counter()
         with concurrent.futures.ThreadPoolExecutor(sessions) as pool:
-            runs = list(pool.map(lambda k: session(url, k, n_updates=5, verify=True, timeout=900),
-                                 range(sessions)))
+            runs = list(pool.map(lambda k: session(url, k, n_updates=5, verify=verify,
+                                                   timeout=900), range(sessions)))
         wall = time.perf_counter() - t0
         alive = DashClient(url).call("design.data", ["43", "32", "29400", "12800"])
     lat = sorted(1e3 * v for _, _, ls in runs for v in ls)
@@ -142,9 +145,11 @@ def load(data, sessions):
         ok = all(d == [float(v) for v in vals] and all(abs(m[k] - o[k]) <= 1e-12 * abs(o[k])
                                                        for k in METRIC_KEYS)
                  for (vals, d, m), o in zip(answers, own, strict=True))
-        ok = ok and result is not None and result["design"] == answers[-1][1]
+        ok = ok and (not verify or (result is not None
+                                    and result["design"] == answers[-1][1]))
         crossed += not ok
-    print(f"(d) {sessions} sessions at once, each typing 5 designs then verifying (wall "
+    what = "then verifying" if verify else "(no verification)"
+    print(f"(d) {sessions} sessions at once, each typing 5 designs {what} (wall "
           f"{wall:.1f} s): update latency median {statistics.median(lat):.0f} ms, p95 "
           f"{p95:.0f} ms, worst {lat[-1]:.0f} ms (target p95 <= 500 ms); sessions with an "
           f"answer not their own: {crossed}; verifications finished: "

@@ -193,3 +193,26 @@ def test_the_helper_leaves_its_kernels_in_the_cache(tmp_path):
     after = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
                            text=True, check=True).stdout.split()
     assert before == ["False", "False"] and after == ["True", "True"]
+
+
+def test_a_threads_override_of_the_thresholds_stays_in_that_thread(veh):
+    import threading
+
+    from rollmatch._kernels.policy import compiled_from
+
+    key = "quasilinear.metric_point"
+    base = NUMBA_MIN[key]
+    seen = {}
+
+    def other():
+        seen["other"] = NUMBA_MIN[key]
+
+    with compiled_from(1, [key]):
+        assert NUMBA_MIN[key] == 1
+        t = threading.Thread(target=other)
+        t.start()
+        t.join()
+        one = rm.handling_metrics(veh, veh.design()[None]).as_array()  # the compiled path
+    assert seen["other"] == base and NUMBA_MIN[key] == base
+    ref = rm.handling_metrics(veh, veh.design()[None]).as_array()  # the numpy path
+    np.testing.assert_allclose(one, ref, rtol=1e-9)

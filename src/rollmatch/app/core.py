@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from rollmatch._kernels.policy import NUMBA_MIN
 from rollmatch.core.conditions import AMPLITUDE_DEG, FREQUENCY_HZ, SPEED_KMH
 from rollmatch.core.errors import InputError
 from rollmatch.core.results import (
@@ -60,6 +59,8 @@ __all__ = [
 CHECKS = ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
           "understeer_gradient_deg_per_g", "understeer_gradient_linear_deg_per_g",
           "roll_gradient_deg_per_g", "front_roll_share")
+#: the kernels a live update runs from one design on (:func:`_live_metrics`)
+LIVE_KERNELS = ("quasilinear.metric_point", "metrics.metrics")
 #: frequencies of the live FRF curves [Hz]
 FRF_HZ = np.linspace(0.05, 4.0, 120)
 #: frequencies of the stepped-sine points of Verify [Hz]
@@ -321,14 +322,16 @@ _BASELINES: dict = {}
 
 
 def _live_metrics(data: AppData, x):
-    """One design's metrics in the page's live model, on the compiled path: enough copies of
-    it for the kernels (policy.NUMBA_MIN) take ~4 ms where the numpy path takes ~30 ms for one
-    row (the same values to 1e-12); a page under load spends its time here."""
+    """One design's metrics in the page's live model, on the compiled path from one design on
+    (:func:`rollmatch._kernels.policy.compiled_from`, this thread only): about 3 ms where the
+    numpy path takes some 30 ms and 64 copies of the row on the kernels 10 ms (the same values
+    to 1e-12); a page under load spends its time here."""
+    from rollmatch._kernels.policy import compiled_from
     from rollmatch.analysis import handling_metrics
 
-    rows = max(NUMBA_MIN["quasilinear.metric_point"], NUMBA_MIN["metrics.metrics"])
-    X = np.repeat(np.asarray(x, float).reshape(1, 4), rows, axis=0)
-    return handling_metrics(data.vehicle, X, **data.options())[:1]
+    with compiled_from(1, LIVE_KERNELS):
+        return handling_metrics(data.vehicle, np.asarray(x, float).reshape(1, 4),
+                                **data.options())
 
 
 def _baseline_metrics(data: AppData) -> dict:
