@@ -7,7 +7,9 @@ The public call an optimisation makes per generation (``evaluate_objectives``: t
 the constraints) for N designs: (a) the paper's four stiffnesses, one case (the default
 study's path); (b) eight vehicle-file keys through a design space (the four, both dampers, the
 front lateral-force compliance steer, the roll inertia), one case; (c) the same eight in three
-cases (two speeds, a laden car). Rates in design-cases per second, best of three.
+cases (two speeds, a laden car); (d) the four and the tyre's LKY, one case: a tyre that
+varies over the designs runs on the numpy paths (the kernels take one tyre per batch).
+Rates in design-cases per second, best of three.
 """
 
 from __future__ import annotations
@@ -47,11 +49,18 @@ def main(argv=None):
     t8, _ = best_of(lambda: evaluate_objectives(veh, X8, constraints=cons, space=space))
     t83, _ = best_of(lambda: evaluate_objectives(veh, X8, constraints=cons, space=space,
                                                  cases=cases))
+    tyre = design_space(veh, {**{k: {"relative": [0.5, 2.0]} for k in PAPER_KEYS},
+                              "tire.scaling.LKY": {"relative": [0.9, 1.1]}})
+    X5 = np.concatenate([X4, tyre.baseline[4] * rng.uniform(0.9, 1.1, (args.n, 1))], axis=1)
+    m = min(args.n, 2000)  # (the numpy path: a smaller batch, the same rate)
+    t5, _ = best_of(lambda: evaluate_objectives(veh, X5[:m], constraints=cons, space=tyre))
     n = args.n
     print(f"(a) 4 variables, 1 case:  {n / t4:10,.0f} design-cases/s")
     print(f"(b) 8 variables, 1 case:  {n / t8:10,.0f} design-cases/s ({t4 / t8:.2f} x (a))")
     print(f"(c) 8 variables, 3 cases: {3 * n / t83:10,.0f} design-cases/s "
           f"({3 * n / t83 / (n / t4):.2f} x (a)), {n / t83:,.0f} designs/s")
+    print(f"(d) 4 + tyre LKY, 1 case:  {m / t5:10,.0f} design-cases/s ({t4 / n * m / t5:.2f} "
+          "x (a): the numpy paths)")
 
 
 if __name__ == "__main__":

@@ -81,7 +81,8 @@ def test_relative_bounds_are_times_the_files_value(veh):
     ({"front.spring_rate_n_per_mm": {"min": 20}}, "variables.front.spring_rate_n_per_mm", "both min and max"),
     ({"front.spring_rate_n_per_mm": {"low": 1, "high": 2}}, "variables.front.spring_rate_n_per_mm", "must be [low, high]"),
     ({"front.spring_rate_n_per_mm": "soft"}, "variables.front.spring_rate_n_per_mm", "two finite numbers"),
-    ({"tire.scaling.LMUY": [0.9, 1.1]}, "variables.tire.scaling.LMUY", "tyre keys"),
+    ({"tire.pcy1": [0.9, 1.1]}, "variables.tire.pcy1", "scaling factors are design variables"),
+    ({"tire.scaling.LXYZ": [0.9, 1.1]}, "variables.tire.scaling.LXYZ", "unknown scaling factor"),
     ({"front.hardpoints.upper_ball.z": [300, 340]}, "variables.front.hardpoints.upper_ball.z", "hardpoint"),
     ({}, "variables", "table of vehicle-file paths"),
 ])

@@ -185,7 +185,8 @@ def _parts_car():
     return vehicle_from_dict(_car(front={"antiroll_bar": BAR, "spring": SPRING}), "parts.toml")
 
 
-def test_a_bar_diameter_from_the_ones_on_offer_equals_the_file_with_it_typed_in():
+@pytest.mark.parametrize("model", ["linear", "quasi-linear", "nonlinear"])
+def test_a_bar_diameter_from_the_ones_on_offer_equals_the_file_with_it_typed_in(model):
     from rollmatch.inputs.design_space import design_space
 
     veh = _parts_car()
@@ -194,13 +195,30 @@ def test_a_bar_diameter_from_the_ones_on_offer_equals_the_file_with_it_typed_in(
     assert space.variables[0].choices == (20.0, 22.0, 24.0, 26.0, 28.0)
     X = np.array([[23.4], [26.0], [19.0], [30.0]])  # -> 24, 26, 20, 28
     np.testing.assert_array_equal(space.snap(X)[:, 0], [24.0, 26.0, 20.0, 28.0])
-    got = rm.handling_metrics(space.apply(veh, X)).as_array()
+    got = rm.handling_metrics(space.apply(veh, X), model=model).as_array()
     for i, d in enumerate([24.0, 26.0, 20.0, 28.0]):
         typed = vehicle_from_dict(_car(front={"antiroll_bar": {**BAR, "diameter_mm": d},
                                               "spring": SPRING}), "typed.toml")
         assert typed.front.antiroll_bar == pytest.approx(
             P.antiroll_bar_roll_stiffness(d * 1e-3, 0.9, 0.2, 1.05, G))
-        want = rm.handling_metrics(typed, np.tile(typed.design(), (4, 1))).as_array()[0]
+        want = rm.handling_metrics(typed, np.tile(typed.design(), (4, 1)),
+                                   model=model).as_array()[0]
+        np.testing.assert_allclose(got[i], want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["linear", "quasi-linear", "nonlinear"])
+def test_a_spring_from_a_catalogue_equals_the_file_with_it_typed_in(model):
+    from rollmatch.inputs.design_space import design_space
+
+    veh = _parts_car()
+    space = design_space(veh, {"front.spring": {"choices": CATALOGUE}})
+    X = np.array([[0.0], [2.0], [1.2], [0.6]])  # -> entries 0, 2, 1, 1
+    got = rm.handling_metrics(space.apply(veh, X), model=model).as_array()
+    for i, j in enumerate([0, 2, 1, 1]):
+        typed = vehicle_from_dict(_car(front={"antiroll_bar": BAR, "spring": {
+            **SPRING, **CATALOGUE[j]}}), "typed.toml")
+        want = rm.handling_metrics(typed, np.tile(typed.design(), (4, 1)),
+                                   model=model).as_array()[0]
         np.testing.assert_allclose(got[i], want, rtol=1e-12)
 
 

@@ -15,6 +15,7 @@ A study file's ``[variables]`` table (:func:`design_space`)::
     "rear.damper_rate_ns_per_m" = {relative = [0.5, 2.0]}   # times the file's value
     "front.lateral_force_steer_deg_per_kn" = {min = 0.0, max = 0.3}
     "front.hardpoints.upper_ball.z" = [470, 520]            # a hardpoint coordinate [mm]
+    "tire.scaling.LKY" = {relative = [0.9, 1.1]}            # a tyre scaling factor [-]
 """
 
 from __future__ import annotations
@@ -261,8 +262,8 @@ def design_space(vehicle, table: dict, where: str = "variables") -> DesignSpace:
             out.append(_hardpoint_variable(vehicle, key, spec, at))
             continue
         if key.startswith("tire."):
-            raise InputError(at, spec, "tyre keys are not design variables yet (one tyre "
-                             "serves every design); calibrate them with rollmatch calibrate")
+            out.append(_tire_variable(vehicle, key, spec, at))
+            continue
         bits = key.split(".")
         if len(bits) in (2, 3) and bits[0] in ("front", "rear") and bits[1] in PART_KEYS:
             out.append(_part_variable(vehicle, bits, spec, at))
@@ -324,6 +325,32 @@ def _bounds(spec, at, base):
     else:
         lo, hi = _pair(at, spec, "bounds")
     return lo, hi
+
+
+def _tire_variable(vehicle, key, spec, at) -> Variable:
+    """A variable on one of the Magic Formula tyre's scaling factors (``tire.scaling.LKY``):
+    the tyre of every design scaled by its own value."""
+    from rollmatch.physics.tires.magic_formula import SCALING_FACTORS
+    from rollmatch.physics.tires.tir import scaling_range
+
+    bits = key.split(".")
+    if len(bits) != 3 or bits[1] != "scaling":
+        raise InputError(at, spec, "of the tyre, its scaling factors are design variables "
+                         "('tire.scaling.LKY', ...); the file's coefficients are calibrated "
+                         "with rollmatch calibrate")
+    factor = bits[2].upper()
+    if factor not in SCALING_FACTORS:
+        raise InputError(at, spec, f"unknown scaling factor (allowed: "
+                         f"{', '.join(SCALING_FACTORS)})")
+    try:
+        base = float(vehicle.get_param(f"tire.scaling.{factor}"))
+    except InputError as exc:
+        raise InputError(at, spec, exc.rule) from None
+    lo, hi = _bounds(spec, at, base)
+    rng = scaling_range(factor)
+    if not rng.contains(np.asarray([lo, hi])):
+        raise InputError(at, [lo, hi], f"bounds outside the factor's range ({rng.text})")
+    return Variable(f"tire.scaling.{factor}", lo, hi, base)
 
 
 def _hardpoint_variable(vehicle, key, spec, at) -> Variable:

@@ -308,8 +308,11 @@ class Vehicle:
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
-        """Broadcast shape of all array-valued parameters (``()`` for a single design)."""
+        """Broadcast shape of all array-valued parameters (``()`` for a single design), the
+        tyre's scaling factors among them."""
         shapes = [np.shape(v) for v in _iter_values(self)]
+        if _scaled(self.tire):
+            shapes += [np.shape(v) for v in self.tire.scaling().values()]
         return np.broadcast_shapes(*shapes) if shapes else ()
 
     def take(self, index) -> Vehicle:
@@ -348,8 +351,12 @@ class Vehicle:
                                  "rear")}
         hardpoints = None if self.hardpoints is None else {
             ax: _take_corner(g, shape, idx) for ax, g in self.hardpoints.items()}
+        tire = self.tire
+        if _scaled(tire) and any(np.ndim(v) for v in tire.scaling().values()):
+            tire = tire.with_scaling(**{k: pick(np.asarray(v)) for k, v in
+                                        tire.scaling().items() if np.ndim(v)})
         return dataclasses.replace(self, front=axle(self.front), rear=axle(self.rear),
-                                   parts=parts, hardpoints=hardpoints, **top)
+                                   parts=parts, hardpoints=hardpoints, tire=tire, **top)
 
     # -- substitution ------------------------------------------------------------------------
     def with_designs(self, designs) -> Vehicle:
@@ -545,8 +552,10 @@ def _check_tire_at_static_loads(veh: Vehicle) -> None:
     for i, (axle, fz) in enumerate(zip(("front", "rear"), static_wheel_loads(veh), strict=True)):
         for what, (method, rng) in _TIRE_AT_LOAD.items():
             with np.errstate(all="ignore"):  # signed: a file in the opposite convention fails
-                value = float(getattr(tires[i], method)(fz))
-            if not (np.isfinite(value) and rng.contains(value)):
+                values = np.atleast_1d(np.asarray(getattr(tires[i], method)(fz), dtype=float))
+            bad = ~(np.isfinite(values) & rng.contains(values))
+            if np.any(bad):
+                value = float(values[np.argmax(bad)])
                 raise InputError(
                     f"{veh.source}: tire.file ({tires[i].source})", round(value, 4),
                     f"gives a {what} at the {axle} static wheel load ({fz / 1e3:.2f} kN) that "

@@ -364,6 +364,13 @@ class MagicFormulaTire:
                 continue
             value = getattr(self, f.name)
             field = f"{self.source}: {f.name.upper()}"
+            if f.name.upper() in SCALING_FACTORS and np.ndim(value) == 1:
+                # a scaling factor over a batch of designs (a study's tyre variable)
+                arr = np.asarray(value, dtype=float)
+                if not np.all(np.isfinite(arr)):
+                    raise InputError(field, value, "must be finite")
+                object.__setattr__(self, f.name, arr)
+                continue
             try:
                 number = float(value)
             except (TypeError, ValueError):
@@ -379,7 +386,7 @@ class MagicFormulaTire:
             ("lfzo", "must be > 0"),
         ) + ((("nompres", "NOMPRES (nominal inflation pressure) must be > 0 for MF 6.x [Pa]"),)
              if self.mf_version != "5.2" and self.inflpres else ()):
-            if not getattr(self, name) > 0:
+            if not np.all(getattr(self, name) > 0):
                 raise InputError(f"{self.source}: {name.upper()}", getattr(self, name), rule)
 
     # -- scaling ----------------------------------------------------------------------------
@@ -450,14 +457,16 @@ class MagicFormulaTire:
                     name, value, f"unknown scaling factor (allowed: {', '.join(SCALING_FACTORS)})"
                 )
             try:
-                number = float(value)
+                number = np.asarray(value, dtype=float)
             except (TypeError, ValueError):
                 raise InputError(name, value, "must be a real number") from None
-            if not math.isfinite(number):
+            if number.ndim > 1:
+                raise InputError(name, value, "must be a number or a 1-D array over designs")
+            if not np.all(np.isfinite(number)):
                 raise InputError(name, value, "must be finite")
-            if name.upper() == "LFZO" and not number > 0:
+            if name.upper() == "LFZO" and not np.all(number > 0):
                 raise InputError(name, value, "must be > 0")
-            changes[name.lower()] = number
+            changes[name.lower()] = float(number) if number.ndim == 0 else number
         return dataclasses.replace(self, **changes)
 
     # -- the formula ------------------------------------------------------------------------
