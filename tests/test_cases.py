@@ -143,6 +143,21 @@ def test_the_example_study_holds_its_constraints_in_every_case(tmp_path, veh):
         np.testing.assert_allclose(front[k].to_numpy(), want, rtol=1e-12)
     html = (tmp_path / "o" / "report.html").read_text()
     assert "Load cases" in html and "laden, 60 km/h" in html
+    # the compromise's constrained quantities in each case: that case's car, typed in
+    import json
+
+    sel = json.loads((tmp_path / "o" / "selected.json").read_text())
+    typed = veh.with_params({k: sel["design"][k] for k in keys})
+    for c in cases:
+        lim = sel["cases"][c.name]["constraints"]
+        ch = vehicle_characteristics(apply_case(typed, c))
+        for key in ("ride_frequency_front_hz", "ride_frequency_rear_hz"):
+            assert lim[key]["compromise"] == pytest.approx(float(ch[key]), rel=1e-12)
+            assert lim[key]["limit"] == study["constraints"][key]
+    laden, empty = (sel["cases"][n]["constraints"]["ride_frequency_rear_hz"]["compromise"]
+                    for n in ("laden, 100 km/h", "driver, 100 km/h"))
+    assert laden < empty  # the payload lowers the rear ride frequency
+    assert "rear ride frequency [Hz]" in html
 
 
 @pytest.mark.parametrize("items, field, words", [

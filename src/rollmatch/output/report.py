@@ -328,6 +328,9 @@ def _case_summary(result, comp) -> dict:
                          for k in METRIC_KEYS},
             "compromise": {k: float(comp[f"{k}@{name}"]) for k in METRIC_KEYS},
         }
+        limited = _case_constraints(result, c, [comp[k] for k in design_keys(s)])
+        if limited:
+            out[name]["constraints"] = limited
         verified = result.case_metrics.get(name, {})
         if verified:  # rollmatch run: the designs re-simulated in the case (nonlinear sweep)
             m = verified["nonlinear"].as_array()
@@ -335,6 +338,40 @@ def _case_summary(result, comp) -> dict:
                 which: {k: float(m[i, j]) for j, k in enumerate(METRIC_KEYS)}
                 for i, which in enumerate(("baseline", "compromise"))}}
     return {"aggregate": s["aggregate"], "cases": out}
+
+
+#: the vehicle-level quantity each fixed constraint limits (vehicle_characteristics' keys)
+_LIMITED = {"ride_frequency_front_hz": "ride_frequency_front_hz",
+            "ride_frequency_rear_hz": "ride_frequency_rear_hz",
+            "ride_frequency_ratio": "ride_frequency_ratio",
+            "front_roll_share": "front_roll_share",
+            "roll_gradient_max_deg_per_g": "roll_gradient_deg_per_g",
+            "understeer_gradient_min_deg_per_g": "understeer_gradient_linear_deg_per_g"}
+
+
+def _case_constraints(result, case: dict, design) -> dict:
+    """``{quantity: {"baseline", "compromise", "limit"}}``: the quantities the study's fixed
+    constraints limit, of the baseline and the compromise in the load case ``case`` (its
+    settings' dict): every constraint holds in every case, so each case's own values."""
+    from rollmatch.inputs.cases import Case, Mass, apply_case
+    from rollmatch.studies.characteristics import vehicle_characteristics
+
+    s = result.optimization.settings
+    given = s.get("constraint_values", {})
+    keys = [k for k in _LIMITED if given.get(k) is not None]
+    if not keys:
+        return {}
+    one = Case(**{**case, "payload": tuple(Mass(**m) for m in case["payload"])})
+    out = {}
+    for which, x in (("baseline", None), ("compromise", design)):
+        v, rows = (result.vehicle, None) if x is None else _design_vehicle(result.vehicle, s,
+                                                                             x)
+        speed = one.speed_kmh or s["speed_kmh"]
+        ch = vehicle_characteristics(apply_case(v, one), None if rows is None else rows[None],
+                                     speed_kmh=speed, quasi_linear=False).to_dict(0)
+        for k in keys:
+            out.setdefault(_LIMITED[k], {"limit": given[k]})[which] = float(ch[_LIMITED[k]])
+    return out
 
 
 def case_frame(result):
@@ -362,6 +399,14 @@ def _cases_html(selected) -> str:
             + "".join(f"<th>{html.escape(METRIC_LABELS[k])}</th>" for k in METRIC_KEYS)
             + "</tr>")
     rows = [head]
+    limited = list(next(iter(cases.values())).get("constraints", {}))
+    if limited:
+        from rollmatch.studies.characteristics import CHARACTERISTICS
+
+        head = head.removesuffix("</tr>") + "".join(
+            f"<th>{html.escape(CHARACTERISTICS[q][0])} [{html.escape(CHARACTERISTICS[q][1])}]"
+            "</th>" for q in limited) + "</tr>"
+        rows = [head]
     verified = False
     for name, c in cases.items():
         cond = c["conditions"]
@@ -372,13 +417,18 @@ def _cases_html(selected) -> str:
             lines += [(f"{which} (nonlinear)", c["verified"][which])
                       for which in ("baseline", "compromise")]
         for which, vals in lines:
+            lim = c.get("constraints", {})
             rows.append(
                 f"<tr><td style='text-align:left'>{html.escape(name)}</td>"
                 f"<td>{cond['speed_kmh']:g}</td><td>{cond['amplitude_deg']:g}</td>"
                 f"<td>{cond['payload_kg']:g}</td><td>{'file' if p is None else f'{p:g}'}</td>"
                 f"<td>{which}</td>"
-                + "".join(f"<td>{vals[k]:.4g}</td>" for k in METRIC_KEYS) + "</tr>")
-    more = (" The <i>(nonlinear)</i> rows re-simulate the baseline and the compromise in each "
+                + "".join(f"<td>{vals[k]:.4g}</td>" for k in METRIC_KEYS)
+                + "".join(f"<td>{lim[q][which]:.3g}</td>" if which in lim.get(q, {}) else
+                          "<td></td>" for q in limited) + "</tr>")
+    more = (" The constrained quantities are each case's own (each limit holds in every "
+            "case)." if limited else "")
+    more += (" The <i>(nonlinear)</i> rows re-simulate the baseline and the compromise in each "
             "case with the nonlinear model's swept sine (<code>cases.csv</code>); the tables "
             "and figures below are the first case's." if verified else "")
     return (f"<h2>Load cases</h2><p>Each design evaluated in every case; the objectives are "
