@@ -185,3 +185,39 @@ def test_a_study_file_with_an_unknown_aggregate_or_none_to_aggregate(tmp_path):
     lone.write_text('aggregate = "mean"\n')
     with pytest.raises(InputError, match="needs \\[\\[cases\\]\\]"):
         rm.load_study(lone)
+
+
+def test_an_aggregate_per_objective_and_one_cases_value(veh):
+    from rollmatch.inputs.cases import check_aggregate
+    from rollmatch.studies.optimization import evaluate_objectives
+
+    cases = (Case("a"), Case("laden, 60", speed_kmh=60.0, payload=PAYLOAD))
+    how = check_aggregate({"roll_gain": "mean", "yaw_rate_gain": "laden, 60"}, cases,
+                          rm.METRIC_KEYS)
+    assert how["default"] == "worst"
+    X = veh.design() * np.array([[1.0, 1.0, 1.0, 1.0], [1.3, 0.8, 1.5, 0.7]])
+    F, _, m = evaluate_objectives(veh, X, cases=cases, aggregate=how)
+    per = [evaluate_objectives(apply_case(veh, c), X, speed_kmh=c.speed_kmh or 100.0)[0]
+           for c in cases]
+    j = {k: i for i, k in enumerate(rm.METRIC_KEYS)}
+    np.testing.assert_allclose(F[:, j["roll_gain"]],
+                               0.5 * (per[0][:, j["roll_gain"]] + per[1][:, j["roll_gain"]]))
+    np.testing.assert_array_equal(F[:, j["yaw_rate_gain"]], per[1][:, j["yaw_rate_gain"]])
+    for k in ("sideslip_gain", "ay_delay_s"):
+        np.testing.assert_array_equal(F[:, j[k]], np.maximum(per[0][:, j[k]], per[1][:, j[k]]))
+    np.testing.assert_allclose(m.yaw_rate_gain, m.extra["yaw_rate_gain@laden, 60"])
+
+
+@pytest.mark.parametrize("how, field, words", [
+    ({"roll_gian": "mean"}, "aggregate.roll_gian", "not an objective"),
+    ({"roll_gain": "median"}, "aggregate.roll_gain", "or a case's name"),
+    ({"roll_gain": "nowhere"}, "aggregate.roll_gain", "a"),
+    ("best", "aggregate", "must be one of"),
+    ([], "aggregate", "must be one of"),
+])
+def test_a_bad_aggregate_names_the_key(how, field, words):
+    from rollmatch.inputs.cases import check_aggregate
+
+    with pytest.raises(InputError) as info:
+        check_aggregate(how, (Case("a"), Case("b")), rm.METRIC_KEYS)
+    assert info.value.field == field and words in str(info.value)

@@ -34,8 +34,8 @@ import numpy as np
 
 from rollmatch.core.errors import InputError, Range, check_number
 
-__all__ = ["AGGREGATES", "Case", "Mass", "aggregate", "apply_case", "read_cases",
-           "with_payload"]
+__all__ = ["AGGREGATES", "Case", "Mass", "aggregate", "apply_case", "check_aggregate",
+           "read_cases", "with_payload"]
 
 #: how an objective combines over the cases: the worst (by the objective's sense), the mean,
 #: or the mean weighted by each case's ``weight``
@@ -194,20 +194,71 @@ def apply_case(vehicle, case: Case):
     return veh
 
 
-def aggregate(values, how: str, weights=None):
+def check_aggregate(how, cases, objectives, where: str = "aggregate"):
+    """A study's ``aggregate``: one rule for every objective (:data:`AGGREGATES`), or a table
+    ``{objective key: rule, "default": rule}`` whose rules may also name one case (that
+    case's value alone); returned as given (a table with its ``default``, "worst" unless
+    set), or an error naming the key.
+
+    Parameters
+    ----------
+    how : str or dict
+        As the study file gives it.
+    cases : sequence of Case
+        The study's cases.
+    objectives : sequence of str
+        The study's objective keys (the six metrics and any more).
+    where : str
+        The field, for the messages.
+    """
+    names = [c.name for c in cases]
+    allowed = f"one of {', '.join(AGGREGATES)} or a case's name ({', '.join(names)})"
+    if isinstance(how, str):
+        if how not in AGGREGATES:
+            raise InputError(where, how, f"must be one of {', '.join(AGGREGATES)}, or a table "
+                             "of objective keys and rules")
+        return how
+    if not isinstance(how, dict) or not how:
+        raise InputError(where, how, f"must be one of {', '.join(AGGREGATES)}, or a table of "
+                         "objective keys and rules")
+    out = {"default": "worst"}
+    for key, rule in how.items():
+        if key != "default" and key not in objectives:
+            raise InputError(f"{where}.{key}", rule, "not an objective of this study "
+                             f"(objectives: {', '.join(objectives)}; or default)")
+        if not isinstance(rule, str) or (rule not in AGGREGATES and rule not in names):
+            raise InputError(f"{where}.{key}", rule, f"must be {allowed}")
+        out[key] = rule
+    return out
+
+
+def aggregate(values, how, weights=None, keys=None, names=None):
     """Combine per-case objective values (C, N, k) over the cases: the worst (the largest:
-    objectives are minimised), the mean or the weighted mean. Returns (N, k).
+    objectives are minimised), the mean or the weighted mean, or per column (``how`` a table
+    of :func:`check_aggregate`: each column's rule by its key, a case's name taking that
+    case's value). Returns (N, k).
 
     Parameters
     ----------
     values : array_like (C, N, k)
         Objective values per case [objective units].
-    how : {"worst", "mean", "weighted"}
-        :data:`AGGREGATES`.
+    how : str or dict
+        :data:`AGGREGATES`, or ``{key: rule, "default": rule}``.
     weights : array_like (C,), optional
         The cases' weights for ``"weighted"`` [-].
+    keys : sequence of str, optional
+        The k columns' keys (with a table).
+    names : sequence of str, optional
+        The C cases' names (with a table).
     """
     V = np.asarray(values, dtype=float)
+    if isinstance(how, dict):
+        out = np.empty(V.shape[1:])
+        for j, key in enumerate(keys):
+            rule = how.get(key, how.get("default", "worst"))
+            out[:, j] = (V[list(names).index(rule), :, j] if rule in names
+                         else aggregate(V[:, :, j:j + 1], rule, weights)[:, 0])
+        return out
     if how == "worst":
         return V.max(axis=0)
     if how == "mean":

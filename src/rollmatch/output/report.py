@@ -389,6 +389,17 @@ def case_frame(result):
     return pd.DataFrame(rows)
 
 
+def _aggregate_words(how) -> str:
+    """A study's ``aggregate`` in words: "worst", or "roll gain: mean; f1 yaw-rate gain: in
+    laden; the others: worst"."""
+    if isinstance(how, str):
+        return how
+    rules = [f"{METRIC_LABELS.get(k, k).split(' [')[0]}: "
+             f"{r if r in ('worst', 'mean', 'weighted') else 'in ' + r}"
+             for k, r in how.items() if k != "default"]
+    return "; ".join(rules + [f"the others: {how.get('default', 'worst')}"])
+
+
 def _cases_html(selected) -> str:
     """The load cases and the compromise's metrics in each (empty without cases)."""
     cases = selected.get("cases")
@@ -432,7 +443,8 @@ def _cases_html(selected) -> str:
             "case with the nonlinear model's swept sine (<code>cases.csv</code>); the tables "
             "and figures below are the first case's." if verified else "")
     return (f"<h2>Load cases</h2><p>Each design evaluated in every case; the objectives are "
-            f"their <b>{html.escape(selected['aggregate'])}</b> over the cases, every "
+            f"their <b>{html.escape(_aggregate_words(selected['aggregate']))}</b> over the "
+            "cases, every "
             f"constraint holds in each.{more}</p><div class='scroll'><table class='tbl'>"
             + "".join(rows) + "</table></div>")
 

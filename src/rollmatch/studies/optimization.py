@@ -495,10 +495,13 @@ def _evaluate_cases(vehicle, designs, cases, how, *, speed_kmh, amplitude_deg, *
         Gs.append(G)
         Ms.append(m)
     weights = [c.weight for c in cases]
-    F = aggregate(Fs, how, weights)
+    names = [c.name for c in cases]
+    F = aggregate(Fs, how, weights, list(METRIC_KEYS) + list(kw.get("objectives") or ()),
+                  names)
     G = np.max(np.stack(Gs), axis=0)
     sense = np.array([METRIC_SENSE[k] for k in METRIC_KEYS], float)  # metric -> objective
-    A = aggregate([np.asarray(m.as_array(), float) * sense for m in Ms], how, weights) / sense
+    A = aggregate([np.asarray(m.as_array(), float) * sense for m in Ms], how, weights,
+                  METRIC_KEYS, names) / sense
     status = np.asarray(Ms[0].status).copy()
     for m in Ms[1:]:
         status = np.where(np.asarray(m.status) == "unstable", "unstable", status)
@@ -857,8 +860,10 @@ def optimize(
         Load cases (:func:`rollmatch.inputs.cases.read_cases`, a study file's ``[[cases]]``):
         each design evaluated in every case, the objectives combined by ``aggregate``
         (``"worst"``, ``"mean"``, ``"weighted"``), the constraints holding in every case.
-    aggregate : str
-        How the objectives combine over the cases.
+    aggregate : str or dict
+        How the objectives combine over the cases: one rule, or per objective ``{key: rule,
+        "default": rule}``, a rule also a case's name (that case's value alone;
+        :func:`rollmatch.inputs.cases.check_aggregate`).
     """
     for name, v, lo_, hi_ in (("pop", pop, 4, 100000), ("gen", gen, 1, 100000),
                               ("seed", seed, 0, 2**32 - 1)):
@@ -897,10 +902,9 @@ def optimize(
         extra["variables"] = list(space.keys)
         extra["variables_spec"] = space.to_spec()
     if cases:
-        from rollmatch.inputs.cases import AGGREGATES
+        from rollmatch.inputs.cases import check_aggregate
 
-        if aggregate not in AGGREGATES:
-            raise InputError("aggregate", aggregate, f"must be one of {', '.join(AGGREGATES)}")
+        aggregate = check_aggregate(aggregate, cases, list(METRIC_KEYS) + list(objectives or ()))
         opts.update(cases=tuple(cases), aggregate=aggregate)
         extra["cases"] = [dataclasses.asdict(c) for c in cases]
         extra["aggregate"] = aggregate

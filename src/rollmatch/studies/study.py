@@ -169,14 +169,14 @@ def load_study(path) -> dict:
             raise InputError(f"{p.name}: bounds", data["bounds"], "must be a table")
         out["bounds"] = data["bounds"]
     if "cases" in data:
-        from rollmatch.inputs.cases import AGGREGATES, read_cases
+        from rollmatch.inputs.cases import read_cases
 
         out["cases"] = read_cases(data["cases"], f"{p.name}: cases")
-        how = data.get("aggregate", "worst")
-        if how not in AGGREGATES:
-            raise InputError(f"{p.name}: aggregate", how, f"must be one of "
-                             f"{', '.join(AGGREGATES)}")
-        out["aggregate"] = how
+        from rollmatch.inputs.cases import check_aggregate
+
+        out["aggregate"] = check_aggregate(
+            data.get("aggregate", "worst"), out["cases"],
+            list(METRIC_KEYS) + list(out.get("objectives", ())), f"{p.name}: aggregate")
     elif "aggregate" in data:
         raise InputError(f"{p.name}: aggregate", data["aggregate"], "needs [[cases]] to "
                          "aggregate over")
@@ -274,8 +274,10 @@ def study_schema_markdown() -> str:
     lines.append("| `[[cases]]` | `name`, `speed_kmh`, `amplitude_deg`, `payload = [{mass_kg, "
                  "x_mm, z_mm, y_mm}]`, `tire_pressure_kpa`, `weight` | load cases "
                  "(`rollmatch.inputs.cases`) |")
-    lines.append("| `aggregate` | `\"worst\"`, `\"mean\"`, `\"weighted\"` | the objectives over "
-                 "the cases |")
+    lines.append("| `aggregate` | `\"worst\"`, `\"mean\"`, `\"weighted\"`, or a table `{objective "
+                 "key = rule, default = rule}` whose rules may also be a case's name | the "
+                 "objectives over the cases (per objective with a table; a case's name: that "
+                 "case's value alone) |")
     for key, (low, high) in _BAND_RANGES.items():
         lines.append(f"| `constraints.{key}` | {low:g} <= low < high <= {high:g} | band |")
     for key, (low, high) in _LIMIT_RANGES.items():
@@ -533,8 +535,10 @@ def run_study(
     cases : sequence of Case, optional
         Load cases (a study file's ``[[cases]]``, :func:`rollmatch.optimize`); ``full=False``
         only for now.
-    aggregate : {"worst", "mean", "weighted"}
-        How the objectives combine over the cases.
+    aggregate : str or dict
+        How the objectives combine over the cases: ``"worst"``, ``"mean"``, ``"weighted"``, or
+        per objective ``{key: rule, "default": rule}``, a rule also a case's name
+        (:func:`rollmatch.inputs.cases.check_aggregate`).
 
     Returns
     -------
