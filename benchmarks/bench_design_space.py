@@ -1,7 +1,7 @@
 """Design spaces and load cases: the default fidelity's rate with eight variables in three
 load cases, side by side with the paper's four variables in one case.
 
-    python benchmarks/bench_design_space.py [--n 20000]
+    python benchmarks/bench_design_space.py [--n 20000] [--run-study]
 
 The public call an optimisation makes per generation (``evaluate_objectives``: the metrics,
 the constraints) for N designs: (a) the paper's four stiffnesses, one case (the default
@@ -9,7 +9,9 @@ study's path); (b) eight vehicle-file keys through a design space (the four, bot
 front lateral-force compliance steer, the roll inertia), one case; (c) the same eight in three
 cases (two speeds, a laden car); (d) the four and the tyre's LKY, one case: a tyre that
 varies over the designs runs on the numpy paths (the kernels take one tyre per batch).
-Rates in design-cases per second, best of three.
+Rates in design-cases per second, best of three. With ``--run-study``, (e): the wall time of
+``rollmatch run --study docs/examples/study-cases.toml`` (pop 100, gen 200: springs, bars and
+dampers in four cases) in a fresh process, against the 60 s asked.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from _common import best_of, machine_line
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20000)
+    ap.add_argument("--run-study", action="store_true",
+                    help="(e): time rollmatch run on the example study with cases")
     args = ap.parse_args(argv)
     import rollmatch as rm
     from rollmatch.inputs.cases import Case, Mass
@@ -61,6 +65,25 @@ def main(argv=None):
           f"({3 * n / t83 / (n / t4):.2f} x (a)), {n / t83:,.0f} designs/s")
     print(f"(d) 4 + tyre LKY, 1 case:  {m / t5:10,.0f} design-cases/s ({t4 / n * m / t5:.2f} "
           "x (a): the numpy paths)")
+    if args.run_study:
+        import json
+        import subprocess
+        import sys
+        import tempfile
+        import time
+        from pathlib import Path
+
+        study = Path(__file__).resolve().parents[1] / "docs" / "examples" / "study-cases.toml"
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "rollmatch.cli", "run", "--study", str(study),
+                            "--out", out, "--quiet"], check=True, capture_output=True)
+            wall = time.perf_counter() - t0
+            t = json.loads((Path(out) / "run.json").read_text())["timings_s"]
+        print(f"(e) rollmatch run --study {study.name} (pop 100, gen 200, 4 cases): {wall:.1f} s "
+              f"wall (optimise {t['optimize_s']:.1f} s, re-simulation and tests "
+              f"{t['total_s'] - t['optimize_s']:.1f} s, files {t['write_s']:.1f} s; asked: "
+              "<= 60 s)")
 
 
 if __name__ == "__main__":
