@@ -32,6 +32,7 @@ from rollmatch.presets import PACKAGE as _PRESETS_PACKAGE
 __all__ = [
     "Axle",
     "Vehicle",
+    "as_batch",
     "load_vehicle",
     "dump_vehicle",
     "preset_names",
@@ -346,9 +347,7 @@ class Vehicle:
             ax: {p: {k: pick(v) for k, v in spec.items()} for p, spec in d.items()}
             for ax, d in self.parts.items()}
         top = {f.name: pick(getattr(self, f.name)) for f in dataclasses.fields(self)
-               if f.name not in ("name", "source", "warnings", "tire", "hardpoints",
-                                 "accepted_implausible", "tire_origin", "parts", "front",
-                                 "rear")}
+               if f.name not in _NOT_PARAMETERS + ("front", "rear")}
         hardpoints = None if self.hardpoints is None else {
             ax: _take_corner(g, shape, idx) for ax, g in self.hardpoints.items()}
         tire = self.tire
@@ -523,10 +522,34 @@ def _scaled(tire) -> bool:
     return tire is not None and model_of(tire).name == "magic-formula"
 
 
+def as_batch(vehicle, designs):
+    """``(vehicle with a 1-D batch of designs, whether the caller gave a single design)``: a
+    single design becomes a batch of one, so that the standard tests run one code path.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (its own design, or a batch already: any of its parameters an array over
+        the designs, :meth:`~rollmatch.inputs.vehicle.Vehicle.with_params`).
+    designs : array_like, shape (N, 4) or (4,), optional
+        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
+    """
+    if designs is not None:
+        x = np.asarray(designs, dtype=float)
+        return vehicle.with_designs(np.atleast_2d(x)), x.ndim == 1
+    if not vehicle.batch_shape:
+        return vehicle.with_designs(np.asarray(vehicle.design(), dtype=float)[None, :]), True
+    return vehicle, False
+
+
+#: the Vehicle fields that are no physical parameter (the batch axis is never on them)
+_NOT_PARAMETERS = ("name", "source", "warnings", "tire", "hardpoints", "accepted_implausible",
+                   "tire_origin", "parts")
+
+
 def _iter_values(veh: Vehicle):
     for f in dataclasses.fields(veh):
-        if f.name in ("name", "source", "warnings", "tire", "hardpoints",
-                      "accepted_implausible", "tire_origin", "parts"):
+        if f.name in _NOT_PARAMETERS:
             continue
         v = getattr(veh, f.name)
         if isinstance(v, Axle):
@@ -1194,8 +1217,6 @@ def _aliased(corner, point: str) -> bool:
 def _moved_corner(corner, changes: dict, track, ax: str):
     """The corner with the coordinates ``changes`` ({(point, x|y|z): value [mm]}, arrays over
     designs allowed) and the axle's lumped values it derives (SI, validated as a file's)."""
-    from rollmatch.physics.kinematics import lumped_kinematics
-
     pts = {k: v for k, v in corner.points.items() if not _aliased(corner, k)}
     for (point, c), value in changes.items():
         v = np.asarray(value, dtype=float) * 1e-3
@@ -1206,31 +1227,12 @@ def _moved_corner(corner, changes: dict, track, ax: str):
     where = f"{ax}.hardpoints." + ", ".join(f"{p}.{c}" for p, c in changes)
     try:
         new = type(corner)(pts)
-        if 0 in new.batch_shape:  # no designs (an empty batch): nothing to solve
-            return new, {attr: np.zeros(new.batch_shape) for attr, _ in
-                         HARDPOINT_DERIVED.values()}
-        lumped = lumped_kinematics(new, track, ax)
     except InputError as exc:
         raise InputError(f"{where}: {exc.field}", exc.value, exc.rule) from None
-    y = new.points["wheel_center"][..., 1]
-    bad = np.abs(2 * y - track) > HARDPOINT_TRACK_TOLERANCE * track
-    if np.any(bad):
-        raise InputError(where, _fmt(float(np.asarray(y * 1e3)[np.argmax(np.atleast_1d(bad))])
-                                     if np.ndim(y) else float(y) * 1e3),
-                         f"moves the wheel centre's track away from track_mm (they must agree "
-                         f"within {HARDPOINT_TRACK_TOLERANCE:.0%})")
-    out = {}
-    for key, (attr, factor) in HARDPOINT_DERIVED.items():
-        value = np.asarray(lumped[attr]) * factor
-        rule = _AXLE_KEYS[key][2]
-        ok = np.isfinite(value) & rule.contains(value)
-        if not np.all(ok):
-            i = int(np.argmin(np.atleast_1d(ok)))
-            raise InputError(f"{where} (derived {ax}.{key})",
-                             round(float(np.atleast_1d(value)[i]), 6),
-                             f"{rule.text}; move the hardpoints less")
-        out[attr] = lumped[attr]
-    return new, out
+    if 0 in new.batch_shape:  # no designs (an empty batch): nothing to solve
+        return new, {attr: np.zeros(new.batch_shape) for attr, _ in HARDPOINT_DERIVED.values()}
+    lumped = _corner_lumped(new, track, ax, where)  # file units, read back as a file's are
+    return new, {_AXLE_KEYS[key][0]: value * _AXLE_KEYS[key][1] for key, value in lumped.items()}
 
 
 def _take_corner(corner, shape, idx):
@@ -1244,7 +1246,7 @@ def _take_corner(corner, shape, idx):
 
 def _derive_from_hardpoints(table: dict, ax: str, source: str):
     """The axle table with the lumped values derived from its hardpoints, and the corner."""
-    from rollmatch.physics.kinematics import corner_from_mm, lumped_kinematics
+    from rollmatch.physics.kinematics import corner_from_mm
 
     where = f"{source}: {ax}.hardpoints"
     given = [k for k in HARDPOINT_DERIVED if k in table]
@@ -1255,26 +1257,42 @@ def _derive_from_hardpoints(table: dict, ax: str, source: str):
     corner = corner_from_mm(table.pop("hardpoints"), where)
     track = _check(f"{source}: {ax}.track_mm", table.get("track_mm"),
                    _AXLE_KEYS["track_mm"][2]) * 1e-3
-    y = float(corner.points["wheel_center"][1])
-    if not y > 0:
-        raise InputError(f"{where}.wheel_center", _fmt(y * 1e3),
-                         "y must be > 0: give the left corner (ISO 8855, y to the left)")
-    if abs(2 * y - track) > HARDPOINT_TRACK_TOLERANCE * track:
-        raise InputError(f"{where}.wheel_center", _fmt(y * 1e3),
-                         f"gives a track of {2 * y * 1e3:.1f} mm, but track_mm = {track * 1e3:g} "
-                         f"(they must agree within {HARDPOINT_TRACK_TOLERANCE:.0%})")
+    for key, value in _corner_lumped(corner, track, ax, where).items():
+        table[key] = float(value)
+    return table, corner
+
+
+def _corner_lumped(corner, track, ax: str, where: str) -> dict:
+    """The lumped keys (file units, ``HARDPOINT_DERIVED``) of a corner, one geometry or a
+    batch, each checked as a file's: the wheel centre on the left and at half the track, the
+    linkage closing at design height, every derived value inside its key's range (an error
+    names ``where`` and the first design that fails)."""
+    from rollmatch.physics.kinematics import lumped_kinematics
+
+    y = np.atleast_1d(np.asarray(corner.points["wheel_center"][..., 1], dtype=float))
+    for bad, rule in ((~(y > 0), "y must be > 0: give the left corner (ISO 8855, y to the "
+                                 "left)"),
+                      (np.abs(2 * y - track) > HARDPOINT_TRACK_TOLERANCE * track, None)):
+        if np.any(bad):
+            yi = float(y[np.argmax(bad)])
+            raise InputError(f"{where}.wheel_center", _fmt(yi * 1e3), rule or (
+                f"gives a track of {2 * yi * 1e3:.1f} mm, but track_mm = {track * 1e3:g} "
+                f"(they must agree within {HARDPOINT_TRACK_TOLERANCE:.0%})"))
     try:
         lumped = lumped_kinematics(corner, track, ax)
     except InputError as exc:
         raise InputError(f"{where}: {exc.field}", exc.value, exc.rule) from None
+    out = {}
     for key, (attr, factor) in HARDPOINT_DERIVED.items():
-        value = lumped[attr] * factor
+        value = np.asarray(lumped[attr]) * factor
         rule = _AXLE_KEYS[key][2]
-        if not np.isfinite(value) or not rule.contains(np.asarray(value)):
-            raise InputError(f"{where} (derived {key})", round(value, 6),
+        ok = np.atleast_1d(np.isfinite(value) & rule.contains(value))
+        if not np.all(ok):
+            raise InputError(f"{where} (derived {key})",
+                             round(float(np.atleast_1d(value)[np.argmin(ok)]), 6),
                              f"{rule.text}; move the hardpoints")
-        table[key] = value
-    return table, corner
+        out[key] = value
+    return out
 
 
 def _read_tire(t, source: str, folder: Path | None):

@@ -28,29 +28,10 @@ import numpy as np
 
 from rollmatch.core.conditions import AMPLITUDE_DEG
 from rollmatch.core.errors import InputError
+from rollmatch.inputs.vehicle import as_batch
 
 __all__ = ["SteeringInput", "SineSweep", "StepSteer", "ConstantSteer", "SteppedSine",
            "SineWithDwell", "ScaledInput", "STEERING_INPUTS", "as_batch"]
-
-
-def as_batch(vehicle, designs):
-    """``(vehicle with a 1-D batch of designs, whether the caller gave a single design)``: a
-    single design becomes a batch of one, so that the standard tests run one code path.
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        The vehicle (its own design, or a batch already: any of its parameters an array over
-        the designs, :meth:`~rollmatch.inputs.vehicle.Vehicle.with_params`).
-    designs : array_like, shape (N, 4) or (4,), optional
-        Design rows (front/rear spring [N/mm], front/rear bar [N·m/rad]).
-    """
-    if designs is not None:
-        x = np.asarray(designs, dtype=float)
-        return vehicle.with_designs(np.atleast_2d(x)), x.ndim == 1
-    if not vehicle.batch_shape:
-        return vehicle.with_designs(np.asarray(vehicle.design(), dtype=float)[None, :]), True
-    return vehicle, False
 
 
 @runtime_checkable

@@ -65,15 +65,12 @@ def kinematic_metrics(vehicle, designs=None, *, travel_mm=5.0, strict=True):
         ``_camber_gain_deg_per_m``, ``_toe_gain_deg_per_m``, ``_spring_motion_ratio``,
         ``_roll_center_migration_mm_per_mm`` (N,).
     """
+    from rollmatch.inputs.vehicle import as_batch
     from rollmatch.physics.kinematics import solve_kinematics
 
     st = check_settings(KINEMATICS_SETTINGS, travel_mm=travel_mm)
-    if designs is not None:
-        x = np.asarray(designs, dtype=float)
-        veh, scalar = vehicle.with_designs(np.atleast_2d(x)), x.ndim == 1
-    else:
-        veh, scalar = vehicle, not vehicle.batch_shape
-    n = veh.batch_shape[0] if veh.batch_shape else 1
+    veh, scalar = as_batch(vehicle, designs)
+    n = veh.batch_shape[0]
     values, notes = {}, {}
     h = st["travel_mm"] * 1e-3
     for ax, sign in (("front", -1.0), ("rear", 1.0)):

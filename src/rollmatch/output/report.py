@@ -340,25 +340,17 @@ def _case_summary(result, comp) -> dict:
     return {"aggregate": s["aggregate"], "cases": out}
 
 
-#: the vehicle-level quantity each fixed constraint limits (vehicle_characteristics' keys)
-_LIMITED = {"ride_frequency_front_hz": "ride_frequency_front_hz",
-            "ride_frequency_rear_hz": "ride_frequency_rear_hz",
-            "ride_frequency_ratio": "ride_frequency_ratio",
-            "front_roll_share": "front_roll_share",
-            "roll_gradient_max_deg_per_g": "roll_gradient_deg_per_g",
-            "understeer_gradient_min_deg_per_g": "understeer_gradient_linear_deg_per_g"}
-
-
 def _case_constraints(result, case: dict, design) -> dict:
     """``{quantity: {"baseline", "compromise", "limit"}}``: the quantities the study's fixed
     constraints limit, of the baseline and the compromise in the load case ``case`` (its
     settings' dict): every constraint holds in every case, so each case's own values."""
     from rollmatch.inputs.cases import Case, Mass, apply_case
     from rollmatch.studies.characteristics import vehicle_characteristics
+    from rollmatch.studies.optimization import CONSTRAINED_QUANTITY
 
     s = result.optimization.settings
     given = s.get("constraint_values", {})
-    keys = [k for k in _LIMITED if given.get(k) is not None]
+    keys = [k for k in CONSTRAINED_QUANTITY if given.get(k) is not None]
     if not keys:
         return {}
     one = Case(**{**case, "payload": tuple(Mass(**m) for m in case["payload"])})
@@ -370,7 +362,8 @@ def _case_constraints(result, case: dict, design) -> dict:
         ch = vehicle_characteristics(apply_case(v, one), None if rows is None else rows[None],
                                      speed_kmh=speed, quasi_linear=False).to_dict(0)
         for k in keys:
-            out.setdefault(_LIMITED[k], {"limit": given[k]})[which] = float(ch[_LIMITED[k]])
+            q = CONSTRAINED_QUANTITY[k]
+            out.setdefault(q, {"limit": given[k]})[which] = float(ch[q])
     return out
 
 

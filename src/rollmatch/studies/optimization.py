@@ -37,6 +37,7 @@ from rollmatch.core.results import METRIC_KEYS, METRIC_SENSE, Metrics, Optimizat
 from rollmatch.inputs.design_space import paper_space
 
 __all__ = [
+    "CONSTRAINED_QUANTITY",
     "Constraints",
     "OptimizationResult",
     "evaluate_objectives",
@@ -251,6 +252,18 @@ def violations(vehicle, constraints: Constraints, *, speed_kmh=SPEED_KMH, **opts
     return out
 
 
+#: the vehicle characteristic (:func:`rollmatch.studies.characteristics.
+#: vehicle_characteristics`' key) that each of the fixed constraints limits
+CONSTRAINED_QUANTITY = {
+    "ride_frequency_front_hz": "ride_frequency_front_hz",
+    "ride_frequency_rear_hz": "ride_frequency_rear_hz",
+    "ride_frequency_ratio": "ride_frequency_ratio",
+    "front_roll_share": "front_roll_share",
+    "roll_gradient_max_deg_per_g": "roll_gradient_deg_per_g",
+    "understeer_gradient_min_deg_per_g": "understeer_gradient_linear_deg_per_g",
+}
+
+
 def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh, values=None):
     """G (N, n_constr), feasible where all <= 0; the constrained quantities are those of
     :func:`rollmatch.studies.characteristics.vehicle_characteristics` (the understeer gradient
@@ -272,18 +285,17 @@ def _constraint_values(vehicle, constraints: Constraints, stable, speed_kmh, val
         x = np.broadcast_to(x, (n,))
         return [(lohi[0] - x) / max(lohi[0], 1e-9), (x - lohi[1]) / lohi[1]]
 
+    q = {name: np.broadcast_to(v[key], (n,)) for name, key in CONSTRAINED_QUANTITY.items()}
     for name in ("ride_frequency_front_hz", "ride_frequency_rear_hz", "ride_frequency_ratio",
                  "front_roll_share"):
         if getattr(c, name) is not None:
-            cols += band(v[name], getattr(c, name))
+            cols += band(q[name], getattr(c, name))
     if c.roll_gradient_max_deg_per_g is not None:
         lim = c.roll_gradient_max_deg_per_g
-        g = np.broadcast_to(v["roll_gradient_deg_per_g"], (n,))
-        cols.append(np.minimum((g - lim) / abs(lim), 1e6))
+        cols.append(np.minimum((q["roll_gradient_max_deg_per_g"] - lim) / abs(lim), 1e6))
     if c.understeer_gradient_min_deg_per_g is not None:
         lim = c.understeer_gradient_min_deg_per_g
-        ku = np.broadcast_to(v["understeer_gradient_linear_deg_per_g"], (n,))
-        cols.append((lim - ku) / max(abs(lim), 0.1))
+        cols.append((lim - q["understeer_gradient_min_deg_per_g"]) / max(abs(lim), 0.1))
     cols += tail
     return np.stack([np.broadcast_to(x, (n,)) for x in cols], axis=1)
 

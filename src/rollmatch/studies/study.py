@@ -634,7 +634,7 @@ def run_study(
         from rollmatch.inputs.cases import apply_case
 
         runs = list(cases) if cases else [None]
-        case_results = {}
+        case_results, first = {}, None
         for j, case in enumerate(runs):
             def in_case(v, case=case):  # the case after the design's values (a payload
                 return v if case is None else apply_case(v, case)  # adds to a varied mass)
@@ -646,17 +646,14 @@ def run_study(
                 m["amplitude_deg"] = (amplitude_deg if case.amplitude_deg is None
                                       else case.amplitude_deg)
                 say(f"case {j + 1} of {len(runs)}: {case.name}")
+            # the tables, FRFs and standard tests: the first case's; the others: the
+            # objective model and the nonlinear sweep
             base_car = in_case(variables.apply(vehicle, baseline_x) if general else vehicle)
-            if j == 0:  # the tables, FRFs and standard tests: the first case's
-                v = _verify(batch, None, base_car, m, model, band, backend, procedures, say,
-                            timings)
-            else:  # the others: the objective model and the nonlinear sweep
-                v = _verify(batch, None, base_car, m, model, band, backend, procedures, say,
-                            timings, light=True)
+            v = _verify(batch, None, base_car, m, model, band, backend, procedures, say,
+                        timings, light=j > 0)
             if case is not None:
-                case_results[case.name] = {k: v["by_model"][k] for k in v["by_model"]}
-            if j == 0:
-                first = v
+                case_results[case.name] = dict(v["by_model"])
+            first = first or v
         v = first
     timings["total_s"] = time.perf_counter() - t0
     keys = variables.keys if general else DESIGN_KEYS
