@@ -35,3 +35,23 @@ def to_toml(data: dict, prefix: str = "") -> str:
             name = f"{prefix}{k}"
             lines += ["", f"[{name}]", to_toml(v, prefix=f"{name}.")]
     return "\n".join(lines) + "\n"
+
+
+def typed_in(doc: dict, values: dict, folder=None):
+    """The vehicle file ``doc`` (a preset's TOML document) with ``values`` typed in, read as a
+    file is: ``{"section.key": v, "tire.scaling.LKY": v, "front.hardpoints.upper_ball.z": v}``
+    in file units (the tests' reference for a design's vehicle)."""
+    import copy
+
+    from rollmatch.inputs.vehicle import vehicle_from_dict
+
+    d = copy.deepcopy(doc)
+    for key, v in values.items():
+        bits = key.split(".")
+        if len(bits) == 4:  # a hardpoint coordinate
+            d[bits[0]]["hardpoints"][bits[2]]["xyz".index(bits[3])] = float(v)
+        elif bits[0] == "tire":
+            d["tire"].setdefault("scaling", {})[bits[2]] = float(v)
+        else:
+            d[bits[0]][bits[1]] = float(v)
+    return vehicle_from_dict(d, source="typed.toml", folder=folder)

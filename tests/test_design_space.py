@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _toml import typed_in
 
 import rollmatch as rm
 from rollmatch.core.errors import InputError
 from rollmatch.inputs.design_space import PAPER_KEYS, design_space, paper_space
-from rollmatch.inputs.vehicle import vehicle_from_dict
 
 PRESET = tomllib.loads((resources.files("rollmatch.presets") / "paper-sedan.toml").read_text())
 VARIABLES = {  # one of each kind: an axle key, a [vehicle] key, a compliance key, a ratio
@@ -31,13 +31,7 @@ def veh():
 
 def _typed(values: dict):
     """The preset with ``values`` typed into its TOML document, read as a file is."""
-    import copy
-
-    d = copy.deepcopy(PRESET)
-    for key, v in values.items():
-        section, name = key.split(".")
-        d[section][name] = float(v)
-    return vehicle_from_dict(d, source="typed.toml", folder=None)
+    return typed_in(PRESET, values)
 
 
 @pytest.mark.parametrize("model", ["linear", "quasi-linear", "nonlinear"])

@@ -6,7 +6,6 @@ targets end to end; bad hardpoint variables named in one error line."""
 
 from __future__ import annotations
 
-import copy
 import subprocess
 import sys
 import tomllib
@@ -16,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from _toml import typed_in
 
 import rollmatch as rm
 from rollmatch.core.errors import InputError
 from rollmatch.inputs.design_space import design_space
-from rollmatch.inputs.vehicle import vehicle_from_dict
 from rollmatch.physics.kinematics import solve_kinematics
 
 PRESETS = Path(str(resources.files("rollmatch.presets")))
@@ -39,15 +38,7 @@ def veh():
 
 def _typed(values: dict):
     """The preset with ``values`` typed into its TOML document, read as a file is."""
-    d = copy.deepcopy(DOC)
-    for key, v in values.items():
-        bits = key.split(".")
-        if len(bits) == 4:
-            ax, _, point, c = bits
-            d[ax]["hardpoints"][point]["xyz".index(c)] = float(v)
-        else:
-            d[bits[0]][bits[1]] = float(v)
-    return vehicle_from_dict(d, source="typed.toml", folder=PRESETS)
+    return typed_in(DOC, values, PRESETS)
 
 
 @pytest.mark.parametrize("model", ["linear", "quasi-linear", "nonlinear"])
@@ -66,12 +57,7 @@ def test_a_hardpoint_design_equals_the_file_with_it_typed_in(veh, model):
                     getattr(getattr(typed, ax), attr), rel=1e-12)
         want = rm.handling_metrics(typed, np.tile(typed.design(), (4, 1)),
                                    model=model).as_array()[0]
-        # (the batched and the single corner solves differ in the last bit of a roll-centre
-        # height, which f4's settling (Newton on central differences, a few 1e-10: see
-        # test_properties) carries to some 1e-12: f4 to 1e-9, the rest to 1e-12)
-        np.testing.assert_allclose(np.delete(got[i], 3), np.delete(want, 3), rtol=1e-12,
-                                   atol=1e-15)
-        np.testing.assert_allclose(got[i, 3], want[3], rtol=1e-9, equal_nan=True)
+        np.testing.assert_allclose(got[i], want, rtol=1e-12, atol=1e-15)
 
 
 def test_the_kinematic_metrics_are_the_corners_own(veh):

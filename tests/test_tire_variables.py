@@ -5,17 +5,16 @@ standard tests."""
 
 from __future__ import annotations
 
-import copy
 import tomllib
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _toml import typed_in
 
 import rollmatch as rm
 from rollmatch.inputs.design_space import design_space
-from rollmatch.inputs.vehicle import vehicle_from_dict
 
 PRESETS = Path(str(resources.files("rollmatch.presets")))
 DOC = tomllib.loads((PRESETS / "paper-sedan.toml").read_text())
@@ -30,14 +29,7 @@ def veh():
 
 def _typed(values: dict):
     """The preset with ``values`` typed into its TOML document, read as a file is."""
-    d = copy.deepcopy(DOC)
-    for key, v in values.items():
-        bits = key.split(".")
-        if bits[0] == "tire":
-            d["tire"].setdefault("scaling", {})[bits[2]] = float(v)
-        else:
-            d[bits[0]][bits[1]] = float(v)
-    return vehicle_from_dict(d, source="typed.toml", folder=PRESETS)
+    return typed_in(DOC, values, PRESETS)
 
 
 @pytest.fixture(scope="module")
