@@ -21,7 +21,7 @@ from .tires import _fy_at, _fy_at_lanes, _load_terms, lane_constants, pack, vari
 from .vmath import vatan, vtan
 
 __all__ = ["WHEEL_FIELDS", "BODY_FIELDS", "LANES", "integrate", "integrate_lanes", "pack_inputs",
-           "steady_turns", "steady_turns_lanes"]
+           "steady_turns", "steady_turns_lanes", "turn_slips", "branch_starts"]
 
 #: per-wheel coefficients, rows of the (N, len, 4) array (fl, fr, rl, rr)
 WHEEL_FIELDS = ("x", "y", "roll_steer", "camber", "fz0", "dfz_phi", "dfz_p", "dfz_ay", "sd",
@@ -253,6 +253,9 @@ def _dense(out, i, j, x, x1, f0, f1, h, th, u):
 LANES = 4
 #: designs per block of the steady-turn solver (its Broyden steps in 4·TURN_LANES lanes)
 TURN_LANES = 4
+#: the blocks of the steady-turn kernels go in at most this many chunks, each chunk's scratch
+#: allocated once (a few per thread)
+TURN_CHUNKS = 64
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
@@ -655,29 +658,16 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
     bits = (len(var) - 1) & 3
     v61 = bits & 1
     pk2 = (bits >> 1) & 1
-    for blk in nb.prange(n_blocks):
-        b0 = min(blk * D, N - D) if N >= D else 0
-        nd = D if N >= D else N
-        # the block's active designs in places 0..m-1 (idx: their rows)
+    nd = D if N >= D else N
+    # blocks in a few chunks per thread, each chunk's scratch allocated once
+    n_chunks = min(n_blocks, TURN_CHUNKS)
+    for ch in nb.prange(n_chunks):
         idx = np.empty(nd, np.int64)
-        m = 0
-        for dd in range(nd):
-            i = b0 + dd
-            if active[i]:
-                idx[m] = i
-                m += 1
-            else:
-                ok[i] = False
-                sign[i] = 0.0
-        if m == 0:
-            continue
-        na = m
         W4 = np.empty((nf, 4 * nd))
         B4 = np.empty((nd, nb_))
         PW4 = np.empty((PW.shape[0], 4 * nd))
         U4 = np.empty(nd)
         R4 = np.empty(nd)
-        _pack_block(W, B, PW, idx, m, 1, W4, B4, PW4)
         Z = np.empty((nd, 3))
         Zr = np.empty((nd, 3))  # the residual's (v, φ, δ_sw) of the unknowns (mode)
         F = np.empty((nd, 3))
@@ -689,101 +679,124 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
         dz = np.zeros(3)
         DZ = np.zeros((nd, 3))  # each design's last step, for Broyden's update
         L4 = np.zeros((15, 4 * nd))
-        for p in range(m):
-            for k in range(3):
-                Z[p, k] = z[idx[p], k]
-        if reuse:
-            _map_states(Z, 1, idx, m, mode, steer, radius, u, r, Zr, R4, U4)
-            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, F, False,
-                                 m)
-            for p in range(m):
-                for j in range(3):
-                    for k in range(3):
-                        J[p, k, j] = jac[idx[p], k, j]
-                det[p] = _det3(J[p])
-        else:
-            # the forward differences' four states of each design
-            m16 = 4 * m
-            W16 = np.empty((nf, 4 * m16))
-            B16 = np.empty((m16, nb_))
-            PW16 = np.empty((PW.shape[0], 4 * m16))
-            U16 = np.empty(m16)
-            R16 = np.empty(m16)
-            Z16 = np.empty((m16, 3))
-            Zr16 = np.empty((m16, 3))
-            F16 = np.empty((m16, 3))
-            L16 = np.zeros((15, 4 * m16))
-            _pack_block(W, B, PW, idx, m, 4, W16, B16, PW16)
-            for p in range(m):
-                for q in range(4):
-                    for k in range(3):
-                        Z16[4 * p + q, k] = Z[p, k]
-                    if q > 0:
-                        Z16[4 * p + q, q - 1] += fd[q - 1]
-            _map_states(Z16, 4, idx, m16, mode, steer, radius, u, r, Zr16, R16, U16)
-            _turn_residual_lanes(Zr16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16,
-                                 F16, False, m16)
+        W16 = np.empty((nf, 16 * nd))
+        B16 = np.empty((4 * nd, nb_))
+        PW16 = np.empty((PW.shape[0], 16 * nd))
+        U16 = np.empty(4 * nd)
+        R16 = np.empty(4 * nd)
+        Z16 = np.empty((4 * nd, 3))
+        Zr16 = np.empty((4 * nd, 3))
+        F16 = np.empty((4 * nd, 3))
+        L16 = np.zeros((15, 16 * nd))
+        for blk in range(ch * n_blocks // n_chunks, (ch + 1) * n_blocks // n_chunks):
+            b0 = min(blk * D, N - D) if N >= D else 0
+            # the block's active designs in places 0..m-1 (idx: their rows)
+            m = 0
+            for dd in range(nd):
+                i = b0 + dd
+                if active[i]:
+                    idx[m] = i
+                    m += 1
+                else:
+                    ok[i] = False
+                    sign[i] = 0.0
+            if m == 0:
+                continue
+            na = m
+            J[:] = 0.0
+            det[:] = 0.0
+            prev[:] = np.inf
+            okb[:] = False
+            DZ[:] = 0.0
+            L4[:] = 0.0
+            _pack_block(W, B, PW, idx, m, 1, W4, B4, PW4)
             for p in range(m):
                 for k in range(3):
-                    F[p, k] = F16[4 * p, k]
-                for j in range(3):
+                    Z[p, k] = z[idx[p], k]
+            if reuse:
+                _map_states(Z, 1, idx, m, mode, steer, radius, u, r, Zr, R4, U4)
+                _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, F, False,
+                                     m)
+                for p in range(m):
+                    for j in range(3):
+                        for k in range(3):
+                            J[p, k, j] = jac[idx[p], k, j]
+                    det[p] = _det3(J[p])
+            else:
+                # the forward differences' four states of each design
+                m16 = 4 * m
+                L16[:] = 0.0
+                _pack_block(W, B, PW, idx, m, 4, W16, B16, PW16)
+                for p in range(m):
+                    for q in range(4):
+                        for k in range(3):
+                            Z16[4 * p + q, k] = Z[p, k]
+                        if q > 0:
+                            Z16[4 * p + q, q - 1] += fd[q - 1]
+                _map_states(Z16, 4, idx, m16, mode, steer, radius, u, r, Zr16, R16, U16)
+                _turn_residual_lanes(Zr16, R16, U16, W16, B16, PW16, v61, pk2, grav, comp, L16,
+                                     F16, False, m16)
+                for p in range(m):
                     for k in range(3):
-                        J[p, k, j] = (F16[4 * p + 1 + j, k] - F[p, k]) / fd[j]
-                det[p] = _det3(J[p])
-        for it in range(max_iter):
-            p = 0
-            while p < m:
-                done = False
-                f = F[p]
-                dt = det[p]
-                if not (math.isfinite(dt) and dt != 0.0 and math.isfinite(f[0])
-                        and math.isfinite(f[1]) and math.isfinite(f[2])):
-                    done = True
-                else:
-                    size = _newton_step(J[p], f, dt, damp, Z[p], dz)
-                    for k in range(3):
-                        DZ[p, k] = dz[k]
-                    if size <= tol:
-                        okb[p] = (math.isfinite(Z[p, 0]) and math.isfinite(Z[p, 1])
-                                  and math.isfinite(Z[p, 2]))
-                        done = True
-                    elif not math.isfinite(size) or (mode == 0 and it >= 2
-                                                     and size > 0.9 * prev[p]):
+                        F[p, k] = F16[4 * p, k]
+                    for j in range(3):
+                        for k in range(3):
+                            J[p, k, j] = (F16[4 * p + 1 + j, k] - F[p, k]) / fd[j]
+                    det[p] = _det3(J[p])
+            for it in range(max_iter):
+                p = 0
+                while p < m:
+                    done = False
+                    f = F[p]
+                    dt = det[p]
+                    if not (math.isfinite(dt) and dt != 0.0 and math.isfinite(f[0])
+                            and math.isfinite(f[1]) and math.isfinite(f[2])):
                         done = True
                     else:
-                        prev[p] = size
-                if done:  # out of the lanes: the last one still iterating takes its place
-                    m -= 1
-                    if p != m:
-                        _swap_places(p, m, idx, W4, B4, Z, F, J, det, prev, okb, DZ)
-                else:
-                    p += 1
-            if m == 0:
-                break
-            _map_states(Z, 1, idx, m, mode, steer, radius, u, r, Zr, R4, U4)
-            _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn, False,
-                                 m)
-            for p in range(m):
-                d0, d1, d2 = DZ[p, 0], DZ[p, 1], DZ[p, 2]
-                nrm = d0 * d0 + d1 * d1 + d2 * d2
-                if nrm <= 0.0:
-                    nrm = 1.0
+                        size = _newton_step(J[p], f, dt, damp, Z[p], dz)
+                        for k in range(3):
+                            DZ[p, k] = dz[k]
+                        if size <= tol:
+                            okb[p] = (math.isfinite(Z[p, 0]) and math.isfinite(Z[p, 1])
+                                      and math.isfinite(Z[p, 2]))
+                            done = True
+                        elif not math.isfinite(size) or (mode == 0 and it >= 2
+                                                         and size > 0.9 * prev[p]):
+                            done = True
+                        else:
+                            prev[p] = size
+                    if done:  # out of the lanes: the last one still iterating takes its place
+                        m -= 1
+                        if p != m:
+                            _swap_places(p, m, idx, W4, B4, Z, F, J, det, prev, okb, DZ)
+                    else:
+                        p += 1
+                if m == 0:
+                    break
+                _map_states(Z, 1, idx, m, mode, steer, radius, u, r, Zr, R4, U4)
+                _turn_residual_lanes(Zr, R4, U4, W4, B4, PW4, v61, pk2, grav, comp, L4, Fn, False,
+                                     m)
+                for p in range(m):
+                    d0, d1, d2 = DZ[p, 0], DZ[p, 1], DZ[p, 2]
+                    nrm = d0 * d0 + d1 * d1 + d2 * d2
+                    if nrm <= 0.0:
+                        nrm = 1.0
+                    for k in range(3):
+                        c = Fn[p, k] - F[p, k] - (J[p, k, 0] * d0 + J[p, k, 1] * d1
+                                                  + J[p, k, 2] * d2)
+                        J[p, k, 0] += c * d0 / nrm
+                        J[p, k, 1] += c * d1 / nrm
+                        J[p, k, 2] += c * d2 / nrm
+                        F[p, k] = Fn[p, k]
+                    det[p] = _det3(J[p])
+            for p in range(na):
+                i = idx[p]
+                ok[i] = okb[p]
+                sign[i] = 1.0 if det[p] > 0 else (-1.0 if det[p] < 0 else 0.0)
                 for k in range(3):
-                    c = Fn[p, k] - F[p, k] - (J[p, k, 0] * d0 + J[p, k, 1] * d1
-                                              + J[p, k, 2] * d2)
-                    J[p, k, 0] += c * d0 / nrm
-                    J[p, k, 1] += c * d1 / nrm
-                    J[p, k, 2] += c * d2 / nrm
-                    F[p, k] = Fn[p, k]
-                det[p] = _det3(J[p])
-        for p in range(na):
-            i = idx[p]
-            ok[i] = okb[p]
-            sign[i] = 1.0 if det[p] > 0 else (-1.0 if det[p] < 0 else 0.0)
-            for k in range(3):
-                z[i, k] = Z[p, k]
-                for j in range(3):
-                    jac[i, k, j] = J[p, k, j]
+                    z[i, k] = Z[p, k]
+                    for j in range(3):
+                        jac[i, k, j] = J[p, k, j]
 
 
 @nb.njit(cache=True, inline="always")
@@ -856,3 +869,92 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
             for dd in range(nd):
                 for j in range(4):
                     out[q, b0 + dd, j] = math.atan(L[8, 4 * dd + j])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def branch_starts(A, Y, count, scale, a, u, A2, Y2, below, out):
+    """:meth:`rollmatch.manoeuvres.circular._Branch.predict`, step for step: the starts
+    ``out`` (3, N) of (v, φ, δ_sw) at lateral accelerations ``a`` (N,) [m/s²] and speeds ``u``
+    (N,) [m/s] from each design's turns on the branch, ``A`` (K, N) sorted (inf beyond
+    ``count``), ``Y`` (K, 3, N) of (v/u, φ, δ_sw), ``scale`` (3, N) y's rates: the parabola
+    in the scaled arc length through the three turns around ``a`` (two below, one above;
+    ahead of the newest, the last three) or, with ``below``, through the two turns ``A2``
+    (2, N), ``Y2`` (2, 3, N) and the branch's first above; the line through the first two
+    where a design has fewer than three turns; the newest turn where the parabola is not
+    finite."""
+    K, N = A.shape
+    X = np.empty(3)
+    P = np.empty((3, 3))
+    d = np.empty((2, 3))
+    for i in range(N):
+        c = count[i]
+        # the index of the first turn at or above a (the last where none is)
+        up = 0
+        for k in range(K):
+            if A[k, i] < a[i]:
+                up += 1
+        up = min(up, c - 1)
+        if below:
+            rows = (-1, -1, min(max(up, 0), K - 1))
+            for q in range(2):
+                X[q] = A2[q, i]
+                for j in range(3):
+                    P[q, j] = Y2[q, j, i]
+            few = False
+        else:
+            i2 = max(up, 2)
+            rows = (min(max(i2 - 2, 0), K - 1), min(max(i2 - 1, 0), K - 1),
+                    min(max(i2, 0), K - 1))
+            few = c < 3
+        for q in range(3):
+            if rows[q] >= 0:
+                X[q] = A[rows[q], i]
+                for j in range(3):
+                    P[q, j] = Y[rows[q], j, i]
+        # the parabola through the three in their scaled arc length (_on_parabola)
+        for j in range(3):
+            d[0, j] = (P[1, j] - P[0, j]) / scale[j, i]
+            d[1, j] = (P[2, j] - P[1, j]) / scale[j, i]
+        S1 = math.sqrt((X[1] - X[0]) ** 2 + ((d[0, 0] * d[0, 0] + d[0, 1] * d[0, 1])
+                                             + d[0, 2] * d[0, 2]))
+        S2 = S1 + math.sqrt((X[2] - X[1]) ** 2 + ((d[1, 0] * d[1, 0] + d[1, 1] * d[1, 1])
+                                                  + d[1, 2] * d[1, 2]))
+        S0 = 0.0
+        f12 = (X[2] - X[1]) / (S2 - S1)
+        f01 = (X[1] - X[0]) / (S1 - S0)
+        cc = (f12 - f01) / (S2 - S0)
+        b = f12 + cc * (S2 - S1)
+        dd = a[i] - X[2]
+        root = b * b + 4 * cc * dd
+        if root >= 0:
+            ahead = 2 * dd / (b + math.sqrt(max(root, 0.0)))
+        else:
+            ahead = -b / (2 * cc)
+        if a[i] >= X[1]:
+            chord = (a[i] - X[2]) / (X[2] - X[1]) * (S2 - S1)
+        else:
+            chord = S1 - S2 + (a[i] - X[1]) / (X[1] - X[0]) * (S1 - S0)
+        t = chord
+        for _ in range(3):
+            t = t - (b * t + cc * t * t - dd) / (b + 2 * cc * t)
+        if dd > 0:
+            t = ahead
+        elif not math.isfinite(t):
+            t = chord
+        s = S2 + t
+        w0 = (s - S1) * (s - S2) / ((S0 - S1) * (S0 - S2))
+        w1 = (s - S0) * (s - S2) / ((S1 - S0) * (S1 - S2))
+        w2 = (s - S0) * (s - S1) / ((S2 - S0) * (S2 - S1))
+        last = min(max(c - 1, 0), K - 1)
+        a0, a1 = A[0, i], A[min(max(c - 1, 0), 1), i]
+        for j in range(3):
+            y = (w0 * P[0, j] + w1 * P[1, j]) + w2 * P[2, j]
+            if few:  # the line in a_y through the first two, or the one
+                y0, y1 = Y[0, j, i], Y[min(max(c - 1, 0), 1), j, i]
+                if c >= 2:
+                    y = y1 + (a[i] - a1) / (a1 - a0) * (y1 - y0)
+                else:
+                    y = y0
+            if not math.isfinite(y):
+                y = Y[last, j, i]
+            out[j, i] = y * u[i] if j == 0 else y

@@ -68,7 +68,7 @@ LIMIT_TOL = 1e-4
 BISECT_TOL = 1e-3
 #: the Newton tolerances (relative step) of the turns at a given steer and of the curve's
 STEER_TOL = 1e-9
-CURVE_TOL = 1e-7
+CURVE_TOL = 1e-6
 #: the highest lateral acceleration looked at [m/s²] (2 g: beyond any road tyre)
 AY_CAP = 2.0 * GRAVITY
 #: half-width of the central differences of the gradients [m/s²]
@@ -206,6 +206,17 @@ class _Solver:
         self.first, self.ref = self.solve(np.full(nv.lm.shape, 0.05), None, check=False,
                                           jacobian=self.jac)
 
+    def predict_kernel(self, n):
+        """The compiled :meth:`_Branch.predict` where the steady turns of ``n`` designs run
+        compiled too, else None."""
+        from rollmatch._kernels.loader import compiled
+        from rollmatch._kernels.policy import NUMBA_MIN
+
+        if self.path == "numpy" or (self.path == "auto"
+                                    and n < NUMBA_MIN["nonlinear.steady_turns"]):
+            return None
+        return compiled("nonlinear", "branch_starts")
+
     def kinematics(self, ay):
         """Speed [m/s] and yaw rate [rad/s] of the turn at lateral acceleration ``ay``."""
         if self.speed is None:
@@ -243,8 +254,9 @@ class _Branch:
     y, each y divided by its rate in the linear range): s grows like a_y there and like y
     near the fold, where a_y stalls."""
 
-    def __init__(self, a0, z0, speed):
+    def __init__(self, a0, z0, speed, kernel=None):
         self.speed = speed
+        self.kernel = kernel  # the compiled predict (_kernels/nonlinear.py: branch_starts)
         self.cols = np.arange(a0.shape[0])
         self.A = a0[None].copy()
         self.Y = _y_of(z0, speed(a0))[None]
@@ -284,6 +296,15 @@ class _Branch:
         """Starts (v, φ, δ_sw) (3, N) at lateral accelerations ``a`` (N,): from the three
         turns around ``a`` (two below, one above; ahead of the newest, the last three), or
         from two turns ``below`` = (a (2, N), y (2, 3, N)) and the branch's first above."""
+        if self.kernel is not None:
+            out = np.empty((3,) + a.shape)
+            scale = np.ones((3,) + a.shape) if self.scale is None else self.scale
+            A2, Y2 = (np.zeros((2,) + a.shape), np.zeros((2, 3) + a.shape)) if below is None \
+                else below
+            self.kernel(self.A, self.Y, self.count, np.ascontiguousarray(scale), a,
+                        self.speed(a), np.ascontiguousarray(A2), np.ascontiguousarray(Y2),
+                        below is not None, out)
+            return out
         if below is None:
             i2 = np.maximum(self.above(a), 2)
             A, Y = self.points(np.stack([i2 - 2, i2 - 1, i2]))
@@ -358,7 +379,8 @@ def _limit(solver, n):
     within LIMIT_TOL. A bisection that closes to BISECT_TOL first (a corner, not a fold) ends
     it there."""
     A0 = solver.first.lateral_acceleration
-    branch = _Branch(A0, solver.first.unknowns, lambda ay: solver.kinematics(ay)[0])
+    branch = _Branch(A0, solver.first.unknowns, lambda ay: solver.kinematics(ay)[0],
+                     solver.predict_kernel(n))
     lo = A0.copy()
     best = solver.first
     live = np.ones(n, bool)
