@@ -688,6 +688,8 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
         Zr16 = np.empty((4 * nd, 3))
         F16 = np.empty((4 * nd, 3))
         L16 = np.zeros((15, 16 * nd))
+        _pack_tyres(PW, PW4)
+        _pack_tyres(PW, PW16)
         for blk in range(ch * n_blocks // n_chunks, (ch + 1) * n_blocks // n_chunks):
             b0 = min(blk * D, N - D) if N >= D else 0
             # the block's active designs in places 0..m-1 (idx: their rows)
@@ -709,7 +711,7 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
             okb[:] = False
             DZ[:] = 0.0
             L4[:] = 0.0
-            _pack_block(W, B, PW, idx, m, 1, W4, B4, PW4)
+            _pack_block(W, B, PW, idx, m, 1, W4, B4, PW4, False)
             for p in range(m):
                 for k in range(3):
                     Z[p, k] = z[idx[p], k]
@@ -726,7 +728,7 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
                 # the forward differences' four states of each design
                 m16 = 4 * m
                 L16[:] = 0.0
-                _pack_block(W, B, PW, idx, m, 4, W16, B16, PW16)
+                _pack_block(W, B, PW, idx, m, 4, W16, B16, PW16, False)
                 for p in range(m):
                     for q in range(4):
                         for k in range(3):
@@ -800,16 +802,25 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
 
 
 @nb.njit(cache=True, inline="always")
-def _pack_block(W, B, PW, rows, m, reps, Wl, Bl, PWl):
+def _pack_block(W, B, PW, rows, m, reps, Wl, Bl, PWl, tyres=True):
     """The lanes of a block: design ``rows[p]`` (p < ``m``) in states reps·p … reps·p +
-    reps − 1, its wheels in lanes 4 s … 4 s + 3 of ``Wl``, ``PWl`` and its body in row s
-    of ``Bl``."""
+    reps − 1, its wheels in lanes 4 s … 4 s + 3 of ``Wl``, ``PWl`` (the tyres' coefficients,
+    the same for every design: not with ``tyres=False``, :func:`_pack_tyres` once) and its
+    body in row s of ``Bl``."""
     for p in range(m):
         for q in range(reps):
             s = reps * p + q
             Wl[:, 4 * s:4 * s + 4] = W[rows[p]]
-            PWl[:, 4 * s:4 * s + 4] = PW
+            if tyres:
+                PWl[:, 4 * s:4 * s + 4] = PW
             Bl[s] = B[rows[p]]
+
+
+@nb.njit(cache=True, inline="always")
+def _pack_tyres(PW, PWl):
+    """The tyres' coefficients ``PW`` (·, 4) in every state's lanes of ``PWl``."""
+    for s in range(PWl.shape[1] // 4):
+        PWl[:, 4 * s:4 * s + 4] = PW
 
 
 @nb.njit(cache=True, inline="always")
