@@ -478,10 +478,12 @@ def _steer_maximum(solver, branch, live, lo, best):
     direction = np.sign(d1 - d0)
     direction = np.where(direction == 0, 1.0, direction)
     step = np.maximum(STEER_STEP * np.abs(d1), 1e-3)
-    # points in the steer, oriented t = direction·δ: lists of (N,) arrays
-    T = [direction * d0, direction * d1]
-    Aa = [np.where(live, a0, -np.inf), np.where(live, a1, -np.inf)]
-    V, F = [v0, v1], [f0, f1]
+    # points in the steer, oriented t = direction·δ: rows 0..m-1 of (steps + 2, N) arrays
+    T, Aa, V, F = (np.empty((MAX_STEER_STEPS + 2, n)) for _ in range(4))
+    T[0], T[1] = direction * d0, direction * d1
+    Aa[0], Aa[1] = np.where(live, a0, -np.inf), np.where(live, a1, -np.inf)
+    V[0], V[1], F[0], F[1] = v0, v1, f0, f1
+    m = 2
     top, lim = best, lo.copy()
     jac = np.zeros((n, 3, 3))
     todo = live.copy()
@@ -489,8 +491,8 @@ def _steer_maximum(solver, branch, live, lo, best):
     for _ in range(MAX_STEER_STEPS):
         if not todo.any():
             break
-        Tm, Am = np.stack(T), np.stack(Aa)
-        Ym = np.stack([np.stack(V), np.stack(F), Am], axis=1)  # (m, 3, N)
+        Tm, Am = T[:m], Aa[:m]
+        Ym = np.stack([V[:m], F[:m], Am], axis=1)  # (m, 3, N)
         ib = np.argmax(Am, axis=0)
         tb, ab = Tm[ib, cols], Am[ib, cols]
         # a bracket: the nearest turns of lower a_y on either side of the best
@@ -538,21 +540,22 @@ def _steer_maximum(solver, branch, live, lo, best):
         ok = turn.converged & todo & np.isfinite(turn.lateral_acceleration)
         t_fail = np.where(todo & ~ok, t_next, np.nan)
         a_new = np.where(ok, turn.lateral_acceleration, -np.inf)
-        T.append(np.where(ok, t_next, np.nan))
-        Aa.append(a_new)
-        V.append(np.where(ok, turn.lateral_velocity, 0.0))
-        F.append(np.where(ok, turn.roll, 0.0))
+        T[m] = np.where(ok, t_next, np.nan)
+        Aa[m] = a_new
+        V[m] = np.where(ok, turn.lateral_velocity, 0.0)
+        F[m] = np.where(ok, turn.roll, 0.0)
+        m += 1
         better = ok & (a_new > ab)
         top = _pick(better, turn, top)
         lim = np.where(better, a_new, lim)
         # no bracket yet: grow the step while a_y rises, halve it on a failure
         step = np.where(~ok, 0.5 * step, np.where(better, STEER_GROWTH * step, step))
     # the near side: the turns whose steer is below the best's (in the direction)
-    Tm, Am = np.stack(T), np.stack(Aa)
+    Tm, Am = T[:m], Aa[:m]
     ib = np.argmax(Am, axis=0)
     tb = Tm[ib, cols]
     near_a, near_z, near_ok = [], [], []
-    for j in range(2, len(T)):
+    for j in range(2, m):
         ok_j = np.isfinite(Aa[j]) & (T[j] < tb)
         near_a.append(np.where(ok_j, Aa[j], 0.0))
         near_z.append(np.stack([V[j], F[j], direction * T[j]]))
