@@ -489,19 +489,21 @@ def _steer_maximum(solver, branch, live, lo, best):
     todo = live.copy()
     t_fail = np.full(n, np.nan)
     for _ in range(MAX_STEER_STEPS):
-        if not todo.any():
+        c = np.flatnonzero(todo)  # the designs still stepping: the bookkeeping is theirs
+        if not c.size:
             break
-        Tm, Am = T[:m], Aa[:m]
-        Ym = np.stack([V[:m], F[:m], Am], axis=1)  # (m, 3, N)
+        k = np.arange(c.size)
+        Tm, Am = T[:m, c], Aa[:m, c]
+        Ym = np.stack([V[:m, c], F[:m, c], Am], axis=1)  # (m, 3, designs)
         ib = np.argmax(Am, axis=0)
-        tb, ab = Tm[ib, cols], Am[ib, cols]
+        tb, ab = Tm[ib, k], Am[ib, k]
         # a bracket: the nearest turns of lower a_y on either side of the best
         left = np.where(Tm < tb, Tm, -np.inf)
         right = np.where(Tm > tb, Tm, np.inf)
         il, ir = np.argmax(left, axis=0), np.argmin(right, axis=0)
-        tl, tr = left[il, cols], right[ir, cols]
+        tl, tr = left[il, k], right[ir, k]
         bracket = np.isfinite(tl) & np.isfinite(tr)
-        al, ar = Am[il, cols], Am[ir, cols]
+        al, ar = Am[il, k], Am[ir, k]
         # the parabola through the three: its vertex and its gain over the best
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             pp = (tb - tl) ** 2 * (ab - ar) - (tb - tr) ** 2 * (ab - al)
@@ -516,18 +518,21 @@ def _steer_maximum(solver, branch, live, lo, best):
         nudge = np.where(np.abs(vertex - tb) < 0.05 * width, tb + side * 0.05 * width, vertex)
         t_next = np.where(inside, nudge, np.where(
             tr - tb > tb - tl, 0.5 * (tb + tr), 0.5 * (tl + tb)))
-        t_next = np.where(bracket, t_next, tb + step)  # no bracket: step on
-        retry = t_next == t_fail  # the same steer failed: half way back to the best
-        t_next = np.where(retry, tb + 0.5 * (t_fail - tb), t_next)
+        t_next = np.where(bracket, t_next, tb + step[c])  # no bracket: step on
+        retry = t_next == t_fail[c]  # the same steer failed: half way back to the best
+        t_next = np.where(retry, tb + 0.5 * (t_fail[c] - tb), t_next)
         done = (inside & (gain <= LIMIT_TOL)) | (ab >= AY_CAP)
-        todo &= ~done
-        if not todo.any():
+        todo[c[done]] = False
+        go = ~done
+        if not go.any():
             break
+        c, Tm, Ym, t_next, retry, ab = c[go], Tm[:, go], Ym[:, :, go], t_next[go], retry[go], ab[go]
+        k = np.arange(c.size)
         # start (v, φ, a): between turns on the parabolas through the three nearest (when
         # they give an a_y near theirs), else the nearest turn's
         dist = np.where(np.isfinite(Tm), np.abs(Tm - t_next[None]), np.inf)
         near = np.argsort(dist, axis=0)[:3]
-        X, Yn = Tm[near, cols], Ym[near, :, cols].transpose(0, 2, 1)
+        X, Yn = Tm[near, k], Ym[near, :, k].transpose(0, 2, 1)
         start = Yn[0].copy()
         if near.shape[0] == 3:
             quad = _quadratic(t_next, X, Yn)
@@ -535,21 +540,27 @@ def _steer_maximum(solver, branch, live, lo, best):
             sane = (np.abs(quad[2] - Yn[0][2]) < 0.05 * np.abs(Yn[0][2])) & np.all(
                 np.isfinite(quad), axis=0)
             start = np.where(between & sane & ~retry, quad, start)
-        turn = solver.solve_steer(direction * t_next, start, active=todo, jacobian=jac,
+        start_all, steer_all = np.zeros((3, n)), np.zeros(n)
+        start_all[:, c], steer_all[c] = start, direction[c] * t_next
+        turn = solver.solve_steer(steer_all, start_all, active=todo, jacobian=jac,
                                   tol=STEER_TOL)
-        ok = turn.converged & todo & np.isfinite(turn.lateral_acceleration)
-        t_fail = np.where(todo & ~ok, t_next, np.nan)
-        a_new = np.where(ok, turn.lateral_acceleration, -np.inf)
-        T[m] = np.where(ok, t_next, np.nan)
-        Aa[m] = a_new
-        V[m] = np.where(ok, turn.lateral_velocity, 0.0)
-        F[m] = np.where(ok, turn.roll, 0.0)
+        ok = (turn.converged & np.isfinite(turn.lateral_acceleration))[c]
+        t_fail[:] = np.nan
+        t_fail[c] = np.where(ok, np.nan, t_next)
+        a_new = np.where(ok, turn.lateral_acceleration[c], -np.inf)
+        T[m], Aa[m], V[m], F[m] = np.nan, -np.inf, 0.0, 0.0
+        T[m, c] = np.where(ok, t_next, np.nan)
+        Aa[m, c] = a_new
+        V[m, c] = np.where(ok, turn.lateral_velocity[c], 0.0)
+        F[m, c] = np.where(ok, turn.roll[c], 0.0)
         m += 1
-        better = ok & (a_new > ab)
+        better = np.zeros(n, bool)
+        better[c] = ok & (a_new > ab)
         top = _pick(better, turn, top)
-        lim = np.where(better, a_new, lim)
+        lim = np.where(better, turn.lateral_acceleration, lim)
         # no bracket yet: grow the step while a_y rises, halve it on a failure
-        step = np.where(~ok, 0.5 * step, np.where(better, STEER_GROWTH * step, step))
+        step[c] = np.where(~ok, 0.5 * step[c], np.where(better[c], STEER_GROWTH * step[c],
+                                                          step[c]))
     # the near side: the turns whose steer is below the best's (in the direction)
     Tm, Am = T[:m], Aa[:m]
     ib = np.argmax(Am, axis=0)
