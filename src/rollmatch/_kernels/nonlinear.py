@@ -882,7 +882,7 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
                     out[q, b0 + dd, j] = math.atan(L[8, 4 * dd + j])
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def branch_starts(A, Y, count, scale, a, u, A2, Y2, below, out):
     """:meth:`rollmatch.manoeuvres.circular._Branch.predict`, step for step: the starts
     ``out`` (3, N) of (v, φ, δ_sw) at lateral accelerations ``a`` (N,) [m/s²] and speeds ``u``
@@ -894,10 +894,10 @@ def branch_starts(A, Y, count, scale, a, u, A2, Y2, below, out):
     where a design has fewer than three turns; the newest turn where the parabola is not
     finite."""
     K, N = A.shape
-    for i in nb.prange(N):
-        X = np.empty(3)
-        P = np.empty((3, 3))
-        d = np.empty((2, 3))
+    X = np.empty(3)
+    P = np.empty((3, 3))
+    d = np.empty((2, 3))
+    for i in range(N):
         c = count[i]
         # the index of the first turn at or above a (the last where none is)
         up = 0
