@@ -35,6 +35,15 @@ def _metrics(model, spread=1.0):
     return run
 
 
+def _quasilinear(veh):
+    """The metrics of 80 designs (a fixed point per design at the metric frequency) and the
+    FRF of three designs at 30 frequencies (one per pair: the decision page's curves)."""
+    out = _metrics("quasi-linear")(veh)
+    fr = rm.frequency_response(veh, np.linspace(0.05, 4.0, 30), _designs(veh, 3))
+    return out | {f"frf_{k}": getattr(fr, k) for k in ("yaw_rate", "roll", "sideslip",
+                                                        "lateral_acceleration")}
+
+
 def _transfer(veh):
     from rollmatch.models.linear import linear_model, transfer_functions
 
@@ -81,7 +90,7 @@ def _linear_step(veh):
 
 #: kernel (its NUMBA_MIN key) -> (the call through which it runs, relative tolerance)
 CASES = {
-    "quasilinear.metric_point": (_metrics("quasi-linear"), 1e-9),
+    "quasilinear.metric_point": (_quasilinear, 1e-9),
     "metrics.metrics": (_metrics("linear"), 1e-11),
     # the swept sine's fit near the baseline: far off it, a flat peak's resolvability flips
     # with rounding (docs/nonlinear.md)

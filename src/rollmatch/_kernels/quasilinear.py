@@ -225,7 +225,8 @@ def _gain_at(real, A, i, PW, var, amp, tau, freq, sf, sr, tol, max_iter, nn, co2
 
 @nb.njit(parallel=True, nogil=True, cache=True, error_model="numpy")
 def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravity):
-    """The fixed point at the metric frequency of every design: stiffnesses (2, N) complex,
+    """The fixed point of every row (a design at its frequency ``freq`` (N,) [Hz]: the metric
+    frequency, or a design repeated over the frequencies of an FRF): stiffnesses (2, N) complex,
     response (4, N) complex (V, R, Φ, a_y), amplitudes (4, N) (slips, load transfers),
     iterations (N,), converged (N,). ``var`` is both tyres' :func:`rollmatch._kernels.tires.
     variant` (one compilation per variant; the two tyres' formula variants equal), ``P``
@@ -242,8 +243,8 @@ def metric_point(real, A, P, var, amp, tau, freq, tol, max_iter, n_nodes, gravit
         i = np.int64(j)  # one type of index for every caller: one compilation of the callees
         gb = np.empty(co2.size)
         cf, cr, V, R, Ph, ay, a4, it, ok = _solve(
-            real, A, i, PW, var, amp, tau, freq, A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j, tol,
-            max_iter, n_nodes, co2, si2, gb, gravity)
+            real, A, i, PW, var, amp, tau, freq[i], A[i, 0, 13] + 0.0j, A[i, 1, 13] + 0.0j,
+            tol, max_iter, n_nodes, co2, si2, gb, gravity)
         stiff[0, i], stiff[1, i] = cf, cr
         resp[0, i], resp[1, i], resp[2, i], resp[3, i] = V, R, Ph, ay
         amps[0, i], amps[1, i], amps[2, i], amps[3, i] = a4

@@ -604,10 +604,12 @@ def quasi_linear_analysis(vehicle, speed, amplitude_sw, frequency_hz=FREQUENCY_H
 
 
 
-def _analysis_kernel(pb, frequency_hz, minimum=None):
-    """The compiled analysis's functions for this problem, or None where it does not apply."""
+def _analysis_kernel(pb, frequency_hz, minimum=None, rows=None):
+    """The compiled analysis's functions for this problem, or None where it does not apply
+    (``rows``: the fixed points asked for, default one per design)."""
     minimum = NUMBA_MIN["quasilinear.metric_point"] if minimum is None else minimum
-    if len(pb.shape) != 1 or pb.shape[0] < minimum or np.ndim(frequency_hz) or pb.amp.ndim:
+    rows = pb.shape[0] if rows is None and len(pb.shape) == 1 else rows
+    if len(pb.shape) != 1 or rows < minimum or np.ndim(frequency_hz) or pb.amp.ndim:
         return None
     if np.ndim(pb.lm.speed) or not all(kernel_family(ax.tire) == "magic-formula"
                                        for ax in (pb.front, pb.rear)):
@@ -639,7 +641,8 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
     lm = pb.lm
     real, A, P, var = pack_inputs(lm, pb.front, pb.rear, _EPS_K)
     amp, tau = float(pb.amp), float(pb.relaxation_time)
-    stiff, resp, amps, iters, conv = metric_point(real, A, P, var, amp, tau, frequency_hz, tol,
+    stiff, resp, amps, iters, conv = metric_point(real, A, P, var, amp, tau,
+                                                  np.full(real.shape[1], frequency_hz), tol,
                                                   60, DF_NODES, GRAVITY)
     cf, cr = stiff
     ph = dict(V=resp[0], R=resp[1], P=resp[2], ay=resp[3], alpha_f=amps[0], alpha_r=amps[1],
@@ -656,6 +659,23 @@ def _compiled_analysis(pb, kernel, frequency_hz, f_max, tol):
                                response=_outputs(ph, u), yaw_resonance_hz=f4, peak_gain=g4,
                                steady=_outputs(ph0, u), transfer_functions=tf,
                                in_phase_metrics=tf_metrics)
+
+
+def _compiled_response(pb, kernel, f, tol):
+    """:func:`quasi_linear_response` of a 1-D batch through the compiled fixed point: each
+    design repeated over the frequencies ``f`` (F,), one row per pair."""
+    from rollmatch.physics.tires import _EPS_K
+
+    metric_point, _, pack_inputs = kernel
+    real, A, P, var = pack_inputs(pb.lm, pb.front, pb.rear, _EPS_K)
+    n, F = real.shape[1], f.size
+    _, resp, _, _, _ = metric_point(
+        np.ascontiguousarray(np.repeat(real, F, axis=1)),
+        np.ascontiguousarray(np.repeat(A, F, axis=0)), P, var, float(pb.amp),
+        float(pb.relaxation_time), np.tile(f, n), tol, 60, DF_NODES, GRAVITY)
+    resp = resp.reshape(4, n, F)
+    ph = dict(V=resp[0], R=resp[1], P=resp[2], ay=resp[3])
+    return _outputs(ph, pb.lm.speed)  # (one speed: _analysis_kernel)
 
 
 def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9,
@@ -686,6 +706,9 @@ def quasi_linear_response(vehicle, speed, amplitude_sw, frequencies_hz, tol=1e-9
     """
     pb = _Problem(vehicle, speed, amplitude_sw, relaxation_length)
     f = np.asarray(frequencies_hz, dtype=float).reshape((-1,) + (1,) * len(pb.shape))
+    kernel = _analysis_kernel(pb, 0.0, rows=f.size * int(np.prod(pb.shape)))
+    if kernel is not None:  # one fixed point per (design, frequency) row of the kernel
+        return _compiled_response(pb, kernel, f.ravel(), float(tol))
     _, _, ph, _, _ = pb.solve(f, tol=tol)
     out = _outputs(ph, pb.lm.speed)
     return {k: np.moveaxis(np.broadcast_to(v, f.shape[:1] + pb.shape), 0, -1)
