@@ -19,13 +19,17 @@ Prints, in one run:
     browser calls it: tests/browser.py's ``DashClient``), each typing five designs and then
     verifying its last one while the others type: the updates' median, p95 and worst latency
     [ms] (target: p95 <= 500 ms), the sessions whose answers were not their own design's
-    (cross-talk: must be 0), the verifications finished, and whether the server still serves.
+    (cross-talk: must be 0), the verifications finished, and whether the server still serves;
+    first with the page served as users serve it (``rollmatch app --study-dir``, a process of
+    its own), then side by side in a thread of the clients' process.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -64,15 +68,16 @@ def main(argv=None):
     from rollmatch.app import core
     from rollmatch.cli import main as cli
 
-    with tempfile.TemporaryDirectory() as tmp:
-        try:
-            cli(["run", "--out", tmp])
-        except SystemExit as e:
-            if e.code not in (0, None):
-                raise
-        data = core.load_study_dir(tmp)
+    study = tempfile.TemporaryDirectory()
+    tmp = study.name
+    try:
+        cli(["run", "--out", tmp])
+    except SystemExit as e:
+        if e.code not in (0, None):
+            raise
+    data = core.load_study_dir(tmp)
     if args.load_only:
-        load(data, args.sessions, verify=not args.no_verify)
+        load(data, args.sessions, verify=not args.no_verify, study_dir=tmp)
         return
     rates = np.linspace(30, 80, args.n)
 
@@ -115,12 +120,50 @@ def main(argv=None):
           f"(target <= 250 ms)")
     print(f"(b) server share (evaluate_design + frf_curves in-process): median {srv:.1f} ms; "
           f"ratio (a)/(b) = {statistics.median(ms) / srv:.1f}")
-    load(data, args.sessions)
+    load(data, args.sessions, study_dir=tmp)
 
 
-def load(data, sessions, verify=True):
+@contextlib.contextmanager
+def own_process(study_dir):
+    """The page as users serve it, ``rollmatch app --study-dir DIR`` in a process of its own
+    (its interpreter not shared with the load's clients); yields its URL."""
+    import urllib.request
+
+    from browser import free_port
+
+    port = free_port()
+    p = subprocess.Popen([sys.executable, "-m", "rollmatch.cli", "app", "--study-dir",
+                          str(study_dir), "--port", str(port), "--no-browser"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}/"
+    try:
+        for _ in range(600):
+            try:
+                with urllib.request.urlopen(url, timeout=2):
+                    break
+            except OSError:
+                if p.poll() is not None:
+                    raise RuntimeError("rollmatch app ended before serving") from None
+                time.sleep(0.1)
+        yield url
+    finally:
+        p.terminate()
+        p.wait(30)
+
+
+def load(data, sessions, verify=True, study_dir=None):
     """(d): ``sessions`` sessions at once, each typing five designs and (``verify``)
-    verifying."""
+    verifying: the page in a process of its own (``rollmatch app``, as users run it) and,
+    side by side, in a thread of this process beside the clients (their HTTP and JSON then
+    share its interpreter)."""
+    if study_dir is not None:
+        with own_process(study_dir) as url:
+            _load(data, sessions, verify, url, "server in its own process")
+    with serving(data) as url:
+        _load(data, sessions, verify, url, "server in the clients' process")
+
+
+def _load(data, sessions, verify, url, where):
     import concurrent.futures
 
     import numpy as np
@@ -129,14 +172,13 @@ def load(data, sessions, verify=True):
     from rollmatch.app import core
     from rollmatch.core.results import METRIC_KEYS
 
-    with serving(data) as url:
-        session(url, 999, n_updates=2)  # the page's first calls (figure layouts built once)
-        t0 = time.perf_counter()
-        with concurrent.futures.ThreadPoolExecutor(sessions) as pool:
-            runs = list(pool.map(lambda k: session(url, k, n_updates=5, verify=verify,
-                                                   timeout=900), range(sessions)))
-        wall = time.perf_counter() - t0
-        alive = DashClient(url).call("design.data", ["43", "32", "29400", "12800"])
+    session(url, 999, n_updates=2)  # the page's first calls (figure layouts built once)
+    t0 = time.perf_counter()
+    with concurrent.futures.ThreadPoolExecutor(sessions) as pool:
+        runs = list(pool.map(lambda k: session(url, k, n_updates=5, verify=verify,
+                                               timeout=900), range(sessions)))
+    wall = time.perf_counter() - t0
+    alive = DashClient(url).call("design.data", ["43", "32", "29400", "12800"])
     lat = sorted(1e3 * v for _, _, ls in runs for v in ls)
     p95 = lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))]
     crossed = 0
@@ -149,7 +191,7 @@ def load(data, sessions, verify=True):
                                     and result["design"] == answers[-1][1]))
         crossed += not ok
     what = "then verifying" if verify else "(no verification)"
-    print(f"(d) {sessions} sessions at once, each typing 5 designs {what} (wall "
+    print(f"(d) {where}: {sessions} sessions at once, each typing 5 designs {what} (wall "
           f"{wall:.1f} s): update latency median {statistics.median(lat):.0f} ms, p95 "
           f"{p95:.0f} ms, worst {lat[-1]:.0f} ms (target p95 <= 500 ms); sessions with an "
           f"answer not their own: {crossed}; verifications finished: "

@@ -45,8 +45,14 @@ def serve(data: AppData, host="127.0.0.1", port=8050, open_browser=True, echo=pr
         Where to print the URL.
     """
     require_dash()
+    import time
+
+    from rollmatch.app.core import warm_up
     from rollmatch.app.page import create_app
 
+    t0 = time.perf_counter()
+    warm_up(data)  # (the first verification would load the kernels under every session's feet)
+    echo(f"kernels ready in {time.perf_counter() - t0:.1f} s")
     app = create_app(data)
     url = f"http://{host}:{port}/"
     echo(f"rollmatch app: {url}  (Ctrl+C to stop)")

@@ -49,6 +49,7 @@ __all__ = [
     "update_ranges",
     "filter_designs",
     "verify_design",
+    "warm_up",
     "design_toml",
     "design_json",
 ]
@@ -528,6 +529,23 @@ def verify_design(data: AppData, design, progress=None) -> dict:
         "sweep_frf": {"frequency_hz": est.frequency_hz[band],
                       **_curves(sel, est.frequency_hz[band])},
     }
+
+
+def warm_up(data: AppData) -> None:
+    """Every kernel a session calls, loaded once before the page serves (from numba's disk
+    cache; compiled on the first use after an install): the baseline's update, its FRF and
+    its verification. Without it the first verification of a fresh server loads them (about
+    a second from the cache) while every session's update waits for the kernels' lock
+    (measured: a p95 of 6.9 s over 20 sessions against 1.1 s once loaded).
+
+    Parameters
+    ----------
+    data : AppData
+        The study the page explores.
+    """
+    evaluate_design(data, data.baseline)
+    frf_curves(data, data.baseline[None])
+    verify_design(data, data.baseline)
 
 
 def design_toml(data: AppData, design) -> str:
