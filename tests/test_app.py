@@ -369,3 +369,25 @@ def test_serving_beyond_localhost_says_there_is_no_authentication(monkeypatch, d
     assert bool(lines) == warned
     if warned:
         assert "no authentication" in lines[0] and host in lines[0] and "8123" in lines[0]
+
+
+def test_serving_loads_every_kernel_a_session_calls_first(monkeypatch, data):
+    """serve() warms the kernels (the baseline's update, FRF and verification) before the
+    server runs, and says how long it took: a fresh server's first verification would load
+    them with every session's update waiting (docs/app.md)."""
+    import rollmatch.app as app_pkg
+    from rollmatch.app import core, page
+
+    order = []
+
+    class NoServer:
+        def run(self, **kw):
+            order.append("run")
+
+    monkeypatch.setattr(page, "create_app", lambda d: NoServer())
+    for name in ("evaluate_design", "frf_curves", "verify_design"):
+        monkeypatch.setattr(core, name, lambda *a, _n=name, **k: order.append(_n))
+    said = []
+    app_pkg.serve(data, port=8124, open_browser=False, echo=said.append)
+    assert order == ["evaluate_design", "frf_curves", "verify_design", "run"]
+    assert any(s.startswith("kernels ready in ") for s in said)
