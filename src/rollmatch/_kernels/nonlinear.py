@@ -711,7 +711,7 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
             okb[:] = False
             DZ[:] = 0.0
             L4[:] = 0.0
-            _pack_block(W, B, PW, idx, m, 1, W4, B4, PW4, False)
+            _pack_block(W, B, idx, m, 1, W4, B4)
             for p in range(m):
                 for k in range(3):
                     Z[p, k] = z[idx[p], k]
@@ -728,7 +728,7 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
                 # the forward differences' four states of each design
                 m16 = 4 * m
                 L16[:] = 0.0
-                _pack_block(W, B, PW, idx, m, 4, W16, B16, PW16, False)
+                _pack_block(W, B, idx, m, 4, W16, B16)
                 for p in range(m):
                     for q in range(4):
                         for k in range(3):
@@ -802,17 +802,14 @@ def steady_turns_lanes(W, B, PW, var, grav, comp, u, r, z, active, max_iter, tol
 
 
 @nb.njit(cache=True, inline="always")
-def _pack_block(W, B, PW, rows, m, reps, Wl, Bl, PWl, tyres=True):
+def _pack_block(W, B, rows, m, reps, Wl, Bl):
     """The lanes of a block: design ``rows[p]`` (p < ``m``) in states reps·p … reps·p +
-    reps − 1, its wheels in lanes 4 s … 4 s + 3 of ``Wl``, ``PWl`` (the tyres' coefficients,
-    the same for every design: not with ``tyres=False``, :func:`_pack_tyres` once) and its
-    body in row s of ``Bl``."""
+    reps − 1, its wheels in lanes 4 s … 4 s + 3 of ``Wl`` and its body in row s of ``Bl``
+    (the tyres' coefficients, the same for every design: :func:`_pack_tyres`, once)."""
     for p in range(m):
         for q in range(reps):
             s = reps * p + q
             Wl[:, 4 * s:4 * s + 4] = W[rows[p]]
-            if tyres:
-                PWl[:, 4 * s:4 * s + 4] = PW
             Bl[s] = B[rows[p]]
 
 
@@ -867,7 +864,8 @@ def turn_slips(W, B, PW, var, grav, comp, u, r, z, out):
         Z = np.empty((nd, 3))
         U4 = np.empty(nd)
         R4 = np.empty(nd)
-        _pack_block(W, B, PW, np.arange(b0, b0 + nd), nd, 1, W4, B4, PW4)
+        _pack_block(W, B, np.arange(b0, b0 + nd), nd, 1, W4, B4)
+        _pack_tyres(PW, PW4)
         L = np.zeros((15, 4 * nd))
         F = np.empty((nd, 3))
         for q in range(K):

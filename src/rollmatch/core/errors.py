@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["InputError", "Range", "check_number", "check_settings"]
+__all__ = ["InputError", "Range", "check_number", "check_settings", "setting_defaults"]
 
 
 class InputError(ValueError):
@@ -76,6 +76,17 @@ def check_number(where: str, value, rule: Range):
         raise InputError(where, value, rule.text)
     return float(arr) if arr.ndim == 0 else arr
 
+
+
+def setting_defaults(table: dict) -> dict:
+    """The defaults of a procedure's settings table ({name: (default, Range)}).
+
+    Parameters
+    ----------
+    table : dict
+        The procedure's settings table.
+    """
+    return {k: v[0] for k, v in table.items()}
 
 
 def check_settings(table: dict, **values) -> dict:

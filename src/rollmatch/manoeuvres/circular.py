@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_settings
+from rollmatch.core.errors import InputError, Range, check_settings, setting_defaults
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import as_batch
@@ -690,9 +690,9 @@ def _run(vehicle, designs=None, model="nonlinear", strict=True, **settings):
 
 register_procedure(ProcedureSpec(
     "circular", "ISO 4138 steady-state circular driving", _run,
-    settings={k: v[0] for k, v in CIRCULAR_SETTINGS.items()}, models=("nonlinear",),
+    settings=setting_defaults(CIRCULAR_SETTINGS), models=("nonlinear",),
     description="steady turns from 0 to the limit (the handling diagram)",
-    check=lambda **kw: _settings(**({k: v[0] for k, v in CIRCULAR_SETTINGS.items()} | kw))))
+    check=lambda **kw: _settings(**(setting_defaults(CIRCULAR_SETTINGS) | kw))))
 for _key, _unit, _label, _sense, _desc in (
     ("circular_understeer_gradient_deg_per_g", "deg/g", "understeer gradient (ISO 4138) "
      "[deg/g]", 1.0, "d(δ_sw/i_s − l/R)/da_y at the gradient's lateral acceleration"),

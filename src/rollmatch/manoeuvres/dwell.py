@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_settings
+from rollmatch.core.errors import InputError, Range, check_settings, setting_defaults
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import ScaledInput, SineWithDwell, as_batch
@@ -331,9 +331,9 @@ def _run(vehicle, designs=None, model="nonlinear", strict=True, **settings):
 
 register_procedure(ProcedureSpec(
     "dwell", "sine with dwell (FMVSS 126 / UN R13-H)", _run,
-    settings={k: v[0] for k, v in DWELL_SETTINGS.items()}, models=("nonlinear",),
+    settings=setting_defaults(DWELL_SETTINGS), models=("nonlinear",),
     description="lateral stability and responsiveness after a 0.7 Hz sine with a dwell",
-    check=lambda **kw: _settings(**({k: v[0] for k, v in DWELL_SETTINGS.items()} | kw))))
+    check=lambda **kw: _settings(**(setting_defaults(DWELL_SETTINGS) | kw))))
 for _key, _unit, _label, _sense, _desc in (
     ("dwell_reference_angle_deg", "deg", "dwell: A [deg]", 1.0,
      "steering-wheel angle of the steady turn at 0.3 g (the series' unit)"),

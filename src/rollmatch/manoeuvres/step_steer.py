@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_settings
+from rollmatch.core.errors import InputError, Range, check_settings, setting_defaults
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 from rollmatch.manoeuvres.inputs import ScaledInput, StepSteer, as_batch
@@ -554,12 +554,12 @@ def _run(vehicle, designs=None, model="nonlinear", strict=True, **settings):
 def _check(model="nonlinear", **settings):
     if model not in ("linear", "nonlinear"):
         raise InputError("model", model, "must be 'linear' or 'nonlinear'")
-    _settings(**({k: v[0] for k, v in STEP_SETTINGS.items()} | settings))
+    _settings(**(setting_defaults(STEP_SETTINGS) | settings))
 
 
 register_procedure(ProcedureSpec(
     "step", "ISO 7401 step steer", _run,
-    settings={k: v[0] for k, v in STEP_SETTINGS.items()}, models=("linear", "nonlinear"),
+    settings=setting_defaults(STEP_SETTINGS), models=("linear", "nonlinear"),
     description="the transient response to a steering-wheel ramp", check=_check))
 for _key, _unit, _label, _desc in (
     ("step_steer_deg", "deg", "step: steering-wheel angle [deg]",

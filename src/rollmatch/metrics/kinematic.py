@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rollmatch.core.errors import InputError, Range, check_settings
+from rollmatch.core.errors import InputError, Range, check_settings, setting_defaults
 from rollmatch.core.registry import MetricSpec, ProcedureSpec, register_metric, register_procedure
 from rollmatch.core.results import TestResult
 
@@ -111,11 +111,10 @@ def _run(vehicle, designs=None, model="kinematics", strict=True, **settings):
 
 register_procedure(ProcedureSpec(
     "kinematics", "Suspension kinematics at design height", _run,
-    settings={k: v[0] for k, v in KINEMATICS_SETTINGS.items()}, models=("kinematics",),
+    settings=setting_defaults(KINEMATICS_SETTINGS), models=("kinematics",),
     description="roll-centre height and migration, camber and toe gains, motion ratio",
     check=lambda **kw: check_settings(KINEMATICS_SETTINGS,
-                                      **({k: v[0] for k, v in KINEMATICS_SETTINGS.items()}
-                                         | kw)),
+                                      **(setting_defaults(KINEMATICS_SETTINGS) | kw)),
     standard=False))
 for _ax in ("front", "rear"):
     for _key, _unit, _label, _desc in (
